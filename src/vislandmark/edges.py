@@ -1,0 +1,164 @@
+"""The edges of a whole frame: one struct of arrays, extracted in one vectorised pass.
+
+:func:`extract_edges` chains :mod:`~vislandmark.gradient` (eq. 4-4), :mod:`~vislandmark.edgepick`
+(eq. 4-5) and :mod:`~vislandmark.contrast` (eq. 4-6, 4-7) over every scanned line at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ._validate import check_choice, check_image, check_int, check_number, check_roi
+from .contrast import measure_contrast
+from .edgepick import pick_edges
+from .gradient import threshold_gradient
+
+AXES = ("rows", "cols")
+
+
+@dataclass(frozen=True, eq=False)
+class Edges:
+    """Edges found along the lines of one frame, sorted by (line, pos).
+
+    Attributes
+    ----------
+    line : ndarray of int32
+        Row index (``axis="rows"``) or column index (``axis="cols"``) of each edge.
+    pos : ndarray of int32
+        Pixel along the line: the column for rows, the row for columns.
+    direction : ndarray of int8
+        +1 dark to bright along the scan (rising), −1 bright to dark (falling).
+    high, low : ndarray of float32
+        Bright-side and dark-side log gray levels (eq. 4-7).
+    axis : {"rows", "cols"}
+        Which lines were scanned.
+    shape : tuple of int
+        (H, W) of the frame.
+    step : int
+        Every ``step``-th line was scanned.
+    """
+
+    line: np.ndarray
+    pos: np.ndarray
+    direction: np.ndarray
+    high: np.ndarray
+    low: np.ndarray
+    axis: str = "rows"
+    shape: tuple[int, int] = (0, 0)
+    step: int = 1
+
+    def __len__(self) -> int:
+        return int(self.pos.shape[0])
+
+    @property
+    def contrast(self) -> np.ndarray:
+        """ΔB = high − low, log gray levels (eq. 4-6)."""
+        return self.high - self.low
+
+    @property
+    def level(self) -> np.ndarray:
+        """Log average edge intensity, (high + low) / 2 (§5.1)."""
+        return (self.high + self.low) * 0.5
+
+    @property
+    def line_length(self) -> int:
+        """Pixels along one scanned line: W for rows, H for columns."""
+        return self.shape[1] if self.axis == "rows" else self.shape[0]
+
+    def subset(self, mask: np.ndarray) -> Edges:
+        """The edges selected by a boolean mask or index array, order kept."""
+        return Edges(self.line[mask], self.pos[mask], self.direction[mask], self.high[mask],
+                     self.low[mask], self.axis, self.shape, self.step)
+
+    def on_line(self, line: int) -> Edges:
+        """The edges of one scanned line."""
+        lo, hi = np.searchsorted(self.line, [line, line + 1])
+        return self.subset(slice(lo, hi))
+
+
+def extract_edges(
+    log: np.ndarray,
+    axis: str = "rows",
+    threshold: int = 40,
+    min_contrast: float = 20,
+    step: int = 1,
+    roi: tuple[int, int, int, int] | None = None,
+) -> Edges:
+    """Find the edges of a log image along rows or columns, with their contrast.
+
+    Parameters
+    ----------
+    log : ndarray of uint8, shape (H, W)
+        Log image, from :meth:`vislandmark.LogTable.apply`.
+    axis : {"rows", "cols"}
+        Scan rows (finds vertical edges) or columns (horizontal edges). Columns give exactly the
+        rows result of the transposed frame.
+    threshold : int
+        Differential threshold: |G| = |I(x+1) − I(x−1)| must exceed it, log levels (thesis 40).
+    min_contrast : float
+        Smallest ΔB kept, log levels, >= 0.
+    step : int
+        Scan the lines whose index is a multiple of ``step`` (the thesis used 3).
+    roi : (x0, y0, x1, y1), optional
+        Only edges with x0 <= column < x1 and y0 <= row < y1, computed from the pixels around
+        the region alone; equal to the full extraction restricted to the region.
+
+    Returns
+    -------
+    Edges
+        Sorted by (line, pos). Edges within 4 pixels of either end of a line are dropped: the
+        window of eq. 4-7 would leave the image.
+
+    Notes
+    -----
+    1. G(x) = I(x+1) − I(x−1), pixels with |G| > threshold (eq. 4-4, §4.2.1).
+    2. One pixel per run of same-sign pixels, x = x_i + (x_t − x_i) // 2 (eq. 4-5, §4.2.2).
+    3. High and low from the pixels 3 and 4 away on each side, ΔB = high − low, edges with
+       ΔB < ``min_contrast`` dropped (eq. 4-6, 4-7, §4.3).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> log = np.full((1, 16), 60, np.uint8); log[0, 8:] = 160
+    >>> e = extract_edges(log)
+    >>> e.pos.tolist(), e.direction.tolist(), e.contrast.tolist()
+    ([7], [1], [100.0])
+    """
+    log = check_image(log, "log", dtypes=(np.uint8,))
+    check_choice(axis, "axis", AXES)
+    threshold = check_int(threshold, "threshold", low=0, high=254)
+    min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
+    step = check_int(step, "step", low=1)
+    shape = (int(log.shape[0]), int(log.shape[1]))
+    if roi is not None:
+        roi = check_roi(roi, shape)
+
+    if axis == "cols":
+        work = cv2.transpose(np.ascontiguousarray(log))
+        if roi is not None:
+            roi = (roi[1], roi[0], roi[3], roi[2])
+    else:
+        work = log
+    n_lines, length = work.shape
+    x0, y0, x1, y1 = roi if roi is not None else (0, 0, length, n_lines)
+
+    first_line = -(-y0 // step) * step
+    margin = length if threshold == 0 else 255 // threshold + 4
+    xa, xb = max(0, x0 - margin), min(length, x1 + margin)
+    window = work[first_line:y1:step, xa:xb]
+    if window.shape[0] == 0:
+        row = x = np.empty(0, np.int32)
+        sign = np.empty(0, np.int8)
+    else:
+        row, x, sign = threshold_gradient(window, threshold)
+    line, pos, direction = pick_edges(first_line + row * step, x + xa, sign)
+    line = line.astype(np.int32, copy=False)
+    pos = pos.astype(np.int32, copy=False)
+
+    keep, high, low = measure_contrast(work, line, pos, direction, min_contrast)
+    if roi is not None:
+        keep &= (pos >= x0) & (pos < x1)
+    return Edges(line[keep], pos[keep], direction[keep], high[keep], low[keep], axis, shape, step)
