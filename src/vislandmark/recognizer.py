@@ -1,0 +1,410 @@
+"""Recognition of targets in a frame: horizontal scan, vertical verification, decision (§5.2).
+
+The steps, as thesis Fig. 5.6 and §7.1.2 lay them out:
+
+1. convert the frame to log gray levels (:class:`~vislandmark.logtable.LogTable`);
+2. extract the edges along rows, once for all targets (:func:`~vislandmark.edges.extract_edges`);
+3. match each horizontal identifier on every line (:func:`~vislandmark.matching.match_identifier`);
+4. group the per-line finds whose outer edges sit at the same place on neighbouring lines into
+   clusters; a cluster with ``min_lines`` lines is a candidate;
+5. apply the vertical identifier to the columns of the candidate's local area only;
+6. check the geometry, resolve duplicates and sort: the detections, best first.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import check_int, check_number, check_roi
+from .edges import Edges, extract_edges
+from .logtable import LogTable
+from .matching import Matches, _expand, match_identifier
+from .targets import Target
+
+STAGES = ("log", "edges_rows", "matching", "clustering", "vertical", "decision")
+
+
+@dataclass(frozen=True)
+class ClusterParams:
+    """How per-line finds are grouped into one find (step 4).
+
+    Attributes
+    ----------
+    tolerance : float
+        Pixels the outer edges of finds on neighbouring lines may differ by, >= 0.
+    tolerance_ratio : float
+        Further allowance as a fraction of the find's width (the tolerance grows with l1).
+    max_gap : int
+        Scanned lines that may be missing inside a cluster, >= 0.
+    """
+
+    tolerance: float = 2.0
+    tolerance_ratio: float = 0.1
+    max_gap: int = 2
+
+    def __post_init__(self) -> None:
+        check_number(self.tolerance, "tolerance", low=0, high=1000)
+        check_number(self.tolerance_ratio, "tolerance_ratio", low=0, high=10)
+        check_int(self.max_gap, "max_gap", low=0, high=1000)
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One recognised target.
+
+    Attributes
+    ----------
+    target : str
+        The target's name.
+    box : (float, float, float, float)
+        (x0, y0, x1, y1), pixels: the outermost matched edges (sub-pixel) and the first and last
+        lines of the horizontal find.
+    center : (float, float)
+        (u, v), pixels: the mean midpoint of the matched lines and their mean line.
+    lines : dict
+        ``{"horizontal": N, "vertical": M}``: lines that carried each identifier's feature.
+    alternative : int
+        Which horizontal identifier of the target matched (its index in the file).
+    vertical_alternative : int or None
+        Which vertical identifier verified it; None for targets without one.
+    extent : (float, float, float, float)
+        Union of the horizontal and vertical finds' boxes.
+    """
+
+    target: str
+    box: tuple[float, float, float, float]
+    center: tuple[float, float]
+    lines: dict[str, int]
+    alternative: int = 0
+    vertical_alternative: int | None = None
+    extent: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    @property
+    def score(self) -> int:
+        """Lines found by both identifiers: the ranking key (more is better)."""
+        return self.lines["horizontal"] + self.lines["vertical"]
+
+    def to_json(self) -> dict:
+        """The detection as DESIGN.md's JSON object."""
+        return {
+            "target": self.target,
+            "center": [round(self.center[0], 2), round(self.center[1], 2)],
+            "box": [round(v, 2) for v in self.box],
+            "lines": dict(self.lines),
+        }
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """The result of :meth:`Recognizer.recognize` on one frame.
+
+    Attributes
+    ----------
+    detections : list of Detection
+        Best first: more lines first, then by target name and position.
+    shape : (int, int)
+        (H, W) of the frame.
+    dark_fraction : float
+        Fraction of the frame under the table's floor (too dark to measure, §4.1).
+    timings : dict
+        Milliseconds per stage (``STAGES``) and ``total``.
+    """
+
+    detections: list[Detection]
+    shape: tuple[int, int]
+    dark_fraction: float
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+class Recognizer:
+    """Recognise a set of targets in frames.
+
+    Parameters
+    ----------
+    targets : sequence of Target
+        What to look for (:func:`~vislandmark.targets.load_target`,
+        :func:`~vislandmark.targets.builtin_targets`).
+    table : LogTable, optional
+        Reading to log level conversion; the thesis's table by default.
+    threshold : int
+        Differential threshold, log levels (thesis 40, §4.2.1).
+    min_contrast : float
+        Smallest ΔB an edge needs to be kept, log levels.
+    cluster : ClusterParams
+        Grouping of per-line finds.
+
+    Examples
+    --------
+    >>> import vislandmark as vl
+    >>> rec = vl.Recognizer([vl.builtin_target("wang-two-bar")])
+    >>> rec.recognize(np.zeros((480, 512), np.uint8)).detections
+    []
+    """
+
+    def __init__(
+        self,
+        targets: Sequence[Target],
+        table: LogTable | None = None,
+        threshold: int = 40,
+        min_contrast: float = 20,
+        *,
+        cluster: ClusterParams | None = None,
+    ) -> None:
+        targets = list(targets)
+        if not targets or not all(isinstance(t, Target) for t in targets):
+            raise TypeError("The parameter `targets` must be a non-empty sequence of Target")
+        names = [t.name for t in targets]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"The parameter `targets` names {duplicates} more than once")
+        if table is not None and not isinstance(table, LogTable):
+            raise TypeError(f"The parameter `table` must be a LogTable, got {type(table).__name__}")
+        self.targets = targets
+        self.table = table if table is not None else LogTable.thesis()
+        self.threshold = check_int(threshold, "threshold", low=0, high=254)
+        self.min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
+        self.cluster = cluster if cluster is not None else ClusterParams()
+        steps = [ident.step for t in targets for ident in t.horizontal]
+        self.row_step = math.gcd(*steps)
+
+    def recognize(
+        self, frame: np.ndarray, regions: Sequence[tuple[int, int, int, int]] | None = None
+    ) -> Recognition:
+        """Find every target in one frame.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (H, W)
+            Grabber readings: uint8 for an 8-bit table, uint16 (0..1023) for a 10-bit one.
+        regions : sequence of (x0, y0, x1, y1), optional
+            Scan only these regions (predicted from the map and the pose, the thesis's
+            feedforward idea, §2.2.3); detections are those whose horizontal find lies in one.
+
+        Returns
+        -------
+        Recognition
+        """
+        clock = _Clock()
+        log = self.table.apply(frame)
+        shape = (int(log.shape[0]), int(log.shape[1]))
+        dark = float(np.count_nonzero(log < self.table.floor)) / log.size
+        clock.stamp("log")
+        areas = [None] if regions is None else [check_roi(r, shape, "regions") for r in regions]
+        found: list[Detection] = []
+        for area in areas:
+            edges = extract_edges(
+                log, "rows", self.threshold, self.min_contrast, self.row_step, roi=area
+            )
+            clock.stamp("edges_rows")
+            for target in self.targets:
+                found += self._find_target(log, edges, target, clock)
+        detections = _decide(found)
+        clock.stamp("decision")
+        return Recognition(detections, shape, dark, clock.timings())
+
+    def _find_target(self, log: np.ndarray, edges: Edges, target: Target, clock: _Clock):
+        candidates = []
+        for alternative, ident in enumerate(target.horizontal):
+            matches = match_identifier(edges, ident)
+            clock.stamp("matching")
+            for group in _clusters(matches, ident.step, self.cluster):
+                if group.n_lines >= ident.min_lines:
+                    candidates.append((alternative, group))
+            clock.stamp("clustering")
+        results = []
+        for alternative, group in candidates:
+            box = group.refined_box(log, "rows")
+            vertical = self._verify(log, target, box)
+            clock.stamp("vertical")
+            if target.vertical and vertical is None:
+                continue
+            v_lines, v_alt, v_box = vertical if vertical is not None else (0, None, box)
+            extent = (
+                min(box[0], v_box[0]),
+                min(box[1], v_box[1]),
+                max(box[2], v_box[2]),
+                max(box[3], v_box[3]),
+            )
+            if target.geometry.aspect is not None:
+                aspect = (extent[3] - extent[1] + 1) / max(extent[2] - extent[0] + 1, 1e-9)
+                low, high = target.geometry.aspect
+                if not low <= aspect <= high:
+                    continue
+            results.append(
+                Detection(
+                    target=target.name,
+                    box=box,
+                    center=group.refined_center(log, "rows"),
+                    lines={"horizontal": group.n_lines, "vertical": v_lines},
+                    alternative=alternative,
+                    vertical_alternative=v_alt,
+                    extent=extent,
+                )
+            )
+        return results
+
+    def _verify(self, log: np.ndarray, target: Target, box):
+        """Best vertical find in the local area of a horizontal find, or None (step 5)."""
+        best = None
+        height, width = log.shape
+        for alternative, ident in enumerate(target.vertical):
+            w, h = box[2] - box[0] + 1, box[3] - box[1] + 1
+            grow_x, grow_y = ident.margin * w, ident.margin * h
+            roi = (
+                max(0, math.floor(box[0] - grow_x)),
+                max(0, math.floor(box[1] - grow_y)),
+                min(width, math.ceil(box[2] + grow_x) + 1),
+                min(height, math.ceil(box[3] + grow_y) + 1),
+            )
+            edges = extract_edges(
+                log, "cols", self.threshold, self.min_contrast, ident.step, roi=roi
+            )
+            matches = match_identifier(edges, ident)
+            for group in _clusters(matches, ident.step, self.cluster):
+                if group.n_lines >= ident.min_lines and (best is None or group.n_lines > best[0]):
+                    col0, row0, col1, row1 = group.box
+                    best = (
+                        group.n_lines,
+                        alternative,
+                        (float(row0), float(col0), float(row1), float(col1)),
+                    )
+        return best
+
+
+@dataclass(frozen=True, eq=False)
+class _Cluster:
+    """Per-line finds grouped into one find; positions along the line, lines across."""
+
+    matches: Matches
+    members: np.ndarray
+    n_lines: int
+
+    @property
+    def box(self) -> tuple[int, int, int, int]:
+        m = self.members
+        return (
+            int(self.matches.first[m].min()),
+            int(self.matches.line[m].min()),
+            int(self.matches.last[m].max()),
+            int(self.matches.line[m].max()),
+        )
+
+    def refined_box(self, log: np.ndarray, axis: str) -> tuple[float, float, float, float]:
+        m = self.members
+        first = _subpixel(log, axis, self.matches.line[m], self.matches.first[m])
+        last = _subpixel(log, axis, self.matches.line[m], self.matches.last[m])
+        lines = self.matches.line[m]
+        return (float(first.min()), float(lines.min()), float(last.max()), float(lines.max()))
+
+    def refined_center(self, log: np.ndarray, axis: str) -> tuple[float, float]:
+        m = self.members
+        first = _subpixel(log, axis, self.matches.line[m], self.matches.first[m])
+        last = _subpixel(log, axis, self.matches.line[m], self.matches.last[m])
+        return float(np.mean((first + last) * 0.5)), float(np.mean(self.matches.line[m]))
+
+
+def _clusters(matches: Matches, line_step: int, params: ClusterParams) -> list[_Cluster]:
+    """Group finds whose outer edges agree on neighbouring scanned lines (step 4)."""
+    n = len(matches)
+    if n == 0:
+        return []
+    line, first, last = (
+        matches.line.astype(np.int64),
+        matches.first.astype(np.float64),
+        matches.last.astype(np.float64),
+    )
+    reach = (params.max_gap + 1) * line_step
+    start = np.searchsorted(line, line + 1, side="left")
+    stop = np.searchsorted(line, line + reach, side="right")
+    a, b = _expand(start, stop)
+    width = np.maximum(last[a] - first[a], last[b] - first[b])
+    tol = params.tolerance + params.tolerance_ratio * width
+    ok = (np.abs(first[a] - first[b]) <= tol) & (np.abs(last[a] - last[b]) <= tol)
+    labels = _components(n, a[ok], b[ok])
+    order = np.argsort(labels, kind="stable")
+    sorted_labels = labels[order]
+    bounds = np.flatnonzero(np.r_[True, sorted_labels[1:] != sorted_labels[:-1], True])
+    groups = []
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        members = np.sort(order[lo:hi])
+        n_lines = int(np.unique(matches.line[members]).shape[0])
+        groups.append(_Cluster(matches, members, n_lines))
+    return groups
+
+
+def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Connected-component labels of n nodes joined by the pairs (a, b): the smallest member."""
+    labels = np.arange(n)
+    if a.shape[0] == 0:
+        return labels
+    while True:
+        low = np.minimum(labels[a], labels[b])
+        new = labels.copy()
+        np.minimum.at(new, a, low)
+        np.minimum.at(new, b, low)
+        new = new[new]
+        if np.array_equal(new, labels):
+            return labels
+        labels = new
+
+
+def _subpixel(log: np.ndarray, axis: str, line: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """Edge positions refined by a parabola through |G| at pos − 1, pos, pos + 1."""
+    length = log.shape[1] if axis == "rows" else log.shape[0]
+    pos = pos.astype(np.int64)
+    ok = (pos >= 2) & (pos <= length - 3)
+    p = np.where(ok, pos, 2)
+
+    def at(offset: int) -> np.ndarray:
+        if axis == "rows":
+            return log[line, p + offset].astype(np.float64)
+        return log[p + offset, line].astype(np.float64)
+
+    g_minus = np.abs(at(0) - at(-2))
+    g_zero = np.abs(at(1) - at(-1))
+    g_plus = np.abs(at(2) - at(0))
+    curvature = g_minus - 2 * g_zero + g_plus
+    with np.errstate(divide="ignore", invalid="ignore"):
+        offset = np.where(curvature < 0, 0.5 * (g_minus - g_plus) / curvature, 0.0)
+    offset = np.clip(offset, -1.0, 1.0)
+    return np.where(ok, pos + offset, pos)
+
+
+def _decide(found: list[Detection]) -> list[Detection]:
+    """Resolve duplicates of one target (a centre inside a better find's box) and sort."""
+    ranked = sorted(found, key=lambda d: (-d.score, d.target, d.center))
+    kept: list[Detection] = []
+    for det in ranked:
+        u, v = det.center
+        if any(
+            k.target == det.target
+            and k.box[0] - 1 <= u <= k.box[2] + 1
+            and k.box[1] - 1 <= v <= k.box[3] + 1
+            for k in kept
+        ):
+            continue
+        kept.append(det)
+    return kept
+
+
+class _Clock:
+    """Milliseconds spent per stage, summed over repeated stamps."""
+
+    def __init__(self) -> None:
+        self._start = self._last = time.perf_counter()
+        self._spent = dict.fromkeys(STAGES, 0.0)
+
+    def stamp(self, stage: str) -> None:
+        now = time.perf_counter()
+        self._spent[stage] += (now - self._last) * 1000.0
+        self._last = now
+
+    def timings(self) -> dict[str, float]:
+        out = dict(self._spent)
+        out["total"] = (time.perf_counter() - self._start) * 1000.0
+        return out

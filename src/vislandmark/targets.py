@@ -1,0 +1,444 @@
+"""Target information files (thesis §5.1, Fig. 5.2): schema, loading, built-in targets.
+
+A target file holds one target: a name, one or more horizontal identifiers (alternatives), optional
+vertical identifiers applied to the local area of a horizontal find, and optional geometry checks.
+An identifier is a list of edges: the first is the *primary* edge; the second lies at a pixel
+``distance`` on its ``side``; the third and later lie at a ``ratio`` of that distance (eq. 5-8).
+The format is described once, in :data:`SCHEMA`, which both validates files and exports the JSON
+Schema (:func:`target_schema`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ._resources import data_dir
+from ._yamlfile import read_yaml_mapping
+
+MAX_TARGET_FILE_BYTES = 256_000
+MAX_EDGES = 32
+DIRECTIONS = {"rising": 1, "falling": -1}
+SIDES = {"right": 1, "left": -1}
+
+
+@dataclass(frozen=True)
+class EdgeSpec:
+    """One edge of an identifier, with its allowances (thesis Fig. 5.2).
+
+    Attributes
+    ----------
+    direction : int
+        +1 rising (dark to bright along the scan), −1 falling.
+    contrast : (float, float)
+        Inclusive range of ΔB = high − low, log gray levels.
+    side : int or None
+        +1 right of (below, for columns) the primary edge, −1 left (above); None for the primary.
+    distance : (float, float) or None
+        Pixels from the primary edge, inclusive: the second edge only (l1).
+    ratio : (float, float) or None
+        l_k / l1 for the third and later edges (eq. 5-8).
+    slack : float
+        Px of eq. 5-8, pixels: l1·Rmin − Px < l_k < l1·Rmax + Px.
+    level : (float, float) or None
+        This edge's level minus the primary edge's level (H of Fig. 5.2), log gray levels;
+        None accepts any.
+    """
+
+    direction: int
+    contrast: tuple[float, float]
+    side: int | None = None
+    distance: tuple[float, float] | None = None
+    ratio: tuple[float, float] | None = None
+    slack: float = 0.0
+    level: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Identifier:
+    """An edge sequence searched along lines (rows or columns).
+
+    Attributes
+    ----------
+    edges : tuple of EdgeSpec
+        Primary edge first; the order is the search order.
+    step : int
+        Scan every ``step``-th line.
+    min_lines : int
+        Lines that must carry the feature at one place for a find to count.
+    exclusive : bool
+        When true, no other edge may lie between the outermost matched edges (thesis §7.1.2,
+        Fig. 7.3).
+    margin : float
+        Vertical identifiers: the local area is the horizontal find's box grown on every side by
+        this fraction of its width and height.
+    """
+
+    edges: tuple[EdgeSpec, ...]
+    step: int = 1
+    min_lines: int = 4
+    exclusive: bool = False
+    margin: float = 0.5
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Checks on the found pattern (thesis §7.1.2, third step).
+
+    Attributes
+    ----------
+    aspect : (float, float) or None
+        Inclusive range of extent height / width, the extent being the union of the horizontal
+        and vertical finds' boxes.
+    """
+
+    aspect: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Target:
+    """A target: what detections report as ``target``, and how to find it."""
+
+    name: str
+    horizontal: tuple[Identifier, ...]
+    vertical: tuple[Identifier, ...] = ()
+    geometry: Geometry = Geometry()
+    description: str = ""
+    source: str = ""
+
+
+# The format, once. Each entry: key -> (kind, required, description). Kinds: "str", "bool",
+# "int>=1", "number>=0", "range", "direction", "side", "edges", "identifiers", "geometry".
+IDENTIFIER_KEYS: dict[str, tuple[str, bool, str]] = {
+    "step": ("int>=1", False, "scan every Nth line (default 1; the thesis used 3)"),
+    "min_lines": ("int>=1", False, "lines that must carry the feature at one place"),
+    "exclusive": ("bool", False, "no other edge may lie between the matched edges"),
+    "margin": ("number>=0", False, "vertical only: local area growth, fraction of the box"),
+    "edges": ("edges", True, "the edge sequence; the first entry is the primary edge"),
+}
+PRIMARY_KEYS: dict[str, tuple[str, bool, str]] = {
+    "direction": ("direction", True, "rising (dark to bright along the scan) or falling"),
+    "contrast": ("range", True, "ΔB = high - low, log gray levels"),
+}
+SECOND_KEYS: dict[str, tuple[str, bool, str]] = {
+    "side": ("side", True, "right or left of the primary edge (below or above, for columns)"),
+    "distance": ("range", True, "l1: pixels from the primary edge"),
+    **PRIMARY_KEYS,
+    "level": ("range", False, "this edge's level minus the primary edge's level"),
+}
+LATER_KEYS: dict[str, tuple[str, bool, str]] = {
+    "side": SECOND_KEYS["side"],
+    "ratio": ("range", True, "l_k / l1 (eq. 5-8)"),
+    "slack": ("number>=0", False, "Px of eq. 5-8, pixels (default 0)"),
+    **PRIMARY_KEYS,
+    "level": SECOND_KEYS["level"],
+}
+GEOMETRY_KEYS: dict[str, tuple[str, bool, str]] = {
+    "aspect": ("range", False, "extent height / width"),
+}
+TOP_KEYS: dict[str, tuple[str, bool, str]] = {
+    "name": ("str", True, "what detections report as target"),
+    "description": ("str", False, "free text"),
+    "horizontal": ("identifiers", True, "identifier applied along rows; a list = alternatives"),
+    "vertical": ("identifiers", False, "identifier applied to columns of the local area"),
+    "geometry": ("geometry", False, "checks on the found box"),
+}
+SCHEMA = {
+    "target": TOP_KEYS,
+    "identifier": IDENTIFIER_KEYS,
+    "primary": PRIMARY_KEYS,
+    "second": SECOND_KEYS,
+    "later": LATER_KEYS,
+    "geometry": GEOMETRY_KEYS,
+}
+
+RANGE_LIMITS = {
+    "contrast": (0.0, 255.0),
+    "level": (-255.0, 255.0),
+    "distance": (0.0, 100_000.0),
+    "ratio": (0.0, 1000.0),
+    "aspect": (0.0, 1000.0),
+}
+
+
+class TargetFileError(ValueError):
+    """A target file that does not follow the format; the message names the file and the key."""
+
+
+def load_target(path: str | Path) -> Target:
+    """Read and validate one target file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A YAML file in the format of DESIGN.md (see :data:`SCHEMA`).
+
+    Returns
+    -------
+    Target
+
+    Raises
+    ------
+    TargetFileError
+        Missing, unreadable, too large, not YAML, or not the format: the message names the file,
+        the key (e.g. ``horizontal.edges[2].ratio``) and what was expected. Unknown keys are
+        errors; nothing is guessed.
+    """
+    path = Path(path)
+    try:
+        data = read_yaml_mapping(path, max_bytes=MAX_TARGET_FILE_BYTES)
+    except ValueError as exc:
+        raise TargetFileError(str(exc)) from None
+    return parse_target(data, source=str(path))
+
+
+def parse_target(data: Any, source: str = "<target>") -> Target:
+    """Validate a target given as a mapping (as read from YAML); see :func:`load_target`."""
+    reader = _Reader(source)
+    if not isinstance(data, dict):
+        reader.fail("", f"a mapping of keys, got {type(data).__name__}")
+    reader.keys(data, TOP_KEYS, "")
+    name = reader.string(data["name"], "name")
+    if not name.strip():
+        reader.fail("name", "a non-empty string")
+    horizontal = reader.identifiers(data["horizontal"], "horizontal", vertical=False)
+    vertical = ()
+    if data.get("vertical") is not None:
+        vertical = reader.identifiers(data["vertical"], "vertical", vertical=True)
+    geometry = Geometry()
+    if data.get("geometry") is not None:
+        geo = data["geometry"]
+        if not isinstance(geo, dict):
+            reader.fail("geometry", f"a mapping, got {type(geo).__name__}")
+        reader.keys(geo, GEOMETRY_KEYS, "geometry")
+        aspect = reader.range(geo["aspect"], "geometry.aspect") if "aspect" in geo else None
+        geometry = Geometry(aspect=aspect)
+    description = reader.string(data.get("description", ""), "description")
+    return Target(
+        name=name,
+        horizontal=horizontal,
+        vertical=vertical,
+        geometry=geometry,
+        description=description,
+        source=source,
+    )
+
+
+def builtin_targets() -> list[Target]:
+    """Every target shipped in ``targets/``, sorted by name."""
+    targets = [load_target(p) for p in sorted(data_dir("targets").glob("*.yaml"))]
+    seen: dict[str, str] = {}
+    for t in targets:
+        if t.name in seen:
+            raise TargetFileError(
+                f"{t.source}: target name {t.name!r} is also used by {seen[t.name]}"
+            )
+        seen[t.name] = t.source
+    return sorted(targets, key=lambda t: t.name)
+
+
+def builtin_target(name: str) -> Target:
+    """The built-in target called ``name`` (see ``vislandmark targets``)."""
+    targets = {t.name: t for t in builtin_targets()}
+    if name not in targets:
+        raise ValueError(
+            f"no built-in target named {name!r}; the built-in targets are "
+            + ", ".join(sorted(targets))
+        )
+    return targets[name]
+
+
+def resolve_target(name_or_file: str) -> Target:
+    """A built-in target by name, or a target file by path (anything ending .yaml/.yml)."""
+    if name_or_file.endswith((".yaml", ".yml")) or Path(name_or_file).exists():
+        return load_target(name_or_file)
+    return builtin_target(name_or_file)
+
+
+def target_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of the target file format, from :data:`SCHEMA`."""
+    range_schema = {
+        "type": "array",
+        "items": {"type": "number"},
+        "minItems": 2,
+        "maxItems": 2,
+        "description": "inclusive [min, max]",
+    }
+    kinds = {
+        "str": {"type": "string"},
+        "bool": {"type": "boolean"},
+        "int>=1": {"type": "integer", "minimum": 1},
+        "number>=0": {"type": "number", "minimum": 0},
+        "range": range_schema,
+        "direction": {"enum": list(DIRECTIONS)},
+        "side": {"enum": list(SIDES)},
+        "edges": {
+            "type": "array",
+            "minItems": 2,
+            "maxItems": MAX_EDGES,
+            "prefixItems": [{"$ref": "#/$defs/primary"}, {"$ref": "#/$defs/second"}],
+            "items": {"$ref": "#/$defs/later"},
+        },
+        "identifiers": {
+            "oneOf": [
+                {"$ref": "#/$defs/identifier"},
+                {"type": "array", "minItems": 1, "items": {"$ref": "#/$defs/identifier"}},
+            ]
+        },
+        "geometry": {"$ref": "#/$defs/geometry"},
+    }
+
+    def obj(keys: dict[str, tuple[str, bool, str]]) -> dict:
+        return {
+            "type": "object",
+            "additionalProperties": False,
+            "required": [k for k, (_, req, _) in keys.items() if req],
+            "properties": {
+                k: {**kinds[kind], "description": desc} for k, (kind, _, desc) in keys.items()
+            },
+        }
+
+    schema = {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "vislandmark target information file",
+        **obj(TOP_KEYS),
+    }
+    schema["$defs"] = {name: obj(keys) for name, keys in SCHEMA.items() if name != "target"}
+    return schema
+
+
+class _Reader:
+    """Validation of one file's mapping, raising :class:`TargetFileError` with the key path."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, expected: str) -> None:
+        where = f"{self.source}: {key}: " if key else f"{self.source}: "
+        raise TargetFileError(f"{where}expected {expected}")
+
+    def keys(self, data: dict, allowed: dict[str, tuple[str, bool, str]], where: str) -> None:
+        prefix = f"{where}." if where else ""
+        for key in data:
+            if key not in allowed:
+                self.fail(f"{prefix}{key}", "no such key; allowed here: " + ", ".join(allowed))
+        for key, (_, required, desc) in allowed.items():
+            if required and key not in data:
+                self.fail(f"{prefix}{key}", f"this key ({desc}); it is missing")
+
+    def string(self, value: Any, key: str) -> str:
+        if not isinstance(value, str):
+            self.fail(key, f"a string, got {value!r}")
+        return value
+
+    def number(self, value: Any, key: str, low: float = 0.0) -> float:
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
+            self.fail(key, f"a number, got {value!r}")
+        if value < low:
+            self.fail(key, f"a number >= {low:g}, got {value!r}")
+        return float(value)
+
+    def integer(self, value: Any, key: str, low: int = 1) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, f"an integer, got {value!r}")
+        if value < low:
+            self.fail(key, f"an integer >= {low}, got {value!r}")
+        return value
+
+    def range(self, value: Any, key: str) -> tuple[float, float]:
+        name = key.rsplit(".", 1)[-1]
+        low, high = RANGE_LIMITS[name]
+        if not isinstance(value, list) or len(value) != 2:
+            self.fail(key, f"a range [min, max], got {value!r}")
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                self.fail(key, f"a range [min, max] of numbers, got {value!r}")
+        if value[0] > value[1]:
+            self.fail(key, f"a range [min, max] with min <= max, got {value!r}")
+        if value[0] < low or value[1] > high:
+            self.fail(key, f"a range within [{low:g}, {high:g}], got {value!r}")
+        return float(value[0]), float(value[1])
+
+    def choice(self, value: Any, key: str, choices: dict[str, int]) -> int:
+        if value not in choices:
+            self.fail(key, " or ".join(choices) + f", got {value!r}")
+        return choices[value]
+
+    def identifiers(self, value: Any, key: str, *, vertical: bool) -> tuple[Identifier, ...]:
+        if isinstance(value, list):
+            if not value:
+                self.fail(key, "an identifier or a non-empty list of identifiers")
+            return tuple(
+                self.identifier(v, f"{key}[{i}]", vertical=vertical) for i, v in enumerate(value)
+            )
+        return (self.identifier(value, key, vertical=vertical),)
+
+    def identifier(self, value: Any, key: str, *, vertical: bool) -> Identifier:
+        if not isinstance(value, dict):
+            self.fail(key, f"an identifier (a mapping with 'edges'), got {value!r}")
+        self.keys(value, IDENTIFIER_KEYS, key)
+        if "margin" in value and not vertical:
+            self.fail(f"{key}.margin", "no such key on a horizontal identifier (vertical only)")
+        edges = value["edges"]
+        if not isinstance(edges, list) or not 2 <= len(edges) <= MAX_EDGES:
+            self.fail(f"{key}.edges", f"a list of 2 to {MAX_EDGES} edges, got {edges!r}")
+        specs = tuple(self.edge(e, f"{key}.edges[{i}]", i) for i, e in enumerate(edges))
+        return Identifier(
+            edges=specs,
+            step=self.integer(value.get("step", 1), f"{key}.step"),
+            min_lines=self.integer(
+                value.get("min_lines", 3 if vertical else 4), f"{key}.min_lines"
+            ),
+            exclusive=self._bool(value.get("exclusive", False), f"{key}.exclusive"),
+            margin=self.number(value.get("margin", 0.5), f"{key}.margin"),
+        )
+
+    def _bool(self, value: Any, key: str) -> bool:
+        if not isinstance(value, bool):
+            self.fail(key, f"true or false, got {value!r}")
+        return value
+
+    def edge(self, value: Any, key: str, index: int) -> EdgeSpec:
+        if not isinstance(value, dict):
+            self.fail(key, f"an edge (a mapping), got {value!r}")
+        allowed = PRIMARY_KEYS if index == 0 else SECOND_KEYS if index == 1 else LATER_KEYS
+        for k in value:
+            if k not in allowed:
+                role = (
+                    "the primary edge"
+                    if index == 0
+                    else "the second edge"
+                    if index == 1
+                    else "a third or later edge"
+                )
+                hint = {
+                    "distance": " ('distance' is for the second edge only)",
+                    "ratio": " ('ratio' is for the third and later edges)",
+                    "slack": " ('slack' goes with 'ratio')",
+                }.get(k, "")
+                self.fail(
+                    f"{key}.{k}", f"no such key on {role}{hint}; allowed: " + ", ".join(allowed)
+                )
+        self.keys(value, allowed, key)
+        spec = {
+            "direction": self.choice(value["direction"], f"{key}.direction", DIRECTIONS),
+            "contrast": self.range(value["contrast"], f"{key}.contrast"),
+        }
+        if index >= 1:
+            spec["side"] = self.choice(value["side"], f"{key}.side", SIDES)
+            if "level" in value:
+                spec["level"] = self.range(value["level"], f"{key}.level")
+        if index == 1:
+            spec["distance"] = self.range(value["distance"], f"{key}.distance")
+            if spec["distance"][1] < 1:
+                self.fail(f"{key}.distance", "a range reaching at least 1 pixel")
+        if index >= 2:
+            spec["ratio"] = self.range(value["ratio"], f"{key}.ratio")
+            spec["slack"] = self.number(value.get("slack", 0.0), f"{key}.slack")
+        return EdgeSpec(**spec)

@@ -1,0 +1,42 @@
+# A single-toggle switch plate (thesis Fig. 5.1-5.3, Fig. 6.6): an ivory plate 70 x 115 mm
+# (reflectance 0.80), raised 6 mm with a 4 mm bevelled rim, on a mid-gray wall (0.22); the
+# lever, its slot and its shadow form a dark area 24 x 36 mm (0.10) at the centre.
+# Along a row through the toggle (Fig. 5.1's x1..x4): wall -> plate rises ~83 at -35 mm,
+# plate -> toggle falls ~134 at -12 mm (the primary edge), toggle -> plate rises ~134 at
+# +12 mm, plate -> wall falls ~83 at +35 mm. Under light from one side the rims and the shadow
+# on the wall change the outermost edges (thesis §6.5.2): the alternatives cover that.
+name: switch-plate
+description: single-toggle switch plate, 70 x 115 mm, dark toggle area 24 x 36 mm
+horizontal:
+  - min_lines: 4
+    edges:
+      - direction: falling      # plate -> toggle
+        contrast: [85, 185]
+      - side: right             # toggle -> plate
+        distance: [3, 150]
+        direction: rising
+        contrast: [85, 185]
+        level: [-15, 15]
+      - side: left              # wall -> plate, the left rim
+        ratio: [0.6, 1.4]
+        slack: 3
+        direction: rising
+        contrast: [40, 125]
+        level: [5, 50]
+      - side: right             # plate -> wall, the right rim
+        ratio: [1.5, 2.5]
+        slack: 3
+        direction: falling
+        contrast: [40, 125]
+        level: [5, 50]
+vertical:
+  margin: 0.5
+  min_lines: 3
+  edges:
+    - direction: falling        # plate -> toggle, its top
+      contrast: [85, 185]
+    - side: right               # below: toggle -> plate
+      distance: [3, 300]
+      direction: rising
+      contrast: [85, 185]
+      level: [-15, 15]
