@@ -58,7 +58,11 @@ class LogTable:
                 f"got shape {values.shape}"
             )
         if values.dtype != np.uint8:
-            if not np.issubdtype(values.dtype, np.integer) or values.min() < 0 or values.max() > 255:
+            if (
+                not np.issubdtype(values.dtype, np.integer)
+                or values.min() < 0
+                or values.max() > 255
+            ):
                 raise ValueError("The parameter `values` must hold integers from 0 to 255")
             values = values.astype(np.uint8)
         values = np.ascontiguousarray(values)
@@ -90,8 +94,16 @@ class LogTable:
         """
         path = Path(path)
         data = read_yaml_mapping(path, max_bytes=MAX_TABLE_FILE_BYTES)
-        unknown = set(data) - {"name", "description", "bits", "floor", "interpolated",
-                               "convert", "coefficients", "source"}
+        unknown = set(data) - {
+            "name",
+            "description",
+            "bits",
+            "floor",
+            "interpolated",
+            "convert",
+            "coefficients",
+            "source",
+        }
         if unknown:
             raise ValueError(f"{path}: unknown key(s) {sorted(unknown)}")
         if "convert" not in data:
@@ -115,13 +127,17 @@ class LogTable:
             raise ValueError(f"{path}: 'floor' must be an integer from 0 to 255, got {floor!r}")
         coefficients = data.get("coefficients")
         if coefficients is not None:
-            if not (isinstance(coefficients, list) and len(coefficients) == 2
-                    and all(isinstance(c, (int, float)) for c in coefficients)):
+            if not (
+                isinstance(coefficients, list)
+                and len(coefficients) == 2
+                and all(isinstance(c, (int, float)) for c in coefficients)
+            ):
                 raise ValueError(f"{path}: 'coefficients' must be two numbers [A, B]")
             coefficients = (float(coefficients[0]), float(coefficients[1]))
         name = str(data.get("name", path.stem))
-        return cls(np.array(flat, dtype=np.uint8), floor=floor, name=name,
-                   coefficients=coefficients)
+        return cls(
+            np.array(flat, dtype=np.uint8), floor=floor, name=name, coefficients=coefficients
+        )
 
     def save(self, path: str | Path, *, description: str = "") -> None:
         """Write the table as YAML that :meth:`load` reads (16 levels to a row)."""
@@ -134,7 +150,7 @@ class LogTable:
             lines.append(f"coefficients: [{self.coefficients[0]:.4f}, {self.coefficients[1]:.4f}]")
         lines.append("convert:")
         for start in range(0, len(values), 16):
-            row = ", ".join(str(v) for v in values[start:start + 16])
+            row = ", ".join(str(v) for v in values[start : start + 16])
             lines.append(f"  - [{row}]  # readings {start}..{start + 15}")
         Path(path).write_text("\n".join(lines) + "\n")
 
