@@ -89,24 +89,23 @@ def draw(
     degrees clockwise; ``extra`` rectangles are painted after the mark.
     """
     rects = (MARKS[mark] if isinstance(mark, str) else list(mark)) + list(extra)
-    scale = 4000.0
-    half = 0.7
-    size = int(2 * half * scale)
+    half = max(max(abs(v) for v in rect) for rect, _ in rects) + 0.02
+    scale = 4 * FX / distance
+    size = int(math.ceil(2 * half * scale))
     texture = np.full((size, size), wall, np.float32)
     for (x0, y0, x1, y1), refl in rects:
         c = [int(round((v + half) * scale)) for v in (x0, y0, x1, y1)]
-        texture[c[1] : c[3], c[0] : c[2]] = refl
+        texture[c[1]:c[3], c[0]:c[2]] = refl
     texture = np.rot90(texture, -rotate % 4).copy()
-    plane = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
+    edge = size / scale / 2
+    plane = np.array([[-edge, -edge], [edge, -edge], [edge, edge], [-edge, edge]])
     corners_px = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32) - 0.5
     image_pts = np.array([_project(x, y, distance, slant, center) for x, y in plane], np.float32)
     homography = cv2.getPerspectiveTransform(corners_px, image_pts)
     down = cv2.resize(texture, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA)
-    homography = homography @ np.diag([4.0, 4.0, 1.0])
-    h_fix = homography @ np.array([[1, 0, 0.375], [0, 1, 0.375], [0, 0, 1]])
-    refl = cv2.warpPerspective(
-        down, h_fix, (shape[1], shape[0]), flags=cv2.INTER_AREA, borderValue=wall
-    )
+    homography = homography @ np.array([[4.0, 0, 1.5], [0, 4.0, 1.5], [0, 0, 1]])
+    refl = cv2.warpPerspective(down, homography, (shape[1], shape[0]), flags=cv2.INTER_LINEAR,
+                               borderValue=wall)
     reading = reading_of(EXPOSURE * refl * illumination)
     reading = cv2.GaussianBlur(reading.astype(np.float32), (5, 3), sigmaX=0.8, sigmaY=0.5)
     rng = np.random.default_rng(seed)

@@ -17,7 +17,7 @@ def random_scene(seed=0, shape=(120, 160)) -> np.ndarray:
     for _ in range(25):
         x0, y0 = rng.integers(0, shape[1]), rng.integers(0, shape[0])
         w, h = rng.integers(4, 40), rng.integers(4, 40)
-        img[y0:y0 + h, x0:x0 + w] = rng.integers(10, 250)
+        img[y0 : y0 + h, x0 : x0 + w] = rng.integers(10, 250)
     img = cv2.GaussianBlur(img, (5, 3), 0)
     return np.clip(img + rng.normal(0, 2, shape), 0, 255).astype(np.uint8)
 

@@ -108,8 +108,9 @@ def test_apply_maps_every_pixel_through_the_table():
 
 
 def test_apply_ten_bit(table_4_1):
-    table = LogTable.from_response(np.round(table_4_1[:, 2] * 4.0117), half_stop_brightness(12),
-                                   bits=10)
+    table = LogTable.from_response(
+        np.round(table_4_1[:, 2] * 4.0117), half_stop_brightness(12), bits=10
+    )
     frame = np.array([[0, 512, 1023]], dtype=np.uint16)
     assert table.apply(frame).tolist() == [[table.values[0], table.values[512], 255]]
     with pytest.raises(ValueError, match="reading 1024, above 1023"):

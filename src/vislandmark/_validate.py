@@ -55,9 +55,7 @@ def check_image(image, name: str = "image", *, dtypes=(np.uint8, np.uint16)) -> 
         )
     if image.dtype.type not in dtypes:
         allowed = ", ".join(np.dtype(d).name for d in dtypes)
-        raise TypeError(
-            f"The parameter `{name}` must have dtype {allowed}, got {image.dtype.name}"
-        )
+        raise TypeError(f"The parameter `{name}` must have dtype {allowed}, got {image.dtype.name}")
     return image
 
 
@@ -78,9 +76,7 @@ def check_int(value, name: str, *, low: int | None = None, high: int | None = No
     return value
 
 
-def check_number(
-    value, name: str, *, low: float | None = None, high: float | None = None
-) -> float:
+def check_number(value, name: str, *, low: float | None = None, high: float | None = None) -> float:
     """Return ``value`` as float after checking it is a finite number within ``[low, high]``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"The parameter `{name}` must be a number, got {value!r}")

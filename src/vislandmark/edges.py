@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from ._validate import check_choice, check_image, check_int, check_number, check_roi
-from .contrast import measure_contrast
+from .contrast import SIDE_FAR, measure_contrast
 from .edgepick import pick_edges
 from .gradient import threshold_gradient
 
@@ -70,8 +70,16 @@ class Edges:
 
     def subset(self, mask: np.ndarray) -> Edges:
         """The edges selected by a boolean mask or index array, order kept."""
-        return Edges(self.line[mask], self.pos[mask], self.direction[mask], self.high[mask],
-                     self.low[mask], self.axis, self.shape, self.step)
+        return Edges(
+            self.line[mask],
+            self.pos[mask],
+            self.direction[mask],
+            self.high[mask],
+            self.low[mask],
+            self.axis,
+            self.shape,
+            self.step,
+        )
 
     def on_line(self, line: int) -> Edges:
         """The edges of one scanned line."""
@@ -136,29 +144,26 @@ def extract_edges(
     if roi is not None:
         roi = check_roi(roi, shape)
 
-    if axis == "cols":
-        work = cv2.transpose(np.ascontiguousarray(log))
-        if roi is not None:
-            roi = (roi[1], roi[0], roi[3], roi[2])
-    else:
-        work = log
-    n_lines, length = work.shape
+    if axis == "cols" and roi is not None:
+        roi = (roi[1], roi[0], roi[3], roi[2])
+    n_lines, length = (shape[1], shape[0]) if axis == "cols" else shape
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, length, n_lines)
 
     first_line = -(-y0 // step) * step
     margin = length if threshold == 0 else 255 // threshold + 4
     xa, xb = max(0, x0 - margin), min(length, x1 + margin)
-    window = work[first_line:y1:step, xa:xb]
-    if window.shape[0] == 0:
+    if axis == "rows":
+        window = log[first_line:y1:step, xa:xb]
+    else:
+        window = cv2.transpose(np.ascontiguousarray(log[xa:xb, first_line:y1:step]))
+    if window.shape[0] == 0 or window.shape[1] == 0:
         row = x = np.empty(0, np.int32)
         sign = np.empty(0, np.int8)
     else:
         row, x, sign = threshold_gradient(window, threshold)
-    line, pos, direction = pick_edges(first_line + row * step, x + xa, sign)
-    line = line.astype(np.int32, copy=False)
-    pos = pos.astype(np.int32, copy=False)
-
-    keep, high, low = measure_contrast(work, line, pos, direction, min_contrast)
-    if roi is not None:
-        keep &= (pos >= x0) & (pos < x1)
+    row, x, direction = pick_edges(row, x, sign)
+    keep, high, low = measure_contrast(window, row, x, direction, min_contrast)
+    line = (first_line + row * step).astype(np.int32, copy=False)
+    pos = (x + xa).astype(np.int32, copy=False)
+    keep &= (pos >= x0) & (pos < x1) & (pos >= SIDE_FAR) & (pos <= length - 1 - SIDE_FAR)
     return Edges(line[keep], pos[keep], direction[keep], high[keep], low[keep], axis, shape, step)

@@ -44,6 +44,11 @@ class Matches:
     def __len__(self) -> int:
         return int(self.line.shape[0])
 
+    def subset(self, mask: np.ndarray) -> Matches:
+        """The finds selected by a boolean mask or index array, order kept."""
+        return Matches(self.line[mask], self.index[mask], self.first[mask], self.last[mask],
+                       self.l1[mask])
+
     @property
     def center(self) -> np.ndarray:
         """Midpoint of the outermost matched edges, pixels along the line."""

@@ -62,8 +62,8 @@ class Detection:
     target : str
         The target's name.
     box : (float, float, float, float)
-        (x0, y0, x1, y1), pixels: the outermost matched edges (sub-pixel) and the first and last
-        lines of the horizontal find.
+        (x0, y0, x1, y1), pixels: the outermost matched edges (sub-pixel) and the outer
+        boundaries of the first and last lines of the horizontal find (line ∓ 0.5).
     center : (float, float)
         (u, v), pixels: the mean midpoint of the matched lines and their mean line.
     lines : dict
@@ -207,7 +207,9 @@ class Recognizer:
         clock.stamp("decision")
         return Recognition(detections, shape, dark, clock.timings())
 
-    def _find_target(self, log: np.ndarray, edges: Edges, target: Target, clock: _Clock):
+    def _find_target(
+        self, log: np.ndarray, edges: Edges, target: Target, clock: _Clock
+    ) -> list[Detection]:
         candidates = []
         for alternative, ident in enumerate(target.horizontal):
             matches = match_identifier(edges, ident)
@@ -216,64 +218,81 @@ class Recognizer:
                 if group.n_lines >= ident.min_lines:
                     candidates.append((alternative, group))
             clock.stamp("clustering")
-        results = []
-        for alternative, group in candidates:
-            box = group.refined_box(log, "rows")
-            vertical = self._verify(log, target, box)
-            clock.stamp("vertical")
+        if not candidates:
+            return []
+        candidates.sort(key=lambda c: -c[1].n_lines)
+        boxes = [group.refined_box(log, "rows") for _, group in candidates]
+        verify = self._vertical_finds(log, target, boxes)
+        clock.stamp("vertical")
+        results: list[Detection] = []
+        for (alternative, group), box in zip(candidates, boxes):
+            center = group.refined_center(log, "rows")
+            if _inside_any(center, results):
+                continue
+            vertical = verify(box)
             if target.vertical and vertical is None:
                 continue
             v_lines, v_alt, v_box = vertical if vertical is not None else (0, None, box)
-            extent = (
-                min(box[0], v_box[0]),
-                min(box[1], v_box[1]),
-                max(box[2], v_box[2]),
-                max(box[3], v_box[3]),
-            )
+            extent = (min(box[0], v_box[0]), min(box[1], v_box[1]),
+                      max(box[2], v_box[2]), max(box[3], v_box[3]))
             if target.geometry.aspect is not None:
-                aspect = (extent[3] - extent[1] + 1) / max(extent[2] - extent[0] + 1, 1e-9)
+                aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
                 low, high = target.geometry.aspect
                 if not low <= aspect <= high:
                     continue
-            results.append(
-                Detection(
-                    target=target.name,
-                    box=box,
-                    center=group.refined_center(log, "rows"),
-                    lines={"horizontal": group.n_lines, "vertical": v_lines},
-                    alternative=alternative,
-                    vertical_alternative=v_alt,
-                    extent=extent,
-                )
-            )
+            results.append(Detection(
+                target=target.name,
+                box=box,
+                center=center,
+                lines={"horizontal": group.n_lines, "vertical": v_lines},
+                alternative=alternative,
+                vertical_alternative=v_alt,
+                extent=extent,
+            ))
+        clock.stamp("vertical")
         return results
 
-    def _verify(self, log: np.ndarray, target: Target, box):
-        """Best vertical find in the local area of a horizontal find, or None (step 5)."""
-        best = None
-        height, width = log.shape
+    def _vertical_finds(self, log: np.ndarray, target: Target, boxes):
+        """A function giving the best vertical find in the local area of a box, or None.
+
+        The columns of the union of all the local areas are extracted and matched once per
+        vertical identifier; each box then takes the finds wholly inside its own area, which is
+        what extracting that area alone would give.
+        """
+        shape = log.shape
+        per_identifier = []
         for alternative, ident in enumerate(target.vertical):
-            w, h = box[2] - box[0] + 1, box[3] - box[1] + 1
-            grow_x, grow_y = ident.margin * w, ident.margin * h
-            roi = (
-                max(0, math.floor(box[0] - grow_x)),
-                max(0, math.floor(box[1] - grow_y)),
-                min(width, math.ceil(box[2] + grow_x) + 1),
-                min(height, math.ceil(box[3] + grow_y) + 1),
-            )
-            edges = extract_edges(
-                log, "cols", self.threshold, self.min_contrast, ident.step, roi=roi
-            )
-            matches = match_identifier(edges, ident)
-            for group in _clusters(matches, ident.step, self.cluster):
-                if group.n_lines >= ident.min_lines and (best is None or group.n_lines > best[0]):
-                    col0, row0, col1, row1 = group.box
-                    best = (
-                        group.n_lines,
-                        alternative,
-                        (float(row0), float(col0), float(row1), float(col1)),
-                    )
-        return best
+            areas = np.array([_local_area(box, ident.margin, shape) for box in boxes])
+            union = (int(areas[:, 0].min()), int(areas[:, 1].min()),
+                     int(areas[:, 2].max()), int(areas[:, 3].max()))
+            edges = extract_edges(log, "cols", self.threshold, self.min_contrast, ident.step,
+                                  roi=union)
+            per_identifier.append((alternative, ident, match_identifier(edges, ident)))
+
+        def best_in(box):
+            best = None
+            for alternative, ident, matches in per_identifier:
+                x0, y0, x1, y1 = _local_area(box, ident.margin, shape)
+                inside = ((matches.line >= x0) & (matches.line < x1)
+                          & (matches.first >= y0) & (matches.last < y1))
+                for group in _clusters(matches.subset(inside), ident.step, self.cluster):
+                    if group.n_lines >= ident.min_lines and (
+                        best is None or group.n_lines > best[0]
+                    ):
+                        row_first, col0, row_last, col1 = group.box
+                        best = (group.n_lines, alternative,
+                                (col0 - 0.5, float(row_first), col1 + 0.5, float(row_last)))
+            return best
+
+        return best_in
+
+
+def _local_area(box, margin: float, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """A box grown on every side by ``margin`` times its size, in whole pixels, in the image."""
+    height, width = shape
+    grow_x, grow_y = margin * (box[2] - box[0]), margin * (box[3] - box[1])
+    return (max(0, math.floor(box[0] - grow_x)), max(0, math.floor(box[1] - grow_y)),
+            min(width, math.ceil(box[2] + grow_x) + 1), min(height, math.ceil(box[3] + grow_y) + 1))
 
 
 @dataclass(frozen=True, eq=False)
@@ -286,6 +305,7 @@ class _Cluster:
 
     @property
     def box(self) -> tuple[int, int, int, int]:
+        """(first, line, last, line): outermost positions along the lines, first and last line."""
         m = self.members
         return (
             int(self.matches.first[m].min()),
@@ -299,7 +319,8 @@ class _Cluster:
         first = _subpixel(log, axis, self.matches.line[m], self.matches.first[m])
         last = _subpixel(log, axis, self.matches.line[m], self.matches.last[m])
         lines = self.matches.line[m]
-        return (float(first.min()), float(lines.min()), float(last.max()), float(lines.max()))
+        return (float(first.min()), float(lines.min()) - 0.5, float(last.max()),
+                float(lines.max()) + 0.5)
 
     def refined_center(self, log: np.ndarray, axis: str) -> tuple[float, float]:
         m = self.members
@@ -380,16 +401,18 @@ def _decide(found: list[Detection]) -> list[Detection]:
     ranked = sorted(found, key=lambda d: (-d.score, d.target, d.center))
     kept: list[Detection] = []
     for det in ranked:
-        u, v = det.center
-        if any(
-            k.target == det.target
-            and k.box[0] - 1 <= u <= k.box[2] + 1
-            and k.box[1] - 1 <= v <= k.box[3] + 1
-            for k in kept
-        ):
-            continue
-        kept.append(det)
+        if not _inside_any(det.center, [k for k in kept if k.target == det.target]):
+            kept.append(det)
     return kept
+
+
+def _inside_any(center: tuple[float, float], detections: list[Detection]) -> bool:
+    """Whether a centre lies in (or within a pixel of) the box of one of the detections."""
+    u, v = center
+    return any(
+        d.box[0] - 1 <= u <= d.box[2] + 1 and d.box[1] - 1 <= v <= d.box[3] + 1
+        for d in detections
+    )
 
 
 class _Clock:
