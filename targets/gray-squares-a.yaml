@@ -10,11 +10,12 @@ description: area a of the 2x2 gray-square pattern (thesis Fig. 6.2), the row Q1
 horizontal:
   step: 1
   min_lines: 4
+  exclusive: true
   edges:
     - direction: falling        # card -> Q1, the left edge of the top row
       contrast: [110, 200]
     - side: right               # Q1 -> Q2, one square to the right
-      distance: [4, 250]
+      distance: [6, 70]
       direction: rising
       contrast: [45, 110]
       level: [-65, -15]

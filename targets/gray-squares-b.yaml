@@ -2,21 +2,22 @@
 # Mark as in gray-squares-a.yaml. Along a row of the bottom squares: card -> Q3 falls only ~34
 # levels (too weak to count), Q3 -> Q4 falls ~82, Q4 -> card rises ~116 one square further.
 # The vertical identifier checks the column above: card -> Q1 falls ~152, Q1 -> Q3 rises ~118;
-# the local area is grown enough (margin 1.2) to reach the pattern's top edge.
+# the local area is grown enough (margin 1.8) to reach the pattern's top edge.
 name: gray-squares-b
 description: area b of the 2x2 gray-square pattern (thesis Fig. 6.2), the row Q3|Q4
 horizontal:
   min_lines: 4
+  exclusive: true
   edges:
     - direction: falling        # Q3 -> Q4, the middle of the bottom row
       contrast: [55, 100]
     - side: right               # Q4 -> card
-      distance: [4, 250]
+      distance: [6, 70]
       direction: rising
       contrast: [90, 145]
       level: [7, 30]
 vertical:
-  margin: 1.2
+  margin: 1.8
   min_lines: 3
   edges:
     - direction: falling        # card -> Q1

@@ -7,11 +7,12 @@ name: gray-squares-c
 description: area c of the gray-square pattern turned 90 degrees clockwise (thesis Fig. 6.2)
 horizontal:
   min_lines: 4
+  exclusive: true
   edges:
     - direction: falling        # Q3 -> Q1
       contrast: [100, 140]
     - side: right               # Q1 -> card
-      distance: [4, 250]
+      distance: [6, 70]
       direction: rising
       contrast: [130, 180]
       level: [7, 30]

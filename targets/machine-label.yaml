@@ -9,11 +9,12 @@ name: machine-label
 description: machine label 100 x 60 mm with a 25 mm logo square, on a dark panel
 horizontal:
   min_lines: 4
+  exclusive: true
   edges:
     - direction: falling        # label -> logo
       contrast: [105, 190]
     - side: right               # logo -> label, 25 mm
-      distance: [3, 150]
+      distance: [3, 40]
       direction: rising
       contrast: [105, 190]
       level: [-15, 15]

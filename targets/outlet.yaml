@@ -12,7 +12,7 @@ horizontal:
     - direction: falling        # plate -> left plug
       contrast: [100, 190]
     - side: left                # wall -> plate, 27 mm to the left
-      distance: [2, 150]
+      distance: [2, 40]
       direction: rising
       contrast: [40, 125]
       level: [10, 55]
@@ -21,7 +21,7 @@ horizontal:
       slack: 3
       direction: rising
       contrast: [100, 190]
-      level: [-15, 15]
+      level: [-25, 25]
     - side: right               # plate -> wall, 133 mm: ratio 4.9
       ratio: [4.0, 6.0]
       slack: 3

@@ -9,11 +9,12 @@ name: switch-plate
 description: single-toggle switch plate, 70 x 115 mm, dark toggle area 24 x 36 mm
 horizontal:
   - min_lines: 4
+    exclusive: true
     edges:
       - direction: falling      # plate -> toggle
         contrast: [85, 185]
       - side: right             # toggle -> plate
-        distance: [3, 150]
+        distance: [3, 40]
         direction: rising
         contrast: [85, 185]
         level: [-15, 15]

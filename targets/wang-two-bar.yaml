@@ -12,7 +12,7 @@ horizontal:
     - direction: rising         # right edge of the left bar
       contrast: [105, 190]
     - side: right               # left edge of the right bar, one bar width
-      distance: [3, 200]
+      distance: [3, 40]
       direction: falling
       contrast: [105, 190]
       level: [-15, 15]

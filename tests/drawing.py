@@ -42,7 +42,7 @@ MARKS = {
         ((-0.05, -0.03, 0.05, 0.03), 0.85),
         ((-0.03, -0.0125, -0.005, 0.0125), 0.08),
     ],
-    "blackboard": [((-0.6, -0.45, 0.6, 0.45), 0.25), ((-0.56, -0.41, 0.56, 0.41), 0.08)],
+    "blackboard": [((-0.6, -0.45, 0.6, 0.45), 0.20), ((-0.56, -0.41, 0.56, 0.41), 0.06)],
     "wang-two-bar": [
         ((-0.0635, -0.089, 0.0635, 0.089), 0.85),
         ((-0.0381, -0.076, -0.0127, 0.076), 0.08),
@@ -89,7 +89,7 @@ def draw(
     degrees clockwise; ``extra`` rectangles are painted after the mark.
     """
     rects = (MARKS[mark] if isinstance(mark, str) else list(mark)) + list(extra)
-    half = max(max(abs(v) for v in rect) for rect, _ in rects) + 0.02
+    half = max((max(abs(v) for v in rect) for rect, _ in rects), default=0.05) + 0.02
     scale = 4 * FX / distance
     size = int(math.ceil(2 * half * scale))
     texture = np.full((size, size), wall, np.float32)

@@ -38,13 +38,14 @@ class ClusterParams:
     tolerance : float
         Pixels the outer edges of finds on neighbouring lines may differ by, >= 0.
     tolerance_ratio : float
-        Further allowance as a fraction of the find's width (the tolerance grows with l1).
+        Further allowance as a fraction of l1, the distance from the primary to the second
+        edge (the tolerance grows with the size of the feature in the image).
     max_gap : int
         Scanned lines that may be missing inside a cluster, >= 0.
     """
 
     tolerance: float = 2.0
-    tolerance_ratio: float = 0.1
+    tolerance_ratio: float = 0.15
     max_gap: int = 2
 
     def __post_init__(self) -> None:
@@ -343,8 +344,8 @@ def _clusters(matches: Matches, line_step: int, params: ClusterParams) -> list[_
     start = np.searchsorted(line, line + 1, side="left")
     stop = np.searchsorted(line, line + reach, side="right")
     a, b = _expand(start, stop)
-    width = np.maximum(last[a] - first[a], last[b] - first[b])
-    tol = params.tolerance + params.tolerance_ratio * width
+    l1 = np.maximum(matches.l1[a], matches.l1[b]).astype(np.float64)
+    tol = params.tolerance + params.tolerance_ratio * l1
     ok = (np.abs(first[a] - first[b]) <= tol) & (np.abs(last[a] - last[b]) <= tol)
     labels = _components(n, a[ok], b[ok])
     order = np.argsort(labels, kind="stable")
