@@ -1,8 +1,8 @@
 from pathlib import Path
 
 import cv2
-import numpy as np
 import drawing
+import numpy as np
 import pytest
 from drawing import MARKS, draw, feature_truth
 
@@ -43,11 +43,15 @@ def sweep(target):
 
 @pytest.mark.parametrize("target", sorted(RANGES))
 def test_each_builtin_target_is_found_across_distance_light_and_slant(target, recognizer):
-    mark = {"gray-squares-a": "gray-squares", "gray-squares-b": "gray-squares",
-            "blackboard-corner": "blackboard"}.get(target, target)
+    mark = {
+        "gray-squares-a": "gray-squares",
+        "gray-squares-b": "gray-squares",
+        "blackboard-corner": "blackboard",
+    }.get(target, target)
     for i, (distance, light, slant) in enumerate(sweep(target)):
-        frame = draw(mark, distance, illumination=light, slant=slant, seed=i,
-                     wall=WALLS.get(target, 0.22))
+        frame = draw(
+            mark, distance, illumination=light, slant=slant, seed=i, wall=WALLS.get(target, 0.22)
+        )
         found = [d for d in recognizer.recognize(frame).detections if d.target == target]
         case = f"{target} at {distance} m, light x{light}, slant {slant}"
         assert len(found) == 1, case
@@ -82,8 +86,11 @@ def test_detection_carries_its_evidence():
     assert set(result.timings) >= {"log", "edges_rows", "matching", "vertical", "total"}
     assert result.shape == (480, 512) and 0 <= result.dark_fraction < 0.01
     js = det.to_json()
-    assert js["target"] == "outlet" and len(js["box"]) == 4 and set(js["lines"]) == {
-        "horizontal", "vertical"}
+    assert (
+        js["target"] == "outlet"
+        and len(js["box"]) == 4
+        and set(js["lines"]) == {"horizontal", "vertical"}
+    )
 
 
 @pytest.mark.parametrize(
@@ -105,8 +112,9 @@ def test_inverted_gray_levels_are_rejected_by_the_directions(recognizer):
     inverted = [(rect, 0.93 - refl) for rect, refl in MARKS["wang-two-bar"]]
     frame = draw(inverted, 2.5, wall=0.08)
     assert "wang-two-bar" not in {d.target for d in recognizer.recognize(frame).detections}
-    assert "wang-two-bar" in {d.target for d in recognizer.recognize(draw("wang-two-bar", 2.5))
-                              .detections}
+    assert "wang-two-bar" in {
+        d.target for d in recognizer.recognize(draw("wang-two-bar", 2.5)).detections
+    }
 
 
 def test_exclusive_rejects_a_pattern_with_an_extra_feature():
@@ -132,8 +140,10 @@ def two_outlets(distance=3.0):
     """Two outlets on one wall, 0.34 m left of the axis and 0.40 m right and 0.20 m lower."""
     rects = []
     for dx, dy in [(-0.34, 0.0), (0.40, 0.20)]:
-        rects += [((x0 + dx, y0 + dy, x1 + dx, y1 + dy), refl)
-                  for (x0, y0, x1, y1), refl in MARKS["outlet"]]
+        rects += [
+            ((x0 + dx, y0 + dy, x1 + dx, y1 + dy), refl)
+            for (x0, y0, x1, y1), refl in MARKS["outlet"]
+        ]
     return draw(rects, distance)
 
 
@@ -160,8 +170,9 @@ def test_step_three_as_the_thesis_still_finds_the_mark():
     target = builtin_target("gray-squares-a")
     import dataclasses
 
-    coarse = dataclasses.replace(target, horizontal=(dataclasses.replace(
-        target.horizontal[0], step=3, min_lines=2),))
+    coarse = dataclasses.replace(
+        target, horizontal=(dataclasses.replace(target.horizontal[0], step=3, min_lines=2),)
+    )
     (det,) = Recognizer([coarse]).recognize(draw("gray-squares", 2.0)).detections
     truth_box, truth_center = feature_truth("gray-squares-a", 2.0)
     assert np.allclose(det.center, truth_center, atol=2.0)
@@ -221,14 +232,23 @@ def test_tiny_frames_give_no_detection():
 
 def test_geometry_aspect_rejects_a_wrong_shape():
     target = builtin_target("machine-label")
-    squashed = parse_target({
-        "name": "label-wrong-shape",
-        "horizontal": {"edges": [
-            {"direction": "falling", "contrast": [105, 190]},
-            {"side": "right", "distance": [3, 150], "direction": "rising",
-             "contrast": [105, 190]}]},
-        "geometry": {"aspect": [3.0, 5.0]},
-    })
+    squashed = parse_target(
+        {
+            "name": "label-wrong-shape",
+            "horizontal": {
+                "edges": [
+                    {"direction": "falling", "contrast": [105, 190]},
+                    {
+                        "side": "right",
+                        "distance": [3, 150],
+                        "direction": "rising",
+                        "contrast": [105, 190],
+                    },
+                ]
+            },
+            "geometry": {"aspect": [3.0, 5.0]},
+        }
+    )
     frame = draw("machine-label", 2.0)
     assert Recognizer([target]).recognize(frame).detections
     assert Recognizer([squashed]).recognize(frame).detections == []

@@ -1,0 +1,243 @@
+"""The ``vislandmark`` command: recognise marks in images, list targets, run the demo."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from . import __version__
+from .logtable import LogTable, to_gray
+from .recognizer import Recognition, Recognizer
+from .targets import Target, builtin_targets, resolve_target, target_schema
+
+EXIT_OK, EXIT_BAD_INPUT = 0, 2
+
+
+class InputError(Exception):
+    """Bad input named by the message; the command prints it on one line and exits 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        sys.stderr.write(f"vislandmark: error: {message} (see 'vislandmark --help')\n")
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status (0 done, 2 bad input)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if not hasattr(args, "run"):
+        parser.print_help()
+        return EXIT_OK
+    try:
+        return args.run(args)
+    except InputError as exc:
+        sys.stderr.write(f"vislandmark: error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except (ValueError, TypeError, OSError) as exc:
+        sys.stderr.write(f"vislandmark: error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("vislandmark: interrupted\n")
+        return 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = _Parser(
+        prog="vislandmark",
+        description=(
+            "Recognise guide marks (gray patterns, switch plates, outlets, labels) from the "
+            "brightness ratios across their edges, and locate a vehicle from their bearings."
+        ),
+        epilog="Exit status: 0 when every input was processed, 2 for bad input.",
+    )
+    parser.add_argument("--version", action="version", version=f"vislandmark {__version__}")
+    sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_Parser)
+    for register in COMMANDS:
+        register(sub)
+    return parser
+
+
+def _add_recognize(sub) -> None:
+    p = sub.add_parser(
+        "recognize",
+        help="recognise targets in image files",
+        description=(
+            "Recognise targets in gray images (colour images are converted to gray). Without "
+            "--target, every built-in target is searched."
+        ),
+    )
+    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files (PNG, JPEG, ...)")
+    _add_target_options(p)
+    p.add_argument(
+        "--json", action="store_true", help="print one JSON object per image on its own line"
+    )
+    p.set_defaults(run=_run_recognize)
+
+
+def _add_target_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--target",
+        action="append",
+        metavar="NAME_OR_FILE",
+        default=None,
+        help="a built-in target name or a target file (repeatable)",
+    )
+    p.add_argument(
+        "--table",
+        metavar="FILE",
+        help="log conversion table (YAML); default: the thesis's Appendix C",
+    )
+    p.add_argument(
+        "--threshold",
+        type=int,
+        default=40,
+        help="differential threshold, log levels (default 40, the thesis's)",
+    )
+    p.add_argument(
+        "--min-contrast",
+        type=float,
+        default=20,
+        help="smallest edge contrast kept, log levels (default 20)",
+    )
+
+
+def _recognizer_from(args) -> Recognizer:
+    targets: list[Target] = (
+        [resolve_target(t) for t in args.target] if args.target else builtin_targets()
+    )
+    table = LogTable.load(args.table) if args.table else LogTable.thesis()
+    return Recognizer(
+        targets, table=table, threshold=args.threshold, min_contrast=args.min_contrast
+    )
+
+
+def read_image(path: str | Path, table: LogTable) -> np.ndarray:
+    """Read an image file as a gray frame suited to ``table`` (uint8, or uint16 for 10-bit).
+
+    Raises
+    ------
+    InputError
+        The file is missing, a directory, unreadable or corrupt, or its depth does not suit the
+        table.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, expected an image file")
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
+    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data is not None else None
+    if image is None:
+        raise InputError(f"{path}: not a readable image (corrupt, truncated or unknown format)")
+    if image.ndim == 3:
+        image = to_gray(image[:, :, :3] if image.shape[2] == 4 else image)
+    if table.bits == 8 and image.dtype != np.uint8:
+        raise InputError(
+            f"{path}: {image.dtype.name} image, but the table is 8-bit; give a "
+            "10-bit table with --table"
+        )
+    if table.bits == 10 and image.dtype != np.uint16:
+        raise InputError(f"{path}: {image.dtype.name} image, but the table is 10-bit (uint16)")
+    return image
+
+
+def _run_recognize(args) -> int:
+    recognizer = _recognizer_from(args)
+    status = EXIT_OK
+    for name in args.images:
+        try:
+            frame = read_image(name, recognizer.table)
+            start = time.perf_counter()
+            result = recognizer.recognize(frame)
+            elapsed = (time.perf_counter() - start) * 1000.0
+        except (InputError, ValueError, TypeError) as exc:
+            sys.stderr.write(f"vislandmark: error: {exc}\n")
+            status = EXIT_BAD_INPUT
+            continue
+        if args.json:
+            print(json.dumps(recognition_json(name, result, elapsed)), flush=True)
+        else:
+            print(format_recognition(name, result, elapsed), flush=True)
+    return status
+
+
+def recognition_json(image: str, result: Recognition, elapsed_ms: float) -> dict:
+    """The JSON object of one image, as DESIGN.md specifies."""
+    height, width = result.shape
+    return {
+        "image": str(image),
+        "width": width,
+        "height": height,
+        "detections": [d.to_json() for d in result.detections],
+        "elapsed_ms": round(elapsed_ms, 3),
+    }
+
+
+def format_recognition(image: str, result: Recognition, elapsed_ms: float) -> str:
+    """A readable table of one image's detections."""
+    height, width = result.shape
+    lines = [
+        f"{image}  ({width} x {height}, {elapsed_ms:.2f} ms, "
+        f"{len(result.detections)} detection{'s' * (len(result.detections) != 1)})"
+    ]
+    if result.dark_fraction > 0.01:
+        lines.append(
+            f"  note: {100 * result.dark_fraction:.0f}% of the frame is under the "
+            "table's floor (too dark to measure)"
+        )
+    if result.detections:
+        lines.append(
+            f"  {'target':<20} {'u':>8} {'v':>8}   {'box (x0, y0, x1, y1)':<28} {'lines h/v':>9}"
+        )
+    for d in result.detections:
+        box = ", ".join(f"{v:.1f}" for v in d.box)
+        lines.append(
+            f"  {d.target:<20} {d.center[0]:8.2f} {d.center[1]:8.2f}   {box:<28} "
+            f"{d.lines['horizontal']:>4}/{d.lines['vertical']:<4}"
+        )
+    return "\n".join(lines)
+
+
+def _add_targets(sub) -> None:
+    p = sub.add_parser(
+        "targets",
+        help="list the built-in targets",
+        description="List the built-in targets, or print the file format.",
+    )
+    p.add_argument(
+        "--schema", action="store_true", help="print the JSON Schema of the target file format"
+    )
+    p.set_defaults(run=_run_targets)
+
+
+def _run_targets(args) -> int:
+    if args.schema:
+        print(json.dumps(target_schema(), indent=2, ensure_ascii=False))
+        return EXIT_OK
+    for t in builtin_targets():
+        edges = "+".join(str(len(i.edges)) for i in t.horizontal)
+        vertical = "+".join(str(len(i.edges)) for i in t.vertical) or "-"
+        print(f"{t.name:<20} edges h {edges:<5} v {vertical:<5} {t.description}")
+    return EXIT_OK
+
+
+COMMANDS: list[Callable] = [_add_recognize, _add_targets]
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,125 @@
+import json
+import subprocess
+import sys
+
+import cv2
+import pytest
+from drawing import draw
+
+from vislandmark.cli import main
+
+
+@pytest.fixture(scope="module")
+def outlet_png(tmp_path_factory):
+    path = tmp_path_factory.mktemp("img") / "outlet.png"
+    cv2.imwrite(str(path), draw("outlet", 3.0))
+    return path
+
+
+def run(capsys, *argv):
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_recognize_json_follows_the_contract(capsys, outlet_png):
+    status, out, err = run(capsys, "recognize", str(outlet_png), "--json", "--target", "outlet")
+    assert status == 0 and err == ""
+    (line,) = out.strip().splitlines()
+    obj = json.loads(line)
+    assert set(obj) == {"image", "width", "height", "detections", "elapsed_ms"}
+    assert (obj["image"], obj["width"], obj["height"]) == (str(outlet_png), 512, 480)
+    (det,) = obj["detections"]
+    assert set(det) == {"target", "center", "box", "lines"}
+    assert det["target"] == "outlet" and abs(det["center"][0] - 255.5) < 2
+    assert set(det["lines"]) == {"horizontal", "vertical"} and obj["elapsed_ms"] > 0
+
+
+def test_recognize_table_is_readable(capsys, outlet_png):
+    status, out, _ = run(capsys, "recognize", str(outlet_png))
+    assert status == 0
+    assert "outlet" in out and "1 detection" in out and "lines h/v" in out
+
+
+def test_recognize_target_file_and_colour_image(capsys, tmp_path, outlet_png):
+    colour = tmp_path / "colour.jpg"
+    cv2.imwrite(str(colour), cv2.cvtColor(draw("outlet", 3.0), cv2.COLOR_GRAY2BGR))
+    target = tmp_path / "mine.yaml"
+    target.write_text(
+        (__import__("vislandmark")._resources.data_dir("targets") / "outlet.yaml").read_text()
+    )
+    status, out, _ = run(capsys, "recognize", str(colour), "--target", str(target), "--json")
+    assert status == 0 and json.loads(out)["detections"][0]["target"] == "outlet"
+
+
+def test_image_without_marks_is_processed_with_no_detection(capsys, tmp_path):
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), draw([], 3.0))
+    status, out, _ = run(capsys, "recognize", str(blank), "--json")
+    assert status == 0 and json.loads(out)["detections"] == []
+
+
+@pytest.mark.parametrize(
+    "setup, argv, message",
+    [
+        (None, ["recognize", "{tmp}/missing.png"], "missing.png: no such file"),
+        ("garbage", ["recognize", "{tmp}/bad.png"], "bad.png: not a readable image"),
+        ("empty", ["recognize", "{tmp}/bad.png"], "bad.png: not a readable image"),
+        (None, ["recognize", "{tmp}"], "is a directory"),
+        (
+            "target",
+            ["recognize", "{img}", "--target", "{tmp}/t.yaml"],
+            "t.yaml: horizontal: expected this key",
+        ),
+        (None, ["recognize", "{img}", "--target", "nosuch"], "no built-in target named"),
+        (None, ["recognize", "{img}", "--table", "{tmp}/none.yaml"], "none.yaml: no such file"),
+        (None, ["recognize", "{img}", "--threshold", "-3"], "`threshold` must be in"),
+        (None, ["recognize"], "required: IMAGE"),
+        (None, ["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(capsys, tmp_path, outlet_png, setup, argv, message):
+    if setup == "garbage":
+        (tmp_path / "bad.png").write_bytes(b"not a png at all")
+    elif setup == "empty":
+        (tmp_path / "bad.png").write_bytes(b"")
+    elif setup == "target":
+        (tmp_path / "t.yaml").write_text("name: t\n")
+    argv = [a.format(tmp=tmp_path, img=outlet_png) for a in argv]
+    status = main(argv)
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert len(err.strip().splitlines()) == 1 and message in err and "Traceback" not in err
+
+
+def test_good_images_are_still_processed_after_a_bad_one(capsys, tmp_path, outlet_png):
+    (tmp_path / "bad.png").write_bytes(b"junk")
+    status, out, err = run(
+        capsys, "recognize", str(tmp_path / "bad.png"), str(outlet_png), "--json"
+    )
+    assert status == 2 and "bad.png" in err
+    assert json.loads(out)["image"] == str(outlet_png)
+
+
+def test_targets_lists_the_builtins_and_the_schema(capsys):
+    status, out, _ = run(capsys, "targets")
+    assert status == 0 and "gray-squares-a" in out and "wang-two-bar" in out
+    status, out, _ = run(capsys, "targets", "--schema")
+    assert json.loads(out)["title"] == "vislandmark target information file"
+
+
+def test_console_script_help_and_version():
+    out = subprocess.run(
+        [sys.executable, "-m", "vislandmark.cli", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert "recognize" in out and "targets" in out
+    out = subprocess.run(
+        [sys.executable, "-m", "vislandmark.cli", "--version"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert out.startswith("vislandmark ")
