@@ -184,8 +184,22 @@ def test_slanted_mark_is_drawn_where_the_truth_says():
     q1, q2 = response(EXPOSURE * 0.08), response(EXPOSURE * 0.26)
     x = crossings(row, (q1 + q2) / 2)
     assert np.min(np.abs(x - u)) < 0.5
-    width = t.corners[1, 0] - t.corners[0, 0]
+    width = t.corners[1][0] - t.corners[0][0]
     assert width < 0.1524 * FX / 1.5 * 0.95  # foreshortened
+
+
+def test_other_intrinsics_render_at_their_size():
+    cam = Camera(640, 512, 800.0, 760.0, 300.0, 270.0)
+    frame = render_mark("outlet", 2.0, camera=cam, noise=0.0)
+    assert frame.image.shape == (512, 640)
+    t = frame.truth[0]
+    assert t.center == pytest.approx((300.0, 270.0))
+    assert t.box == pytest.approx(
+        (300 - 800 * 0.04, 270 - 760 * 0.025, 300 + 800 * 0.04, 270 + 760 * 0.025)
+    )
+    row = frame.image[270].astype(float)
+    x = crossings(row, (response(EXPOSURE * 0.30) + response(EXPOSURE * 0.80)) / 2)
+    assert x[0] == pytest.approx(t.box[0], abs=0.6) and x[-1] == pytest.approx(t.box[2], abs=0.6)
 
 
 def test_distortion_moves_marks_as_the_truth_says():
@@ -391,7 +405,7 @@ def test_scene_conditions_follow_the_thesis():
             abs(x.depth if name != "fig6.3-side" else x.distance) for x in t
         ) == pytest.approx(distance, abs=0.02), name
     side = render_lab("fig6.3-side").truth[0]
-    assert abs(side.corners[1, 1] - side.corners[0, 1]) > 2  # seen obliquely
+    assert abs(side.corners[1][1] - side.corners[0][1]) > 2  # seen obliquely
 
 
 def test_lab_frame_renders_fast():

@@ -34,7 +34,7 @@ MAX_TEXTURE = 2048
 """Largest texture side drawn for one surface, texels."""
 
 OVERSAMPLE = 2.0
-"""Texels per pixel footprint along each face axis."""
+"""Texels per pixel footprint along each face axis (walls and the floor: 1)."""
 
 
 def camera_pose(view: Viewpoint) -> tuple[np.ndarray, np.ndarray]:
@@ -148,9 +148,11 @@ class Surface:
     key: float = 0.0
     clip: tuple | None = field(default=None, repr=False)
 
-    @property
-    def normal(self) -> np.ndarray:
-        return np.cross(self.b, self.a)
+    oversample: float = OVERSAMPLE
+    normal: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.normal = np.cross(self.b, self.a)
 
 
 def surfaces(scene: Scene, light: Light | None) -> list[Surface]:
@@ -167,6 +169,7 @@ def surfaces(scene: Scene, light: Light | None) -> list[Surface]:
                 w.height,
                 [Patch((-w.width / 2, -w.height / 2, w.width / 2, w.height / 2), w.reflectance)],
                 noise=(w.texture, w.seed),
+                oversample=1.0,
                 gradient=(w.gradient, np.array(w.centre, float), a) if w.gradient else None,
             )
         )
@@ -251,7 +254,14 @@ def _floor(scene: Scene) -> Surface:
     a, b = np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])
     w, h = max(y1 - y0, 0.1), max(x1 - x0, 0.1)
     return Surface(
-        centre, a, b, w, h, [Patch((-w / 2, -h / 2, w / 2, h / 2), scene.floor)], noise=(0.05, 7)
+        centre,
+        a,
+        b,
+        w,
+        h,
+        [Patch((-w / 2, -h / 2, w / 2, h / 2), scene.floor)],
+        noise=(0.05, 7),
+        oversample=1.0,
     )
 
 
@@ -350,8 +360,8 @@ def draw(
     w2, h2 = s.width / 2, s.height / 2
     x0, y0 = face_pts.min(axis=0)
     x1, y1 = face_pts.max(axis=0)
-    sx = max(foot_x / OVERSAMPLE, (x1 - x0) / MAX_TEXTURE)
-    sy = max(foot_y / OVERSAMPLE, (y1 - y0) / MAX_TEXTURE)
+    sx = max(foot_x / s.oversample, (x1 - x0) / MAX_TEXTURE)
+    sy = max(foot_y / s.oversample, (y1 - y0) / MAX_TEXTURE)
     x0, x1 = max(x0, -w2) - 2 * foot_x, min(x1, w2) + 2 * foot_x
     y0, y1 = max(y0, -h2) - 2 * foot_y, min(y1, h2) + 2 * foot_y
     grid = Grid(

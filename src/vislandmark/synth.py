@@ -406,8 +406,8 @@ class MarkTruth:
     ----------
     id, mark : str
         The instance's id and model name.
-    corners : ndarray, shape (4, 2)
-        Projected outline (u, v), pixels: top-left, top-right, bottom-right, bottom-left of the
+    corners : tuple of four (u, v)
+        Projected outline, pixels: top-left, top-right, bottom-right, bottom-left of the
         mark's face.
     box : (x0, y0, x1, y1)
         Bounding box of the corners, clipped to the image, pixels.
@@ -425,7 +425,7 @@ class MarkTruth:
 
     id: str
     mark: str
-    corners: np.ndarray
+    corners: tuple[tuple[float, float], ...]
     box: tuple[float, float, float, float]
     center: tuple[float, float]
     distance: float
@@ -706,7 +706,7 @@ def _truth(
     return MarkTruth(
         id=m.id,
         mark=m.mark,
-        corners=corners,
+        corners=tuple((float(cu), float(cv)) for cu, cv in corners),
         box=tuple(float(v) for v in box),
         center=(float(uv[4, 0]), float(uv[4, 1])),
         distance=float(np.linalg.norm(rel)),
