@@ -51,6 +51,9 @@ COT_LIMIT = 1e8
 MIN_RELATIVE_D = 1e-10
 """ToTal's determinant D, relative to the squared circle centres, below which it is singular."""
 
+MAX_START_TRIPLES = 20
+"""Most triples of marks whose closed-form solutions :func:`resect` compares for its start."""
+
 MAX_ASSIGNMENTS = 5000
 """Most mark assignments :func:`locate` tries without a prior before refusing."""
 
@@ -1265,25 +1268,43 @@ def _fit_subset(b, xy, sigma, dist, active, start, max_iter) -> _Fit:
     if n_meas < 3:
         raise DegenerateGeometry(f"{n_meas} measurements leave the pose underdetermined")
     if start is None:
-        start = _closed_form_start(sub_b, sub_xy, sub_dist)
+        start = _closed_form_start(sub_b, sub_xy, sub_dist, sigma)
     params = _gauss_newton(sub_b, sub_xy, sigma, sub_dist, np.asarray(start, float), max_iter)
     r, whitened = _whitened(params, sub_b, sub_xy, sigma, sub_dist)
     cov = _inverse_information(whitened.T @ whitened)
     return _Fit(params, cov, float(r @ r), n_meas - 3)
 
 
-def _closed_form_start(b, xy, dist) -> np.ndarray:
+def _closed_form_start(b, xy, dist, sigma) -> np.ndarray:
+    """The ToTal solution of the triple whose pose best fits all the bearings.
+
+    Triples are scored by the median absolute residual over every mark (least median of
+    squares), so that neither a near-singular triple nor one wrong bearing spoils the start; the
+    first triple scoring under 2 sigma is taken at once.
+    """
     if len(b) == 2:
         k, d, ds = dist
         return resect_distance(b, xy, d, k, distance_sigma=ds).vector
-    last = None
-    for triple in itertools.combinations(range(len(b)), 3):
+    best, best_score, last = None, math.inf, None
+    for triple in itertools.islice(itertools.combinations(range(len(b)), 3), MAX_START_TRIPLES):
         t = list(triple)
         try:
-            return triangulate3(b[t], xy[t]).vector
+            x, y = _total(b[t], xy[t])
         except DegenerateGeometry as exc:
             last = exc
-    raise DegenerateGeometry(f"every triple of marks is singular ({last})")
+            continue
+        params = np.array([x, y, _heading_from(b[t], xy[t], x, y)])
+        dx, dy = xy[:, 0] - x, xy[:, 1] - y
+        if len(b) == 3:
+            return params
+        score = float(np.median(np.abs(_wrap(b - np.arctan2(dy, dx) + params[2]))))
+        if score < 2 * sigma:
+            return params
+        if score < best_score:
+            best, best_score = params, score
+    if best is None:
+        raise DegenerateGeometry(f"every triple of marks is singular ({last})")
+    return best
 
 
 def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
@@ -1292,23 +1313,25 @@ def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
     cost = float(r @ r)
     for _ in range(max_iter):
         try:
-            step = np.linalg.lstsq(j, r, rcond=None)[0]
+            step = np.linalg.solve(j.T @ j, j.T @ r)
         except np.linalg.LinAlgError:
             raise DegenerateGeometry("the normal equations are singular") from None
+        if math.hypot(step[0], step[1]) < 1e-9 * scale and abs(step[2]) < 1e-9:
+            params = params + step
+            params[2] = _wrap(params[2])
+            break
         t = 1.0
         while True:
             trial = params + t * step
             trial[2] = _wrap(trial[2])
             r_new, j_new = _whitened(trial, b, xy, sigma, dist)
             new_cost = float(r_new @ r_new)
-            if new_cost <= cost or t < 1e-3:
+            if new_cost <= cost or t < 0.1:
                 break
             t *= 0.5
         if new_cost > cost:
             break
         params, r, j, cost = trial, r_new, j_new, new_cost
-        if np.hypot(*(t * step[:2])) < 1e-13 * scale and abs(t * step[2]) < 1e-13:
-            break
     return params
 
 
@@ -1333,7 +1356,10 @@ def _jacobian(params, xy) -> tuple[np.ndarray, np.ndarray]:
     r2 = dx * dx + dy * dy
     if np.any(r2 == 0):
         raise DegenerateGeometry("the vehicle stands on a mark: its bearing is undefined")
-    jac = np.column_stack([dy / r2, -dx / r2, -np.ones(len(dx))])
+    jac = np.empty((len(dx), 3))
+    jac[:, 0] = dy / r2
+    jac[:, 1] = -dx / r2
+    jac[:, 2] = -1.0
     return jac, _wrap(np.arctan2(dy, dx) - params[2])
 
 
