@@ -236,7 +236,121 @@ def _run_targets(args) -> int:
     return EXIT_OK
 
 
-COMMANDS: list[Callable] = [_add_recognize, _add_targets]
+def _add_demo(sub) -> None:
+    from .synth import scene_names
+
+    p = sub.add_parser(
+        "demo",
+        help="simulated lab scene end to end: recognise, compare with the truth, locate",
+        description=(
+            "Render a simulated scene of the thesis's lab (no camera needed), recognise every "
+            "built-in target, print the detections beside the ground truth and, where three or "
+            "more mapped marks are recognised, the vehicle pose beside the true one. Writes the "
+            "frame, an overlay of the detections and a line-analysis figure into --out."
+        ),
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default="demo-out",
+        help="folder for frame.png, overlay.png, line.png (default ./demo-out)",
+    )
+    p.add_argument(
+        "--scene",
+        default="lab",
+        choices=scene_names(),
+        metavar="NAME",
+        help="scene to render: " + ", ".join(scene_names()) + " (default lab)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.set_defaults(run=_run_demo)
+
+
+def _run_demo(args) -> int:
+    from . import synth, viz
+    from .localize import Mark, MarkMap, locate
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    scene, view, _ = synth.lab_scene(args.scene)
+    frame = synth.render_lab(args.scene, seed=args.seed)
+    recognizer = Recognizer(builtin_targets())
+    start = time.perf_counter()
+    result = recognizer.recognize(frame.image)
+    elapsed = (time.perf_counter() - start) * 1000.0
+    camera = view.camera
+
+    print(
+        f"scene {args.scene!r}: {frame.image.shape[1]} x {frame.image.shape[0]}, "
+        f"{len(frame.truth)} marks in view, recognised in {elapsed:.2f} ms"
+    )
+    truths = [(f.target, f.center, t) for t in frame.truth for f in t.features]
+    print(
+        f"  {'target':<18} {'u':>7} {'v':>7} {'true u':>7} {'true v':>7} {'error px':>8} "
+        f"{'dist m':>6} {'bearing°':>8} {'true°':>7}"
+    )
+    for det in result.detections:
+        match = min(
+            (t for t in truths if t[0] == det.target),
+            key=lambda t: np.hypot(t[1][0] - det.center[0], t[1][1] - det.center[1]),
+            default=None,
+        )
+        bearing = np.degrees(camera.bearing(*det.center))
+        if match is None:
+            print(
+                f"  {det.target:<18} {det.center[0]:7.1f} {det.center[1]:7.1f} "
+                f"{'-':>7} {'-':>7} {'-':>8} {'-':>6} {bearing:8.2f} {'-':>7}  (no such mark)"
+            )
+            continue
+        _, (tu, tv), mark = match
+        error = float(np.hypot(tu - det.center[0], tv - det.center[1]))
+        print(
+            f"  {det.target:<18} {det.center[0]:7.1f} {det.center[1]:7.1f} {tu:7.1f} {tv:7.1f} "
+            f"{error:8.2f} {mark.distance:6.2f} {bearing:8.2f} "
+            f"{np.degrees(mark.bearing):7.2f}"
+        )
+    missed = sorted({t[0] for t in truths} - {d.target for d in result.detections})
+    if missed:
+        print(f"  not recognised: {', '.join(missed)}")
+
+    marks = MarkMap(
+        tuple(
+            Mark(m.id, m.target, m.x, m.y, m.height, m.facing)
+            for m in scene.map_marks()
+            if m.target
+        )
+    )
+    location = locate(result.detections, camera, marks)
+    if location.pose is not None:
+        pose = location.pose
+        sx, sy, sh = pose.std
+        print(
+            f"pose from {len(location.used)} marks: x {pose.x:.3f} m, y {pose.y:.3f} m, "
+            f"heading {np.degrees(pose.heading):.2f}° (std {100 * sx:.1f} cm, "
+            f"{100 * sy:.1f} cm, {np.degrees(sh):.2f}°)"
+        )
+        print(
+            f"true pose:          x {view.x:.3f} m, y {view.y:.3f} m, "
+            f"heading {np.degrees(view.heading):.2f}°"
+        )
+    else:
+        print(f"no pose: {location.message}")
+
+    cv2.imwrite(str(out / "frame.png"), frame.image)
+    overlay = viz.draw_detections(frame.image, result, truth=[(t[0], t[1]) for t in truths])
+    cv2.imwrite(str(out / "overlay.png"), overlay)
+    row = (
+        int(round(result.detections[0].center[1]))
+        if result.detections
+        else frame.image.shape[0] // 2
+    )
+    analysis = viz.analyse_line(frame.image, row)
+    cv2.imwrite(str(out / "line.png"), viz.line_analysis_image(analysis))
+    print(f"wrote {out / 'frame.png'}, {out / 'overlay.png'}, {out / 'line.png'} (row {row})")
+    return EXIT_OK
+
+
+COMMANDS: list[Callable] = [_add_demo, _add_recognize, _add_targets]
 
 
 if __name__ == "__main__":

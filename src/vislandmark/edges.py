@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -53,15 +54,20 @@ class Edges:
     def __len__(self) -> int:
         return int(self.pos.shape[0])
 
-    @property
+    @cached_property
     def contrast(self) -> np.ndarray:
         """ΔB = high − low, log gray levels (eq. 4-6)."""
         return self.high - self.low
 
-    @property
+    @cached_property
     def level(self) -> np.ndarray:
         """Log average edge intensity, (high + low) / 2 (§5.1)."""
         return (self.high + self.low) * 0.5
+
+    @cached_property
+    def key(self) -> np.ndarray:
+        """line · (line_length + 1) + pos as int64: one sorted key for (line, pos) lookups."""
+        return self.line.astype(np.int64) * (self.line_length + 1) + self.pos
 
     @property
     def line_length(self) -> int:

@@ -81,7 +81,7 @@ def match_identifier(edges: Edges, identifier: Identifier) -> Matches:
     specs = identifier.edges
     length = edges.line_length
     stride = np.int64(length + 1)
-    key = edges.line.astype(np.int64) * stride + edges.pos
+    key = edges.key
     contrast = edges.contrast
     level = edges.level
 
