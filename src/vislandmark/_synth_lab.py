@@ -2,6 +2,9 @@
 
 Single-wall scenes put the camera at the origin looking along +x at a wall x = D facing it; on
 that wall a point ``r`` metres to the right (as the camera sees it) is y = −r.
+
+The outlet and the switch plate hang on a darker wall (0.22), as the built-in target files for
+them assume; the gray patterns and the machine on the default mid-gray (0.30).
 """
 
 from __future__ import annotations
@@ -9,6 +12,9 @@ from __future__ import annotations
 import math
 
 from .synth import Clutter, Light, MarkInstance, Scene, Viewpoint, Wall
+
+DARK_WALL = 0.22
+"""Reflectance of the wall carrying the outlet and the switch plate."""
 
 
 def _front(d: float, right: float, z: float) -> tuple[float, float, float]:
@@ -67,7 +73,8 @@ def _outlet(d: float, illumination: float) -> tuple[Scene, Viewpoint, dict]:
         Clutter("line", _front(d, 0.55, 0.8), 180.0, 0.025, 1.6, 0.6),
         Clutter("box", (d - 0.45, 0.95, 0.3), 180.0, 0.6, 0.6, 0.42),
     )
-    scene = Scene((_front_wall(d), *_side_walls(d)), marks, clutter, name=f"outlet-{d:g}m")
+    walls = (_front_wall(d, DARK_WALL), *_side_walls(d))
+    scene = Scene(walls, marks, clutter, name=f"outlet-{d:g}m")
     kwargs = {} if illumination == 1.0 else {"illumination": illumination}
     return scene, Viewpoint(0.0, 0.0, 0.0, 0.7), kwargs
 
@@ -80,7 +87,8 @@ def _switch(d: float, side: str | None) -> tuple[Scene, Viewpoint, dict]:
         Clutter("line", _front(d, -0.08, 1.6), 180.0, 0.02, 1.2, 0.65),
         Clutter("poster", _front(d, -0.8, 1.35), 180.0, 0.4, 0.5, 0.6, seed=8),
     )
-    scene = Scene((_front_wall(d), *_side_walls(d)), marks, clutter, name=f"switch-{d:g}m")
+    walls = (_front_wall(d, DARK_WALL), *_side_walls(d))
+    scene = Scene(walls, marks, clutter, name=f"switch-{d:g}m")
     kwargs = {} if side is None else {"light": Light(side, 0.6)}
     return scene, Viewpoint(0.0, 0.0, 0.0, 1.0), kwargs
 
@@ -118,39 +126,64 @@ def _clutter() -> tuple[Scene, Viewpoint, dict]:
 ROOM = (8.0, 6.0)
 """The demo room: x from 0 to 8 m, y from 0 to 6 m, 3 m high."""
 
+LAB_POSE = (5.2, 3.6, 41.0)
+"""The demo vehicle's pose: x, y (metres) and heading (degrees), facing the room's NE corner."""
+
+LAB_MARKS = (
+    ("wang-two-bar", "W1", -13.0, 1.1),
+    ("switch-plate", "S1", -8.0, 1.2),
+    ("outlet", "O1", -4.0, 0.45),
+    ("gray-squares", "G1", 5.0, 1.1),
+    ("machine-label", "M1", 11.5, 0.8),
+)
+"""The demo marks: model, id, bearing from the vehicle (degrees, left positive), height (m)."""
+
+
+def _on_room_wall(x: float, y: float, angle: float) -> tuple[tuple[float, float, float], float]:
+    """Where the ray from (x, y) at ``angle`` (degrees) meets the wall x = 8 or y = 6, and that
+    wall's facing."""
+    lx, ly = ROOM
+    t = math.radians(angle)
+    hit_y = y + (lx - x) * math.tan(t)
+    if hit_y <= ly:
+        return (lx, hit_y, 0.0), 180.0
+    return (x + (ly - y) / math.tan(t), ly, 0.0), 270.0
+
 
 def _room(with_marks: bool = True) -> tuple[Scene, Viewpoint, dict]:
-    """The demo: a room corner seen from 4 m with five marks on two walls, among clutter."""
+    """The demo: a room corner seen from 3-4 m with five marks on two walls, among clutter."""
     lx, ly = ROOM
     walls = (
         Wall.between((0.0, 0.0), (lx, 0.0), reflectance=0.35, seed=11),
-        Wall.between((lx, 0.0), (lx, ly), reflectance=0.30, gradient=0.04, seed=12),
-        Wall.between((lx, ly), (0.0, ly), reflectance=0.32, gradient=-0.03, seed=13),
+        Wall.between((lx, 0.0), (lx, ly), reflectance=DARK_WALL, gradient=0.04, seed=12),
+        Wall.between((lx, ly), (0.0, ly), reflectance=DARK_WALL, gradient=-0.03, seed=13),
         Wall.between((0.0, ly), (0.0, 0.0), reflectance=0.35, seed=14),
     )
-    east, north = 90.0 + 90.0, 180.0 + 90.0  # facings of the walls x = lx and y = ly
-    marks = (
-        MarkInstance("gray-squares", (lx, 4.85, 1.0), east, 0.0, "G1"),
-        MarkInstance("outlet", (lx, 5.25, 0.45), east, 0.0, "O1"),
-        MarkInstance("wang-two-bar", (lx, 5.6, 1.25), east, 0.0, "W1"),
-        MarkInstance("switch-plate", (7.35, ly, 1.2), north, 0.0, "S1"),
-        MarkInstance("machine-label", (6.75, ly, 0.8), north, 0.0, "M1"),
-    )
+    x, y, heading = LAB_POSE
+    marks = []
+    for model, ident, bearing, z in LAB_MARKS:
+        (mx, my, _), facing = _on_room_wall(x, y, heading + bearing)
+        marks.append(MarkInstance(model, (mx, my, z), facing, 0.0, ident))
+    east, north = 180.0, 270.0  # facings of the walls x = 8 and y = 6
     clutter = (
         Clutter("line", (lx, 3.0, 0.06), east, 6.0, 0.12, 0.12),
         Clutter("line", (4.0, ly, 0.06), north, 8.0, 0.12, 0.12),
-        Clutter("line", (lx, 3.0, 2.1), east, 6.0, 0.04, 0.65),
-        Clutter("line", (4.0, ly, 2.1), north, 8.0, 0.04, 0.65),
+        Clutter("line", (lx, 3.0, 1.6), east, 6.0, 0.03, 0.65),
+        Clutter("line", (4.0, ly, 1.6), north, 8.0, 0.03, 0.65),
         Clutter("door", (lx, 4.2, 1.0), east, 0.92, 2.0, 0.5),
-        Clutter("poster", (lx, 5.3, 1.65), east, 0.45, 0.55, 0.5, seed=21),
-        Clutter("window", (7.0, ly, 1.7), north, 0.9, 0.7, 0.6),
+        Clutter("poster", (lx, 5.45, 1.7), east, 0.4, 0.5, 0.5, seed=21),
+        Clutter("window", (6.9, ly, 1.75), north, 0.9, 0.6, 0.6),
         Clutter("line", (7.85, ly, 1.2), north, 0.03, 2.4, 0.2),
-        Clutter("box", (6.2, 5.45, 0.3), 270.0 - 15.0, 0.7, 0.6, 0.42),
+        Clutter("box", (6.3, 5.5, 0.3), 255.0, 0.7, 0.6, 0.42),
+        Clutter("box", (7.55, 5.0, 0.25), 200.0, 0.5, 0.5, 0.38),
     )
     scene = Scene(
-        walls, marks if with_marks else (), clutter, name="lab" if with_marks else "clutter"
+        walls,
+        tuple(marks) if with_marks else (),
+        clutter,
+        name="lab" if with_marks else "clutter",
     )
-    return scene, Viewpoint(4.8, 3.2, math.radians(41.0), 1.0), {}
+    return scene, Viewpoint(x, y, math.radians(heading), 1.0), {}
 
 
 SCENES = {
