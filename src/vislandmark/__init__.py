@@ -5,8 +5,30 @@ The flow of one frame: :class:`LogTable` (log gray scale, thesis §4.1) -> :func
 vertical verification, decision, §5) -> :class:`Camera` bearings -> vehicle pose (App. A).
 """
 
+from . import synth
 from .camera import Camera
 from .edges import Edges, extract_edges
+from .localize import (
+    Association,
+    DegenerateGeometry,
+    InconsistentBearings,
+    Innovation,
+    Location,
+    Mark,
+    MarkMap,
+    MarkPrediction,
+    Pose,
+    PoseFilter,
+    associate,
+    chi2_quantile,
+    distance_from_size,
+    locate,
+    pan_to_view,
+    predict_marks,
+    resect,
+    resect_distance,
+    triangulate3,
+)
 from .logtable import LogTable, to_gray
 from .matching import Matches, match_identifier
 from .recognizer import ClusterParams, Detection, Recognition, Recognizer
@@ -25,7 +47,27 @@ from .targets import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "Association",
     "Camera",
+    "DegenerateGeometry",
+    "InconsistentBearings",
+    "Innovation",
+    "Location",
+    "Mark",
+    "MarkMap",
+    "MarkPrediction",
+    "Pose",
+    "PoseFilter",
+    "associate",
+    "chi2_quantile",
+    "distance_from_size",
+    "locate",
+    "pan_to_view",
+    "predict_marks",
+    "resect",
+    "resect_distance",
+    "synth",
+    "triangulate3",
     "ClusterParams",
     "Detection",
     "EdgeSpec",

@@ -336,6 +336,7 @@ def _run_demo(args) -> int:
     else:
         print(f"no pose: {location.message}")
 
+    _write_map(out / "map.yaml", marks, f"marks of the simulated scene {args.scene!r}")
     cv2.imwrite(str(out / "frame.png"), frame.image)
     overlay = viz.draw_detections(frame.image, result, truth=[(t[0], t[1]) for t in truths])
     cv2.imwrite(str(out / "overlay.png"), overlay)
@@ -346,11 +347,160 @@ def _run_demo(args) -> int:
     )
     analysis = viz.analyse_line(frame.image, row)
     cv2.imwrite(str(out / "line.png"), viz.line_analysis_image(analysis))
-    print(f"wrote {out / 'frame.png'}, {out / 'overlay.png'}, {out / 'line.png'} (row {row})")
+    print(
+        f"wrote {out / 'frame.png'}, {out / 'overlay.png'}, {out / 'line.png'} (row {row}) "
+        f"and {out / 'map.yaml'}"
+    )
     return EXIT_OK
 
 
-COMMANDS: list[Callable] = [_add_demo, _add_recognize, _add_targets]
+def _write_map(path: Path, marks, description: str) -> None:
+    """Write a map that ``MarkMap.load`` reads (facing in degrees)."""
+    lines = [f"description: {json.dumps(description)}", "marks:"]
+    for m in marks:
+        entry = f"  - {{id: {json.dumps(m.id)}, target: {m.target}, x: {m.x:.4f}, y: {m.y:.4f}"
+        if m.height is not None:
+            entry += f", height: {m.height:.4f}"
+        if m.facing is not None:
+            entry += f", facing: {np.degrees(m.facing):.3f}"
+        lines.append(entry + "}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _add_locate(sub) -> None:
+    p = sub.add_parser(
+        "locate",
+        help="vehicle pose from the marks recognised in images and a map",
+        description=(
+            "Recognise the marks in each image, associate them with the map's marks and solve "
+            "for the vehicle's position and heading (thesis App. A): three or more marks by least "
+            "squares from the closed-form start; with --prior, one or two marks refine it."
+        ),
+    )
+    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files")
+    p.add_argument(
+        "--map",
+        required=True,
+        metavar="FILE",
+        help="YAML map: marks: [{id, target, x, y, height?, facing? (degrees)}]",
+    )
+    p.add_argument(
+        "--camera",
+        metavar="FILE",
+        help="intrinsics YAML (vislandmark calibrate intrinsics); default: the "
+        "thesis's camera, 512 x 480, 30.8 x 23.3 degrees",
+    )
+    p.add_argument(
+        "--prior",
+        metavar="X,Y,HEADING",
+        help="pose estimate: metres, metres, degrees (enables association by "
+        "predicted bearing and one- or two-mark updates)",
+    )
+    p.add_argument(
+        "--sigma", type=float, default=0.5, help="bearing noise, degrees, 1 sigma (default 0.5)"
+    )
+    _add_target_options(p)
+    p.add_argument("--json", action="store_true", help="one JSON object per image")
+    p.set_defaults(run=_run_locate)
+
+
+def _run_locate(args) -> int:
+    from .camera import Camera
+    from .localize import MarkMap, Pose, locate
+
+    mark_map = MarkMap.load(args.map)
+    camera = Camera.load(args.camera) if args.camera else Camera.thesis()
+    prior = None
+    if args.prior:
+        try:
+            x, y, heading = (float(v) for v in args.prior.split(","))
+        except ValueError:
+            raise InputError(
+                f"--prior {args.prior!r}: expected X,Y,HEADING (m, m, degrees)"
+            ) from None
+        prior = Pose(x, y, np.radians(heading), np.diag([0.25, 0.25, np.radians(10.0) ** 2]))
+    if not 0 < args.sigma <= 45:
+        raise InputError(f"--sigma {args.sigma}: expected a bearing noise in (0, 45] degrees")
+    recognizer = _recognizer_from(args)
+    status = EXIT_OK
+    for name in args.images:
+        try:
+            frame = read_image(name, recognizer.table)
+            result = recognizer.recognize(frame)
+        except (InputError, ValueError, TypeError) as exc:
+            sys.stderr.write(f"vislandmark: error: {exc}\n")
+            status = EXIT_BAD_INPUT
+            continue
+        location = locate(
+            result.detections, camera, mark_map, prior=prior, sigma=np.radians(args.sigma)
+        )
+        if args.json:
+            print(json.dumps(location_json(name, result, location)), flush=True)
+        else:
+            print(format_location(name, result, location), flush=True)
+    return status
+
+
+def location_json(image: str, result: Recognition, location) -> dict:
+    """One image's pose and the use made of each detection, as a JSON object."""
+    pose = location.pose
+    out: dict = {
+        "image": str(image),
+        "pose": None,
+        "method": location.method,
+        "message": location.message,
+    }
+    if pose is not None:
+        sx, sy, sh = pose.std
+        out["pose"] = {
+            "x": round(pose.x, 4),
+            "y": round(pose.y, 4),
+            "heading_deg": round(float(np.degrees(pose.heading)), 3),
+            "std": {
+                "x": round(sx, 4),
+                "y": round(sy, 4),
+                "heading_deg": round(float(np.degrees(sh)), 3),
+            },
+        }
+    out["detections"] = [
+        {
+            **d.to_json(),
+            "bearing_deg": round(float(np.degrees(b)), 3),
+            "mark": m.id if m is not None else None,
+            "status": st,
+            "reason": why,
+        }
+        for d, b, m, st, why in zip(
+            result.detections, location.bearings, location.marks, location.status, location.reasons
+        )
+    ]
+    return out
+
+
+def format_location(image: str, result: Recognition, location) -> str:
+    """A readable account of one image's pose."""
+    lines = [f"{image}: {len(result.detections)} detections"]
+    for d, b, m, st, why in zip(
+        result.detections, location.bearings, location.marks, location.status, location.reasons
+    ):
+        mark = m.id if m is not None else "-"
+        lines.append(
+            f"  {d.target:<20} bearing {np.degrees(b):8.2f}°  mark {mark:<10} {st}"
+            + (f" ({why})" if why else "")
+        )
+    pose = location.pose
+    if pose is None:
+        lines.append(f"  no pose: {location.message}")
+    else:
+        sx, sy, sh = pose.std
+        lines.append(
+            f"  pose x {pose.x:.3f} ± {sx:.3f} m, y {pose.y:.3f} ± {sy:.3f} m, heading "
+            f"{np.degrees(pose.heading):.2f} ± {np.degrees(sh):.2f}° ({location.method})"
+        )
+    return "\n".join(lines)
+
+
+COMMANDS: list[Callable] = [_add_demo, _add_recognize, _add_locate, _add_targets]
 
 
 if __name__ == "__main__":
