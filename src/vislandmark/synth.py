@@ -3,9 +3,9 @@
 A :class:`Scene` holds planar surfaces in a room — walls, clutter that is not a mark, and guide
 marks (:data:`MARKS`) — in the world frame (x, y on the floor, z up, metres; ROS REP 103). A
 :class:`Viewpoint` places the camera by the vehicle's pose. :func:`render` draws every surface's
-reflectance map with exact area coverage, warps it into the image by its plane-to-image homography
-(``cv2.warpPerspective``, linear, from a texture of about two texels a pixel) and composites the
-surfaces back to front. The light then gives object brightness
+reflectance map box-filtered over one pixel's footprint (exactly, from its rectangles), warps it
+into the image by its plane-to-image homography (``cv2.warpPerspective``, linear, two texels a
+pixel) and composites the surfaces back to front. The light then gives object brightness
 
     O = EXPOSURE · reflectance · illumination        (EXPOSURE = 280, so white 0.85 gives 238)
 
@@ -52,6 +52,7 @@ __all__ = [
     "MarkModel",
     "MarkTruth",
     "Patch",
+    "Placement",
     "Scene",
     "Viewpoint",
     "Wall",
@@ -502,10 +503,11 @@ def render(
 
     Notes
     -----
-    1. Each visible surface is clipped to the view, its reflectance map drawn on a texel grid of
-       about two texels a pixel at its nearest point (one for walls and the floor), multiplied by
-       the wall's illumination gradient, and warped with its coverage (anti-aliased edges) by
-       the homography K·[R·a, R·b, R·(c − C)] from the face to the image.
+    1. Each visible surface is clipped to the view frustum; its reflectance map and coverage are
+       drawn on a texel grid of two texels per pixel footprint (one for walls and the floor),
+       each texel the exact mean over a pixel-sized box; multiplied by the wall's texture and
+       illumination gradient; and warped (premultiplied, linear) by the homography
+       K·[R·a, R·b, R·(c − C)] from the face to the image.
     2. Surfaces are composited in painter's order: farthest first; what hangs on a wall is drawn
        just after it (clutter, then shadows, then marks).
     3. O = EXPOSURE · illumination · (composite); with lens distortion the composite is remapped.
