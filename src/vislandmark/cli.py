@@ -18,6 +18,8 @@ from .recognizer import Recognition, Recognizer
 from .targets import Target, builtin_targets, resolve_target, target_schema
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
+DEMO_SIGMA = float(np.radians(0.05))
+"""Bearing noise the demo assumes, radians: 0.05°, about 0.8 px of the thesis camera."""
 
 
 class InputError(Exception):
@@ -320,7 +322,7 @@ def _run_demo(args) -> int:
             if m.target
         )
     )
-    location = locate(result.detections, camera, marks)
+    location = locate(result.detections, camera, marks, sigma=DEMO_SIGMA)
     if location.pose is not None:
         pose = location.pose
         sx, sy, sh = pose.std
