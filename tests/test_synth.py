@@ -159,7 +159,7 @@ def test_rendered_square_has_the_projected_size(distance):
 
 @pytest.mark.parametrize("distance", [1.3, 2.0, 4.7])
 def test_rendered_card_has_the_projected_size(distance):
-    frame = render_mark("gray-squares", distance, noise=0.0)
+    frame = render_mark("gray-squares", distance, noise=0.0, wall=0.30)
     t = frame.truth[0]
     img = frame.image.astype(float)
     u, v = t.center
@@ -278,7 +278,7 @@ def test_ten_bit_noise_is_in_ten_bit_units():
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_directional_light_casts_the_shadow_on_the_far_side(side):
-    frame = render_mark("switch-plate", 1.0, noise=0.0, light=Light(side, 0.6))
+    frame = render_mark("switch-plate", 1.0, noise=0.0, light=Light(side, 0.6), wall=0.30)
     img = frame.image.astype(int)
     u, v = frame.truth[0].center
     row = int(round(v + 0.035 * FY))  # below the toggle
@@ -292,7 +292,7 @@ def test_directional_light_casts_the_shadow_on_the_far_side(side):
     assert shadowed < lit - 20
     assert abs(lit - wall) < 3
     assert (rim_l > rim_r + 10) if side == "left" else (rim_r > rim_l + 10)
-    plain = render_mark("switch-plate", 1.0, noise=0.0).image.astype(int)
+    plain = render_mark("switch-plate", 1.0, noise=0.0, wall=0.30).image.astype(int)
     assert abs(plain[row, round(u - beside)] - plain[row, round(u + beside)]) <= 1
 
 
@@ -331,11 +331,12 @@ def test_truth_lists_the_features_matching_the_roll(roll, targets):
 
 def test_rolled_pattern_reads_q3_then_q1_along_its_top_row():
     frame = render_mark("gray-squares", 1.0, roll=-90.0, noise=0.0)
-    (c,) = frame.truth[0].features
+    (c,) = frame.truth[0].features  # Q1, with Q3 on its left
     row = frame.image[round((c.box[1] + c.box[3]) / 2)].astype(float)
     q3, q1 = response(EXPOSURE * 0.50), response(EXPOSURE * 0.08)
-    left = row[round(c.box[0] + 0.25 * (c.box[2] - c.box[0]))]
-    right = row[round(c.box[0] + 0.75 * (c.box[2] - c.box[0]))]
+    width = c.box[2] - c.box[0]
+    left = row[round(c.box[0] - 0.5 * width)]
+    right = row[round(c.box[0] + 0.5 * width)]
     assert abs(left - q3) < 2 and abs(right - q1) < 2
 
 
@@ -344,7 +345,7 @@ def test_truth_drops_features_not_wholly_in_view():
     pan = -math.degrees(math.atan((CX - 10) / FX))
     t = render_mark("gray-squares", 2.0, pan=pan).truth[0]
     assert t.center[0] == pytest.approx(10.0, abs=1e-6)
-    assert t.features == () and t.box[0] == 0.0
+    assert t.targets == ("gray-squares-b",) and t.box[0] == 0.0  # Q4 alone is right of centre
     t = render_mark("gray-squares", 2.0).truth[0]
     for f in t.features:
         x0, y0, x1, y1 = f.box

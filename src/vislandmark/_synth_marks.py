@@ -91,7 +91,7 @@ class MarkModel:
     features: tuple[Feature, ...]
     depth: float = 0.0
     rim: float = 0.0
-    wall: float = 0.30
+    wall: float = 0.22
     description: str = ""
 
     @property
@@ -116,8 +116,8 @@ MARKS: dict[str, MarkModel] = {
         ),
         (
             Feature("gray-squares-a", (-S, -S, S, 0)),
-            Feature("gray-squares-b", (-S, 0, S, S)),
-            Feature("gray-squares-c", (-S, -S, 0, S), -90.0),
+            Feature("gray-squares-b", (0, 0, S, S)),
+            Feature("gray-squares-c", (-S, -S, 0, 0), -90.0),
         ),
         description="white 6-inch card with four 2-inch gray squares (thesis §4.3.2, Fig. 6.2)",
     ),
@@ -159,9 +159,9 @@ MARKS: dict[str, MarkModel] = {
         "blackboard",
         1.20,
         0.90,
-        0.25,
-        (Patch((-0.56, -0.41, 0.56, 0.41), 0.08),),
-        (Feature("blackboard-corner", (-0.60, -0.45, -0.56, 0.45)),),
+        0.20,
+        (Patch((-0.56, -0.41, 0.56, 0.41), 0.06),),
+        (Feature("blackboard-corner", (-0.60, -0.41, -0.56, 0.41)),),
         wall=0.80,
         description="black board in a 40 mm wooden frame; the target finds its corner (Fig. 6.7)",
     ),

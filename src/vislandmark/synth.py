@@ -553,7 +553,7 @@ def render_mark(
     noise: float = 1.0,
     bits: int = 8,
     seed: int = 0,
-    wall: float = 0.30,
+    wall: float | None = None,
     light: Light | None = None,
     camera: Camera | None = None,
 ) -> Frame:
@@ -578,8 +578,9 @@ def render_mark(
         The mark's in-plane rotation, degrees, counter-clockwise as seen facing it.
     illumination, noise, bits, seed, light
         As :func:`render`.
-    wall : float
-        Wall reflectance.
+    wall : float, optional
+        Wall reflectance; by default the mark model's usual wall (0.22, a mid-gray factory wall;
+        0.80 for the blackboard).
     camera : Camera or None
         Intrinsics; None is the thesis camera.
 
@@ -592,7 +593,7 @@ def render_mark(
     slant = check_number(slant, "slant", low=-80.0, high=80.0)
     pan = check_number(pan, "pan", low=-180.0, high=180.0)
     tilt = check_number(tilt, "tilt", low=-90.0, high=90.0)
-    wall = check_number(wall, "wall", low=0.0, high=1.5)
+    wall = MARKS[mark].wall if wall is None else check_number(wall, "wall", low=0.0, high=1.5)
     facing = 180.0 + slant
     scene = Scene(
         walls=(Wall((distance, 0.0, 1.0), facing, 20.0, 6.0, wall),),
