@@ -35,4 +35,4 @@ vertical:
       distance: [3, 300]
       direction: rising
       contrast: [80, 160]
-      level: [-40, 5]
+      level: [-30, -5]

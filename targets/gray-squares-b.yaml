@@ -15,7 +15,7 @@ horizontal:
       distance: [6, 70]
       direction: rising
       contrast: [90, 145]
-      level: [7, 30]
+      level: [3, 30]
 vertical:
   margin: 1.8
   min_lines: 3
@@ -26,4 +26,6 @@ vertical:
       distance: [3, 300]
       direction: rising
       contrast: [80, 160]
-      level: [-40, 5]
+      level: [-30, -5]
+geometry:
+  aspect: [0.95, 1.7]           # Q4 with the column above Q3: 2 x 2 squares, x1.25 in pixels

@@ -15,7 +15,7 @@ horizontal:
       distance: [6, 70]
       direction: rising
       contrast: [130, 180]
-      level: [7, 30]
+      level: [3, 30]
 vertical:
   margin: 1.5
   min_lines: 3

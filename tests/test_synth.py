@@ -283,7 +283,7 @@ def test_directional_light_casts_the_shadow_on_the_far_side(side):
     u, v = frame.truth[0].center
     row = int(round(v + 0.035 * FY))  # below the toggle
     edge = 0.035 * FX  # plate half width, pixels
-    beside = 0.038 * FX  # the middle of the 6 mm shadow
+    beside = 0.038 * FX  # 3 mm beside the plate, inside its shadow
     left, right = img[row, round(u - beside)], img[row, round(u + beside)]
     rim_l = img[row, round(u - edge + 0.002 * FX)]
     rim_r = img[row, round(u + edge - 0.002 * FX)]
@@ -392,7 +392,7 @@ def test_lab_scene_has_mapped_marks_for_localisation():
 def test_scene_conditions_follow_the_thesis():
     assert lab_scene("appD.1")[2] == {"illumination": 0.35}
     assert lab_scene("outlet-3.5m-bright")[2] == {"illumination": 1.4}
-    assert lab_scene("switch-3.9m-light-right")[2]["light"] == Light("right", 0.6)
+    assert lab_scene("switch-3.9m-light-right")[2]["light"] == Light("right", 0.9)
     for name, distance in [
         ("fig6.2", 5.5),
         ("fig6.3", 1.0),

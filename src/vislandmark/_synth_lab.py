@@ -89,7 +89,7 @@ def _switch(d: float, side: str | None) -> tuple[Scene, Viewpoint, dict]:
     )
     walls = (_front_wall(d, DARK_WALL), *_side_walls(d))
     scene = Scene(walls, marks, clutter, name=f"switch-{d:g}m")
-    kwargs = {} if side is None else {"light": Light(side, 0.6)}
+    kwargs = {} if side is None else {"light": Light(side, 0.9)}
     return scene, Viewpoint(0.0, 0.0, 0.0, 1.0), kwargs
 
 

@@ -202,7 +202,8 @@ def surfaces(scene: Scene, light: Light | None) -> list[Surface]:
             lit = (lx * math.cos(rho) - ly * math.sin(rho), lx * math.sin(rho) + ly * math.cos(rho))
             ex, _ = face_axes(m.facing)
             normal = np.cross(b, a)
-            shadow_centre = centre - model.depth * normal - sign * model.depth * ex
+            reach = model.depth * math.tan(math.radians(light.angle))
+            shadow_centre = centre - model.depth * normal - sign * reach * ex
             out.append(
                 Surface(
                     shadow_centre,

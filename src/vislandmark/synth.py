@@ -254,15 +254,21 @@ class Light:
     strength : float
         k, 0..1: rims of raised marks facing the light are brightened by ``1 + 0.6·k``, those
         facing away darkened by ``1 − 0.6·k``; the shadow beside a raised mark, on the side away
-        from the light and as wide as the mark is raised, multiplies the wall by ``1 − 0.7·k``.
+        from the light, multiplies the wall by ``1 − 0.7·k``.
+    angle : float
+        Degrees between the light and the wall's normal, 0..80: the shadow beside a mark raised
+        by d reaches d·tan(angle) from its edge (13 mm for a 6 mm plate at the default 65°, a
+        ceiling lamp well to one side).
     """
 
     side: str = "right"
     strength: float = 0.6
+    angle: float = 65.0
 
     def __post_init__(self) -> None:
         check_choice(self.side, "side", ("left", "right"))
         check_number(self.strength, "strength", low=0.0, high=1.0)
+        check_number(self.angle, "angle", low=0.0, high=80.0)
 
 
 @dataclass(frozen=True)
