@@ -1,0 +1,439 @@
+"""Recognise every image of a folder on all cores, or on a Dask cluster, into a JSON-lines file.
+
+:func:`run_batch` writes one line per image, in input order, each flushed as it is written:
+
+* an image that was recognised: the object of ``vislandmark recognize --json`` (DESIGN.md),
+  ``{"image", "width", "height", "detections", "elapsed_ms"}`` and nothing else;
+* an image that could not be read or recognised: ``{"image": PATH, "error": MESSAGE}``.
+  The batch goes on; the summary lists these.
+
+The output is resumable. When it exists (and ``resume`` is on), the images it already has a line
+for, a result or an error, are skipped and the new lines are appended, so an interrupted run
+and its rerun leave the same lines as one full run (``elapsed_ms`` aside, which is measured
+anew). A last line cut short by an interruption (no newline, or not JSON) is cut off the file
+before writing; any other line that is not such an object stops the batch, naming the file and
+the line, rather than mixing outputs. To process the images with an error line again, remove
+those lines (or use ``resume=False``, which starts the file afresh).
+
+Workers: a ``concurrent.futures.ProcessPoolExecutor`` whose initializer builds the
+:class:`~vislandmark.recognizer.Recognizer` once per process; ``workers=1`` runs in the calling
+process. With ``dask`` (a scheduler address or a ``distributed.Client``), the same tasks run on a
+Dask cluster; the recognizer is sent once to each worker, and the workers must see the image
+paths (a shared file system). Dask is an optional dependency: ``pip install
+'vislandmark[dask]'``.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import signal
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .capture import ProgressBar, SourceError, list_images, read_image_file
+from .logtable import LogTable
+from .recognizer import Recognition, Recognizer
+from .targets import builtin_targets, resolve_target
+
+RESULT_KEYS = ("image", "width", "height", "detections", "elapsed_ms")
+"""The keys of a result line, in order (DESIGN.md's JSON object)."""
+
+
+@dataclass(frozen=True)
+class RecognizerSpec:
+    """How to build the recognizer: what the command line's target options say.
+
+    Attributes
+    ----------
+    targets : tuple of str
+        Built-in target names or target files; empty: every built-in target.
+    table : str or None
+        A log table file (YAML); None: the thesis's (Appendix C).
+    threshold : int
+        Differential threshold, log levels (thesis 40).
+    min_contrast : float
+        Smallest edge contrast kept, log levels.
+    """
+
+    targets: tuple[str, ...] = ()
+    table: str | None = None
+    threshold: int = 40
+    min_contrast: float = 20
+
+    def __post_init__(self) -> None:
+        if isinstance(self.targets, str):
+            raise TypeError("The parameter `targets` must be a sequence of names or files")
+        targets = tuple(_absolute_if_file(str(t)) for t in self.targets)
+        object.__setattr__(self, "targets", targets)
+        if self.table is not None:
+            object.__setattr__(self, "table", os.path.abspath(os.fspath(self.table)))
+
+    def build(self) -> Recognizer:
+        """The recognizer (raises ``ValueError`` naming a bad target or table file)."""
+        targets = [resolve_target(t) for t in self.targets] if self.targets else builtin_targets()
+        table = LogTable.load(self.table) if self.table else LogTable.thesis()
+        return Recognizer(
+            targets, table=table, threshold=self.threshold, min_contrast=self.min_contrast
+        )
+
+
+@dataclass(frozen=True)
+class BatchSummary:
+    """What :func:`run_batch` did.
+
+    Attributes
+    ----------
+    output : str
+        The JSON-lines file.
+    images : int
+        Images in the input.
+    skipped : int
+        Images that already had a line in the output (resumed).
+    processed : int
+        Images given a line by this run, errors included.
+    errors : tuple of (str, str)
+        (image, message) of the images this run could not read or recognise.
+    detections : dict
+        Detections per target name, over this run's images.
+    elapsed_s : float
+        Seconds.
+    repaired : int
+        Bytes of a cut-short last line removed from the output before resuming.
+    interrupted : bool
+        Ended by Ctrl-C; rerun to finish.
+    """
+
+    output: str
+    images: int
+    skipped: int
+    processed: int
+    errors: tuple[tuple[str, str], ...] = ()
+    detections: dict[str, int] = field(default_factory=dict)
+    elapsed_s: float = 0.0
+    repaired: int = 0
+    interrupted: bool = False
+
+    @property
+    def images_per_s(self) -> float:
+        """This run's images per second."""
+        return self.processed / self.elapsed_s if self.elapsed_s > 0 else 0.0
+
+    @property
+    def complete(self) -> bool:
+        """Every input image has a line in the output."""
+        return self.skipped + self.processed == self.images
+
+    def format(self) -> str:
+        """A few readable lines."""
+        found = ", ".join(f"{k} {v}" for k, v in sorted(self.detections.items())) or "none"
+        lines = [
+            f"{self.output}: {self.processed} images in {self.elapsed_s:.2f} s "
+            f"({self.images_per_s:.1f}/s), {self.skipped} already done, "
+            f"{len(self.errors)} errors; detections: {found}"
+        ]
+        if self.repaired:
+            lines.append(f"  removed a cut-short last line ({self.repaired} bytes)")
+        lines += [f"  error: {message}" for _, message in self.errors]
+        if self.interrupted:
+            left = self.images - self.skipped - self.processed
+            lines.append(f"  interrupted with {left} images to go; run again to resume")
+        return "\n".join(lines)
+
+
+def run_batch(
+    inputs: str | os.PathLike | Sequence[str | os.PathLike],
+    recognizer: RecognizerSpec | Recognizer,
+    output_jsonl: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    resume: bool = True,
+    progress: bool | Callable[[int, int], None] | None = None,
+    dask: Any = None,
+    stream=None,
+) -> BatchSummary:
+    """Recognise every image and write one JSON line per image, in input order.
+
+    Parameters
+    ----------
+    inputs : str, path or sequence of paths
+        A folder (its images, natural order), a glob pattern, or a list of image files.
+    recognizer : RecognizerSpec or Recognizer
+        What to look for; a spec is built once in each worker.
+    output_jsonl : str or path
+        The JSON-lines file (see the module notes for its lines).
+    workers : int, optional
+        Processes, >= 1 (default ``os.cpu_count()``); 1 runs in this process. Ignored with
+        ``dask``.
+    resume : bool
+        Keep the lines already in the output and skip their images (else start afresh).
+    progress : bool or callable, optional
+        True: a text bar on ``stream``; False: none; None: a bar when ``stream`` is a
+        terminal; a callable is called as ``progress(done, total)`` after each line (done
+        includes the skipped images).
+    dask : str or distributed.Client, optional
+        Run on this Dask cluster (a scheduler address such as ``"tcp://host:8786"``).
+    stream : file, optional
+        Where the bar goes (``sys.stderr``).
+
+    Returns
+    -------
+    BatchSummary
+        Ctrl-C ends the run with the lines written so far intact and ``interrupted`` set.
+
+    Raises
+    ------
+    SourceError
+        A missing folder, or no images.
+    ValueError
+        A malformed target or table file, a bad ``workers``, an output that holds lines this
+        function did not write.
+    ImportError
+        ``dask`` given without ``dask[distributed]`` installed.
+    """
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"The parameter `workers` must be an integer >= 1, got {workers!r}")
+    if isinstance(recognizer, RecognizerSpec):
+        spec, built = recognizer, recognizer.build()
+    elif isinstance(recognizer, Recognizer):
+        spec, built = None, recognizer
+    else:
+        raise TypeError(
+            "The parameter `recognizer` must be a RecognizerSpec or a Recognizer, got "
+            f"{type(recognizer).__name__}"
+        )
+    names = list_images(inputs)
+    output = Path(output_jsonl)
+    done, repaired = scan_output(output) if resume else (set(), 0)
+    todo = [n for n in names if n not in done]
+    skipped = len(names) - len(todo)
+
+    callback = progress if callable(progress) else None
+    bar = ProgressBar(
+        len(names),
+        label=output.name,
+        enabled=None if progress is None else (bool(progress) and callback is None),
+        stream=stream,
+    )
+    errors: list[tuple[str, str]] = []
+    detections: dict[str, int] = {}
+    written = 0
+    interrupted = False
+    start = time.perf_counter()
+    mode = "a" if resume and output.exists() else "w"
+    with (
+        _executor(spec, built, workers, dask) as submit,
+        open(output, mode, encoding="utf-8") as out,
+    ):
+        pending: deque[tuple[str, Future]] = deque()
+        queue = iter(todo)
+        window = 4 * max(workers, 2) if dask is None else 256
+        try:
+            for name in queue:
+                pending.append((name, submit(name)))
+                if len(pending) >= window:
+                    break
+            while pending:
+                name, future = pending.popleft()
+                line, targets, error = future.result()
+                out.write(line + "\n")
+                out.flush()
+                written += 1
+                if error is None:
+                    for t in targets:
+                        detections[t] = detections.get(t, 0) + 1
+                else:
+                    errors.append((name, error))
+                name = next(queue, None)
+                if name is not None:
+                    pending.append((name, submit(name)))
+                bar.update(skipped + written)
+                if callback is not None:
+                    callback(skipped + written, len(names))
+        except KeyboardInterrupt:
+            interrupted = True
+            for _, future in pending:
+                future.cancel()
+        finally:
+            bar.close()
+    return BatchSummary(
+        output=str(output),
+        images=len(names),
+        skipped=skipped,
+        processed=written,
+        errors=tuple(errors),
+        detections=detections,
+        elapsed_s=time.perf_counter() - start,
+        repaired=repaired,
+        interrupted=interrupted,
+    )
+
+
+def recognition_record(image: str, result: Recognition, elapsed_ms: float) -> dict:
+    """The JSON object of one image (DESIGN.md): image, width, height, detections, elapsed_ms."""
+    height, width = result.shape
+    return {
+        "image": str(image),
+        "width": width,
+        "height": height,
+        "detections": [d.to_json() for d in result.detections],
+        "elapsed_ms": round(elapsed_ms, 3),
+    }
+
+
+def scan_output(path: str | os.PathLike) -> tuple[set[str], int]:
+    """The images an output file has a line for, after cutting off a cut-short last line.
+
+    Parameters
+    ----------
+    path : str or path
+        A JSON-lines file written by :func:`run_batch`; a missing file is an empty one.
+
+    Returns
+    -------
+    images : set of str
+        The ``"image"`` of every line.
+    repaired : int
+        Bytes removed from the end of the file (0 when its last line was whole).
+
+    Raises
+    ------
+    ValueError
+        A line before the last that is not an object with an ``"image"``, naming the file and
+        the line number.
+    """
+    path = Path(path)
+    if not path.exists():
+        return set(), 0
+    data = path.read_bytes()
+    *whole, tail = data.split(b"\n")  # tail: the text after the last newline, a cut-short line
+    images: set[str] = set()
+    for number, raw in enumerate(whole, start=1):
+        image = _image_of(raw)
+        if image is None:
+            raise ValueError(
+                f"{path}: line {number} is not a vislandmark batch line (a JSON object with "
+                '"image"); give another output file, or resume=False to overwrite it'
+            )
+        images.add(image)
+    good_end = len(data) - len(tail)
+    repaired = len(data) - good_end
+    if repaired:
+        with open(path, "r+b") as f:
+            f.truncate(good_end)
+    return images, repaired
+
+
+# ---------------------------------------------------------------------------------------------
+# Workers
+
+_WORKER_RECOGNIZER: Recognizer | None = None
+
+
+def _init_worker(spec: RecognizerSpec | None, recognizer: Recognizer | None) -> None:
+    global _WORKER_RECOGNIZER
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    try:
+        import cv2
+
+        cv2.setNumThreads(1)
+    except ImportError:  # pragma: no cover
+        pass
+    _WORKER_RECOGNIZER = spec.build() if spec is not None else recognizer
+
+
+def recognize_file(
+    name: str, recognizer: Recognizer | None = None, path: str | None = None
+) -> tuple[str, list[str], str | None]:
+    """Recognise one image file: (JSON line, detected target names, error message or None).
+
+    ``name`` is what the line reports as ``"image"``; ``path`` (default ``name``) is read.
+    Without ``recognizer``, the worker's (built by the pool's initializer) is used.
+    """
+    recognizer = recognizer if recognizer is not None else _WORKER_RECOGNIZER
+    try:
+        frame = read_image_file(path or name, recognizer.table.bits)
+        start = time.perf_counter()
+        result = recognizer.recognize(frame)
+        elapsed = (time.perf_counter() - start) * 1000.0
+    except (SourceError, ValueError, TypeError) as exc:
+        message = str(exc) if isinstance(exc, SourceError) else f"{name}: {exc}"
+        return json.dumps({"image": name, "error": message}), [], message
+    record = recognition_record(name, result, elapsed)
+    return json.dumps(record), [d.target for d in result.detections], None
+
+
+class _executor:
+    """A ``submit(name) -> Future`` over a process pool, this process, or a Dask client."""
+
+    def __init__(self, spec, recognizer, workers: int, dask) -> None:
+        self.spec, self.recognizer, self.workers, self.dask = spec, recognizer, workers, dask
+        self._pool = self._client = self._own_client = None
+
+    def __enter__(self) -> Callable[[str], Future]:
+        if self.dask is not None:
+            return self._enter_dask()
+        if self.workers == 1:
+            return self._local
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(self.spec, None if self.spec is not None else self.recognizer),
+        )
+        return lambda name: self._pool.submit(recognize_file, name, None, os.path.abspath(name))
+
+    def _local(self, name: str) -> Future:
+        future: Future = Future()
+        future.set_result(recognize_file(name, self.recognizer))
+        return future
+
+    def _enter_dask(self):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ImportError(
+                "running on a Dask cluster needs dask[distributed]: pip install 'vislandmark[dask]'"
+            ) from None
+        if isinstance(self.dask, Client):
+            self._client = self.dask
+        else:
+            try:
+                self._client = self._own_client = Client(self.dask, timeout=10)
+            except (OSError, TimeoutError) as exc:
+                raise OSError(f"Dask scheduler {self.dask}: cannot connect ({exc})") from None
+        shared = self._client.scatter(self.recognizer, broadcast=True)
+        client = self._client
+        return lambda name: client.submit(
+            recognize_file, name, shared, os.path.abspath(name), pure=False
+        )
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._own_client is not None:
+            self._own_client.close()
+
+
+def _image_of(raw: bytes) -> str | None:
+    try:
+        obj = json.loads(raw)
+    except ValueError:
+        return None
+    if isinstance(obj, dict) and isinstance(obj.get("image"), str):
+        return obj["image"]
+    return None
+
+
+def _absolute_if_file(name: str) -> str:
+    if name.endswith((".yaml", ".yml")) or os.path.exists(name):
+        return os.path.abspath(name)
+    return name
