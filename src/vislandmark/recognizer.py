@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import check_int, check_number, check_roi
-from .edges import Edges, extract_edges
+from .edges import extract_edges
 from .logtable import LogTable
 from .matching import Matches, _expand, match_identifier
 from .targets import Target
@@ -196,44 +196,37 @@ class Recognizer:
         dark = float(np.count_nonzero(log < self.table.floor)) / log.size
         clock.stamp("log")
         areas = [None] if regions is None else [check_roi(r, shape, "regions") for r in regions]
-        found: list[Detection] = []
+        candidates: list[tuple[int, int, _Cluster]] = []
         for area in areas:
             edges = extract_edges(
                 log, "rows", self.threshold, self.min_contrast, self.row_step, roi=area
             )
             clock.stamp("edges_rows")
-            for target in self.targets:
-                found += self._find_target(log, edges, target, clock)
-        detections = _decide(found)
-        clock.stamp("decision")
-        return Recognition(detections, shape, dark, clock.timings())
-
-    def _find_target(
-        self, log: np.ndarray, edges: Edges, target: Target, clock: _Clock
-    ) -> list[Detection]:
-        candidates = []
-        for alternative, ident in enumerate(target.horizontal):
-            matches = match_identifier(edges, ident)
-            clock.stamp("matching")
-            for group in _clusters(matches, ident.step, self.cluster):
-                if group.n_lines >= ident.min_lines:
-                    candidates.append((alternative, group))
-            clock.stamp("clustering")
-        if not candidates:
-            return []
-        candidates.sort(key=lambda c: -c[1].n_lines)
-        boxes = [group.refined_box(log, "rows") for _, group in candidates]
-        verify = self._vertical_finds(log, target, boxes)
+            for index, target in enumerate(self.targets):
+                for alternative, ident in enumerate(target.horizontal):
+                    matches = match_identifier(edges, ident)
+                    clock.stamp("matching")
+                    for group in _clusters(matches, ident.step, self.cluster):
+                        if group.n_lines >= ident.min_lines:
+                            candidates.append((index, alternative, group))
+                    clock.stamp("clustering")
+        boxes, centers = _refine(log, [group for _, _, group in candidates])
+        clock.stamp("clustering")
+        vertical = self._vertical_evidence(log, candidates, boxes)
         clock.stamp("vertical")
-        results: list[Detection] = []
-        for (alternative, group), box in zip(candidates, boxes):
-            center = group.refined_center(log, "rows")
-            if _inside_any(center, results):
+        order = sorted(range(len(candidates)),
+                       key=lambda k: (candidates[k][0], -candidates[k][2].n_lines))
+        found: list[Detection] = []
+        for k in order:
+            index, alternative, group = candidates[k]
+            target = self.targets[index]
+            if _inside_any(centers[k], [d for d in found if d.target == target.name]):
                 continue
-            vertical = verify(box)
-            if target.vertical and vertical is None:
+            v = vertical[index](boxes[k]) if target.vertical else None
+            if target.vertical and v is None:
                 continue
-            v_lines, v_alt, v_box = vertical if vertical is not None else (0, None, box)
+            v_lines, v_alt, v_box = v if v is not None else (0, None, boxes[k])
+            box = boxes[k]
             extent = (min(box[0], v_box[0]), min(box[1], v_box[1]),
                       max(box[2], v_box[2]), max(box[3], v_box[3]))
             if target.geometry.aspect is not None:
@@ -241,51 +234,104 @@ class Recognizer:
                 low, high = target.geometry.aspect
                 if not low <= aspect <= high:
                     continue
-            results.append(Detection(
+            found.append(Detection(
                 target=target.name,
                 box=box,
-                center=center,
+                center=centers[k],
                 lines={"horizontal": group.n_lines, "vertical": v_lines},
                 alternative=alternative,
                 vertical_alternative=v_alt,
                 extent=extent,
             ))
         clock.stamp("vertical")
-        return results
+        detections = _decide(found)
+        clock.stamp("decision")
+        return Recognition(detections, shape, dark, clock.timings())
 
-    def _vertical_finds(self, log: np.ndarray, target: Target, boxes):
-        """A function giving the best vertical find in the local area of a box, or None.
+    def _vertical_evidence(self, log: np.ndarray, candidates, boxes):
+        """Per target, a function giving the best vertical find in a box's local area, or None.
 
-        The columns of the union of all the local areas are extracted and matched once per
-        vertical identifier; each box then takes the finds wholly inside its own area, which is
-        what extracting that area alone would give.
+        The columns of the union of every candidate's local areas are extracted once for all
+        targets and each vertical identifier is matched once on them; the column finds are
+        clustered, and a candidate's vertical find is the largest cluster's part inside its own
+        local area (the finds inside an area are exactly those of extracting the area alone).
         """
         shape = log.shape
-        per_identifier = []
-        for alternative, ident in enumerate(target.vertical):
-            areas = np.array([_local_area(box, ident.margin, shape) for box in boxes])
-            union = (int(areas[:, 0].min()), int(areas[:, 1].min()),
-                     int(areas[:, 2].max()), int(areas[:, 3].max()))
-            edges = extract_edges(log, "cols", self.threshold, self.min_contrast, ident.step,
-                                  roi=union)
-            per_identifier.append((alternative, ident, match_identifier(edges, ident)))
+        wanted = [(k, ident) for k, (index, _, _) in enumerate(candidates)
+                  for ident in self.targets[index].vertical]
+        if not wanted:
+            return {}
+        areas = np.array([_local_area(boxes[k], ident.margin, shape) for k, ident in wanted])
+        union = (int(areas[:, 0].min()), int(areas[:, 1].min()),
+                 int(areas[:, 2].max()), int(areas[:, 3].max()))
+        step = math.gcd(*(ident.step for _, ident in wanted))
+        edges = extract_edges(log, "cols", self.threshold, self.min_contrast, step, roi=union)
+        per_target = {}
+        for index in sorted({candidates[k][0] for k, _ in wanted}):
+            evidence = []
+            for alternative, ident in enumerate(self.targets[index].vertical):
+                matches = match_identifier(edges, ident)
+                labels = _cluster_labels(matches, ident.step, self.cluster)
+                evidence.append((alternative, ident, matches, labels))
+            per_target[index] = _vertical_lookup(evidence, shape)
+        return per_target
 
-        def best_in(box):
-            best = None
-            for alternative, ident, matches in per_identifier:
-                x0, y0, x1, y1 = _local_area(box, ident.margin, shape)
-                inside = ((matches.line >= x0) & (matches.line < x1)
-                          & (matches.first >= y0) & (matches.last < y1))
-                for group in _clusters(matches.subset(inside), ident.step, self.cluster):
-                    if group.n_lines >= ident.min_lines and (
-                        best is None or group.n_lines > best[0]
-                    ):
-                        row_first, col0, row_last, col1 = group.box
-                        best = (group.n_lines, alternative,
-                                (col0 - 0.5, float(row_first), col1 + 0.5, float(row_last)))
-            return best
 
-        return best_in
+def _vertical_lookup(evidence, shape):
+    """The best vertical find inside a box's local area, from clustered column finds."""
+
+    def best_in(box):
+        best = None
+        for alternative, ident, matches, labels in evidence:
+            if len(matches) == 0:
+                continue
+            x0, y0, x1, y1 = _local_area(box, ident.margin, shape)
+            inside = np.flatnonzero((matches.line >= x0) & (matches.line < x1)
+                                    & (matches.first >= y0) & (matches.last < y1))
+            if inside.shape[0] < ident.min_lines:
+                continue
+            pairs = np.unique(labels[inside].astype(np.int64) * (shape[1] + 1)
+                              + matches.line[inside])
+            label_of_pair = pairs // (shape[1] + 1)
+            values, counts = np.unique(label_of_pair, return_counts=True)
+            top = int(np.argmax(counts))
+            n_lines = int(counts[top])
+            if n_lines < ident.min_lines or (best is not None and n_lines <= best[0]):
+                continue
+            members = inside[labels[inside] == values[top]]
+            col0, col1 = int(matches.line[members].min()), int(matches.line[members].max())
+            row0, row1 = float(matches.first[members].min()), float(matches.last[members].max())
+            best = (n_lines, alternative, (col0 - 0.5, row0, col1 + 0.5, row1))
+        return best
+
+    return best_in
+
+
+def _refine(log: np.ndarray, groups: list[_Cluster]):
+    """Sub-pixel boxes and centres of horizontal finds, all at once.
+
+    The box spans the outermost matched edges, refined to sub-pixel (:func:`_subpixel`), and
+    the outer boundaries of the first and last lines; the centre is the mean midpoint of the
+    matched lines and their mean line.
+    """
+    if not groups:
+        return [], []
+    line = np.concatenate([g.matches.line[g.members] for g in groups])
+    first = _subpixel(log, "rows", line,
+                      np.concatenate([g.matches.first[g.members] for g in groups]))
+    last = _subpixel(log, "rows", line,
+                     np.concatenate([g.matches.last[g.members] for g in groups]))
+    starts = np.cumsum([0] + [g.members.shape[0] for g in groups])[:-1]
+    counts = np.array([g.members.shape[0] for g in groups])
+    x0 = np.minimum.reduceat(first, starts)
+    x1 = np.maximum.reduceat(last, starts)
+    y0 = np.minimum.reduceat(line, starts) - 0.5
+    y1 = np.maximum.reduceat(line, starts) + 0.5
+    u = np.add.reduceat((first + last) * 0.5, starts) / counts
+    v = np.add.reduceat(line.astype(np.float64), starts) / counts
+    boxes = [tuple(float(c) for c in b) for b in zip(x0, y0, x1, y1)]
+    centers = [(float(a), float(b)) for a, b in zip(u, v)]
+    return boxes, centers
 
 
 def _local_area(box, margin: float, shape: tuple[int, int]) -> tuple[int, int, int, int]:
@@ -315,39 +361,12 @@ class _Cluster:
             int(self.matches.line[m].max()),
         )
 
-    def refined_box(self, log: np.ndarray, axis: str) -> tuple[float, float, float, float]:
-        m = self.members
-        first = _subpixel(log, axis, self.matches.line[m], self.matches.first[m])
-        last = _subpixel(log, axis, self.matches.line[m], self.matches.last[m])
-        lines = self.matches.line[m]
-        return (float(first.min()), float(lines.min()) - 0.5, float(last.max()),
-                float(lines.max()) + 0.5)
-
-    def refined_center(self, log: np.ndarray, axis: str) -> tuple[float, float]:
-        m = self.members
-        first = _subpixel(log, axis, self.matches.line[m], self.matches.first[m])
-        last = _subpixel(log, axis, self.matches.line[m], self.matches.last[m])
-        return float(np.mean((first + last) * 0.5)), float(np.mean(self.matches.line[m]))
-
 
 def _clusters(matches: Matches, line_step: int, params: ClusterParams) -> list[_Cluster]:
     """Group finds whose outer edges agree on neighbouring scanned lines (step 4)."""
-    n = len(matches)
-    if n == 0:
+    if len(matches) == 0:
         return []
-    line, first, last = (
-        matches.line.astype(np.int64),
-        matches.first.astype(np.float64),
-        matches.last.astype(np.float64),
-    )
-    reach = (params.max_gap + 1) * line_step
-    start = np.searchsorted(line, line + 1, side="left")
-    stop = np.searchsorted(line, line + reach, side="right")
-    a, b = _expand(start, stop)
-    l1 = np.maximum(matches.l1[a], matches.l1[b]).astype(np.float64)
-    tol = params.tolerance + params.tolerance_ratio * l1
-    ok = (np.abs(first[a] - first[b]) <= tol) & (np.abs(last[a] - last[b]) <= tol)
-    labels = _components(n, a[ok], b[ok])
+    labels = _cluster_labels(matches, line_step, params)
     order = np.argsort(labels, kind="stable")
     sorted_labels = labels[order]
     bounds = np.flatnonzero(np.r_[True, sorted_labels[1:] != sorted_labels[:-1], True])
@@ -357,6 +376,25 @@ def _clusters(matches: Matches, line_step: int, params: ClusterParams) -> list[_
         n_lines = int(np.unique(matches.line[members]).shape[0])
         groups.append(_Cluster(matches, members, n_lines))
     return groups
+
+
+def _cluster_labels(matches: Matches, line_step: int, params: ClusterParams) -> np.ndarray:
+    """A cluster label for every find: finds on scanned lines at most ``max_gap`` lines apart
+    whose outer edges agree within the tolerance are joined."""
+    n = len(matches)
+    if n == 0:
+        return np.empty(0, np.int64)
+    line = matches.line.astype(np.int64)
+    first = matches.first.astype(np.float64)
+    last = matches.last.astype(np.float64)
+    reach = (params.max_gap + 1) * line_step
+    start = np.searchsorted(line, line + 1, side="left")
+    stop = np.searchsorted(line, line + reach, side="right")
+    a, b = _expand(start, stop)
+    l1 = np.maximum(matches.l1[a], matches.l1[b]).astype(np.float64)
+    tol = params.tolerance + params.tolerance_ratio * l1
+    ok = (np.abs(first[a] - first[b]) <= tol) & (np.abs(last[a] - last[b]) <= tol)
+    return _components(n, a[ok], b[ok])
 
 
 def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
