@@ -5,6 +5,7 @@ import cv2
 import pytest
 
 import vislandmark as vl
+import vislandmark.cli
 from vislandmark import synth
 from vislandmark.batch import (
     RESULT_KEYS,
@@ -155,3 +156,31 @@ def test_dask_cluster_gives_the_same_lines(folder, full_run, tmp_path):
         summary = run_batch(folder, SPEC, tmp_path / "dask.jsonl", dask=client)
     assert summary.processed == len(SCENES) and not summary.errors
     assert without_elapsed((tmp_path / "dask.jsonl").read_text()) == without_elapsed(full_run[1])
+
+
+# ------------------------------------------------------------------------------------------
+# The batch command (runs once cli.py has _add_batch/_run_batch)
+
+needs_batch = pytest.mark.skipif(
+    not hasattr(vl.cli, "_run_batch"), reason="the batch command is not in cli.py yet"
+)
+
+
+@needs_batch
+def test_batch_command(folder, full_run, tmp_path, capsys):
+    out = tmp_path / "cli.jsonl"
+    assert vl.cli.main(["batch", str(folder), "-o", str(out), "--workers", "1"]) == 0
+    assert without_elapsed(out.read_text()) == without_elapsed(full_run[1])
+    assert "7 images" in capsys.readouterr().out
+
+
+@needs_batch
+def test_batch_command_errors_exit_2_with_one_line(folder, tmp_path, capsys):
+    out = tmp_path / "cli.jsonl"
+    assert vl.cli.main(["batch", str(tmp_path / "nowhere"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nowhere: no such file" in err
+    shutil.copytree(folder, tmp_path / "run")
+    (tmp_path / "run" / "frame0.png").write_bytes(b"")
+    assert vl.cli.main(["batch", str(tmp_path / "run"), "-o", str(out), "--workers", "1"]) == 2
+    assert "1 of 7 images could not be processed" in capsys.readouterr().err

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import vislandmark as vl
+import vislandmark.cli
 from vislandmark import synth
 from vislandmark.capture import (
     CapturedFrame,
@@ -437,3 +438,70 @@ def test_frame_and_report_types_are_frozen():
         frame.index = 1
     with pytest.raises(AttributeError):
         Dropped(0, "x").count = 2
+
+
+# ------------------------------------------------------------------------------------------
+# The watch command (runs once cli.py has _add_watch/_run_watch)
+
+needs_watch = pytest.mark.skipif(
+    not hasattr(vl.cli, "_run_watch"), reason="the watch command is not in cli.py yet"
+)
+
+
+def watch_args(source, **options):
+    import argparse
+
+    defaults = dict(
+        target=None,
+        table=None,
+        threshold=40,
+        min_contrast=20,
+        every=1,
+        max_frames=None,
+        size="512x480",
+        retries=5,
+        no_reconnect=False,
+        json=False,
+        progress=False,
+    )
+    defaults.update(options)
+    return argparse.Namespace(source=str(source), **defaults)
+
+
+@needs_watch
+def test_watch_command_prints_json_lines_and_the_summary(video, capsys):
+    import json
+
+    assert vl.cli._run_watch(watch_args(video, json=True)) == 0
+    out, err = capsys.readouterr()
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert [obj["frame"] for obj in lines] == list(range(6))
+    assert set(lines[0]) == {
+        "frame",
+        "timestamp",
+        "image",
+        "width",
+        "height",
+        "detections",
+        "elapsed_ms",
+    }
+    assert "6 frames, 6 recognised" in err
+
+
+@needs_watch
+def test_watch_command_missing_device_exits_2_with_one_line(capsys):
+    status = vl.cli.main(["watch", "/dev/video97"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == ""
+    assert err == err.splitlines()[0] + "\n" and "/dev/video97: no such device" in err
+    assert vl.cli.main(["watch", "0", "--every", "0"]) == 2
+    assert "--every must be 1 or more" in capsys.readouterr().err
+
+
+@needs_watch
+def test_watch_command_truncated_video_exits_2_after_the_summary(tmp_path, video, capsys):
+    data = video.read_bytes()
+    (tmp_path / "cut.avi").write_bytes(data[: len(data) // 2])
+    assert vl.cli._run_watch(watch_args(tmp_path / "cut.avi")) == 2
+    out, err = capsys.readouterr()
+    assert "dropped frame" in out and "could not be read" in err.splitlines()[-1]

@@ -223,54 +223,34 @@ def run_batch(
         enabled=None if progress is None else (bool(progress) and callback is None),
         stream=stream,
     )
-    errors: list[tuple[str, str]] = []
-    detections: dict[str, int] = {}
-    written = 0
+    tally = _Tally()
     interrupted = False
     start = time.perf_counter()
     mode = "a" if resume and output.exists() else "w"
-    with (
-        _executor(spec, built, workers, dask) as submit,
-        open(output, mode, encoding="utf-8") as out,
-    ):
-        pending: deque[tuple[str, Future]] = deque()
-        queue = iter(todo)
-        window = 4 * max(workers, 2) if dask is None else 256
-        try:
-            for name in queue:
-                pending.append((name, submit(name)))
-                if len(pending) >= window:
-                    break
-            while pending:
-                name, future = pending.popleft()
-                line, targets, error = future.result()
-                out.write(line + "\n")
-                out.flush()
-                written += 1
-                if error is None:
-                    for t in targets:
-                        detections[t] = detections.get(t, 0) + 1
-                else:
-                    errors.append((name, error))
-                name = next(queue, None)
-                if name is not None:
-                    pending.append((name, submit(name)))
-                bar.update(skipped + written)
-                if callback is not None:
-                    callback(skipped + written, len(names))
-        except KeyboardInterrupt:
-            interrupted = True
-            for _, future in pending:
-                future.cancel()
-        finally:
-            bar.close()
+
+    def on_line() -> None:
+        bar.update(skipped + tally.written)
+        if callback is not None:
+            callback(skipped + tally.written, len(names))
+
+    window = 4 * max(workers, 2) if dask is None else 256
+    try:
+        with (
+            _executor(spec, built, workers, dask) as submit,
+            open(output, mode, encoding="utf-8") as out,
+        ):
+            _write_in_order(todo, submit, out, window, tally, on_line)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
     return BatchSummary(
         output=str(output),
         images=len(names),
         skipped=skipped,
-        processed=written,
-        errors=tuple(errors),
-        detections=detections,
+        processed=tally.written,
+        errors=tuple(tally.errors),
+        detections=tally.detections,
         elapsed_s=time.perf_counter() - start,
         repaired=repaired,
         interrupted=interrupted,
@@ -330,6 +310,43 @@ def scan_output(path: str | os.PathLike) -> tuple[set[str], int]:
         with open(path, "r+b") as f:
             f.truncate(good_end)
     return images, repaired
+
+
+@dataclass
+class _Tally:
+    written: int = 0
+    errors: list[tuple[str, str]] = field(default_factory=list)
+    detections: dict[str, int] = field(default_factory=dict)
+
+
+def _write_in_order(todo, submit, out, window: int, tally: _Tally, on_line) -> None:
+    """Keep ``window`` images in flight; write each line when every earlier one is written."""
+    pending: deque[tuple[str, Future]] = deque()
+    queue = iter(todo)
+    try:
+        for name in queue:
+            pending.append((name, submit(name)))
+            if len(pending) >= window:
+                break
+        while pending:
+            name, future = pending.popleft()
+            line, targets, error = future.result()
+            out.write(line + "\n")
+            out.flush()
+            tally.written += 1
+            if error is None:
+                for t in targets:
+                    tally.detections[t] = tally.detections.get(t, 0) + 1
+            else:
+                tally.errors.append((name, error))
+            name = next(queue, None)
+            if name is not None:
+                pending.append((name, submit(name)))
+            on_line()
+    except KeyboardInterrupt:
+        for _, future in pending:
+            future.cancel()
+        raise
 
 
 # ---------------------------------------------------------------------------------------------

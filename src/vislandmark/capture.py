@@ -285,6 +285,20 @@ def list_images(spec: str | os.PathLike | Sequence[str | os.PathLike]) -> list[s
     return [str(p) for p in source.files]
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    """A frame size written ``WIDTHxHEIGHT`` (``"512x480"``) as (width, height), pixels.
+
+    Raises
+    ------
+    ValueError
+        Not two integers joined by ``x``, or out of 16..8000.
+    """
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(text))
+    if not match:
+        raise ValueError(f"frame size must be WIDTHxHEIGHT in pixels (as 512x480), got {text!r}")
+    return _check_size((int(match[1]), int(match[2])))
+
+
 def natural_key(path: str | os.PathLike) -> tuple:
     """Sort key of a file name in natural order: digit runs compare as numbers (``f2 < f10``)."""
     parts = re.split(r"(\d+)", os.fspath(path))
