@@ -1,0 +1,1215 @@
+"""Calibration of the image acquisition system: photometric (thesis §6.3) and geometric.
+
+Photometric
+    The camera's response — grabber reading against the light reaching the sensor — measured as
+    §6.3 does: one scene, the lens closed half a stop (or a stop) at a time, the mean reading of a
+    few constant-brightness areas in every image. Light is proportional to 1 / index² of the
+    aperture (eq. 4-2). Each area gives a curve over its own light range; the curves are slid
+    along the log-light axis onto each other where their readings overlap, checked for agreement,
+    smoothness and monotony, and turned into a :class:`~vislandmark.logtable.LogTable` by
+    eq. 4-3 (:meth:`LogTable.from_response`: floor 10, ceiling 255; 1024 entries for a 10-bit
+    grabber, §7.1.1). :func:`response_from_table` does the same from a written reading table such
+    as Table 4.1, and :func:`compare_with_debevec` cross-checks a series against OpenCV's
+    ``cv2.createCalibrateDebevec``.
+
+Geometric
+    :func:`calibrate_intrinsics`: focal lengths, principal point and lens distortion from
+    photographs of a chessboard (``cv2.findChessboardCorners``, ``cv2.cornerSubPix``,
+    ``cv2.calibrateCamera``), as a :class:`~vislandmark.camera.Camera`.
+
+Readings are in grabber units (0..255, or 0..1023 for 10-bit); light is relative, scaled so that
+the brightest row of a response is 255 as in Table 4.1; log gray levels are 0..255.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ._validate import check_choice, check_image, check_int, check_number
+from .camera import Camera
+from .logtable import LogTable, to_gray
+
+__all__ = [
+    "AreaCurve",
+    "DebevecComparison",
+    "IntrinsicsCalibration",
+    "ResponseCalibration",
+    "calibrate_from_corners",
+    "calibrate_intrinsics",
+    "compare_with_debevec",
+    "find_board",
+    "find_flat_areas",
+    "load_images",
+    "relative_light",
+    "response_from_series",
+    "response_from_table",
+]
+
+STOP = math.log10(2.0)
+"""One stop (a factor 2 of light) in log10 units."""
+
+SATURATED_FRACTION = 0.02
+"""An area is saturated in an image when this fraction of its pixels (2 %) or more read the
+grabber's maximum (255 or 1023): its mean is then no longer a measure of the light (§6.3 step 1
+asks for the brightest area to *approach* 255)."""
+
+DARK_READING = 2.0
+"""Mean readings (8-bit units) at or under this are dropped from an area's curve: the noise is
+clipped at 0 there and the mean no longer follows the light (§6.3 step 3 goes on "until all
+readings have reached zero")."""
+
+MIN_READING = 9.0
+"""Default dimmest reading (8-bit units) kept as a row of the response: Table 4.1 ends at 9, the
+row eq. 4-3 maps to the floor of 10 (§4.1)."""
+
+BLEND = 0.5
+"""Stops over which an area's weight in the combined curve fades in at the ends of its range."""
+
+FINE_STEP = 0.02
+"""Step of the dense sampling of the combined curve (monotony check, end row), stops."""
+
+THESIS_APERTURES = (1.4, 1.7, 2.0, 2.4, 2.8, 3.4, 4.0, 4.7, 5.6, 6.4, 8.0, 9.5)
+"""The half-stop aperture indexes of Table 4.1."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Photometric results
+
+
+@dataclass(frozen=True, eq=False)
+class AreaCurve:
+    """The response measured at one constant-brightness area.
+
+    Attributes
+    ----------
+    area : (x0, y0, x1, y1)
+        The area, pixels, half-open (columns x0 <= x < x1, rows y0 <= y < y1).
+    images : tuple of int
+        Indexes of the images whose mean reading is on the curve (neither saturated nor dark).
+    readings : ndarray of float, shape (K,)
+        Mean reading of the area in those images.
+    light : ndarray of float, shape (K,)
+        Relative light of those samples on the common axis of the response (brightest row 255).
+    offset : float
+        Brightness of the area relative to the reference area (the one that reads highest),
+        stops: 0 for the reference, negative for a darker area.
+    """
+
+    area: tuple[int, int, int, int]
+    images: tuple[int, ...]
+    readings: np.ndarray
+    light: np.ndarray
+    offset: float
+
+
+@dataclass(frozen=True, eq=False)
+class ResponseCalibration:
+    """A measured camera response and the log table built from it (§6.3, eq. 4-3).
+
+    Attributes
+    ----------
+    table : LogTable
+        The conversion table (256 or 1024 entries), ``coefficients`` = (A, B) of eq. 4-3.
+    light : ndarray of float, shape (N,)
+        Relative light of the rows, brightest first, the brightest 255 (the scale of Table 4.1's
+        object brightness column).
+    readings : ndarray of float, shape (N,)
+        Mean grabber reading of each row (the combined curve).
+    spread : ndarray of float, shape (N,)
+        Largest minus smallest reading of the areas covering each row, readings (0 where one area
+        covers it).
+    spread_levels : ndarray of float, shape (N,)
+        The same spread in log gray levels (through the slope of the table at the row).
+    areas : tuple of AreaCurve
+        The curve of every area that contributed (empty for a written table).
+    warnings : tuple of str
+        Where the curves disagree, where a curve is not smooth, areas that were left out.
+    """
+
+    table: LogTable
+    light: np.ndarray
+    readings: np.ndarray
+    spread: np.ndarray
+    spread_levels: np.ndarray
+    areas: tuple[AreaCurve, ...]
+    warnings: tuple[str, ...]
+
+    @property
+    def disagreement(self) -> float:
+        """Largest disagreement between the areas' curves, readings."""
+        return float(self.spread.max()) if self.spread.size else 0.0
+
+    @property
+    def disagreement_levels(self) -> float:
+        """Largest disagreement between the areas' curves, log gray levels."""
+        return float(self.spread_levels.max()) if self.spread_levels.size else 0.0
+
+    def save(self, path: str | Path, *, description: str = "") -> None:
+        """Write the table as YAML that :meth:`LogTable.load` reads (:meth:`LogTable.save`)."""
+        if not description:
+            a, b = self.table.coefficients
+            description = (
+                f"measured response, {self.light.size} rows from reading "
+                f"{self.readings[-1]:.1f} to {self.readings[0]:.1f}, "
+                f"C = {a:.2f} log10(O) {'+' if b >= 0 else '-'} {abs(b):.2f} (thesis eq. 4-3)"
+            )
+        self.table.save(path, description=description)
+
+
+# ---------------------------------------------------------------------------------------------
+# Photometric calibration
+
+
+def response_from_series(
+    images: Sequence[np.ndarray],
+    apertures: Sequence[float],
+    areas: Sequence[tuple[int, int, int, int]] | None = None,
+    *,
+    bits: int = 8,
+    floor: int = 10,
+    ceiling: int = 255,
+    step: float = 0.5,
+    min_reading: float | None = None,
+    tolerance: float = 3.0,
+    names: Sequence[str] | None = None,
+    name: str = "",
+) -> ResponseCalibration:
+    """Measure the camera response from images of one scene at known apertures (§6.3).
+
+    The light reaching the sensor in image i is L_i ∝ 1 / index_i² (eq. 4-2). Area j, of unknown
+    reflectance, gives the samples (log10 L_i + s_j, m_ij) of one response curve R(log10 O),
+    where m_ij is its mean reading and s_j its log brightness relative to the reference area.
+
+    Parameters
+    ----------
+    images : sequence of ndarray, shape (H, W)
+        At least 3 gray frames of one scene from one place: uint8 for ``bits=8``, uint16 0..1023
+        for ``bits=10``.
+    apertures : sequence of float
+        The aperture index (f-number) of each image, positive and distinct, e.g. the half stops
+        1.4, 1.7, 2, 2.4, ... 9.5 of Table 4.1.
+    areas : sequence of (x0, y0, x1, y1) or None
+        Constant-brightness areas, pixels, half-open. None finds them with
+        :func:`find_flat_areas`.
+    bits : {8, 10}
+        Grabber depth; the table has 2**bits entries.
+    floor, ceiling : int
+        Log levels of the dimmest and the brightest row (eq. 4-3; the thesis's 10 and 255).
+    step : float
+        Spacing of the rows of the combined curve, stops, 0.05..2 (0.5: half stops, Table 4.1).
+    min_reading : float or None
+        Dimmest reading kept as a row, in the grabber's units; None is 9 (the last row of Table
+        4.1) scaled to the depth (36 for 10-bit).
+    tolerance : float
+        Disagreement between areas, or departure from a smooth curve, above which a warning is
+        given, log gray levels.
+    names : sequence of str or None
+        Names of the images for messages (file names); None is "image 0", "image 1", ...
+    name : str
+        Name of the table.
+
+    Returns
+    -------
+    ResponseCalibration
+
+    Raises
+    ------
+    ValueError
+        Fewer than 3 images; apertures that do not match the images (count, non-positive, not
+        distinct); images of different shapes or of the wrong depth; an area that is empty or
+        outside the frame, or saturated in an image (the message names the area and the image);
+        a curve that is not monotone (the message says between which images); no area with 3
+        usable readings.
+
+    Notes
+    -----
+    1. Every area's mean reading in every image; means at or under 2 (8-bit units) are too dark
+       and dropped; a saturated area is refused.
+    2. Each area's readings must rise strictly with the light.
+    3. The areas are slid along log light onto the reference area (the one reading highest) by
+       least squares over their overlapping readings: each sample of one area that lies within
+       another's reading range gives s_j − s_k = X_k(m_ij) − log10 L_i, where X_k is the other
+       area's curve read backwards (a monotone cubic, PCHIP). Areas that overlap no other are
+       left out with a warning.
+    4. The combined curve is sampled every ``step`` stops down from the brightest sample: at each
+       row the mean of the areas covering it (each area's monotone cubic in log light, its weight
+       fading over the last half stop of its range); the spread of those areas is the
+       disagreement. The last row is where the curve falls to ``min_reading``; it must fall
+       strictly all the way there.
+    5. The table is :meth:`LogTable.from_response` of the rows: C = A·log10(O) + B with the
+       brightest row at ``ceiling`` and the dimmest at ``floor``.
+
+    References
+    ----------
+    Thesis §6.3 (calibration of the image acquisition system), §4.1 (eq. 4-2, 4-3, Table 4.1),
+    §7.1.1 (10-bit grabber).
+    """
+    check_choice(bits, "bits", (8, 10))
+    step = check_number(step, "step", low=0.05, high=2.0)
+    tolerance = check_number(tolerance, "tolerance", low=0.0)
+    top = 2**bits - 1
+    scale = top / 255.0
+    min_reading = (
+        MIN_READING * scale
+        if min_reading is None
+        else check_number(min_reading, "min_reading", low=0.0, high=top)
+    )
+    stack, names = _check_series(images, bits, names)
+    log_light = _check_apertures(apertures, len(stack))
+    if areas is None:
+        areas = find_flat_areas(stack[int(np.argmax(log_light))], bits=bits)
+    boxes = _check_areas(areas, stack.shape[1:], names[0])
+
+    means = _area_means(stack, boxes, names, apertures, top)
+    warnings: list[str] = []
+    curves = []
+    for j, box in enumerate(boxes):
+        keep = means[:, j] > DARK_READING * scale
+        if np.count_nonzero(keep) < 2:
+            warnings.append(
+                f"area {j} {box} left out: only {np.count_nonzero(keep)} of its readings are "
+                f"above {DARK_READING * scale:g}"
+            )
+            continue
+        idx = np.flatnonzero(keep)
+        order = idx[np.argsort(log_light[idx])]
+        _check_monotone_area(j, box, order, means[order, j], names, apertures)
+        curves.append((j, order, log_light[order], means[order, j]))
+    if not curves:
+        raise ValueError("no area has 2 readings above the dark limit; open the aperture")
+
+    offsets, dropped = _chain(curves)
+    for j in dropped:
+        warnings.append(
+            f"area {j} {boxes[j]} left out: its readings do not overlap those of the other areas"
+        )
+    curves = [c for c in curves if c[0] not in dropped]
+    if sum(len(c[1]) for c in curves) < 3:
+        raise ValueError(
+            "too few usable readings: the areas give fewer than 3 readings between the dark "
+            "limit and saturation"
+        )
+
+    x_top = max(float(c[2][-1] + offsets[c[0]]) for c in curves)
+    x_bottom = min(float(c[2][0] + offsets[c[0]]) for c in curves)
+    fine = x_top - np.arange(0.0, x_top - x_bottom + 1e-9, FINE_STEP * STOP)
+    fine_rows, _ = _combined(curves, offsets, fine)
+    below = np.flatnonzero(fine_rows < min_reading)
+    _check_monotone_rows(fine_rows[: below[0] if below.size else None], fine - x_top)
+    x_end = x_bottom
+    if below.size:
+        k = int(below[0])
+        if k == 0:
+            raise ValueError(
+                f"every reading is under `min_reading` = {min_reading:g}; open the aperture"
+            )
+        x_end = float(np.interp(min_reading, fine_rows[k - 1 : k + 1], fine[k - 1 : k + 1]))
+    grid = x_top - np.arange(0.0, x_top - x_end + 1e-9, step * STOP)
+    if grid[-1] - x_end > 0.1 * step * STOP:
+        grid = np.append(grid, x_end)
+    rows, spread = _combined(curves, offsets, grid)
+    if grid.size < 3:
+        raise ValueError(
+            f"the response has only {grid.size} rows at or above reading {min_reading:g}; "
+            "take more images or lower `min_reading`"
+        )
+    light = 255.0 * 10.0 ** (grid - x_top)
+    table = LogTable.from_response(
+        np.clip(rows, 0, top), light, floor, ceiling, bits=bits, name=name
+    )
+    spread_levels = spread * _level_slope(table, rows, light)
+    area_curves = tuple(
+        AreaCurve(
+            boxes[j],
+            tuple(int(i) for i in order),
+            m.copy(),
+            255.0 * 10.0 ** (x + offsets[j] - x_top),
+            float(offsets[j] / STOP),
+        )
+        for j, order, x, m in curves
+    )
+    warnings += _agreement_warnings(spread, spread_levels, rows, light, tolerance)
+    warnings += _smoothness_warnings(curves, names, apertures, table, 2.0 * tolerance, min_reading)
+    return ResponseCalibration(
+        table, light, rows, spread, spread_levels, area_curves, tuple(warnings)
+    )
+
+
+def relative_light(apertures: Sequence[float]) -> np.ndarray:
+    """Relative light of each aperture index, (index_0 / index)² (eq. 4-2), the first 1.
+
+    >>> relative_light([1.4, 2.8, 5.6]).tolist()
+    [1.0, 0.25, 0.0625]
+    """
+    a = np.asarray(apertures, dtype=float)
+    return (a[0] / a) ** 2
+
+
+def find_flat_areas(
+    image: np.ndarray,
+    *,
+    count: int = 4,
+    size: int | None = None,
+    bits: int = 8,
+) -> list[tuple[int, int, int, int]]:
+    """Find constant-brightness areas of different brightness in a frame (§6.3 step 2).
+
+    A candidate is a square of ``size`` pixels whose readings vary little (its standard deviation
+    is within twice the smallest found, or 2 readings in 8-bit units, whichever is more), that is
+    not saturated (under 2 % of its pixels at the grabber's maximum) and not dark (mean over 12
+    in 8-bit units). The brightest candidate is kept first (§6.3 step 1: the brightest area
+    approaches 255), then for each of ``count`` − 1 brightness targets spread evenly in log
+    brightness down to the darkest candidate, the candidate nearest to it, at least two sides
+    of a square away from those already kept.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        The frame with the most light of the series (uint8, or uint16 for 10-bit).
+    count : int
+        Areas wanted, 1..16.
+    size : int or None
+        Side of the squares, pixels; None is min(H, W) // 24 (20 for 512 x 480), at least 5.
+    bits : {8, 10}
+        Grabber depth.
+
+    Returns
+    -------
+    list of (x0, y0, x1, y1)
+        Brightest first; fewer than ``count`` when the frame has fewer flat places.
+
+    Raises
+    ------
+    ValueError
+        No flat, unsaturated area is found (the frame is textured, blank or saturated).
+    """
+    check_choice(bits, "bits", (8, 10))
+    image = check_image(image, "image", dtypes=(np.uint8,) if bits == 8 else (np.uint16,))
+    count = check_int(count, "count", low=1, high=16)
+    height, width = image.shape
+    size = max(5, min(height, width) // 24) if size is None else check_int(size, "size", low=3)
+    if size > min(height, width):
+        raise ValueError(f"The parameter `size` = {size} is larger than the image {image.shape}")
+    scale = (2**bits - 1) / 255.0
+    f = image.astype(np.float32) / np.float32(scale)
+    mean = cv2.boxFilter(f, -1, (size, size), borderType=cv2.BORDER_REFLECT)
+    square = cv2.boxFilter(f * f, -1, (size, size), borderType=cv2.BORDER_REFLECT)
+    std = np.sqrt(np.maximum(square - mean * mean, 0.0))
+    half = size // 2
+    valid = np.zeros(image.shape, bool)
+    valid[half : height - (size - half) + 1, half : width - (size - half) + 1] = True
+    top = np.float32(2**bits - 1)
+    saturated = cv2.boxFilter((image >= top).astype(np.float32), -1, (size, size))
+    valid &= (saturated < SATURATED_FRACTION) & (mean > 12.0)
+    if not valid.any():
+        raise ValueError(
+            "The parameter `image` has no unsaturated area brighter than reading 12 to measure"
+        )
+    limit = max(2.0, 2.0 * float(std[valid].min()))
+    valid &= std <= limit
+    ys, xs = np.nonzero(valid)
+    levels = np.log10(mean[ys, xs])
+    targets = np.linspace(levels.max(), levels.min(), count)
+    kept: list[tuple[int, int]] = []
+    free = np.ones(ys.size, bool)
+    for t in targets:
+        if not free.any():
+            break
+        k = int(np.argmin(np.where(free, np.abs(levels - t), np.inf)))
+        y, x = int(ys[k]), int(xs[k])
+        kept.append((y, x))
+        free &= (np.abs(ys - y) >= 2 * size) | (np.abs(xs - x) >= 2 * size)
+    return [(x - half, y - half, x - half + size, y - half + size) for y, x in kept]
+
+
+def response_from_table(
+    csv_path: str | Path,
+    *,
+    brightness: str = "half-stops",
+    bits: int | None = None,
+    floor: int = 10,
+    ceiling: int = 255,
+    name: str = "",
+) -> ResponseCalibration:
+    """Build the log table from a written reading table such as Table 4.1 (§4.1).
+
+    The file is CSV with a header line; lines starting with '#' are comments. Columns (by name,
+    any order): ``aperture_index`` and ``brightness_reading`` (required), ``object_brightness``
+    (needed for ``brightness="column"``), others (such as ``log_brightness``) are ignored.
+
+    Parameters
+    ----------
+    csv_path : str or Path
+        The table.
+    brightness : {"half-stops", "aperture", "column"}
+        The light of each row. ``"half-stops"`` (default): each aperture index is rounded to the
+        nearest half stop k from the brightest row, O = 255·2^(−k/2) — the full-precision values
+        of Table 4.1's second column, which give the thesis's A = 148.0, B = −101.1.
+        ``"aperture"``: O = 255·(index_0 / index)², eq. 4-2 with the marked f-numbers (1.7 is
+        0.057 stop off a true half stop, so A = 147.3). ``"column"``: the ``object_brightness``
+        column as written (rounded to integers in Table 4.1, which gives A = 150.5).
+    bits : {8, 10} or None
+        Grabber depth of the readings; None is 8 when every reading is at most 255, else 10.
+    floor, ceiling : int
+        Log levels of the dimmest and brightest row (eq. 4-3).
+    name : str
+        Name of the table; default the file's stem.
+
+    Returns
+    -------
+    ResponseCalibration
+        With no areas; ``spread`` is zero.
+
+    Raises
+    ------
+    ValueError
+        The file is missing or unreadable, a column is missing, a value is not a number (the
+        message gives the line), fewer than 3 rows, apertures not positive or repeated, or
+        readings that do not rise with the light.
+
+    Examples
+    --------
+    Table 4.1 gives the thesis's constants (§4.1):
+
+    >>> import tempfile, os
+    >>> rows = "aperture_index,brightness_reading\\n" + "\\n".join(
+    ...     f"{a},{r}" for a, r in zip(THESIS_APERTURES,
+    ...                                (255, 237, 208, 176, 148, 121, 95, 70, 47, 29, 16, 9)))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = os.path.join(d, "t.csv"); _ = open(p, "w").write(rows)
+    ...     [round(c, 1) for c in response_from_table(p).table.coefficients]
+    [148.0, -101.1]
+    """
+    check_choice(brightness, "brightness", ("half-stops", "aperture", "column"))
+    path = Path(csv_path)
+    columns = _read_csv(path)
+    for key in ("aperture_index", "brightness_reading"):
+        if key not in columns:
+            raise ValueError(f"{path}: missing column '{key}' (columns: {', '.join(columns)})")
+    apertures = columns["aperture_index"]
+    readings = columns["brightness_reading"]
+    if apertures.size < 3:
+        raise ValueError(f"{path}: {apertures.size} rows; a response needs at least 3")
+    try:
+        log_light = _check_apertures(apertures, apertures.size)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    if brightness == "column":
+        if "object_brightness" not in columns:
+            raise ValueError(f"{path}: missing column 'object_brightness' (brightness='column')")
+        light = columns["object_brightness"]
+    else:
+        x = log_light - log_light.max()
+        if brightness == "half-stops":
+            x = -np.round(-x / (STOP / 2)) * (STOP / 2)
+        light = 255.0 * 10.0**x
+    if bits is None:
+        bits = 8 if readings.max() <= 255 else 10
+    check_choice(bits, "bits", (8, 10))
+    order = np.argsort(-light, kind="stable")
+    light, readings = light[order], readings[order]
+    try:
+        table = LogTable.from_response(
+            readings, light, floor, ceiling, bits=bits, name=name or path.stem
+        )
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc} (rows counted from the brightest, 0)") from None
+    zeros = np.zeros(light.size)
+    return ResponseCalibration(table, light, readings.astype(float), zeros, zeros, (), ())
+
+
+# ---------------------------------------------------------------------------------------------
+# Cross-check with OpenCV (Debevec & Malik)
+
+
+@dataclass(frozen=True, eq=False)
+class DebevecComparison:
+    """Two recovered responses on one axis: log relative light against 8-bit reading.
+
+    Attributes
+    ----------
+    readings : ndarray of int, shape (K,)
+        8-bit readings compared: from the dimmest to the brightest row of the series response.
+    ours : ndarray of float, shape (K,)
+        log10 relative light of each reading by :func:`response_from_series`, zero at
+        ``reference``.
+    debevec : ndarray of float, shape (K,)
+        The same by ``cv2.createCalibrateDebevec``, zero at ``reference``.
+    reference : int
+        The reading where both are normalised to 0 (the middle of the compared range).
+    difference_levels : ndarray of float, shape (K,)
+        (ours − debevec) in log gray levels: times A of eq. 4-3.
+    """
+
+    readings: np.ndarray
+    ours: np.ndarray
+    debevec: np.ndarray
+    reference: int
+    difference_levels: np.ndarray
+
+    @property
+    def max_difference(self) -> float:
+        """Largest |difference|, log gray levels."""
+        return float(np.abs(self.difference_levels).max())
+
+
+def compare_with_debevec(
+    images: Sequence[np.ndarray],
+    apertures: Sequence[float],
+    result: ResponseCalibration | None = None,
+    *,
+    samples: int = 400,
+    smoothness: float = 10.0,
+    **kwargs,
+) -> DebevecComparison:
+    """Recover the response with OpenCV's Debevec–Malik method and set it beside ours.
+
+    ``cv2.createCalibrateDebevec`` solves for g(z) = ln(light) of every 8-bit reading z from
+    pixels seen at several exposures, exposure time ∝ 1 / index² here, with a smoothness penalty
+    on g''. It wants 8-bit three-channel images: 10-bit frames are scaled to 8 bits and gray is
+    replicated.
+
+    Parameters
+    ----------
+    images, apertures
+        As :func:`response_from_series`.
+    result : ResponseCalibration or None
+        Our response of the same series; None computes it with ``kwargs``.
+    samples : int
+        Pixels Debevec's solver samples (on a regular grid), 50..5000.
+    smoothness : float
+        Its lambda, the weight of the smoothness term.
+    **kwargs
+        Passed to :func:`response_from_series` when ``result`` is None.
+
+    Returns
+    -------
+    DebevecComparison
+        Both responses as log10 relative light against reading, normalised to 0 at the middle
+        reading of our curve's range, over the readings from our dimmest to our brightest row.
+    """
+    samples = check_int(samples, "samples", low=50, high=5000)
+    smoothness = check_number(smoothness, "smoothness", low=0.0)
+    if result is None:
+        result = response_from_series(images, apertures, **kwargs)
+    bits = result.table.bits
+    stack, _ = _check_series(images, bits, None)
+    log_light = _check_apertures(apertures, len(stack))
+    if bits == 10:
+        stack = np.rint(stack.astype(np.float32) * np.float32(255.0 / 1023.0)).astype(np.uint8)
+    colour = [cv2.merge([im, im, im]) for im in stack]
+    times = (10.0**log_light).astype(np.float32)
+    calib = cv2.createCalibrateDebevec(samples=samples, lambda_=smoothness, random=False)
+    crf = calib.process(colour, times)
+    g = np.log10(np.maximum(crf[:, 0, 0].astype(float), 1e-30))
+
+    scale = 255.0 / (2**bits - 1)
+    r8 = result.readings[::-1] * scale
+    x8 = np.log10(result.light[::-1])
+    lo, hi = int(math.ceil(r8[0])), int(math.floor(r8[-1]))
+    readings = np.arange(lo, hi + 1)
+    ours = _pchip(r8, x8, readings.astype(float))
+    reference = (lo + hi) // 2
+    ours = ours - _pchip(r8, x8, np.array([float(reference)]))[0]
+    theirs = g[readings] - g[reference]
+    diff = (ours - theirs) * result.table.coefficients[0]
+    return DebevecComparison(readings, ours, theirs, reference, diff)
+
+
+# ---------------------------------------------------------------------------------------------
+# Geometric calibration
+
+
+@dataclass(frozen=True, eq=False)
+class IntrinsicsCalibration:
+    """Result of :func:`calibrate_intrinsics`.
+
+    Attributes
+    ----------
+    camera : Camera
+        Intrinsics, distortion (k1, k2, p1, p2, k3), image size; ``camera.rms`` the RMS
+        reprojection error over every corner, pixels.
+    errors : dict of str to float
+        RMS reprojection error of each image used, pixels.
+    used : tuple of str
+        The images the board was found in.
+    rejected : tuple of str
+        The images the board was not found in (left out).
+    """
+
+    camera: Camera
+    errors: dict[str, float]
+    used: tuple[str, ...]
+    rejected: tuple[str, ...]
+
+    @property
+    def rms(self) -> float:
+        """RMS reprojection error over every corner, pixels."""
+        return float(self.camera.rms)
+
+    def save(self, path: str | Path) -> None:
+        """Write the camera as a YAML intrinsics file (:meth:`Camera.save`)."""
+        self.camera.save(path)
+
+
+def calibrate_intrinsics(
+    images: Sequence[np.ndarray],
+    board: tuple[int, int] = (9, 6),
+    square: float = 0.025,
+    *,
+    names: Sequence[str] | None = None,
+    fix_k3: bool = False,
+    name: str = "",
+) -> IntrinsicsCalibration:
+    """Calibrate focal lengths, principal point and distortion from photographs of a chessboard.
+
+    Parameters
+    ----------
+    images : sequence of ndarray, shape (H, W) or (H, W, 3)
+        Photographs of a flat chessboard in different poses, one size; gray or BGR, uint8 (uint16
+        10-bit frames are scaled to 8 bits).
+    board : (columns, rows)
+        Inner corners of the board along its two sides (9, 6 for the common 10 x 7 squares).
+    square : float
+        Side of a square, metres (positive). It sets the unit of the board poses only; the
+        intrinsics do not depend on it.
+    names : sequence of str or None
+        Names of the images for the result and messages; None is "image 0", "image 1", ...
+    fix_k3 : bool
+        Hold the third radial coefficient k3 at 0 (advised for narrow lenses or few images).
+    name : str
+        Name of the camera.
+
+    Returns
+    -------
+    IntrinsicsCalibration
+
+    Raises
+    ------
+    ValueError
+        Fewer than 3 images; images of different sizes; the board found in fewer than 3 images
+        (the message lists where it was not found); a bad ``board`` or ``square``.
+
+    Notes
+    -----
+    1. ``cv2.findChessboardCorners`` (adaptive threshold, normalised image, fast check) in each
+       image (:func:`find_board`).
+    2. ``cv2.cornerSubPix`` with a window of a quarter of the smallest corner spacing, 2 to 11
+       pixels: large enough to reach the corner's saddle, small enough not to reach the
+       neighbouring corners (a fixed 11 x 11 window straddles them on a distant board).
+    3. ``cv2.calibrateCamera`` on the boards found: the pinhole with (k1, k2, p1, p2, k3).
+    """
+    board = _check_board(board)
+    square = check_number(square, "square", low=1e-9)
+    if len(images) < 3:
+        raise ValueError(f"The parameter `images` has {len(images)} images; at least 3 are needed")
+    names = _names(names, len(images))
+    corners = []
+    size = None
+    for im, nm in zip(images, names):
+        gray = _gray8(im, nm)
+        if size is None:
+            size = gray.shape
+        elif gray.shape != size:
+            raise ValueError(
+                f"{nm}: {gray.shape[1]} x {gray.shape[0]} pixels, the first image is "
+                f"{size[1]} x {size[0]}; every image must have one size"
+            )
+        corners.append(find_board(gray, board))
+    return calibrate_from_corners(
+        corners, (size[1], size[0]), board, square, names=names, fix_k3=fix_k3, name=name
+    )
+
+
+def find_board(image: np.ndarray, board: tuple[int, int] = (9, 6)) -> np.ndarray | None:
+    """Chessboard corners in one image to sub-pixel accuracy, or None when it is not found.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W), uint8
+        Gray image.
+    board : (columns, rows)
+        Inner corners.
+
+    Returns
+    -------
+    ndarray of float32, shape (columns·rows, 2) or None
+        Corner positions (u, v), pixels, in OpenCV's row-major board order.
+    """
+    board = _check_board(board)
+    image = check_image(image, "image", dtypes=(np.uint8,))
+    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
+    found, corners = cv2.findChessboardCorners(image, board, flags=flags)
+    if not found:
+        return None
+    pts = corners.reshape(board[1], board[0], 2)
+    spacing = min(
+        float(np.linalg.norm(np.diff(pts, axis=1), axis=2).min()),
+        float(np.linalg.norm(np.diff(pts, axis=0), axis=2).min()),
+    )
+    half = int(np.clip(round(spacing / 4.0), 2, 11))
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
+    corners = cv2.cornerSubPix(image, corners, (half, half), (-1, -1), criteria)
+    return corners.reshape(-1, 2)
+
+
+def calibrate_from_corners(
+    corners: Sequence[np.ndarray | None],
+    image_size: tuple[int, int],
+    board: tuple[int, int] = (9, 6),
+    square: float = 0.025,
+    *,
+    names: Sequence[str] | None = None,
+    fix_k3: bool = False,
+    name: str = "",
+) -> IntrinsicsCalibration:
+    """``cv2.calibrateCamera`` on corners found by :func:`find_board` (None: not found).
+
+    Parameters
+    ----------
+    corners : sequence of ndarray (columns·rows, 2) or None
+        Corners of each image, pixels.
+    image_size : (width, height)
+        Pixels.
+    board, square, names, fix_k3, name
+        As :func:`calibrate_intrinsics`.
+
+    Returns
+    -------
+    IntrinsicsCalibration
+    """
+    board = _check_board(board)
+    square = check_number(square, "square", low=1e-9)
+    width = check_int(image_size[0], "image_size[0]", low=1)
+    height = check_int(image_size[1], "image_size[1]", low=1)
+    names = _names(names, len(corners))
+    used = [i for i, c in enumerate(corners) if c is not None]
+    rejected = tuple(names[i] for i, c in enumerate(corners) if c is None)
+    if len(used) < 3:
+        where = f" (not found in {', '.join(rejected)})" if rejected else ""
+        raise ValueError(
+            f"the {board[0]} x {board[1]} board was found in {len(used)} of {len(corners)} "
+            f"images{where}; at least 3 are needed"
+        )
+    n = board[0] * board[1]
+    obj = np.zeros((n, 3), np.float32)
+    obj[:, :2] = np.mgrid[0 : board[0], 0 : board[1]].T.reshape(-1, 2) * square
+    img_pts = []
+    for i in used:
+        c = np.asarray(corners[i], dtype=np.float32).reshape(-1, 2)
+        if c.shape[0] != n:
+            raise ValueError(f"{names[i]}: {c.shape[0]} corners, the board has {n}")
+        img_pts.append(c.reshape(-1, 1, 2))
+    flags = cv2.CALIB_FIX_K3 if fix_k3 else 0
+    rms, k, dist, rvecs, tvecs = cv2.calibrateCamera(
+        [obj] * len(used), img_pts, (width, height), None, None, flags=flags
+    )
+    errors = {}
+    for i, pts, r, t in zip(used, img_pts, rvecs, tvecs):
+        proj, _ = cv2.projectPoints(obj, r, t, k, dist)
+        errors[names[i]] = float(np.sqrt(np.mean(np.sum((proj - pts) ** 2, axis=2))))
+    camera = Camera(
+        width,
+        height,
+        float(k[0, 0]),
+        float(k[1, 1]),
+        float(k[0, 2]),
+        float(k[1, 2]),
+        tuple(float(d) for d in dist.ravel()[:5]),
+        name=name,
+        description=(
+            f"calibrated from {len(used)} images of a {board[0]} x {board[1]} chessboard, "
+            f"{square * 1000:g} mm squares"
+        ),
+        rms=float(rms),
+    )
+    return IntrinsicsCalibration(camera, errors, tuple(names[i] for i in used), rejected)
+
+
+# ---------------------------------------------------------------------------------------------
+# Files
+
+
+def load_images(paths: Sequence[str | Path], *, bits: int | None = None) -> list[np.ndarray]:
+    """Read image files as gray frames (colour converted by :func:`to_gray`).
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+        Image files (PNG, TIFF, JPEG, ...). 16-bit files hold 10-bit readings 0..1023.
+    bits : {8, 10} or None
+        Depth wanted: 8 requires uint8 files, 10 requires 16-bit files with readings up to 1023;
+        None accepts either, the same for every file.
+
+    Raises
+    ------
+    ValueError
+        A file is missing, unreadable, of another depth than asked or than the first file.
+    """
+    if bits is not None:
+        check_choice(bits, "bits", (8, 10))
+    out: list[np.ndarray] = []
+    for p in paths:
+        path = Path(p)
+        if path.is_dir():
+            raise ValueError(f"{path}: is a directory, expected an image file")
+        if not path.exists():
+            raise ValueError(f"{path}: no such file")
+        data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
+        image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data is not None else None
+        if image is None:
+            raise ValueError(f"{path}: not a readable image (corrupt, truncated or unknown format)")
+        if image.ndim == 3:
+            image = to_gray(image[:, :, :3] if image.shape[2] == 4 else image)
+        if image.dtype not in (np.uint8, np.uint16):
+            raise ValueError(f"{path}: {image.dtype.name} image; expected 8-bit or 16-bit")
+        depth = 8 if image.dtype == np.uint8 else 10
+        want = (
+            bits
+            if bits is not None
+            else (8 if not out else (8 if out[0].dtype == np.uint8 else 10))
+        )
+        if depth != want:
+            raise ValueError(
+                f"{path}: {image.dtype.name} image, expected "
+                f"{'uint8 (8-bit)' if want == 8 else 'uint16 (10-bit)'}"
+            )
+        if depth == 10 and int(image.max()) > 1023:
+            raise ValueError(f"{path}: reading {int(image.max())} is above 1023 (10-bit)")
+        out.append(image)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Helpers
+
+
+def _names(names: Sequence[str] | None, n: int) -> list[str]:
+    if names is None:
+        return [f"image {i}" for i in range(n)]
+    names = [str(s) for s in names]
+    if len(names) != n:
+        raise ValueError(f"The parameter `names` has {len(names)} names for {n} images")
+    return names
+
+
+def _check_series(images, bits: int, names) -> tuple[np.ndarray, list[str]]:
+    if isinstance(images, np.ndarray) and images.ndim == 3:
+        images = list(images)
+    try:
+        n = len(images)
+    except TypeError:
+        raise TypeError(
+            f"The parameter `images` must be a sequence of images, got {type(images).__name__}"
+        ) from None
+    if n < 3:
+        raise ValueError(
+            f"The parameter `images` has {n} image{'s' * (n != 1)}; a series needs at least 3"
+        )
+    names = _names(names, n)
+    dtype = np.uint8 if bits == 8 else np.uint16
+    first = None
+    for im, nm in zip(images, names):
+        im = check_image(im, nm, dtypes=(dtype,))
+        if first is None:
+            first = im.shape
+        elif im.shape != first:
+            raise ValueError(
+                f"{nm}: shape {im.shape}, the first image has {first}; a series is of one scene "
+                "from one place"
+            )
+        if bits == 10 and int(im.max()) > 1023:
+            raise ValueError(f"{nm}: reading {int(im.max())} is above 1023 (10-bit)")
+    return np.stack(images), names
+
+
+def _check_apertures(apertures, n: int) -> np.ndarray:
+    """log10 of the relative light of each aperture index, (1 / index)² (eq. 4-2)."""
+    try:
+        a = np.asarray(apertures, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"The parameter `apertures` must be numbers (aperture indexes), got {apertures!r}"
+        ) from None
+    if a.ndim != 1 or a.size != n:
+        raise ValueError(f"The parameter `apertures` has {a.size} values for {n} images")
+    bad = np.flatnonzero(~np.isfinite(a) | (a <= 0))
+    if bad.size:
+        raise ValueError(
+            f"The parameter `apertures` must be positive aperture indexes, got {a[bad[0]]:g} "
+            f"at position {bad[0]}"
+        )
+    uniq, counts = np.unique(a, return_counts=True)
+    if (counts > 1).any():
+        rep = uniq[counts > 1][0]
+        where = np.flatnonzero(a == rep).tolist()
+        raise ValueError(
+            f"The parameter `apertures` must be distinct: {rep:g} is given at positions {where}"
+        )
+    return -2.0 * np.log10(a)
+
+
+def _check_areas(areas, shape: tuple[int, int], image_name: str) -> list[tuple[int, ...]]:
+    height, width = shape
+    boxes = []
+    for j, area in enumerate(areas):
+        try:
+            x0, y0, x1, y1 = (int(v) for v in area)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"area {j} must be four integers (x0, y0, x1, y1), got {area!r}"
+            ) from None
+        box = (x0, y0, x1, y1)
+        cx0, cy0, cx1, cy1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
+        if cx1 <= cx0 or cy1 <= cy0:
+            raise ValueError(
+                f"area {j} {box} is empty in {image_name} ({width} x {height}): it has no pixels "
+                "inside the frame"
+            )
+        if box != (cx0, cy0, cx1, cy1):
+            raise ValueError(
+                f"area {j} {box} reaches outside {image_name} ({width} x {height}); keep "
+                f"0 <= x0 < x1 <= {width} and 0 <= y0 < y1 <= {height}"
+            )
+        boxes.append(box)
+    if not boxes:
+        raise ValueError("The parameter `areas` is empty; give at least one area or None")
+    return boxes
+
+
+def _area_means(stack, boxes, names, apertures, top: int) -> np.ndarray:
+    means = np.empty((len(stack), len(boxes)))
+    for j, (x0, y0, x1, y1) in enumerate(boxes):
+        patch = stack[:, y0:y1, x0:x1].reshape(len(stack), -1)
+        saturated = np.count_nonzero(patch >= top, axis=1) / patch.shape[1]
+        bad = np.flatnonzero(saturated >= SATURATED_FRACTION)
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"area {j} {boxes[j]} is saturated in {names[i]} (aperture {apertures[i]:g}): "
+                f"{100 * saturated[i]:.0f}% of its pixels read {top}; close the aperture or "
+                "choose a darker area"
+            )
+        means[:, j] = patch.mean(axis=1)
+    return means
+
+
+def _check_monotone_area(j, box, order, m, names, apertures) -> None:
+    fall = np.flatnonzero(np.diff(m) <= 0)
+    if fall.size:
+        a, b = int(order[fall[0]]), int(order[fall[0] + 1])
+        raise ValueError(
+            f"area {j} {box} is not monotone: its mean reading {m[fall[0] + 1]:.2f} in {names[b]} "
+            f"(aperture {apertures[b]:g}) does not rise above {m[fall[0]]:.2f} in {names[a]} "
+            f"(aperture {apertures[a]:g}), which has less light; check the aperture marks and "
+            "that the light did not change (§6.3)"
+        )
+
+
+def _check_monotone_rows(rows: np.ndarray, x: np.ndarray) -> None:
+    fall = np.flatnonzero(np.diff(rows) >= 0)
+    if fall.size:
+        k = int(fall[0])
+        raise ValueError(
+            f"the combined response is not monotone: reading {rows[k + 1]:.2f} at "
+            f"{x[k + 1] / STOP:+.2f} stops does not fall below {rows[k]:.2f} at "
+            f"{x[k] / STOP:+.2f} stops; the areas' curves do not fit one another"
+        )
+
+
+def _chain(curves) -> tuple[dict[int, float], set[int]]:
+    """Log10 offsets of the areas, by least squares over overlapping readings (Notes, step 3)."""
+    n = len(curves)
+    ref = max(range(n), key=lambda k: curves[k][3][-1])
+    linked = {k: {k} for k in range(n)}
+    rows, rhs = [np.eye(n)[ref] * 1e3], [0.0]
+    for a, (_, _, xa, ma) in enumerate(curves):
+        for b, (_, _, xb, mb) in enumerate(curves):
+            inside = (ma >= mb[0]) & (ma <= mb[-1])
+            if a == b or not inside.any():
+                continue
+            linked[a].add(b)
+            linked[b].add(a)
+            d = _pchip(mb, xb, ma[inside]) - xa[inside]
+            rows.extend(np.tile(np.eye(n)[a] - np.eye(n)[b], (d.size, 1)))
+            rhs.extend(d)
+    reached, todo = {ref}, [ref]
+    while todo:
+        for b in linked[todo.pop()] - reached:
+            reached.add(b)
+            todo.append(b)
+    keep = sorted(reached)
+    a_mat = np.array(rows)
+    inside = ~a_mat[:, [k for k in range(n) if k not in reached]].any(axis=1)
+    solution = np.linalg.lstsq(a_mat[inside][:, keep], np.array(rhs)[inside], rcond=None)[0]
+    offsets = {curves[k][0]: float(s) for k, s in zip(keep, solution)}
+    return offsets, {c[0] for c in curves} - set(offsets)
+
+
+def _combined(curves, offsets, xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and spread (max − min) of the areas' readings at log light ``xq``, over the areas
+    whose range covers each point (Notes, step 4). An area's weight falls linearly to nothing
+    over the last :data:`BLEND` stop of its range, so the mean has no step where one begins."""
+    values = np.full((xq.size, len(curves)), np.nan)
+    weights = np.zeros((xq.size, len(curves)))
+    for n, (j, _, x, m) in enumerate(curves):
+        xs = x + offsets[j]
+        inside = (xq >= xs[0] - 1e-9) & (xq <= xs[-1] + 1e-9)
+        values[inside, n] = _pchip(xs, m, xq[inside])
+        margin = np.minimum(xq[inside] - xs[0], xs[-1] - xq[inside]) / (BLEND * STOP)
+        weights[inside, n] = np.clip(margin, 1e-3, 1.0)
+    known = np.isfinite(values)
+    count = np.count_nonzero(known, axis=1)
+    mean = (np.where(known, values, 0.0) * weights).sum(axis=1) / np.maximum(
+        weights.sum(axis=1), 1e-12
+    )
+    high = np.where(known, values, -np.inf).max(axis=1)
+    low = np.where(known, values, np.inf).min(axis=1)
+    return mean, np.where(count > 1, high - low, 0.0)
+
+
+def _pchip(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """Monotone cubic (Fritsch–Carlson) through (x, y), x strictly rising, at xq (clamped)."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    xq = np.clip(np.asarray(xq, float), x[0], x[-1])
+    if x.size == 2:
+        return np.interp(xq, x, y)
+    h = np.diff(x)
+    delta = np.diff(y) / h
+    d = np.zeros_like(y)
+    w1 = 2.0 * h[1:] + h[:-1]
+    w2 = h[1:] + 2.0 * h[:-1]
+    same = delta[:-1] * delta[1:] > 0
+    d[1:-1] = np.where(
+        same,
+        (w1 + w2) / (w1 / np.where(same, delta[:-1], 1.0) + w2 / np.where(same, delta[1:], 1.0)),
+        0.0,
+    )
+    d[0] = _end_slope(h[0], h[1], delta[0], delta[1])
+    d[-1] = _end_slope(h[-1], h[-2], delta[-1], delta[-2])
+    k = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, x.size - 2)
+    s = (xq - x[k]) / h[k]
+    return (
+        (2 * s**3 - 3 * s**2 + 1) * y[k]
+        + (s**3 - 2 * s**2 + s) * h[k] * d[k]
+        + (-2 * s**3 + 3 * s**2) * y[k + 1]
+        + (s**3 - s**2) * h[k] * d[k + 1]
+    )
+
+
+def _end_slope(h0: float, h1: float, m0: float, m1: float) -> float:
+    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    if np.sign(d) != np.sign(m0):
+        return 0.0
+    if np.sign(m0) != np.sign(m1) and abs(d) > abs(3.0 * m0):
+        return 3.0 * m0
+    return float(d)
+
+
+def _level_slope(table: LogTable, rows: np.ndarray, light: np.ndarray) -> np.ndarray:
+    """dC/dR at each row, log levels per reading, of eq. 4-3 along the measured curve."""
+    a, _ = table.coefficients
+    x = np.log10(light)
+    return a * np.abs(np.gradient(x, rows))
+
+
+def _agreement_warnings(spread, spread_levels, rows, light, tolerance) -> list[str]:
+    bad = np.flatnonzero(spread_levels > tolerance)
+    if not bad.size:
+        return []
+    k = int(bad[np.argmax(spread_levels[bad])])
+    return [
+        f"the areas' curves disagree by up to {spread_levels[k]:.1f} log levels "
+        f"({spread[k]:.1f} readings) at light {light[k]:.3g} (reading {rows[k]:.0f}); "
+        f"{bad.size} of {rows.size} rows are over {tolerance:g} levels: check the aperture "
+        "marks (§6.3)"
+    ]
+
+
+def _smoothness_warnings(curves, names, apertures, table, limit, min_reading) -> list[str]:
+    """Samples off the smooth curve: each against the monotone cubic through the others."""
+    a, _ = table.coefficients
+    out = []
+    for j, order, x, m in curves:
+        if m.size < 5:
+            continue
+        off = np.zeros(m.size)
+        for k in range(1, m.size - 1):
+            if m[k - 1] < min_reading:
+                continue
+            others = np.delete(np.arange(m.size), k)
+            predicted = _pchip(x[others], m[others], x[k : k + 1])[0]
+            slope = (m[k + 1] - m[k - 1]) / (x[k + 1] - x[k - 1])
+            off[k] = abs(m[k] - predicted) / slope * a
+        k = int(np.argmax(off))
+        if off[k] > limit:
+            i = int(order[k])
+            out.append(
+                f"area {j}: the reading {m[k]:.1f} in {names[i]} (aperture {apertures[i]:g}) "
+                f"is {off[k]:.1f} log levels off the smooth curve through the other images; "
+                "check that aperture setting (§6.3)"
+            )
+    return out
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    if path.is_dir():
+        raise ValueError(f"{path}: is a directory, expected a CSV file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read ({exc.strerror})") from None
+    lines = [
+        (n, ln.strip())
+        for n, ln in enumerate(text.splitlines(), 1)
+        if ln.strip() and not ln.lstrip().startswith("#")
+    ]
+    if not lines:
+        raise ValueError(f"{path}: no header line (expected aperture_index,brightness_reading,...)")
+    header = [h.strip() for h in lines[0][1].split(",")]
+    values = []
+    for n, ln in lines[1:]:
+        cells = [c.strip() for c in ln.split(",")]
+        if len(cells) != len(header):
+            raise ValueError(f"{path}: line {n} has {len(cells)} values, the header {len(header)}")
+        try:
+            values.append([float(c) for c in cells])
+        except ValueError:
+            raise ValueError(
+                f"{path}: line {n} holds a value that is not a number: {ln!r}"
+            ) from None
+    data = np.array(values, dtype=float).reshape(-1, len(header))
+    return {h: data[:, i] for i, h in enumerate(header)}
+
+
+def _check_board(board) -> tuple[int, int]:
+    try:
+        cols, rows = board
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"The parameter `board` must be (columns, rows) of inner corners, got {board!r}"
+        ) from None
+    cols = check_int(cols, "board[0]", low=2)
+    rows = check_int(rows, "board[1]", low=2)
+    return cols, rows
+
+
+def _gray8(image, name: str) -> np.ndarray:
+    if not isinstance(image, np.ndarray):
+        raise TypeError(f"{name}: must be a NumPy array, got {type(image).__name__}")
+    image = to_gray(image) if image.ndim == 3 else check_image(image, name)
+    if image.dtype == np.uint16:
+        image = np.rint(image.astype(np.float32) * np.float32(255.0 / 1023.0)).clip(0, 255)
+        image = image.astype(np.uint8)
+    return image
