@@ -1,26 +1,31 @@
-"""Primary-edge feature matching of one identifier against the edges of a frame (thesis §5.1).
+"""Primary-edge feature matching of identifiers against the edges of a frame (thesis §5.1).
 
 Every edge that fits the primary specification is a candidate; every edge on its line that fits
 the second specification at the given side and distance extends it; each later edge must lie at
 l1·Rmin − Px < l_k < l1·Rmax + Px from the primary edge (eq. 5-8). Every combination is kept,
-not only the first found. All lines are matched at once: edges are keyed by (line, pos), the
-search windows are found with ``searchsorted`` and expanded into candidate pairs.
+not only the first found.
+
+All lines and all identifiers are matched at once: edges are keyed by (line, pos), each stage's
+search windows are found with ``searchsorted`` and expanded into candidate pairs, and every
+identifier's allowances are looked up per candidate, so the work grows with the candidates, not
+with the number of identifiers.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .edges import Edges
-from .targets import EdgeSpec, Identifier
+from .targets import Identifier
 
 
 @dataclass(frozen=True, eq=False)
 class Matches:
-    """Per-line finds of one identifier.
+    """Per-line finds of one identifier (or of several, told apart by ``ident``).
 
     Attributes
     ----------
@@ -28,11 +33,13 @@ class Matches:
         Scanned line of each find.
     index : ndarray of intp, shape (M, K)
         Indices into the :class:`~vislandmark.edges.Edges` of the K matched edges, in the
-        identifier's order (primary first).
+        identifier's order (primary first); −1 pads identifiers with fewer edges.
     first, last : ndarray of int32, shape (M,)
         Positions of the outermost matched edges.
     l1 : ndarray of int32, shape (M,)
         Distance from the primary to the second edge, pixels.
+    ident : ndarray of int32, shape (M,)
+        Which identifier each find belongs to (0 for a single identifier).
     """
 
     line: np.ndarray
@@ -40,6 +47,11 @@ class Matches:
     first: np.ndarray
     last: np.ndarray
     l1: np.ndarray
+    ident: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.ident is None:
+            object.__setattr__(self, "ident", np.zeros(self.line.shape[0], np.int32))
 
     def __len__(self) -> int:
         return int(self.line.shape[0])
@@ -47,7 +59,7 @@ class Matches:
     def subset(self, mask: np.ndarray) -> Matches:
         """The finds selected by a boolean mask or index array, order kept."""
         return Matches(self.line[mask], self.index[mask], self.first[mask], self.last[mask],
-                       self.l1[mask])
+                       self.l1[mask], self.ident[mask])
 
     @property
     def center(self) -> np.ndarray:
@@ -56,7 +68,7 @@ class Matches:
 
 
 def match_identifier(edges: Edges, identifier: Identifier) -> Matches:
-    """Find the identifier's edge sequence on every scanned line.
+    """Find one identifier's edge sequence on every scanned line.
 
     Parameters
     ----------
@@ -78,82 +90,174 @@ def match_identifier(edges: Edges, identifier: Identifier) -> Matches:
     distinct. With ``exclusive``, a find with any other edge between its outermost edges is
     rejected (§7.1.2, Fig. 7.3).
     """
-    specs = identifier.edges
-    length = edges.line_length
-    stride = np.int64(length + 1)
-    key = edges.key
-    contrast = edges.contrast
-    level = edges.level
+    return match_identifiers(edges, [identifier])
 
-    primary = np.flatnonzero(_fits(edges, contrast, specs[0]))
-    if identifier.step > 1:
-        primary = primary[edges.line[primary] % identifier.step == 0]
-    chosen = primary[:, None]
+
+def match_identifiers(
+    edges: Edges, identifiers: Sequence[Identifier] | IdentifierTable
+) -> Matches:
+    """Find several identifiers' edge sequences on every scanned line, all at once.
+
+    Parameters
+    ----------
+    edges : Edges
+        Edges of the frame along the identifiers' axis.
+    identifiers : sequence of Identifier, or IdentifierTable
+        The edge sequences, of any lengths (an :class:`IdentifierTable` of them saves building
+        it again on every frame).
+
+    Returns
+    -------
+    Matches
+        The finds of every identifier, ``ident`` telling which, sorted by (ident, line); equal,
+        identifier by identifier, to :func:`match_identifier`.
+    """
+    table = identifiers if isinstance(identifiers, IdentifierTable) else IdentifierTable(
+        identifiers)
+    n_edges = len(edges)
+    contrast, level, key = edges.contrast, edges.level, edges.key
+
+    fits = ((edges.direction[None, :] == table.direction[:, 0, None])
+            & (contrast[None, :] >= table.contrast_lo[:, 0, None])
+            & (contrast[None, :] <= table.contrast_hi[:, 0, None]))
+    ident, primary = np.nonzero(fits)
+    if table.any_step:
+        keep = edges.line[primary] % table.step[ident] == 0
+        ident, primary = ident[keep], primary[keep]
+    chosen = np.full((primary.shape[0], table.width), -1, np.intp)
+    chosen[:, 0] = primary
     l1 = np.zeros(primary.shape[0], np.int64)
 
-    for k, spec in enumerate(specs[1:], start=1):
-        p = chosen[:, 0]
-        pos_p = edges.pos[p].astype(np.int64)
-        if k == 1:
-            near = np.full(p.shape, max(1, math.ceil(spec.distance[0])), np.int64)
-            far = np.full(p.shape, math.floor(spec.distance[1]), np.int64)
-        else:
-            near = np.floor(l1 * spec.ratio[0] - spec.slack).astype(np.int64) + 1
-            far = np.ceil(l1 * spec.ratio[1] + spec.slack).astype(np.int64) - 1
-            near = np.maximum(near, 1)
-        if spec.side > 0:
-            lo, hi = pos_p + near, np.minimum(pos_p + far, length - 1)
-        else:
-            lo, hi = np.maximum(pos_p - far, 0), pos_p - near
-        base = key[p] - pos_p
-        start = np.searchsorted(key, base + lo, side="left")
-        stop = np.searchsorted(key, base + hi, side="right")
-        owner, cand = _expand(start, np.maximum(stop, start))
-        ok = _fits(edges, contrast, spec, cand)
-        if spec.level is not None:
-            rel = level[cand] - level[p[owner]]
-            ok &= (rel >= spec.level[0]) & (rel <= spec.level[1])
-        ok &= np.all(chosen[owner] != cand[:, None], axis=1)
-        owner, cand = owner[ok], cand[ok]
-        chosen = np.concatenate([chosen[owner], cand[:, None]], axis=1)
-        if k == 1:
-            l1 = np.abs(edges.pos[cand].astype(np.int64) - pos_p[owner])
-        else:
-            l1 = l1[owner]
+    done = []
+    for k in range(1, table.width):
+        finished = table.count[ident] <= k
+        if finished.any():
+            done.append((ident[finished], chosen[finished], l1[finished]))
+            live = ~finished
+            ident, chosen, l1 = ident[live], chosen[live], l1[live]
+        if ident.shape[0] == 0 or n_edges == 0:
+            break
+        ident, chosen, l1 = _extend(edges, key, contrast, level, table, ident, chosen, l1, k)
+    if ident.shape[0]:
+        done.append((ident, chosen, l1))
+    if not done:
+        return _empty(table.width)
+    ident = np.concatenate([d[0] for d in done])
+    chosen = np.concatenate([d[1] for d in done])
+    l1 = np.concatenate([d[2] for d in done])
+    if ident.shape[0] == 0:
+        return _empty(table.width)
 
-    positions = edges.pos[chosen]
-    first = positions.min(axis=1) if chosen.size else np.empty(0, np.int32)
-    last = positions.max(axis=1) if chosen.size else np.empty(0, np.int32)
-    lines = edges.line[chosen[:, 0]] if chosen.size else np.empty(0, np.int32)
-    if identifier.exclusive and chosen.shape[0]:
-        row_base = lines.astype(np.int64) * stride
-        inside = np.searchsorted(key, row_base + last, side="right") - np.searchsorted(
-            key, row_base + first, side="left"
-        )
-        keep = inside == len(specs)
-        chosen, first, last, lines, l1 = (
-            chosen[keep],
-            first[keep],
-            last[keep],
-            lines[keep],
-            l1[keep],
-        )
-    order = np.argsort(lines, kind="stable")
+    padded = chosen < 0
+    positions = edges.pos[np.where(padded, 0, chosen)]
+    first = np.where(padded, np.iinfo(np.int32).max, positions).min(axis=1)
+    last = np.where(padded, -1, positions).max(axis=1)
+    lines = edges.line[chosen[:, 0]]
+    exclusive = table.exclusive[ident]
+    if exclusive.any():
+        row_base = lines.astype(np.int64) * (edges.line_length + 1)
+        inside = (np.searchsorted(key, row_base + last, side="right")
+                  - np.searchsorted(key, row_base + first, side="left"))
+        keep = ~exclusive | (inside == table.count[ident])
+        ident, chosen, l1 = ident[keep], chosen[keep], l1[keep]
+        first, last, lines = first[keep], last[keep], lines[keep]
+    order = np.lexsort((lines, ident))
     return Matches(
         line=lines[order].astype(np.int32),
         index=chosen[order],
         first=first[order].astype(np.int32),
         last=last[order].astype(np.int32),
         l1=l1[order].astype(np.int32),
+        ident=ident[order].astype(np.int32),
     )
 
 
-def _fits(edges: Edges, contrast: np.ndarray, spec: EdgeSpec, at=slice(None)) -> np.ndarray:
-    """Edges (at ``at``) with the spec's direction and contrast range."""
-    c = contrast[at]
-    return (
-        (edges.direction[at] == spec.direction) & (c >= spec.contrast[0]) & (c <= spec.contrast[1])
-    )
+def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
+    """Each partial find extended by every edge that fits its identifier's k-th edge."""
+    length = edges.line_length
+    p = chosen[:, 0]
+    pos_p = edges.pos[p].astype(np.int64)
+    if k == 1:
+        near = table.near[ident]
+        far = table.far[ident]
+    else:
+        near = np.maximum(np.floor(l1 * table.ratio_lo[ident, k]
+                                   - table.slack[ident, k]).astype(np.int64) + 1, 1)
+        far = np.ceil(l1 * table.ratio_hi[ident, k] + table.slack[ident, k]).astype(np.int64) - 1
+    right = table.side[ident, k] > 0
+    lo = np.where(right, pos_p + near, np.maximum(pos_p - far, 0))
+    hi = np.where(right, np.minimum(pos_p + far, length - 1), pos_p - near)
+    base = key[p] - pos_p
+    start = np.searchsorted(key, base + lo, side="left")
+    stop = np.searchsorted(key, base + hi, side="right")
+    owner, cand = _expand(start, np.maximum(stop, start))
+    row = ident[owner]
+    c = contrast[cand]
+    rel = level[cand] - level[p[owner]]
+    ok = ((edges.direction[cand] == table.direction[row, k])
+          & (c >= table.contrast_lo[row, k]) & (c <= table.contrast_hi[row, k])
+          & (rel >= table.level_lo[row, k]) & (rel <= table.level_hi[row, k]))
+    if k > 1:
+        ok &= np.all(chosen[owner, :k] != cand[:, None], axis=1)
+    owner, cand = owner[ok], cand[ok]
+    extended = chosen[owner]
+    extended[:, k] = cand
+    if k == 1:
+        return ident[owner], extended, np.abs(edges.pos[cand].astype(np.int64) - pos_p[owner])
+    return ident[owner], extended, l1[owner]
+
+
+class IdentifierTable:
+    """Identifiers' allowances as arrays indexed by (identifier, edge), built once.
+
+    Parameters
+    ----------
+    identifiers : sequence of Identifier
+        At least one.
+    """
+
+    def __init__(self, identifiers: Sequence[Identifier]) -> None:
+        identifiers = list(identifiers)
+        if not identifiers:
+            raise ValueError("The parameter `identifiers` must hold at least one Identifier")
+        self.identifiers = identifiers
+        n = len(identifiers)
+        self.width = max(len(i.edges) for i in identifiers)
+        shape = (n, self.width)
+        self.count = np.array([len(i.edges) for i in identifiers])
+        self.step = np.array([i.step for i in identifiers])
+        self.min_lines = np.array([i.min_lines for i in identifiers])
+        self.any_step = bool((self.step > 1).any())
+        self.exclusive = np.array([i.exclusive for i in identifiers])
+        self.direction = np.zeros(shape, np.int8)
+        self.side = np.zeros(shape, np.int8)
+        self.contrast_lo = np.full(shape, np.inf)
+        self.contrast_hi = np.full(shape, -np.inf)
+        self.level_lo = np.full(shape, -np.inf)
+        self.level_hi = np.full(shape, np.inf)
+        self.ratio_lo = np.zeros(shape)
+        self.ratio_hi = np.zeros(shape)
+        self.slack = np.zeros(shape)
+        self.near = np.ones(n, np.int64)
+        self.far = np.zeros(n, np.int64)
+        for i, ident in enumerate(identifiers):
+            for k, spec in enumerate(ident.edges):
+                self.direction[i, k] = spec.direction
+                self.side[i, k] = spec.side or 0
+                self.contrast_lo[i, k], self.contrast_hi[i, k] = spec.contrast
+                if spec.level is not None:
+                    self.level_lo[i, k], self.level_hi[i, k] = spec.level
+                if spec.ratio is not None:
+                    self.ratio_lo[i, k], self.ratio_hi[i, k] = spec.ratio
+                    self.slack[i, k] = spec.slack
+                if spec.distance is not None:
+                    self.near[i] = max(1, math.ceil(spec.distance[0]))
+                    self.far[i] = math.floor(spec.distance[1])
+
+
+def _empty(width: int) -> Matches:
+    empty = np.empty(0, np.int32)
+    return Matches(empty, np.empty((0, width), np.intp), empty, empty, empty, empty)
 
 
 def _expand(start: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

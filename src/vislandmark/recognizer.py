@@ -23,7 +23,7 @@ import numpy as np
 from ._validate import check_int, check_number, check_roi
 from .edges import extract_edges
 from .logtable import LogTable
-from .matching import Matches, _expand, match_identifier
+from .matching import IdentifierTable, Matches, _expand, match_identifiers
 from .targets import Target
 
 STAGES = ("log", "edges_rows", "matching", "clustering", "vertical", "decision")
@@ -170,8 +170,14 @@ class Recognizer:
         self.threshold = check_int(threshold, "threshold", low=0, high=254)
         self.min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
         self.cluster = cluster if cluster is not None else ClusterParams()
-        steps = [ident.step for t in targets for ident in t.horizontal]
-        self.row_step = math.gcd(*steps)
+        self._horizontal = [(t, a) for t, target in enumerate(targets)
+                            for a in range(len(target.horizontal))]
+        self._rows = IdentifierTable([targets[t].horizontal[a] for t, a in self._horizontal])
+        self._vertical = [(t, a) for t, target in enumerate(targets)
+                          for a in range(len(target.vertical))]
+        self._cols = (IdentifierTable([targets[t].vertical[a] for t, a in self._vertical])
+                      if self._vertical else None)
+        self.row_step = math.gcd(*self._rows.step.tolist())
 
     def recognize(
         self, frame: np.ndarray, regions: Sequence[tuple[int, int, int, int]] | None = None
@@ -196,33 +202,28 @@ class Recognizer:
         dark = float(np.count_nonzero(log < self.table.floor)) / log.size
         clock.stamp("log")
         areas = [None] if regions is None else [check_roi(r, shape, "regions") for r in regions]
-        candidates: list[tuple[int, int, _Cluster]] = []
+        groups: list[_Cluster] = []
         for area in areas:
             edges = extract_edges(
                 log, "rows", self.threshold, self.min_contrast, self.row_step, roi=area
             )
             clock.stamp("edges_rows")
-            for index, target in enumerate(self.targets):
-                for alternative, ident in enumerate(target.horizontal):
-                    matches = match_identifier(edges, ident)
-                    clock.stamp("matching")
-                    for group in _clusters(matches, ident.step, self.cluster):
-                        if group.n_lines >= ident.min_lines:
-                            candidates.append((index, alternative, group))
-                    clock.stamp("clustering")
-        boxes, centers = _refine(log, [group for _, _, group in candidates])
+            matches = match_identifiers(edges, self._rows)
+            clock.stamp("matching")
+            groups += _clusters(matches, self._rows, self.cluster)
+            clock.stamp("clustering")
+        boxes, centers = _refine(log, groups)
         clock.stamp("clustering")
-        vertical = self._vertical_evidence(log, candidates, boxes)
+        vertical = self._vertical_evidence(log, groups, boxes)
         clock.stamp("vertical")
-        order = sorted(range(len(candidates)),
-                       key=lambda k: (candidates[k][0], -candidates[k][2].n_lines))
+        order = sorted(range(len(groups)), key=lambda k: (groups[k].ident, -groups[k].n_lines))
         found: list[Detection] = []
         for k in order:
-            index, alternative, group = candidates[k]
+            index, alternative = self._horizontal[groups[k].ident]
             target = self.targets[index]
             if _inside_any(centers[k], [d for d in found if d.target == target.name]):
                 continue
-            v = vertical[index](boxes[k]) if target.vertical else None
+            v = vertical(index, boxes[k]) if target.vertical else None
             if target.vertical and v is None:
                 continue
             v_lines, v_alt, v_box = v if v is not None else (0, None, boxes[k])
@@ -238,7 +239,7 @@ class Recognizer:
                 target=target.name,
                 box=box,
                 center=centers[k],
-                lines={"horizontal": group.n_lines, "vertical": v_lines},
+                lines={"horizontal": groups[k].n_lines, "vertical": v_lines},
                 alternative=alternative,
                 vertical_alternative=v_alt,
                 extent=extent,
@@ -248,52 +249,51 @@ class Recognizer:
         clock.stamp("decision")
         return Recognition(detections, shape, dark, clock.timings())
 
-    def _vertical_evidence(self, log: np.ndarray, candidates, boxes):
-        """Per target, a function giving the best vertical find in a box's local area, or None.
+    def _vertical_evidence(self, log: np.ndarray, groups: list[_Cluster], boxes):
+        """A function (target index, box) -> the best vertical find in the box's local area.
 
-        The columns of the union of every candidate's local areas are extracted once for all
-        targets and each vertical identifier is matched once on them; the column finds are
-        clustered, and a candidate's vertical find is the largest cluster's part inside its own
-        local area (the finds inside an area are exactly those of extracting the area alone).
+        The columns of the union of every candidate's local areas are extracted once, all
+        vertical identifiers are matched on them at once and their finds clustered; a
+        candidate's vertical find is the largest cluster's part inside its own local area (the
+        finds inside an area are exactly those of extracting the area alone).
         """
         shape = log.shape
-        wanted = [(k, ident) for k, (index, _, _) in enumerate(candidates)
-                  for ident in self.targets[index].vertical]
-        if not wanted:
-            return {}
-        areas = np.array([_local_area(boxes[k], ident.margin, shape) for k, ident in wanted])
+        wanted = [(k, self.targets[self._horizontal[g.ident][0]].vertical)
+                  for k, g in enumerate(groups)]
+        areas = [_local_area(boxes[k], ident.margin, shape) for k, idents in wanted
+                 for ident in idents]
+        if not areas:
+            return lambda index, box: None
+        areas = np.array(areas)
         union = (int(areas[:, 0].min()), int(areas[:, 1].min()),
                  int(areas[:, 2].max()), int(areas[:, 3].max()))
-        step = math.gcd(*(ident.step for _, ident in wanted))
+        step = math.gcd(*self._cols.step.tolist())
         edges = extract_edges(log, "cols", self.threshold, self.min_contrast, step, roi=union)
-        per_target = {}
-        for index in sorted({candidates[k][0] for k, _ in wanted}):
-            evidence = []
-            for alternative, ident in enumerate(self.targets[index].vertical):
-                matches = match_identifier(edges, ident)
-                labels = _cluster_labels(matches, ident.step, self.cluster)
-                evidence.append((alternative, ident, matches, labels))
-            per_target[index] = _vertical_lookup(evidence, shape)
-        return per_target
+        matches = match_identifiers(edges, self._cols)
+        labels = _cluster_labels(matches, self._cols, self.cluster)
+        by_target: dict[int, list[tuple[int, int]]] = {}
+        for j, (index, alternative) in enumerate(self._vertical):
+            by_target.setdefault(index, []).append((j, alternative))
+        return _vertical_lookup(matches, labels, self._cols, by_target, shape)
 
 
-def _vertical_lookup(evidence, shape):
-    """The best vertical find inside a box's local area, from clustered column finds."""
+def _vertical_lookup(matches: Matches, labels: np.ndarray, table: IdentifierTable,
+                     by_target: dict, shape: tuple[int, int]):
+    """The best vertical find of a target inside a box's local area, from clustered finds."""
+    width = shape[1] + 1
 
-    def best_in(box):
+    def best_in(index: int, box):
         best = None
-        for alternative, ident, matches, labels in evidence:
-            if len(matches) == 0:
-                continue
+        for j, alternative in by_target.get(index, ()):
+            ident = table.identifiers[j]
             x0, y0, x1, y1 = _local_area(box, ident.margin, shape)
-            inside = np.flatnonzero((matches.line >= x0) & (matches.line < x1)
-                                    & (matches.first >= y0) & (matches.last < y1))
+            inside = np.flatnonzero((matches.ident == j) & (matches.line >= x0)
+                                    & (matches.line < x1) & (matches.first >= y0)
+                                    & (matches.last < y1))
             if inside.shape[0] < ident.min_lines:
                 continue
-            pairs = np.unique(labels[inside].astype(np.int64) * (shape[1] + 1)
-                              + matches.line[inside])
-            label_of_pair = pairs // (shape[1] + 1)
-            values, counts = np.unique(label_of_pair, return_counts=True)
+            pairs = np.unique(labels[inside] * width + matches.line[inside])
+            values, counts = np.unique(pairs // width, return_counts=True)
             top = int(np.argmax(counts))
             n_lines = int(counts[top])
             if n_lines < ident.min_lines or (best is not None and n_lines <= best[0]):
@@ -349,6 +349,7 @@ class _Cluster:
     matches: Matches
     members: np.ndarray
     n_lines: int
+    ident: int = 0
 
     @property
     def box(self) -> tuple[int, int, int, int]:
@@ -362,35 +363,42 @@ class _Cluster:
         )
 
 
-def _clusters(matches: Matches, line_step: int, params: ClusterParams) -> list[_Cluster]:
-    """Group finds whose outer edges agree on neighbouring scanned lines (step 4)."""
+def _clusters(matches: Matches, table: IdentifierTable, params: ClusterParams) -> list[_Cluster]:
+    """Groups of finds whose outer edges agree on neighbouring scanned lines (step 4), those
+    with at least their identifier's ``min_lines`` distinct lines."""
     if len(matches) == 0:
         return []
-    labels = _cluster_labels(matches, line_step, params)
+    labels = _cluster_labels(matches, table, params)
+    stride = np.int64(matches.line.max()) + 1
+    pairs = np.unique(labels * stride + matches.line)
+    values, n_lines = np.unique(pairs // stride, return_counts=True)
+    ident_of = matches.ident[values]  # a label is its smallest member's index
+    keep = np.flatnonzero(n_lines >= table.min_lines[ident_of])
+    if keep.shape[0] == 0:
+        return []
     order = np.argsort(labels, kind="stable")
-    sorted_labels = labels[order]
-    bounds = np.flatnonzero(np.r_[True, sorted_labels[1:] != sorted_labels[:-1], True])
-    groups = []
-    for lo, hi in zip(bounds[:-1], bounds[1:]):
-        members = np.sort(order[lo:hi])
-        n_lines = int(np.unique(matches.line[members]).shape[0])
-        groups.append(_Cluster(matches, members, n_lines))
-    return groups
+    bounds = np.searchsorted(labels[order], values[keep])
+    ends = np.searchsorted(labels[order], values[keep], side="right")
+    return [_Cluster(matches, np.sort(order[lo:hi]), int(n_lines[k]), int(ident_of[k]))
+            for lo, hi, k in zip(bounds, ends, keep)]
 
 
-def _cluster_labels(matches: Matches, line_step: int, params: ClusterParams) -> np.ndarray:
-    """A cluster label for every find: finds on scanned lines at most ``max_gap`` lines apart
-    whose outer edges agree within the tolerance are joined."""
+def _cluster_labels(matches: Matches, table: IdentifierTable,
+                    params: ClusterParams) -> np.ndarray:
+    """A cluster label for every find (the smallest index in its cluster): finds of one
+    identifier on scanned lines at most ``max_gap`` lines apart whose outer edges agree within
+    the tolerance are joined. ``matches`` must be sorted by (ident, line)."""
     n = len(matches)
     if n == 0:
         return np.empty(0, np.int64)
-    line = matches.line.astype(np.int64)
+    reach = (params.max_gap + 1) * table.step[matches.ident].astype(np.int64)
+    span = np.int64(matches.line.max()) + int(reach.max()) + 2
+    key = matches.ident.astype(np.int64) * span + matches.line
+    start = np.searchsorted(key, key + 1, side="left")
+    stop = np.searchsorted(key, key + reach, side="right")
+    a, b = _expand(start, stop)
     first = matches.first.astype(np.float64)
     last = matches.last.astype(np.float64)
-    reach = (params.max_gap + 1) * line_step
-    start = np.searchsorted(line, line + 1, side="left")
-    stop = np.searchsorted(line, line + reach, side="right")
-    a, b = _expand(start, stop)
     l1 = np.maximum(matches.l1[a], matches.l1[b]).astype(np.float64)
     tol = params.tolerance + params.tolerance_ratio * l1
     ok = (np.abs(first[a] - first[b]) <= tol) & (np.abs(last[a] - last[b]) <= tol)
