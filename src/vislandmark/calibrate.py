@@ -64,10 +64,6 @@ DARK_READING = 2.0
 clipped at 0 there and the mean no longer follows the light (§6.3 step 3 goes on "until all
 readings have reached zero")."""
 
-MIN_READING = 9.0
-"""Default dimmest reading (8-bit units) kept as a row of the response: Table 4.1 ends at 9, the
-row eq. 4-3 maps to the floor of 10 (§4.1)."""
-
 BLEND = 0.5
 """Stops over which an area's weight in the combined curve fades in at the ends of its range."""
 
@@ -204,8 +200,10 @@ def response_from_series(
     step : float
         Spacing of the rows of the combined curve, stops, 0.05..2 (0.5: half stops, Table 4.1).
     min_reading : float or None
-        Dimmest reading kept as a row, in the grabber's units; None is 9 (the last row of Table
-        4.1) scaled to the depth (36 for 10-bit).
+        Dimmest reading kept as a row, in the grabber's units. None is the reading of the
+        ``floor`` level (10, or 40.1 for 10-bit): the dimmest row then converts to what it reads,
+        and the table runs on without a step into the readings under the floor that it leaves
+        unchanged (§4.1; Table 4.1 ends at reading 9, a little under).
     tolerance : float
         Disagreement between areas, or departure from a smooth curve, above which a warning is
         given, log gray levels.
@@ -256,7 +254,7 @@ def response_from_series(
     top = 2**bits - 1
     scale = top / 255.0
     min_reading = (
-        MIN_READING * scale
+        floor * scale
         if min_reading is None
         else check_number(min_reading, "min_reading", low=0.0, high=top)
     )
@@ -309,10 +307,14 @@ def response_from_series(
             raise ValueError(
                 f"every reading is under `min_reading` = {min_reading:g}; open the aperture"
             )
-        x_end = float(np.interp(min_reading, fine_rows[k - 1 : k + 1], fine[k - 1 : k + 1]))
+        x_end = float(
+            np.interp(min_reading, [fine_rows[k], fine_rows[k - 1]], [fine[k], fine[k - 1]])
+        )
     grid = x_top - np.arange(0.0, x_top - x_end + 1e-9, step * STOP)
     if grid[-1] - x_end > 0.1 * step * STOP:
         grid = np.append(grid, x_end)
+    else:
+        grid[-1] = x_end
     rows, spread = _combined(curves, offsets, grid)
     if grid.size < 3:
         raise ValueError(
@@ -612,7 +614,7 @@ def compare_with_debevec(
     scale = 255.0 / (2**bits - 1)
     r8 = result.readings[::-1] * scale
     x8 = np.log10(result.light[::-1])
-    lo, hi = int(math.ceil(r8[0])), int(math.floor(r8[-1]))
+    lo, hi = int(math.ceil(r8[0] - 1e-3)), int(math.floor(r8[-1] + 1e-3))
     readings = np.arange(lo, hi + 1)
     ours = _pchip(r8, x8, readings.astype(float))
     reference = (lo + hi) // 2
