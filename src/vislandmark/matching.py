@@ -117,9 +117,9 @@ def match_identifiers(
     n_edges = len(edges)
     contrast, level, key = edges.contrast, edges.level, edges.key
 
-    fits = ((edges.direction[None, :] == table.direction[:, 0, None])
-            & (contrast[None, :] >= table.contrast_lo[:, 0, None])
-            & (contrast[None, :] <= table.contrast_hi[:, 0, None]))
+    fits = ((edges.direction[None, :] == table.direction[0][:, None])
+            & (contrast[None, :] >= table.contrast_lo[0][:, None])
+            & (contrast[None, :] <= table.contrast_hi[0][:, None]))
     ident, primary = np.nonzero(fits)
     if table.any_step:
         keep = edges.line[primary] % table.step[ident] == 0
@@ -181,10 +181,10 @@ def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
         near = table.near[ident]
         far = table.far[ident]
     else:
-        near = np.maximum(np.floor(l1 * table.ratio_lo[ident, k]
-                                   - table.slack[ident, k]).astype(np.int64) + 1, 1)
-        far = np.ceil(l1 * table.ratio_hi[ident, k] + table.slack[ident, k]).astype(np.int64) - 1
-    right = table.side[ident, k] > 0
+        near = np.maximum(np.floor(l1 * table.ratio_lo[k][ident]
+                                   - table.slack[k][ident]).astype(np.int64) + 1, 1)
+        far = np.ceil(l1 * table.ratio_hi[k][ident] + table.slack[k][ident]).astype(np.int64) - 1
+    right = table.side[k][ident] > 0
     lo = np.where(right, pos_p + near, np.maximum(pos_p - far, 0))
     hi = np.where(right, np.minimum(pos_p + far, length - 1), pos_p - near)
     base = key[p] - pos_p
@@ -194,9 +194,9 @@ def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
     row = ident[owner]
     c = contrast[cand]
     rel = level[cand] - level[p[owner]]
-    ok = ((edges.direction[cand] == table.direction[row, k])
-          & (c >= table.contrast_lo[row, k]) & (c <= table.contrast_hi[row, k])
-          & (rel >= table.level_lo[row, k]) & (rel <= table.level_hi[row, k]))
+    ok = ((edges.direction[cand] == table.direction[k][row])
+          & (c >= table.contrast_lo[k][row]) & (c <= table.contrast_hi[k][row])
+          & (rel >= table.level_lo[k][row]) & (rel <= table.level_hi[k][row]))
     if k > 1:
         ok &= np.all(chosen[owner, :k] != cand[:, None], axis=1)
     owner, cand = owner[ok], cand[ok]
@@ -208,7 +208,7 @@ def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
 
 
 class IdentifierTable:
-    """Identifiers' allowances as arrays indexed by (identifier, edge), built once.
+    """Identifiers' allowances as arrays indexed by (edge, identifier), built once.
 
     Parameters
     ----------
@@ -223,7 +223,7 @@ class IdentifierTable:
         self.identifiers = identifiers
         n = len(identifiers)
         self.width = max(len(i.edges) for i in identifiers)
-        shape = (n, self.width)
+        shape = (self.width, n)
         self.count = np.array([len(i.edges) for i in identifiers])
         self.step = np.array([i.step for i in identifiers])
         self.min_lines = np.array([i.min_lines for i in identifiers])
@@ -242,14 +242,14 @@ class IdentifierTable:
         self.far = np.zeros(n, np.int64)
         for i, ident in enumerate(identifiers):
             for k, spec in enumerate(ident.edges):
-                self.direction[i, k] = spec.direction
-                self.side[i, k] = spec.side or 0
-                self.contrast_lo[i, k], self.contrast_hi[i, k] = spec.contrast
+                self.direction[k, i] = spec.direction
+                self.side[k, i] = spec.side or 0
+                self.contrast_lo[k, i], self.contrast_hi[k, i] = spec.contrast
                 if spec.level is not None:
-                    self.level_lo[i, k], self.level_hi[i, k] = spec.level
+                    self.level_lo[k, i], self.level_hi[k, i] = spec.level
                 if spec.ratio is not None:
-                    self.ratio_lo[i, k], self.ratio_hi[i, k] = spec.ratio
-                    self.slack[i, k] = spec.slack
+                    self.ratio_lo[k, i], self.ratio_hi[k, i] = spec.ratio
+                    self.slack[k, i] = spec.slack
                 if spec.distance is not None:
                     self.near[i] = max(1, math.ceil(spec.distance[0]))
                     self.far[i] = math.floor(spec.distance[1])
