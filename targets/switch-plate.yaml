@@ -53,7 +53,7 @@ horizontal:
         slack: 3
         direction: falling
         contrast: [88, 135]
-        level: [-5, 18]
+        level: [6, 20]
   - min_lines: 4                # light from the right: the shadow lies on the plate's left
     exclusive: true
     edges:
@@ -69,7 +69,7 @@ horizontal:
         slack: 3
         direction: rising
         contrast: [88, 135]
-        level: [-5, 18]
+        level: [6, 20]
       - side: right
         ratio: [1.5, 2.5]
         slack: 3
