@@ -19,7 +19,7 @@ def single_thread() -> None:
 
 
 def lab_frame(width: int = 512, height: int = 480, seed: int = 0) -> np.ndarray:
-    """The demo's lab scene rendered by a camera of the given size and the thesis's field of view."""
+    """The demo's lab scene seen by a camera of the given size with the thesis's field of view."""
     scene, view, options = synth.lab_scene("lab")
     thesis = Camera.thesis()
     camera = Camera(

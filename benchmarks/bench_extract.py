@@ -27,10 +27,10 @@ def main() -> None:
     for width, height in [(512, 480), (1280, 1024)]:
         frame = lab_frame(width, height)
         log = table.apply(frame)
-        t_bare = median_ms(lambda: bare(frame), args.runs)
-        t_apply = median_ms(lambda: table.apply(frame), args.runs)
-        t_rows = median_ms(lambda: extract_edges(table.apply(frame), "rows"), args.runs)
-        t_cols = median_ms(lambda: extract_edges(table.apply(frame), "cols"), args.runs)
+        t_bare = median_ms(lambda f=frame: bare(f), args.runs)
+        t_apply = median_ms(lambda f=frame: table.apply(f), args.runs)
+        t_rows = median_ms(lambda f=frame: extract_edges(table.apply(f), "rows"), args.runs)
+        t_cols = median_ms(lambda f=frame: extract_edges(table.apply(f), "cols"), args.runs)
         n_rows, n_cols = len(extract_edges(log, "rows")), len(extract_edges(log, "cols"))
         rows.append(
             [
