@@ -875,7 +875,7 @@ def load_images(paths: Sequence[str | Path], *, bits: int | None = None) -> list
         want = (
             bits
             if bits is not None
-            else (8 if not out else (8 if out[0].dtype == np.uint8 else 10))
+            else (depth if not out else (8 if out[0].dtype == np.uint8 else 10))
         )
         if depth != want:
             raise ValueError(
