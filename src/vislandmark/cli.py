@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as exc:
         sys.stderr.write(f"vislandmark: error: {exc}\n")
         return EXIT_BAD_INPUT
-    except (ValueError, TypeError, OSError) as exc:
+    except (ValueError, TypeError, OSError, ImportError) as exc:
         sys.stderr.write(f"vislandmark: error: {exc}\n")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
@@ -87,6 +87,10 @@ def _add_recognize(sub) -> None:
     _add_target_options(p)
     p.add_argument(
         "--json", action="store_true", help="print one JSON object per image on its own line"
+    )
+    p.add_argument(
+        "--overlay", metavar="DIR",
+        help="also write each image with its detections drawn into DIR (NAME.overlay.png)",
     )
     p.set_defaults(run=_run_recognize)
 
@@ -175,7 +179,18 @@ def _run_recognize(args) -> int:
             print(json.dumps(recognition_json(name, result, elapsed)), flush=True)
         else:
             print(format_recognition(name, result, elapsed), flush=True)
+        if args.overlay:
+            _write_overlay(Path(args.overlay), name, frame, result)
     return status
+
+
+def _write_overlay(folder: Path, image: str, frame: np.ndarray, result: Recognition) -> None:
+    from .viz import draw_detections
+
+    folder.mkdir(parents=True, exist_ok=True)
+    out = folder / (Path(image).stem + ".overlay.png")
+    if not cv2.imwrite(str(out), draw_detections(frame, result)):
+        raise InputError(f"{out}: cannot be written")
 
 
 def recognition_json(image: str, result: Recognition, elapsed_ms: float) -> dict:
@@ -218,11 +233,23 @@ def format_recognition(image: str, result: Recognition, elapsed_ms: float) -> st
 def _add_targets(sub) -> None:
     p = sub.add_parser(
         "targets",
-        help="list the built-in targets",
-        description="List the built-in targets, or print the file format.",
+        help="list the built-in targets, show one, or print the file format",
+        description="List the built-in targets, show one in detail, or print the file format.",
     )
     p.add_argument(
         "--schema", action="store_true", help="print the JSON Schema of the target file format"
+    )
+    p.add_argument(
+        "--show",
+        metavar="NAME_OR_FILE",
+        help="show one target as the thesis's processing dialogue does (Fig. 5.2, "
+        "5.5): every edge's side, distance or ratio, direction, contrast, level",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help="with --show, draw the ideal profile with its tolerances to a PNG "
+        "(needs the plot extra: pip install 'vislandmark[plot]')",
     )
     p.set_defaults(run=_run_targets)
 
@@ -230,6 +257,17 @@ def _add_targets(sub) -> None:
 def _run_targets(args) -> int:
     if args.schema:
         print(json.dumps(target_schema(), indent=2, ensure_ascii=False))
+        return EXIT_OK
+    if args.plot and not args.show:
+        raise InputError("--plot goes with --show NAME")
+    if args.show:
+        from .viz import format_target, plot_target
+
+        target = resolve_target(args.show)
+        print(format_target(target))
+        if args.plot:
+            plot_target(target, args.plot)
+            print(f"wrote {args.plot}")
         return EXIT_OK
     for t in builtin_targets():
         edges = "+".join(str(len(i.edges)) for i in t.horizontal)
@@ -502,7 +540,479 @@ def format_location(image: str, result: Recognition, location) -> str:
     return "\n".join(lines)
 
 
-COMMANDS: list[Callable] = [_add_demo, _add_recognize, _add_locate, _add_targets]
+def _add_inspect(sub) -> None:
+    p = sub.add_parser(
+        "inspect",
+        help="one line's analysis: its edges as a table, and thesis Fig. 6.1 as a plot",
+        description=(
+            "Take one row (or column) of an image through the log table and the edge stages and "
+            "print its edges (position, direction, high, low, contrast, level) as thesis "
+            "Fig. 5.3 (d) lists them; with --plot, draw Fig. 6.1's three panels: the log gray "
+            "profile, the differential profile with the threshold, the log difference of edges."
+        ),
+    )
+    p.add_argument("image", metavar="IMAGE")
+    line = p.add_mutually_exclusive_group(required=True)
+    line.add_argument("--row", type=int, metavar="N", help="the row to analyse")
+    line.add_argument("--col", type=int, metavar="N", help="the column to analyse")
+    p.add_argument(
+        "--from",
+        dest="start",
+        type=int,
+        metavar="X0",
+        default=None,
+        help="first pixel along the line to list and plot",
+    )
+    p.add_argument(
+        "--to",
+        dest="stop",
+        type=int,
+        metavar="X1",
+        default=None,
+        help="last pixel along the line to list and plot (exclusive)",
+    )
+    p.add_argument("--plot", metavar="FILE", help="write Fig. 6.1 to this PNG (plot extra)")
+    p.add_argument(
+        "--size", default="900x600", metavar="WxH", help="plot size in pixels (default 900x600)"
+    )
+    p.add_argument("--table", metavar="FILE", help="log conversion table (YAML)")
+    p.add_argument("--threshold", type=int, default=40, help="differential threshold (40)")
+    p.add_argument("--min-contrast", type=float, default=20, help="contrast threshold (20)")
+    p.set_defaults(run=_run_inspect)
+
+
+def _run_inspect(args) -> int:
+    from .viz import analyse_line, format_line, save_line_plot
+
+    table = LogTable.load(args.table) if args.table else LogTable.thesis()
+    frame = read_image(args.image, table)
+    axis, index = ("rows", args.row) if args.row is not None else ("cols", args.col)
+    analysis = analyse_line(
+        frame,
+        index,
+        axis=axis,
+        table=table,
+        threshold=args.threshold,
+        min_contrast=args.min_contrast,
+    )
+    span = _span(args.start, args.stop, analysis.profile.shape[0])
+    print(format_line(analysis, span))
+    if args.plot:
+        save_line_plot(analysis, args.plot, _size(args.size), span)
+        print(f"wrote {args.plot}")
+    return EXIT_OK
+
+
+def _span(start, stop, length: int) -> tuple[int, int]:
+    start = 0 if start is None else start
+    stop = length if stop is None else stop
+    if not 0 <= start < stop <= length:
+        raise InputError(f"--from {start} --to {stop}: expected 0 <= X0 < X1 <= {length}")
+    return start, stop
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size {text!r}: expected WxH in pixels, e.g. 900x600") from None
+    if not (100 <= width <= 8000 and 100 <= height <= 8000):
+        raise InputError(f"--size {text!r}: width and height must be 100 to 8000 pixels")
+    return width, height
+
+
+def _add_teach(sub) -> None:
+    p = sub.add_parser(
+        "teach",
+        help="derive a target file from an example image of the mark",
+        description=(
+            "Draw a box around a mark in an example image; the edge sequence that repeats across "
+            "its rows (and columns, for the vertical identifier) becomes a target: the strongest "
+            "edge is the primary one, and the distance, ratio, contrast and level allowances "
+            "come from the spread across the lines plus margins for scale and light. Prints how "
+            "the new target does on the example, and on it scaled and dimmed."
+        ),
+    )
+    p.add_argument("image", metavar="IMAGE")
+    p.add_argument(
+        "--box",
+        required=True,
+        metavar="X0,Y0,X1,Y1",
+        help="pixels around the mark (half-open), at least 9 x 9",
+    )
+    p.add_argument("--name", required=True, help="the new target's name")
+    p.add_argument(
+        "-o", "--out", metavar="FILE", help="write the target file here (default NAME.yaml)"
+    )
+    p.add_argument(
+        "--alternative",
+        metavar="FILE",
+        help="add the taught identifier as an alternative to this target file "
+        "(written back, or to --out)",
+    )
+    p.add_argument("--table", metavar="FILE", help="log conversion table (YAML)")
+    p.add_argument("--threshold", type=int, default=40, help="differential threshold (40)")
+    p.add_argument("--min-contrast", type=float, default=20, help="contrast threshold (20)")
+    p.set_defaults(run=_run_teach)
+
+
+def _run_teach(args) -> int:
+    import dataclasses
+
+    from .targets import load_target
+    from .teach import dim_frame, scaled_frame, target_yaml, teach_target
+
+    table = LogTable.load(args.table) if args.table else LogTable.thesis()
+    frame = read_image(args.image, table)
+    try:
+        box = tuple(int(v) for v in args.box.split(","))
+    except ValueError:
+        raise InputError(f"--box {args.box!r}: expected four integers X0,Y0,X1,Y1") from None
+    taught = teach_target(
+        frame, box, args.name, table=table, threshold=args.threshold, min_contrast=args.min_contrast
+    )
+    if args.alternative:
+        base = load_target(args.alternative)
+        taught = dataclasses.replace(base, horizontal=base.horizontal + taught.horizontal)
+        out = Path(args.out or args.alternative)
+    else:
+        out = Path(args.out or f"{args.name}.yaml")
+    text = target_yaml(taught)
+    from .targets import parse_target
+
+    parse_target(yaml_load(text), source=str(out))
+    out.write_text(text)
+    print(
+        f"wrote {out}: {len(taught.horizontal)} horizontal identifier(s) of "
+        + "+".join(str(len(i.edges)) for i in taught.horizontal)
+        + " edges, "
+        + (
+            f"vertical of {len(taught.vertical[0].edges)} edges"
+            if taught.vertical
+            else "no vertical identifier"
+        )
+    )
+    recognizer = Recognizer(
+        [taught], table=table, threshold=args.threshold, min_contrast=args.min_contrast
+    )
+    trials = [("the example", frame)]
+    trials += [(f"scaled x{s:g}", scaled_frame(frame, s)) for s in (0.5, 0.75, 1.5)]
+    trials += [(f"light x{k:g}", dim_frame(frame, table, k)) for k in (0.5, 0.3)]
+    for label, image in trials:
+        dets = recognizer.recognize(image).detections
+        where = (
+            ", ".join(
+                f"({d.center[0]:.1f}, {d.center[1]:.1f}) {d.lines['horizontal']}/"
+                f"{d.lines['vertical']} lines"
+                for d in dets
+            )
+            or "not found"
+        )
+        print(f"  {label:<14} {where}")
+    return EXIT_OK
+
+
+def yaml_load(text: str):
+    """Parse YAML text safely."""
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+def _add_calibrate(sub) -> None:
+    p = sub.add_parser(
+        "calibrate",
+        help="measure the camera response (log table) or the lens intrinsics",
+        description=(
+            "Calibrate the image acquisition system. 'response' measures how the grabber's "
+            "readings follow the light (thesis §6.3) and writes the log conversion table that "
+            "'recognize --table' reads; 'intrinsics' measures focal lengths, principal point "
+            "and lens distortion from chessboard photographs and writes a camera file."
+        ),
+        epilog="Run 'vislandmark calibrate COMMAND --help' for each one's options.",
+    )
+    p.set_defaults(run=_run_calibrate_help, calibrate_parser=p)
+    steps = p.add_subparsers(title="calibrations", metavar="COMMAND", parser_class=_Parser)
+
+    r = steps.add_parser(
+        "response",
+        help="camera response -> log conversion table (thesis §6.3, §4.1)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Measure the camera response and build the log conversion table, C = A log10(O) + B\n"
+            "(thesis eq. 4-3): the brightest row gives 255, the dimmest row (reading 10) the\n"
+            "floor 10; readings under the floor are left unchanged.\n\n"
+            "From images (§6.3): photograph one scene from one place, the brightest area to be\n"
+            "measured approaching 255 at the widest aperture, then close the lens half a stop\n"
+            "(or a stop) at a time until the readings reach zero; give the aperture index of\n"
+            "each image in the same order. The light is taken as proportional to 1/index^2\n"
+            "(eq. 4-2). A few constant-brightness areas (--area, or found automatically) are\n"
+            "averaged in each image; their curves are slid onto one another where their\n"
+            "readings overlap and checked for agreement, smoothness and monotony.\n\n"
+            "From a written table (--table): a CSV with the columns aperture_index and\n"
+            "brightness_reading (optionally object_brightness), '#' comment lines, such as\n"
+            "Table 4.1 of the thesis."
+        ),
+        epilog=(
+            "examples:\n"
+            "  vislandmark calibrate response f*.png --apertures 1.4,1.7,2,2.4,2.8,3.4,4,4.7,"
+            "5.6,6.4,8,9.5 --out camera.yaml\n"
+            "  vislandmark calibrate response --table table_4_1.csv --out thesis.yaml\n\n"
+            "Exit status: 0 when the table was made (warnings are printed), 2 for bad input\n"
+            "(an unreadable image, a saturated or empty area, a curve that is not monotone)."
+        ),
+    )
+    r.add_argument(
+        "images",
+        nargs="*",
+        metavar="IMAGE",
+        help="the series of one scene, one image per aperture (8-bit, or 16-bit holding 10-bit)",
+    )
+    r.add_argument(
+        "--apertures",
+        metavar="LIST",
+        help="aperture index of each image, comma-separated, e.g. 1.4,1.7,2,2.4 (light ∝ 1/index²)",
+    )
+    r.add_argument(
+        "--area",
+        action="append",
+        metavar="X0,Y0,X1,Y1",
+        help=(
+            "a constant-brightness area, pixels, half-open (repeatable); default: up to 4 flat "
+            "areas of different brightness found in the brightest image"
+        ),
+    )
+    r.add_argument(
+        "--table",
+        metavar="CSV",
+        help="build the table from a written reading table instead of images",
+    )
+    r.add_argument(
+        "--brightness",
+        choices=("half-stops", "aperture", "column"),
+        default="half-stops",
+        help=(
+            "with --table, the light of each row: half-stops = 255*2^(-k/2) for the k-th half "
+            "stop (default; gives the thesis's A = 148.0, B = -101.1), aperture = 1/index^2 of "
+            "the marked index, column = the object_brightness column as written"
+        ),
+    )
+    r.add_argument(
+        "--bits",
+        type=int,
+        choices=(8, 10),
+        default=None,
+        help="grabber depth: 8 (256 entries) or 10 (1024 entries); default from the input",
+    )
+    r.add_argument(
+        "--step",
+        type=float,
+        default=0.5,
+        help="spacing of the table's rows, stops (default 0.5, half stops as Table 4.1)",
+    )
+    r.add_argument(
+        "--tolerance",
+        type=float,
+        default=3.0,
+        help="warn when the areas disagree by more than this many log levels (default 3)",
+    )
+    r.add_argument(
+        "--debevec",
+        action="store_true",
+        help=(
+            "also recover the response with OpenCV's Debevec method and print the difference "
+            "in log levels (it needs a scene with a wide spread of brightness, such as a wall "
+            "lit unevenly; a few flat patches leave it underdetermined)"
+        ),
+    )
+    r.add_argument("--name", default="", help="name written into the table file")
+    r.add_argument(
+        "--out",
+        metavar="FILE",
+        help="write the table here (YAML, for 'recognize --table'); without it nothing is written",
+    )
+    r.set_defaults(run=_run_calibrate_response)
+
+    i = steps.add_parser(
+        "intrinsics",
+        help="focal lengths, principal point and distortion from chessboard photographs",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Calibrate the lens from photographs of a flat printed chessboard in different\n"
+            "poses (tilted, near the corners of the view), all of one size: corners found by\n"
+            "OpenCV (findChessboardCorners, cornerSubPix), then calibrateCamera. Images where\n"
+            "the board is not found are listed and left out; at least 3 must remain. Prints the\n"
+            "intrinsics, the RMS reprojection error and each image's error, and writes a camera\n"
+            "file (fx, fy, cx, cy, distortion k1 k2 p1 p2 k3, size, rms) for the bearings."
+        ),
+        epilog=(
+            "example:\n"
+            "  vislandmark calibrate intrinsics left*.jpg --board 9x6 --square 0.025 "
+            "--out camera.yaml\n\n"
+            "Exit status: 0 when the camera was calibrated, 2 for bad input (an unreadable\n"
+            "image, images of different sizes, the board found in fewer than 3 images)."
+        ),
+    )
+    i.add_argument("images", nargs="+", metavar="IMAGE", help="chessboard photographs")
+    i.add_argument(
+        "--board",
+        default="9x6",
+        metavar="COLSxROWS",
+        help="inner corners along the board's two sides (default 9x6, a board of 10 x 7 squares)",
+    )
+    i.add_argument(
+        "--square",
+        type=float,
+        default=0.025,
+        help="side of one square, metres (default 0.025); sets only the unit of the poses",
+    )
+    i.add_argument(
+        "--fix-k3",
+        action="store_true",
+        help="hold the third radial distortion coefficient at 0 (narrow lenses, few images)",
+    )
+    i.add_argument("--name", default="", help="name written into the camera file")
+    i.add_argument(
+        "--out",
+        metavar="FILE",
+        help="write the camera here (YAML); without it nothing is written",
+    )
+    i.set_defaults(run=_run_calibrate_intrinsics)
+
+
+def _run_calibrate_help(args) -> int:
+    args.calibrate_parser.print_help()
+    return EXIT_OK
+
+
+def _parse_numbers(text: str, option: str, count: int | None = None) -> list[float]:
+    try:
+        values = [float(v) for v in text.replace(" ", "").split(",") if v]
+    except ValueError:
+        raise ValueError(f"{option}: {text!r} must be numbers separated by commas") from None
+    if count is not None and len(values) != count:
+        raise ValueError(f"{option}: {text!r} must be {count} numbers separated by commas")
+    return values
+
+
+def _run_calibrate_response(args) -> int:
+    from .calibrate import (
+        compare_with_debevec,
+        load_images,
+        response_from_series,
+        response_from_table,
+    )
+
+    if args.table:
+        if args.images or args.apertures or args.area or args.debevec:
+            raise ValueError(
+                "--table: give either IMAGE files with --apertures, or --table, not both"
+            )
+        result = response_from_table(
+            args.table, brightness=args.brightness, bits=args.bits, name=args.name
+        )
+        source = args.table
+    else:
+        if not args.images:
+            raise ValueError("IMAGE: give the series of images with --apertures, or --table CSV")
+        if not args.apertures:
+            raise ValueError("--apertures: give the aperture index of each image, e.g. 1.4,2,2.8")
+        apertures = _parse_numbers(args.apertures, "--apertures")
+        if len(apertures) != len(args.images):
+            raise ValueError(f"--apertures: {len(apertures)} values for {len(args.images)} images")
+        areas = (
+            [tuple(int(v) for v in _parse_numbers(a, "--area", 4)) for a in args.area]
+            if args.area
+            else None
+        )
+        images = load_images(args.images, bits=args.bits)
+        bits = args.bits or (8 if images[0].dtype == np.uint8 else 10)
+        result = response_from_series(
+            images,
+            apertures,
+            areas,
+            bits=bits,
+            step=args.step,
+            tolerance=args.tolerance,
+            names=args.images,
+            name=args.name,
+        )
+        source = f"{len(images)} images"
+    a, b = result.table.coefficients
+    print(
+        f"response from {source}: {result.light.size} rows, {result.table.bits}-bit table, "
+        f"C = {a:.2f} log10(O) {'+' if b >= 0 else '-'} {abs(b):.2f}"
+    )
+    for n, area in enumerate(result.areas):
+        print(
+            f"  area {n} {area.area}: {area.offset:+.2f} stops, readings "
+            f"{area.readings.min():.1f}..{area.readings.max():.1f} in {len(area.images)} images"
+        )
+    print(f"  {'light O':>8} {'reading':>8} {'level C':>8} {'spread':>7}")
+    levels = a * np.log10(result.light) + b
+    for o, reading, c, s in zip(result.light, result.readings, levels, result.spread_levels):
+        print(f"  {o:8.2f} {reading:8.1f} {c:8.1f} {s:7.2f}")
+    if result.areas:
+        print(f"  areas agree within {result.disagreement_levels:.2f} log levels")
+    for w in result.warnings:
+        print(f"  warning: {w}")
+    if args.debevec:
+        cmp = compare_with_debevec(images, apertures, result)
+        print(
+            f"  Debevec (OpenCV) over readings {cmp.readings[0]}..{cmp.readings[-1]}: differs "
+            f"by at most {cmp.max_difference:.2f} log levels "
+            f"(rms {float(np.sqrt(np.mean(cmp.difference_levels**2))):.2f})"
+        )
+    if args.out:
+        result.save(args.out)
+        print(f"wrote {args.out}")
+    return EXIT_OK
+
+
+def _run_calibrate_intrinsics(args) -> int:
+    from .calibrate import calibrate_intrinsics, load_images
+
+    try:
+        cols, rows = (int(v) for v in args.board.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--board: {args.board!r} must be COLSxROWS, e.g. 9x6") from None
+    images = load_images(args.images)
+    result = calibrate_intrinsics(
+        images,
+        (cols, rows),
+        args.square,
+        names=args.images,
+        fix_k3=args.fix_k3,
+        name=args.name,
+    )
+    cam = result.camera
+    hfov, vfov = (np.degrees(v) for v in cam.fov)
+    print(
+        f"camera from {len(result.used)} of {len(args.images)} images: {cam.width} x "
+        f"{cam.height}, fx {cam.fx:.2f} fy {cam.fy:.2f} px, cx {cam.cx:.2f} cy {cam.cy:.2f}, "
+        f"field of view {hfov:.2f} x {vfov:.2f} deg"
+    )
+    print("  distortion (k1 k2 p1 p2 k3): " + " ".join(f"{d:.5f}" for d in cam.distortion))
+    print(f"  RMS reprojection error {result.rms:.3f} px")
+    for nm, err in result.errors.items():
+        print(f"  {err:7.3f} px  {nm}")
+    for nm in result.rejected:
+        print(f"  warning: board not found in {nm}; left out")
+    if args.out:
+        result.save(args.out)
+        print(f"wrote {args.out}")
+    return EXIT_OK
+
+
+COMMANDS: list[Callable] = [
+    _add_demo,
+    _add_recognize,
+    _add_locate,
+    _add_targets,
+    _add_inspect,
+    _add_teach,
+    _add_calibrate,
+]
 
 
 if __name__ == "__main__":

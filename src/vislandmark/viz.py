@@ -252,3 +252,150 @@ def require_matplotlib():
     except ImportError:
         raise ImportError("plotting needs matplotlib: pip install 'vislandmark[plot]'") from None
     return plt
+
+
+def format_line(analysis: LineAnalysis, span: tuple[int, int] | None = None) -> str:
+    """The edges of one analysed line as a table, as thesis Fig. 5.3 (d) lists them."""
+    start, stop = span if span is not None else (0, analysis.profile.shape[0])
+    e = analysis.edges
+    keep = (e.pos >= start) & (e.pos < stop)
+    kind = "row" if analysis.axis == "rows" else "column"
+    lines = [
+        f"{kind} {analysis.index}, pixels {start}..{stop - 1}: {int(keep.sum())} edges "
+        f"(|G| > {analysis.threshold}, contrast >= {analysis.min_contrast:g})",
+        f"{'#':>3} {'position':>8} {'direction':>9} {'high':>7} {'low':>7} {'contrast':>8} "
+        f"{'level':>7}",
+    ]
+    for n, i in enumerate(np.flatnonzero(keep), start=1):
+        direction = "rising" if e.direction[i] > 0 else "falling"
+        lines.append(
+            f"{n:>3} {e.pos[i]:>8} {direction:>9} {e.high[i]:7.1f} {e.low[i]:7.1f} "
+            f"{e.contrast[i]:8.1f} {e.level[i]:7.1f}"
+        )
+    return "\n".join(lines)
+
+
+def save_line_plot(
+    analysis: LineAnalysis,
+    path,
+    size: tuple[int, int] = (900, 600),
+    span: tuple[int, int] | None = None,
+) -> None:
+    """Write thesis Fig. 6.1 for one analysed line to a PNG of ``size`` (width, height) pixels.
+
+    Raises
+    ------
+    ImportError
+        matplotlib is not installed (``pip install vislandmark[plot]``).
+    """
+    plt = require_matplotlib()
+    dpi = 100
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
+    x = np.arange(analysis.profile.shape[0])
+    ax[0].plot(x, analysis.profile, color="black", lw=0.8)
+    ax[0].set_ylabel("log gray level")
+    ax[0].set_ylim(0, 255)
+    ax[1].plot(x, analysis.gradient, color="tab:blue", lw=0.8)
+    for t in (analysis.threshold, -analysis.threshold):
+        ax[1].axhline(t, color="tab:red", lw=0.6)
+    ax[1].set_ylabel("G(x)")
+    e = analysis.edges
+    ax[2].vlines(e.pos, 0, e.contrast, colors=np.where(e.direction > 0, "tab:green", "tab:red"))
+    ax[2].set_ylabel("ΔB")
+    ax[2].set_ylim(0, 255)
+    kind = "row" if analysis.axis == "rows" else "column"
+    ax[2].set_xlabel(f"pixel along {kind} {analysis.index}")
+    if span is not None:
+        ax[2].set_xlim(span[0], span[1] - 1)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+def format_target(target) -> str:
+    """A target as the thesis's processing dialogue shows it (Fig. 5.2, 5.5), as text."""
+    out = [f"{target.name}: {target.description}".rstrip(": ")]
+    groups = [("horizontal", target.horizontal), ("vertical", target.vertical)]
+    for axis, idents in groups:
+        for n, ident in enumerate(idents):
+            label = f"{axis}[{n}]" if len(idents) > 1 else axis
+            extra = f", margin {ident.margin:g}" if axis == "vertical" else ""
+            out.append(
+                f"  {label}: step {ident.step}, min_lines {ident.min_lines}, "
+                f"exclusive {'yes' if ident.exclusive else 'no'}{extra}"
+            )
+            out.append(
+                f"    {'#':>2} {'role':<8} {'side':<6} {'distance/ratio':<22} "
+                f"{'direction':<9} {'contrast':<14} {'level':<14}"
+            )
+            for k, spec in enumerate(ident.edges):
+                role = "primary" if k == 0 else "second" if k == 1 else f"edge {k + 1}"
+                side = "-" if spec.side is None else ("right" if spec.side > 0 else "left")
+                if spec.distance is not None:
+                    where = f"l1 {spec.distance[0]:g}..{spec.distance[1]:g} px"
+                elif spec.ratio is not None:
+                    where = f"l/l1 {spec.ratio[0]:g}..{spec.ratio[1]:g} ±{spec.slack:g} px"
+                else:
+                    where = "-"
+                direction = "rising" if spec.direction > 0 else "falling"
+                contrast = f"{spec.contrast[0]:g}..{spec.contrast[1]:g}"
+                level = "-" if spec.level is None else f"{spec.level[0]:g}..{spec.level[1]:g}"
+                out.append(
+                    f"    {k + 1:>2} {role:<8} {side:<6} {where:<22} {direction:<9} "
+                    f"{contrast:<14} {level:<14}"
+                )
+    if target.geometry.aspect is not None:
+        low, high = target.geometry.aspect
+        out.append(f"  geometry: aspect {low:g}..{high:g}")
+    return "\n".join(out)
+
+
+def ideal_profile(identifier) -> tuple[np.ndarray, list[tuple[float, float, float, float]]]:
+    """The profile an identifier describes, in units of l1 along the line.
+
+    Returns the positions of its edges (the middle of each allowance; the primary at 0, the
+    second at ±1) and, per edge, (low, high, level range low, level range high) in log levels
+    relative to the primary edge's level.
+    """
+    positions, bands = [], []
+    for k, spec in enumerate(identifier.edges):
+        if k == 0:
+            x = 0.0
+        elif k == 1:
+            x = float(spec.side)
+        else:
+            x = spec.side * (spec.ratio[0] + spec.ratio[1]) / 2
+        level = (0.0, 0.0) if spec.level is None or k == 0 else spec.level
+        middle = (level[0] + level[1]) / 2
+        c = (spec.contrast[0] + spec.contrast[1]) / 2
+        positions.append(x)
+        bands.append((middle - c / 2, middle + c / 2, level[0], level[1]))
+    return np.array(positions), bands
+
+
+def plot_target(target, path, size: tuple[int, int] = (900, 500)) -> None:
+    """Draw each identifier's ideal profile with its tolerances to a PNG (thesis Fig. 5.2)."""
+    plt = require_matplotlib()
+    idents = list(target.horizontal) + list(target.vertical)
+    names = [f"horizontal[{i}]" for i in range(len(target.horizontal))] + [
+        f"vertical[{i}]" for i in range(len(target.vertical))
+    ]
+    dpi = 100
+    fig, axes = plt.subplots(
+        len(idents), 1, figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi, squeeze=False
+    )
+    for ax, ident, name in zip(axes[:, 0], idents, names):
+        x, bands = ideal_profile(ident)
+        for k, (xk, (low, high, lv0, lv1), spec) in enumerate(zip(x, bands, ident.edges)):
+            colour = "tab:green" if spec.direction > 0 else "tab:red"
+            ax.vlines(xk, low, high, colors=colour, lw=2)
+            ax.fill_between([xk - 0.05, xk + 0.05], lv0, lv1, color=colour, alpha=0.25)
+            ax.annotate(f"{k + 1}", (xk, high), textcoords="offset points", xytext=(3, 3))
+            if spec.ratio is not None:
+                ax.axvspan(spec.side * spec.ratio[0], spec.side * spec.ratio[1], color="0.9")
+        ax.axhline(0, color="0.6", lw=0.5)
+        ax.set_ylabel("level − primary")
+        ax.set_title(f"{target.name} {name}", fontsize=9)
+    axes[-1, 0].set_xlabel("position along the line, in units of l1 (primary at 0)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
