@@ -10,7 +10,8 @@ several runs:
 * ``watch``: :func:`~vislandmark.capture.watch`, decoding and recognising every frame (and every
   3rd frame);
 * ``batch``: :func:`~vislandmark.batch.run_batch` over the PNG folder on 1 and 2 processes,
-  pool start-up and PNG decoding included.
+  PNG decoding and the JSON file included; the pool's start-up (spawned processes importing
+  OpenCV and building the recognizer) is timed apart, and the rate after it printed.
 
 Run: ``python benchmarks/bench_stream.py [--frames N] [--runs N]``
 """
@@ -103,6 +104,13 @@ def main() -> None:
             )
         rows.append(
             (
+                "watch, FFV1, no read-ahead",
+                timed(lambda: watch(paths["FFV1"], recognizer, prefetch=0), args.runs),
+                n,
+            )
+        )
+        rows.append(
+            (
                 "watch, MJPG, every 3rd",
                 timed(lambda: watch(paths["MJPG"], recognizer, every=3), args.runs),
                 n,
@@ -127,10 +135,21 @@ def main() -> None:
                     n,
                 )
             )
+        first = sorted(paths["PNG"].iterdir())[:2]
+        startup = timed(
+            lambda: run_batch(
+                first, RecognizerSpec(), out, workers=2, resume=False, progress=False
+            ),
+            3,
+        )
     print(f"{n} frames of 512 x 480, median of {args.runs} runs, {os.cpu_count()} cores")
     print(f"{'':<26} {'s':>7} {'frames/s':>9} {'ms/frame':>9}")
     for label, seconds, count in rows:
         print(f"{label:<26} {seconds:7.3f} {count / seconds:9.1f} {1000 * seconds / count:9.2f}")
+    print(
+        f"batch pool start-up (2 processes, 2 images): {startup:.3f} s; 2 processes after it: "
+        f"{n / max(rows[-1][1] - startup, 1e-9):.1f} frames/s"
+    )
 
 
 if __name__ == "__main__":

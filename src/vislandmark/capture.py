@@ -49,8 +49,10 @@ from __future__ import annotations
 import glob as _glob
 import math
 import os
+import queue
 import re
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -788,6 +790,7 @@ def watch(
     on_result: Callable[[CapturedFrame, Recognition, float], None] | None = None,
     progress: bool | None = None,
     stream=None,
+    prefetch: int = 2,
 ) -> WatchSummary:
     """Recognise the frames of a source as they come; Ctrl-C ends with the summary.
 
@@ -809,6 +812,10 @@ def watch(
         terminal.
     stream : file, optional
         Where the bar goes (``sys.stderr``).
+    prefetch : int
+        Frames read ahead by a background thread, so that decoding (or the camera's wait)
+        overlaps recognition; 0 reads in the calling thread. At the end or on Ctrl-C the read
+        ahead frames (at most ``prefetch``) are discarded.
 
     Returns
     -------
@@ -820,6 +827,8 @@ def watch(
         isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 0
     ):
         raise ValueError(f"The parameter `max_frames` must be an integer >= 0, got {max_frames!r}")
+    if isinstance(prefetch, bool) or not isinstance(prefetch, int) or prefetch < 0:
+        raise ValueError(f"The parameter `prefetch` must be an integer >= 0, got {prefetch!r}")
     if not isinstance(recognizer, Recognizer):
         raise TypeError(
             f"The parameter `recognizer` must be a Recognizer, got {type(recognizer).__name__}"
@@ -836,7 +845,8 @@ def watch(
     start = time.perf_counter()
     try:
         with source:
-            for frame in source:
+            stream_of = source if not prefetch else _read_ahead(source, prefetch, max_frames)
+            for frame in stream_of:
                 if max_frames is not None and frames >= max_frames:
                     break
                 frames += 1
@@ -869,6 +879,45 @@ def watch(
         interrupted=interrupted,
         error=error,
     )
+
+
+def _read_ahead(source: Source, depth: int, limit: int | None) -> Iterator[CapturedFrame]:
+    """The frames of ``source`` read by a background thread, ``depth`` ahead of the consumer."""
+    frames: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    end = object()
+
+    def put(item) -> bool:
+        while not stop.is_set():
+            try:
+                frames.put(item, timeout=0.05)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def reader() -> None:
+        try:
+            for count, frame in enumerate(source, start=1):
+                if not put(frame) or (limit is not None and count >= limit):
+                    break
+            put((end, None))
+        except BaseException as exc:  # handed to the consumer, which raises it
+            put((end, exc))
+
+    thread = threading.Thread(target=reader, name=f"read {source.name}", daemon=True)
+    thread.start()
+    try:
+        while True:
+            item = frames.get()
+            if isinstance(item, tuple) and item[0] is end:
+                if item[1] is not None:
+                    raise item[1]
+                return
+            yield item
+    finally:
+        stop.set()
+        thread.join()
 
 
 class ProgressBar:
