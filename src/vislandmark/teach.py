@@ -121,13 +121,19 @@ def teach_target(
         v_ident, cols_used = vertical
         margin = _vertical_margin(rows, rows_used, cols, cols_used)
         verticals = (dataclasses.replace(v_ident, margin=round(margin, 2)),)
-    return Target(name=name, horizontal=(ident,), vertical=verticals, geometry=Geometry(),
-                  description=description or f"taught from a {x1 - x0} x {y1 - y0} px example",
-                  source="")
+    return Target(
+        name=name,
+        horizontal=(ident,),
+        vertical=verticals,
+        geometry=Geometry(),
+        description=description or f"taught from a {x1 - x0} x {y1 - y0} px example",
+        source="",
+    )
 
 
-def _vertical_margin(rows: Edges, rows_used: np.ndarray, cols: Edges,
-                     cols_used: np.ndarray) -> float:
+def _vertical_margin(
+    rows: Edges, rows_used: np.ndarray, cols: Edges, cols_used: np.ndarray
+) -> float:
     """The local-area margin that holds the taught column finds around the row find, +25%."""
     row_edges = rows.subset(np.isin(rows.line, rows_used))
     col_edges = cols.subset(np.isin(cols.line, cols_used))
@@ -166,16 +172,25 @@ def _teach_identifier(edges: Edges, margins: TeachMargins, *, what: str, min_lin
     contrast = np.stack([edges.on_line(int(line)).contrast for line in used]).astype(float)
     level = np.stack([edges.on_line(int(line)).level for line in used]).astype(float)
 
-    primary = int(np.argmax(np.median(contrast, axis=0)))
+    gap = np.median(np.diff(pos, axis=1), axis=0)
+    room = np.minimum(np.r_[np.inf, gap], np.r_[gap, np.inf])
+    spacing = float(np.median(gap)) if gap.size else 1.0
+
+    def robustness(j: int) -> float:
+        """Contrast, less where a neighbouring edge is near enough to blur into this one."""
+        return float(np.median(contrast[:, j]) * min(1.0, room[j] / spacing))
+
+    primary = max(range(k), key=robustness)
     neighbours = [j for j in (primary - 1, primary + 1) if 0 <= j < k]
-    second = max(neighbours, key=lambda j: np.median(contrast[:, j]))
-    others = sorted((j for j in range(k) if j not in (primary, second)),
-                    key=lambda j: -np.median(contrast[:, j]))[: max(0, margins.max_edges - 2)]
-    others.sort(key=lambda j: np.median(np.abs(pos[:, j] - pos[:, primary])))
-    order = [primary, second, *others]
+    second = max(neighbours, key=robustness)
     l1 = np.abs(pos[:, second] - pos[:, primary])
     if np.any(l1 < 1):
         return None
+    others = sorted(
+        (j for j in range(k) if j not in (primary, second)), key=lambda j: -robustness(j)
+    )[: max(0, margins.max_edges - 2)]
+    others.sort(key=lambda j: np.median(np.abs(pos[:, j] - pos[:, primary])))
+    order = [primary, second, *others]
 
     specs = []
     for rank, j in enumerate(order):
@@ -186,20 +201,27 @@ def _teach_identifier(edges: Edges, margins: TeachMargins, *, what: str, min_lin
         if rank >= 1:
             rel = level[:, j] - level[:, primary]
             spec["side"] = 1 if np.median(pos[:, j] - pos[:, primary]) > 0 else -1
-            spec["level"] = (round(float(rel.min() - margins.level), 1),
-                             round(float(rel.max() + margins.level), 1))
+            spec["level"] = (
+                round(float(rel.min() - margins.level), 1),
+                round(float(rel.max() + margins.level), 1),
+            )
         if rank == 1:
-            spec["distance"] = (float(max(2, math.floor(l1.min() * margins.scale[0]))),
-                                float(math.ceil(l1.max() * margins.scale[1])))
+            spec["distance"] = (
+                float(max(2, math.floor(l1.min() * margins.scale[0]))),
+                float(math.ceil(l1.max() * margins.scale[1])),
+            )
         elif rank >= 2:
             ratio = np.abs(pos[:, j] - pos[:, primary]) / l1
-            spec["ratio"] = (round(float(ratio.min() * (1 - margins.ratio)), 3),
-                             round(float(ratio.max() * (1 + margins.ratio)), 3))
+            spec["ratio"] = (
+                round(float(ratio.min() * (1 - margins.ratio)), 3),
+                round(float(ratio.max() * (1 + margins.ratio)), 3),
+            )
             spec["slack"] = margins.slack
         specs.append(EdgeSpec(**spec))
     contiguous = max(order) - min(order) + 1 == len(order)
-    return Identifier(edges=tuple(specs), step=1, min_lines=min(min_lines, len(used)),
-                      exclusive=contiguous), used
+    return Identifier(
+        edges=tuple(specs), step=1, min_lines=min(min_lines, len(used)), exclusive=contiguous
+    ), used
 
 
 def target_yaml(target: Target) -> str:
@@ -223,8 +245,11 @@ def _identifiers_yaml(idents: tuple[Identifier, ...], *, vertical: bool) -> list
     for ident in idents:
         head = "  - " if many else "  "
         body = "    " if many else "  "
-        keys = [f"step: {ident.step}", f"min_lines: {ident.min_lines}",
-                f"exclusive: {'true' if ident.exclusive else 'false'}"]
+        keys = [
+            f"step: {ident.step}",
+            f"min_lines: {ident.min_lines}",
+            f"exclusive: {'true' if ident.exclusive else 'false'}",
+        ]
         if vertical:
             keys.append(f"margin: {ident.margin:g}")
         keys.append("edges:")
@@ -289,13 +314,18 @@ def _check_box(box, shape) -> tuple[int, int, int, int]:
     try:
         x0, y0, x1, y1 = (int(v) for v in box)
     except (TypeError, ValueError):
-        raise ValueError(f"The parameter `box` must be four integers x0,y0,x1,y1, got {box!r}"
-                         ) from None
+        raise ValueError(
+            f"The parameter `box` must be four integers x0,y0,x1,y1, got {box!r}"
+        ) from None
     height, width = shape
     if not (0 <= x0 < x1 <= width and 0 <= y0 < y1 <= height):
-        raise ValueError(f"The box {(x0, y0, x1, y1)} is not inside the {width} x {height} image "
-                         "(need 0 <= x0 < x1 <= width, 0 <= y0 < y1 <= height)")
+        raise ValueError(
+            f"The box {(x0, y0, x1, y1)} is not inside the {width} x {height} image "
+            "(need 0 <= x0 < x1 <= width, 0 <= y0 < y1 <= height)"
+        )
     if x1 - x0 < MIN_BOX or y1 - y0 < MIN_BOX:
-        raise ValueError(f"The box {(x0, y0, x1, y1)} is {x1 - x0} x {y1 - y0} px; at least "
-                         f"{MIN_BOX} x {MIN_BOX} is needed")
+        raise ValueError(
+            f"The box {(x0, y0, x1, y1)} is {x1 - x0} x {y1 - y0} px; at least "
+            f"{MIN_BOX} x {MIN_BOX} is needed"
+        )
     return x0, y0, x1, y1
