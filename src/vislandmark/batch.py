@@ -259,14 +259,7 @@ def run_batch(
 
 def recognition_record(image: str, result: Recognition, elapsed_ms: float) -> dict:
     """The JSON object of one image (DESIGN.md): image, width, height, detections, elapsed_ms."""
-    height, width = result.shape
-    return {
-        "image": str(image),
-        "width": width,
-        "height": height,
-        "detections": [d.to_json() for d in result.detections],
-        "elapsed_ms": round(elapsed_ms, 3),
-    }
+    return result.to_json(image, elapsed_ms)
 
 
 def scan_output(path: str | os.PathLike) -> tuple[set[str], int]:

@@ -89,7 +89,8 @@ def _add_recognize(sub) -> None:
         "--json", action="store_true", help="print one JSON object per image on its own line"
     )
     p.add_argument(
-        "--overlay", metavar="DIR",
+        "--overlay",
+        metavar="DIR",
         help="also write each image with its detections drawn into DIR (NAME.overlay.png)",
     )
     p.set_defaults(run=_run_recognize)
@@ -195,14 +196,7 @@ def _write_overlay(folder: Path, image: str, frame: np.ndarray, result: Recognit
 
 def recognition_json(image: str, result: Recognition, elapsed_ms: float) -> dict:
     """The JSON object of one image, as DESIGN.md specifies."""
-    height, width = result.shape
-    return {
-        "image": str(image),
-        "width": width,
-        "height": height,
-        "detections": [d.to_json() for d in result.detections],
-        "elapsed_ms": round(elapsed_ms, 3),
-    }
+    return result.to_json(image, elapsed_ms)
 
 
 def format_recognition(image: str, result: Recognition, elapsed_ms: float) -> str:
@@ -1004,6 +998,194 @@ def _run_calibrate_intrinsics(args) -> int:
     return EXIT_OK
 
 
+def _add_watch(sub) -> None:
+    p = sub.add_parser(
+        "watch",
+        help="recognise targets in a live camera, a video file or a folder of images",
+        description=(
+            "Recognise targets frame by frame in a V4L2 camera (an index or /dev/videoN), a "
+            "video file, or a folder or glob pattern of images (natural order). Camera frames "
+            "are converted to gray and centre-cropped, then resized, to the frame-buffer size. "
+            "Prints the detections of each frame, then a summary (frames, detections per "
+            "target, frames/s, frames that could not be read). Ctrl-C stops with the summary."
+        ),
+        epilog="Exit status: 0 when every frame was read, 2 for bad input or unreadable frames.",
+    )
+    p.add_argument(
+        "source",
+        metavar="SOURCE",
+        help="camera index or /dev/videoN, a video file, a folder or a glob pattern of images",
+    )
+    _add_target_options(p)
+    p.add_argument(
+        "--every", type=int, default=1, metavar="N", help="recognise every Nth frame (default 1)"
+    )
+    p.add_argument("--max-frames", type=int, metavar="N", help="stop after N frames")
+    p.add_argument(
+        "--size",
+        default="512x480",
+        metavar="WxH",
+        help="camera frame-buffer size, pixels (default 512x480, the thesis's)",
+    )
+    p.add_argument(
+        "--retries",
+        type=int,
+        default=5,
+        metavar="N",
+        help="failed camera reads retried (with backoff) before reconnecting (default 5)",
+    )
+    p.add_argument(
+        "--no-reconnect",
+        action="store_true",
+        help="stop when the camera fails instead of opening it again",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="one JSON object per recognised frame (recognize --json's, with frame and "
+        "timestamp); the summary goes to stderr",
+    )
+    p.add_argument(
+        "--progress",
+        action="store_true",
+        help="progress bar on stderr for files (default: only when stdout is redirected and "
+        "stderr is a terminal)",
+    )
+    p.set_defaults(run=_run_watch)
+
+
+def _run_watch(args) -> int:
+    from .capture import open_source, parse_size, watch
+
+    if args.every < 1:
+        raise InputError(f"--every must be 1 or more, got {args.every}")
+    if args.max_frames is not None and args.max_frames < 0:
+        raise InputError(f"--max-frames must be 0 or more, got {args.max_frames}")
+    if args.retries < 0:
+        raise InputError(f"--retries must be 0 or more, got {args.retries}")
+    try:
+        size = parse_size(args.size)
+    except ValueError as exc:
+        raise InputError(f"--size: {exc}") from None
+    recognizer = _recognizer_from(args)
+    source = open_source(
+        args.source,
+        size,
+        recognizer.table.bits,
+        retries=args.retries,
+        reconnect=not args.no_reconnect,
+    )
+
+    def on_result(frame, result, elapsed_ms) -> None:
+        if args.json:
+            record = {"frame": frame.index, "timestamp": round(frame.timestamp, 4)}
+            record.update(recognition_json(frame.name, result, elapsed_ms))
+            print(json.dumps(record), flush=True)
+        elif result.detections:
+            found = ", ".join(
+                f"{d.target} ({d.center[0]:.1f}, {d.center[1]:.1f})" for d in result.detections
+            )
+            print(f"frame {frame.index} ({frame.timestamp:.3f} s): {found}", flush=True)
+
+    progress = True if args.progress else (None if not sys.stdout.isatty() else False)
+    summary = watch(
+        source,
+        recognizer,
+        every=args.every,
+        max_frames=args.max_frames,
+        on_result=on_result,
+        progress=progress,
+    )
+    if args.json:
+        sys.stderr.write(summary.format() + "\n")
+    else:
+        print(summary.format(), flush=True)
+    if summary.interrupted:
+        return 130
+    if summary.error:
+        sys.stderr.write(f"vislandmark: error: {summary.error}\n")
+        return EXIT_BAD_INPUT
+    if summary.dropped:
+        first = summary.dropped[0]
+        sys.stderr.write(
+            f"vislandmark: error: {summary.corrupt} frames could not be read; frame "
+            f"{first.index}: {first.reason}\n"
+        )
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
+def _add_batch(sub) -> None:
+    p = sub.add_parser(
+        "batch",
+        help="recognise every image of a folder on all cores into a JSON-lines file",
+        description=(
+            "Recognise every image of a folder or glob pattern (natural order) on all cores, "
+            "or on a Dask cluster, writing one line per image to --output in input order: "
+            'recognize --json\'s object, or {"image": PATH, "error": MESSAGE} for an image '
+            "that cannot be read. Resumable: a rerun skips the images already in the output "
+            "and repairs a last line cut short by an interruption."
+        ),
+        epilog="Exit status: 0 when every image was processed, 2 for bad input or unreadable "
+        "images, 130 when interrupted (run again to resume).",
+    )
+    p.add_argument("inputs", metavar="FOLDER_OR_GLOB", help="a folder or a glob pattern of images")
+    p.add_argument(
+        "-o", "--output", required=True, metavar="FILE", help="the JSON-lines file to write"
+    )
+    _add_target_options(p)
+    p.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="processes (default: every core)"
+    )
+    p.add_argument(
+        "--no-resume",
+        action="store_true",
+        help="start the output afresh instead of skipping the images it already has",
+    )
+    p.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (as tcp://host:8786); needs vislandmark[dask] and the "
+        "images on a file system the workers share",
+    )
+    p.add_argument(
+        "--progress",
+        action="store_true",
+        help="progress bar on stderr (default: when stderr is a terminal)",
+    )
+    p.set_defaults(run=_run_batch)
+
+
+def _run_batch(args) -> int:
+    from .batch import RecognizerSpec, run_batch
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be 1 or more, got {args.workers}")
+    spec = RecognizerSpec(tuple(args.target or ()), args.table, args.threshold, args.min_contrast)
+    try:
+        summary = run_batch(
+            args.inputs,
+            spec,
+            args.output,
+            workers=args.workers,
+            resume=not args.no_resume,
+            progress=True if args.progress else None,
+            dask=args.dask,
+        )
+    except ImportError as exc:
+        raise InputError(str(exc)) from None
+    print(summary.format(), flush=True)
+    if summary.interrupted:
+        return 130
+    if summary.errors:
+        sys.stderr.write(
+            f"vislandmark: error: {len(summary.errors)} of {summary.images} images could not "
+            f"be processed; their lines in {summary.output} say why\n"
+        )
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
 COMMANDS: list[Callable] = [
     _add_demo,
     _add_recognize,
@@ -1012,6 +1194,8 @@ COMMANDS: list[Callable] = [
     _add_inspect,
     _add_teach,
     _add_calibrate,
+    _add_watch,
+    _add_batch,
 ]
 
 

@@ -121,6 +121,17 @@ class Recognition:
     dark_fraction: float
     timings: dict[str, float] = field(default_factory=dict)
 
+    def to_json(self, image: str, elapsed_ms: float) -> dict:
+        """DESIGN.md's JSON object of one image: image, width, height, detections, elapsed_ms."""
+        height, width = self.shape
+        return {
+            "image": str(image),
+            "width": width,
+            "height": height,
+            "detections": [d.to_json() for d in self.detections],
+            "elapsed_ms": round(elapsed_ms, 3),
+        }
+
 
 class Recognizer:
     """Recognise a set of targets in frames.
@@ -170,13 +181,18 @@ class Recognizer:
         self.threshold = check_int(threshold, "threshold", low=0, high=254)
         self.min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
         self.cluster = cluster if cluster is not None else ClusterParams()
-        self._horizontal = [(t, a) for t, target in enumerate(targets)
-                            for a in range(len(target.horizontal))]
+        self._horizontal = [
+            (t, a) for t, target in enumerate(targets) for a in range(len(target.horizontal))
+        ]
         self._rows = IdentifierTable([targets[t].horizontal[a] for t, a in self._horizontal])
-        self._vertical = [(t, a) for t, target in enumerate(targets)
-                          for a in range(len(target.vertical))]
-        self._cols = (IdentifierTable([targets[t].vertical[a] for t, a in self._vertical])
-                      if self._vertical else None)
+        self._vertical = [
+            (t, a) for t, target in enumerate(targets) for a in range(len(target.vertical))
+        ]
+        self._cols = (
+            IdentifierTable([targets[t].vertical[a] for t, a in self._vertical])
+            if self._vertical
+            else None
+        )
         self.row_step = math.gcd(*self._rows.step.tolist())
 
     def recognize(
@@ -228,22 +244,28 @@ class Recognizer:
                 continue
             v_lines, v_alt, v_box = v if v is not None else (0, None, boxes[k])
             box = boxes[k]
-            extent = (min(box[0], v_box[0]), min(box[1], v_box[1]),
-                      max(box[2], v_box[2]), max(box[3], v_box[3]))
+            extent = (
+                min(box[0], v_box[0]),
+                min(box[1], v_box[1]),
+                max(box[2], v_box[2]),
+                max(box[3], v_box[3]),
+            )
             if target.geometry.aspect is not None:
                 aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
                 low, high = target.geometry.aspect
                 if not low <= aspect <= high:
                     continue
-            found.append(Detection(
-                target=target.name,
-                box=box,
-                center=centers[k],
-                lines={"horizontal": groups[k].n_lines, "vertical": v_lines},
-                alternative=alternative,
-                vertical_alternative=v_alt,
-                extent=extent,
-            ))
+            found.append(
+                Detection(
+                    target=target.name,
+                    box=box,
+                    center=centers[k],
+                    lines={"horizontal": groups[k].n_lines, "vertical": v_lines},
+                    alternative=alternative,
+                    vertical_alternative=v_alt,
+                    extent=extent,
+                )
+            )
         clock.stamp("vertical")
         detections = _decide(found)
         clock.stamp("decision")
@@ -258,15 +280,21 @@ class Recognizer:
         finds inside an area are exactly those of extracting the area alone).
         """
         shape = log.shape
-        wanted = [(k, self.targets[self._horizontal[g.ident][0]].vertical)
-                  for k, g in enumerate(groups)]
-        areas = [_local_area(boxes[k], ident.margin, shape) for k, idents in wanted
-                 for ident in idents]
+        wanted = [
+            (k, self.targets[self._horizontal[g.ident][0]].vertical) for k, g in enumerate(groups)
+        ]
+        areas = [
+            _local_area(boxes[k], ident.margin, shape) for k, idents in wanted for ident in idents
+        ]
         if not areas:
             return lambda index, box: None
         areas = np.array(areas)
-        union = (int(areas[:, 0].min()), int(areas[:, 1].min()),
-                 int(areas[:, 2].max()), int(areas[:, 3].max()))
+        union = (
+            int(areas[:, 0].min()),
+            int(areas[:, 1].min()),
+            int(areas[:, 2].max()),
+            int(areas[:, 3].max()),
+        )
         step = math.gcd(*self._cols.step.tolist())
         edges = extract_edges(log, "cols", self.threshold, self.min_contrast, step, roi=union)
         matches = match_identifiers(edges, self._cols)
@@ -277,8 +305,13 @@ class Recognizer:
         return _vertical_lookup(matches, labels, self._cols, by_target, shape)
 
 
-def _vertical_lookup(matches: Matches, labels: np.ndarray, table: IdentifierTable,
-                     by_target: dict, shape: tuple[int, int]):
+def _vertical_lookup(
+    matches: Matches,
+    labels: np.ndarray,
+    table: IdentifierTable,
+    by_target: dict,
+    shape: tuple[int, int],
+):
     """The best vertical find of a target inside a box's local area, from clustered finds."""
     width = shape[1] + 1
 
@@ -287,9 +320,13 @@ def _vertical_lookup(matches: Matches, labels: np.ndarray, table: IdentifierTabl
         for j, alternative in by_target.get(index, ()):
             ident = table.identifiers[j]
             x0, y0, x1, y1 = _local_area(box, ident.margin, shape)
-            inside = np.flatnonzero((matches.ident == j) & (matches.line >= x0)
-                                    & (matches.line < x1) & (matches.first >= y0)
-                                    & (matches.last < y1))
+            inside = np.flatnonzero(
+                (matches.ident == j)
+                & (matches.line >= x0)
+                & (matches.line < x1)
+                & (matches.first >= y0)
+                & (matches.last < y1)
+            )
             if inside.shape[0] < ident.min_lines:
                 continue
             pairs = np.unique(labels[inside] * width + matches.line[inside])
@@ -317,10 +354,10 @@ def _refine(log: np.ndarray, groups: list[_Cluster]):
     if not groups:
         return [], []
     line = np.concatenate([g.matches.line[g.members] for g in groups])
-    first = _subpixel(log, "rows", line,
-                      np.concatenate([g.matches.first[g.members] for g in groups]))
-    last = _subpixel(log, "rows", line,
-                     np.concatenate([g.matches.last[g.members] for g in groups]))
+    first = _subpixel(
+        log, "rows", line, np.concatenate([g.matches.first[g.members] for g in groups])
+    )
+    last = _subpixel(log, "rows", line, np.concatenate([g.matches.last[g.members] for g in groups]))
     starts = np.cumsum([0] + [g.members.shape[0] for g in groups])[:-1]
     counts = np.array([g.members.shape[0] for g in groups])
     x0 = np.minimum.reduceat(first, starts)
@@ -338,8 +375,12 @@ def _local_area(box, margin: float, shape: tuple[int, int]) -> tuple[int, int, i
     """A box grown on every side by ``margin`` times its size, in whole pixels, in the image."""
     height, width = shape
     grow_x, grow_y = margin * (box[2] - box[0]), margin * (box[3] - box[1])
-    return (max(0, math.floor(box[0] - grow_x)), max(0, math.floor(box[1] - grow_y)),
-            min(width, math.ceil(box[2] + grow_x) + 1), min(height, math.ceil(box[3] + grow_y) + 1))
+    return (
+        max(0, math.floor(box[0] - grow_x)),
+        max(0, math.floor(box[1] - grow_y)),
+        min(width, math.ceil(box[2] + grow_x) + 1),
+        min(height, math.ceil(box[3] + grow_y) + 1),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -379,12 +420,13 @@ def _clusters(matches: Matches, table: IdentifierTable, params: ClusterParams) -
     order = np.argsort(labels, kind="stable")
     bounds = np.searchsorted(labels[order], values[keep])
     ends = np.searchsorted(labels[order], values[keep], side="right")
-    return [_Cluster(matches, np.sort(order[lo:hi]), int(n_lines[k]), int(ident_of[k]))
-            for lo, hi, k in zip(bounds, ends, keep)]
+    return [
+        _Cluster(matches, np.sort(order[lo:hi]), int(n_lines[k]), int(ident_of[k]))
+        for lo, hi, k in zip(bounds, ends, keep)
+    ]
 
 
-def _cluster_labels(matches: Matches, table: IdentifierTable,
-                    params: ClusterParams) -> np.ndarray:
+def _cluster_labels(matches: Matches, table: IdentifierTable, params: ClusterParams) -> np.ndarray:
     """A cluster label for every find (the smallest index in its cluster): finds of one
     identifier on scanned lines at most ``max_gap`` lines apart whose outer edges agree within
     the tolerance are joined. ``matches`` must be sorted by (ident, line)."""
@@ -457,8 +499,7 @@ def _inside_any(center: tuple[float, float], detections: list[Detection]) -> boo
     """Whether a centre lies in (or within a pixel of) the box of one of the detections."""
     u, v = center
     return any(
-        d.box[0] - 1 <= u <= d.box[2] + 1 and d.box[1] - 1 <= v <= d.box[3] + 1
-        for d in detections
+        d.box[0] - 1 <= u <= d.box[2] + 1 and d.box[1] - 1 <= v <= d.box[3] + 1 for d in detections
     )
 
 
