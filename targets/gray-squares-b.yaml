@@ -28,4 +28,4 @@ vertical:
       contrast: [80, 160]
       level: [-30, -5]
 geometry:
-  aspect: [0.95, 1.7]           # Q4 with the column above Q3: 2 x 2 squares, x1.25 in pixels
+  aspect: [0.95, 2.6]           # 2 x 2 squares, x1.25 in pixels; taller when seen slanted
