@@ -130,8 +130,8 @@ def match_identifiers(
 
     done = []
     for k in range(1, table.width):
-        finished = table.count[ident] <= k
-        if finished.any():
+        finished = table.count[ident] <= k if table.uneven else None
+        if finished is not None and finished.any():
             done.append((ident[finished], chosen[finished], l1[finished]))
             live = ~finished
             ident, chosen, l1 = ident[live], chosen[live], l1[live]
@@ -148,10 +148,14 @@ def match_identifiers(
     if ident.shape[0] == 0:
         return _empty(table.width)
 
-    padded = chosen < 0
-    positions = edges.pos[np.where(padded, 0, chosen)]
-    first = np.where(padded, np.iinfo(np.int32).max, positions).min(axis=1)
-    last = np.where(padded, -1, positions).max(axis=1)
+    if table.uneven:
+        padded = chosen < 0
+        positions = edges.pos[np.where(padded, 0, chosen)]
+        first = np.where(padded, np.iinfo(np.int32).max, positions).min(axis=1)
+        last = np.where(padded, -1, positions).max(axis=1)
+    else:
+        positions = edges.pos[chosen]
+        first, last = positions.min(axis=1), positions.max(axis=1)
     lines = edges.line[chosen[:, 0]]
     exclusive = table.exclusive[ident]
     if exclusive.any():
@@ -161,6 +165,9 @@ def match_identifiers(
         keep = ~exclusive | (inside == table.count[ident])
         ident, chosen, l1 = ident[keep], chosen[keep], l1[keep]
         first, last, lines = first[keep], last[keep], lines[keep]
+    if table.single:
+        return Matches(lines.astype(np.int32), chosen, first.astype(np.int32),
+                       last.astype(np.int32), l1.astype(np.int32), ident.astype(np.int32))
     order = np.lexsort((lines, ident))
     return Matches(
         line=lines[order].astype(np.int32),
@@ -175,30 +182,44 @@ def match_identifiers(
 def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
     """Each partial find extended by every edge that fits its identifier's k-th edge."""
     length = edges.line_length
+    one = table.single
+
+    def per_row(values: np.ndarray, rows: np.ndarray):
+        return values[0] if one else values[rows]
+
     p = chosen[:, 0]
     pos_p = edges.pos[p].astype(np.int64)
     if k == 1:
-        near = table.near[ident]
-        far = table.far[ident]
+        near = per_row(table.near, ident)
+        far = per_row(table.far, ident)
     else:
-        near = np.maximum(np.floor(l1 * table.ratio_lo[k][ident]
-                                   - table.slack[k][ident]).astype(np.int64) + 1, 1)
-        far = np.ceil(l1 * table.ratio_hi[k][ident] + table.slack[k][ident]).astype(np.int64) - 1
-    right = table.side[k][ident] > 0
-    lo = np.where(right, pos_p + near, np.maximum(pos_p - far, 0))
-    hi = np.where(right, np.minimum(pos_p + far, length - 1), pos_p - near)
+        near = np.floor(l1 * per_row(table.ratio_lo[k], ident) - per_row(table.slack[k], ident))
+        near = np.maximum(near.astype(np.int64) + 1, 1)
+        far = np.ceil(l1 * per_row(table.ratio_hi[k], ident) + per_row(table.slack[k], ident))
+        far = far.astype(np.int64) - 1
+    if one:
+        if table.side[k][0] > 0:
+            lo, hi = pos_p + near, np.minimum(pos_p + far, length - 1)
+        else:
+            lo, hi = np.maximum(pos_p - far, 0), pos_p - near
+    else:
+        right = table.side[k][ident] > 0
+        lo = np.where(right, pos_p + near, np.maximum(pos_p - far, 0))
+        hi = np.where(right, np.minimum(pos_p + far, length - 1), pos_p - near)
     base = key[p] - pos_p
     start = np.searchsorted(key, base + lo, side="left")
     stop = np.searchsorted(key, base + hi, side="right")
     owner, cand = _expand(start, np.maximum(stop, start))
-    row = ident[owner]
+    row = None if one else ident[owner]
     c = contrast[cand]
     rel = level[cand] - level[p[owner]]
-    ok = ((edges.direction[cand] == table.direction[k][row])
-          & (c >= table.contrast_lo[k][row]) & (c <= table.contrast_hi[k][row])
-          & (rel >= table.level_lo[k][row]) & (rel <= table.level_hi[k][row]))
-    if k > 1:
-        ok &= np.all(chosen[owner, :k] != cand[:, None], axis=1)
+    ok = edges.direction[cand] == per_row(table.direction[k], row)
+    ok &= c >= per_row(table.contrast_lo[k], row)
+    ok &= c <= per_row(table.contrast_hi[k], row)
+    ok &= rel >= per_row(table.level_lo[k], row)
+    ok &= rel <= per_row(table.level_hi[k], row)
+    for j in range(1, k):
+        ok &= chosen[owner, j] != cand
     owner, cand = owner[ok], cand[ok]
     extended = chosen[owner]
     extended[:, k] = cand
@@ -222,9 +243,11 @@ class IdentifierTable:
             raise ValueError("The parameter `identifiers` must hold at least one Identifier")
         self.identifiers = identifiers
         n = len(identifiers)
+        self.single = n == 1
         self.width = max(len(i.edges) for i in identifiers)
         shape = (self.width, n)
         self.count = np.array([len(i.edges) for i in identifiers])
+        self.uneven = bool((self.count != self.width).any())
         self.step = np.array([i.step for i in identifiers])
         self.min_lines = np.array([i.min_lines for i in identifiers])
         self.any_step = bool((self.step > 1).any())

@@ -465,19 +465,20 @@ def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _subpixel(log: np.ndarray, axis: str, line: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """Edge positions refined by a parabola through |G| at pos − 1, pos, pos + 1."""
-    length = log.shape[1] if axis == "rows" else log.shape[0]
+    height, width = log.shape
+    length = width if axis == "rows" else height
     pos = pos.astype(np.int64)
     ok = (pos >= 2) & (pos <= length - 3)
     p = np.where(ok, pos, 2)
-
-    def at(offset: int) -> np.ndarray:
-        if axis == "rows":
-            return log[line, p + offset].astype(np.float64)
-        return log[p + offset, line].astype(np.float64)
-
-    g_minus = np.abs(at(0) - at(-2))
-    g_zero = np.abs(at(1) - at(-1))
-    g_plus = np.abs(at(2) - at(0))
+    flat = np.ascontiguousarray(log).ravel()
+    if axis == "rows":
+        at, stride = line.astype(np.int64) * width + p, 1
+    else:
+        at, stride = p * width + line, width
+    samples = np.stack([flat.take(at + o * stride) for o in (-2, -1, 0, 1, 2)]).astype(np.float64)
+    g_minus = np.abs(samples[2] - samples[0])
+    g_zero = np.abs(samples[3] - samples[1])
+    g_plus = np.abs(samples[4] - samples[2])
     curvature = g_minus - 2 * g_zero + g_plus
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(curvature < 0, 0.5 * (g_minus - g_plus) / curvature, 0.0)
