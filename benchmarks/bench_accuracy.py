@@ -5,9 +5,9 @@ sweep — distance 1 to 5.5 m in 0.5 m steps, pan -20/0/20 degrees, tilt -10/0/1
 illumination x0.25/x0.5/x1/x1.5 and noise sigma 0/1.5/3 reading levels — and recognised with
 every built-in target. Per target it prints the detection rate (where the target's feature — the
 region its identifier finds — spans at least 12 pixels across, and over all frames in which the
-feature is in view), the false detections
-(a detection of a target with no true feature of that target at its centre) and the centre
-error in pixels.
+feature is in view), the false detections (a detection of a target at no true feature of it,
+and not on a mark that carries it but is partly out of view) and the centre error in pixels.
+Each frame's noise is seeded from its case, so runs repeat.
 
     python benchmarks/bench_accuracy.py [--quick] [--workers N]
 """
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import zlib
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -57,7 +58,7 @@ def _init() -> None:
 def evaluate(case):
     """Outcome rows (target, span px, found, centre error) and false detections of one frame."""
     (mark, roll), distance, pan, tilt, light, noise = case
-    seed = abs(hash(case)) % 2**31
+    seed = zlib.crc32(repr(case).encode())
     frame = synth.render_mark(
         mark,
         float(distance),
@@ -80,15 +81,16 @@ def evaluate(case):
         tol = 2.0 + 0.01 * (feature.box[3] - feature.box[1])
         hit = [e for e in errors if e < tol]
         rows.append((feature.target, span, bool(hit), min(hit) if hit else np.nan))
+    carried = {f.target for f in synth.MARKS[mark].features
+               if abs(((f.roll - roll) + 180) % 360 - 180) <= 20}
     for d in detections:
-        near = [
-            f
-            for f, _ in truths
-            if f.target == d.target
-            and np.hypot(d.center[0] - f.center[0], d.center[1] - f.center[1])
-            < 2.0 + 0.01 * (f.box[3] - f.box[1])
-        ]
-        if not near:
+        near = [f for f, _ in truths if f.target == d.target
+                and np.hypot(d.center[0] - f.center[0], d.center[1] - f.center[1])
+                < 2.0 + 0.01 * (f.box[3] - f.box[1])]
+        on_mark = d.target in carried and any(
+            t.box[0] <= d.center[0] <= t.box[2] and t.box[1] <= d.center[1] <= t.box[3]
+            for t in frame.truth)
+        if not near and not on_mark:
             false.append(d.target)
     return rows, false
 
