@@ -123,3 +123,45 @@ def test_console_script_help_and_version():
         check=True,
     ).stdout
     assert out.startswith("vislandmark ")
+
+
+def test_calibrate_response_from_table_4_1_writes_a_loadable_table(capsys, tmp_path):
+    from pathlib import Path
+
+    from vislandmark import LogTable
+
+    csv = Path(__file__).parent / "data" / "table_4_1.csv"
+    out = tmp_path / "t.yaml"
+    status, text, _ = run(capsys, "calibrate", "response", "--table", str(csv), "--out", str(out))
+    assert status == 0 and "C = 147.98 log10(O) - 101.11" in text
+    table = LogTable.load(out)
+    thesis = LogTable.thesis()
+    assert abs(table.values[100:].astype(int) - thesis.values[100:]).max() <= 4
+
+
+def test_calibrate_intrinsics_on_the_chessboard_photos(capsys, tmp_path):
+    from pathlib import Path
+
+    from vislandmark import Camera
+
+    photos = sorted(str(p) for p in (Path(__file__).parent / "data").glob("left0*.jpg"))
+    out = tmp_path / "cam.yaml"
+    status, text, _ = run(capsys, "calibrate", "intrinsics", *photos, "--out", str(out))
+    assert status == 0 and "RMS reprojection error" in text
+    camera = Camera.load(out)
+    assert camera.rms < 0.5 and 500 < camera.fx < 530
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["calibrate", "response"], "IMAGE: give the series"),
+        (["calibrate", "response", "x.png"], "--apertures: give"),
+        (["calibrate", "response", "--table", "{tmp}/none.csv"], "none.csv"),
+        (["calibrate", "intrinsics", "{tmp}/none.png"], "none.png"),
+        (["calibrate", "intrinsics", "x.png", "--board", "9by6"], "--board"),
+    ],
+)
+def test_calibrate_bad_input_exits_2(capsys, tmp_path, argv, message):
+    status, _, err = run(capsys, *[a.format(tmp=tmp_path) for a in argv])
+    assert status == 2 and message in err and len(err.strip().splitlines()) == 1
