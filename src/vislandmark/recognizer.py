@@ -46,7 +46,7 @@ class ClusterParams:
 
     tolerance: float = 2.0
     tolerance_ratio: float = 0.15
-    max_gap: int = 2
+    max_gap: int = 4
 
     def __post_init__(self) -> None:
         check_number(self.tolerance, "tolerance", low=0, high=1000)
