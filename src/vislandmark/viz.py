@@ -226,20 +226,26 @@ def plot_line(
     )
     if ax is None:
         _, ax = plt.subplots(3, 1, sharex=True, figsize=(8, 6))
+    _draw_line_panels(ax, analysis)
+    return ax
+
+
+def _draw_line_panels(ax, analysis: LineAnalysis) -> None:
+    """Fig. 6.1's three panels on three matplotlib axes."""
     x = np.arange(analysis.profile.shape[0])
     ax[0].plot(x, analysis.profile, color="black", lw=0.8)
     ax[0].set_ylabel("log gray level")
     ax[0].set_ylim(0, 255)
     ax[1].plot(x, analysis.gradient, color="tab:blue", lw=0.8)
-    for t in (threshold, -threshold):
+    for t in (analysis.threshold, -analysis.threshold):
         ax[1].axhline(t, color="tab:red", lw=0.6)
     ax[1].set_ylabel("G(x)")
     e = analysis.edges
     ax[2].vlines(e.pos, 0, e.contrast, colors=np.where(e.direction > 0, "tab:green", "tab:red"))
     ax[2].set_ylabel("ΔB")
     ax[2].set_ylim(0, 255)
-    ax[2].set_xlabel(f"pixel along {axis[:-1]} {analysis.index}")
-    return ax
+    kind = "row" if analysis.axis == "rows" else "column"
+    ax[2].set_xlabel(f"pixel along {kind} {analysis.index}")
 
 
 def require_matplotlib():
@@ -291,20 +297,7 @@ def save_line_plot(
     plt = require_matplotlib()
     dpi = 100
     fig, ax = plt.subplots(3, 1, sharex=True, figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
-    x = np.arange(analysis.profile.shape[0])
-    ax[0].plot(x, analysis.profile, color="black", lw=0.8)
-    ax[0].set_ylabel("log gray level")
-    ax[0].set_ylim(0, 255)
-    ax[1].plot(x, analysis.gradient, color="tab:blue", lw=0.8)
-    for t in (analysis.threshold, -analysis.threshold):
-        ax[1].axhline(t, color="tab:red", lw=0.6)
-    ax[1].set_ylabel("G(x)")
-    e = analysis.edges
-    ax[2].vlines(e.pos, 0, e.contrast, colors=np.where(e.direction > 0, "tab:green", "tab:red"))
-    ax[2].set_ylabel("ΔB")
-    ax[2].set_ylim(0, 255)
-    kind = "row" if analysis.axis == "rows" else "column"
-    ax[2].set_xlabel(f"pixel along {kind} {analysis.index}")
+    _draw_line_panels(ax, analysis)
     if span is not None:
         ax[2].set_xlim(span[0], span[1] - 1)
     fig.savefig(path, dpi=dpi)
