@@ -32,6 +32,8 @@ from ._yamlfile import read_yaml_mapping
 
 THESIS_WIDTH, THESIS_HEIGHT = 512, 480
 THESIS_FOV_DEG = (30.8, 23.3)
+MAX_SIDE = 100_000
+"""Largest image width or height accepted, pixels."""
 
 DISTORTION_LENGTHS = (4, 5, 8, 12, 14)
 """Numbers of distortion coefficients OpenCV accepts: (k1, k2, p1, p2[, k3[, k4, k5, k6...]])."""
@@ -110,8 +112,8 @@ class Camera:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "width", check_int(self.width, "width", low=1))
-        set_(self, "height", check_int(self.height, "height", low=1))
+        set_(self, "width", check_int(self.width, "width", low=1, high=MAX_SIDE))
+        set_(self, "height", check_int(self.height, "height", low=1, high=MAX_SIDE))
         for key in ("fx", "fy"):
             value = check_number(getattr(self, key), key)
             if value <= 0:

@@ -62,6 +62,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ._validate import check_image
 from .logtable import to_gray
 from .recognizer import Recognition, Recognizer
 
@@ -675,8 +676,18 @@ def fit_frame(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 
     The largest centred window of the target aspect is kept (no distortion, no padding); it is
     resized with ``cv2.INTER_AREA`` only when its size differs.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``image`` is not a non-empty gray or colour uint8/uint16 array, or ``size`` is not two
+        integers in 16..8000.
     """
-    width, height = size
+    if isinstance(image, np.ndarray) and image.ndim == 3 and image.shape[2] in (3, 4):
+        check_image(image[:, :, 0], "image")
+    else:
+        check_image(image, "image")
+    width, height = _check_size(size)
     h, w = image.shape[:2]
     if (w, h) == (width, height):
         return image

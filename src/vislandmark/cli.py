@@ -127,6 +127,14 @@ def _recognizer_from(args) -> Recognizer:
     targets: list[Target] = (
         [resolve_target(t) for t in args.target] if args.target else builtin_targets()
     )
+    given: dict[str, str] = {}
+    for option, target in zip(args.target or (), targets):
+        if target.name in given:
+            raise InputError(
+                f"--target {option}: target name {target.name!r} is also given by "
+                f"--target {given[target.name]}; each target needs its own name"
+            )
+        given[target.name] = option
     table = LogTable.load(args.table) if args.table else LogTable.thesis()
     return Recognizer(
         targets, table=table, threshold=args.threshold, min_contrast=args.min_contrast
@@ -143,11 +151,16 @@ def read_image(path: str | Path, table: LogTable) -> np.ndarray:
         table.
     """
     path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, expected an image file")
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
+    try:
+        if path.is_dir():
+            raise InputError(f"{path}: is a directory, expected an image file")
+        if not path.exists():
+            raise InputError(f"{path}: no such file")
+        data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
+    except PermissionError:
+        raise InputError(f"{path}: permission denied") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data is not None else None
     if image is None:
         raise InputError(f"{path}: not a readable image (corrupt, truncated or unknown format)")

@@ -1221,7 +1221,18 @@ def chi2_quantile(p: float, dof: int) -> float:
 
     >>> round(chi2_quantile(0.99, 2), 4), round(chi2_quantile(0.999, 1), 3)
     (9.2103, 10.828)
+
+    Raises
+    ------
+    ValueError
+        ``p`` is not a finite probability in [0, 1) (the quantile of 1 is infinite).
+    TypeError
+        ``dof`` is not an integer.
     """
+    p = check_number(p, "p", low=0.0, high=1.0)
+    if p >= 1.0:
+        raise ValueError("The parameter `p` must be below 1 (the quantile of 1 is infinite)")
+    dof = check_int(dof, "dof")
     if dof <= 0:
         return 0.0
     lo, hi = 0.0, dof + 50.0 + 20.0 * math.sqrt(dof)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._validate import check_image, check_number
+from ._validate import MAX_PIXELS, check_image, check_number
 from .edges import Edges, extract_edges
 from .logtable import LogTable
 from .targets import EdgeSpec, Geometry, Identifier, Target
@@ -290,7 +290,9 @@ def dim_frame(frame: np.ndarray, table: LogTable, factor: float) -> np.ndarray:
     reading with that level. Readings under the table's floor stay as they are.
     """
     factor = check_number(factor, "factor", low=1e-3, high=1e3)
-    frame = check_image(frame, "frame")
+    if not isinstance(table, LogTable):
+        raise TypeError(f"The parameter `table` must be a LogTable, got {type(table).__name__}")
+    table.apply(frame)  # refuses a frame whose dtype or readings do not suit the table
     slope = table.coefficients[0] if table.coefficients else 148.0
     levels = table.values.astype(float)
     shifted = np.clip(levels + slope * math.log10(factor), 0, 255)
@@ -305,9 +307,17 @@ def dim_frame(frame: np.ndarray, table: LogTable, factor: float) -> np.ndarray:
 
 def scaled_frame(frame: np.ndarray, scale: float) -> np.ndarray:
     """The frame resized by ``scale`` (the mark seen from 1/scale the distance)."""
+    frame = check_image(frame, "frame")
     scale = check_number(scale, "scale", low=0.05, high=20)
+    height, width = frame.shape
+    size = (max(1, round(width * scale)), max(1, round(height * scale)))
+    if size[0] * size[1] > MAX_PIXELS:
+        raise ValueError(
+            f"The parameter `scale` = {scale:g} would make a {size[0]} x {size[1]} frame; at most "
+            f"{MAX_PIXELS} pixels are accepted"
+        )
     interpolation = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
-    return cv2.resize(frame, None, fx=scale, fy=scale, interpolation=interpolation)
+    return cv2.resize(frame, size, interpolation=interpolation)
 
 
 def _check_box(box, shape) -> tuple[int, int, int, int]:
