@@ -39,3 +39,5 @@ vertical:
       direction: rising
       contrast: [100, 190]
       level: [-15, 15]
+geometry:
+  aspect: [0.15, 0.8]           # plugs 44 mm tall across a 160 mm plate, x1.25 in pixels

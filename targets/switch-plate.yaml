@@ -87,3 +87,5 @@ vertical:
       direction: rising
       contrast: [85, 185]
       level: [-15, 15]
+geometry:
+  aspect: [0.3, 1.1]            # toggle 36 mm tall across a 70 mm plate, x1.25 in pixels
