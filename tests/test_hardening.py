@@ -555,3 +555,25 @@ def test_bad_image_files_are_refused_naming_the_file(image_files, name, message)
 
 def test_a_good_image_file_reads_back(image_files, lab):
     assert np.array_equal(capture.read_image_file(image_files / "good.png"), lab)
+
+
+def test_a_device_index_out_of_range_is_refused_before_opening_it():
+    with pytest.raises(ValueError, match="device index must be from 0 to 4095"):
+        capture.open_source("99999999999999999999")
+    with pytest.raises(ValueError, match=r"`spec` must be a device index from 0 to 4095"):
+        capture.open_source(10**6)
+
+
+def test_a_batch_whose_worker_dies_ends_with_one_message(image_files, tmp_path, monkeypatch):
+    from concurrent.futures.process import BrokenProcessPool
+
+    from vislandmark import batch
+
+    def die(*args, **kwargs):
+        raise BrokenProcessPool("killed")
+
+    monkeypatch.setattr(batch, "_write_in_order", die)
+    out = tmp_path / "out.jsonl"
+    rec = vl.Recognizer([vl.builtin_target("outlet")])
+    with pytest.raises(OSError, match=r"out\.jsonl: a worker process ended abruptly .*resume"):
+        batch.run_batch([str(image_files / "good.png")], rec, out, workers=1)

@@ -32,7 +32,7 @@ import signal
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import BrokenExecutor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -242,6 +242,11 @@ def run_batch(
             _write_in_order(todo, submit, out, window, tally, on_line)
     except KeyboardInterrupt:
         interrupted = True
+    except BrokenExecutor as exc:
+        raise OSError(
+            f"{output}: a worker process ended abruptly ({exc}); the lines written so far are "
+            "kept, run again to resume (with fewer --workers if memory ran out)"
+        ) from None
     finally:
         bar.close()
     return BatchSummary(

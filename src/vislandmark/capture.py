@@ -68,6 +68,8 @@ from .recognizer import Recognition, Recognizer
 
 FRAME_SIZE = (512, 480)
 """The thesis's frame buffer, (width, height) pixels (§3.3.2)."""
+MAX_DEVICE_INDEX = 4095
+"""Largest V4L2 device index accepted (/dev/video4095)."""
 
 IMAGE_SUFFIXES = frozenset(
     {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pnm", ".webp"}
@@ -1006,8 +1008,11 @@ def _device_path(spec) -> str | int | None:
     if isinstance(spec, bool):
         raise TypeError("The parameter `spec` must be a device index, a path or a pattern")
     if isinstance(spec, int):
-        if spec < 0:
-            raise ValueError(f"The parameter `spec` must be a device index >= 0, got {spec}")
+        if not 0 <= spec <= MAX_DEVICE_INDEX:
+            raise ValueError(
+                f"The parameter `spec` must be a device index from 0 to {MAX_DEVICE_INDEX}, "
+                f"got {spec}"
+            )
         return spec
     if not isinstance(spec, (str, os.PathLike)):
         raise TypeError(
@@ -1015,7 +1020,11 @@ def _device_path(spec) -> str | int | None:
             f"{type(spec).__name__}"
         )
     text = os.fspath(spec)
-    if text.isdigit():
+    if re.fullmatch(r"[0-9]+", text):
+        if len(text) > 6 or int(text) > MAX_DEVICE_INDEX:
+            raise ValueError(
+                f"{text}: a device index must be from 0 to {MAX_DEVICE_INDEX} (/dev/video0 ..)"
+            )
         return int(text)
     if re.fullmatch(r"/dev/video\d+", text):
         return text
