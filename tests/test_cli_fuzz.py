@@ -5,11 +5,13 @@ and positional arguments drawn from junk and from files that do or do not exist:
 corrupt images, a directory, good, malformed and explosive YAML files. The commands run in a
 scratch folder so whatever they write stays there. Two options are left out: ``batch --dask``
 (it would wait for a scheduler) and ``batch --workers`` (always 1, so no process pool starts).
+Set ``VISLANDMARK_FUZZ_EXAMPLES`` for a longer hunt than the suite's 12 examples a command.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 from pathlib import Path
@@ -167,7 +169,7 @@ def _check(argv, status, captured) -> None:
 
 
 FUZZ = settings(
-    max_examples=int(__import__("os").environ.get("FUZZ_N", "12")),
+    max_examples=int(os.environ.get("VISLANDMARK_FUZZ_EXAMPLES", "12")),
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
