@@ -91,9 +91,15 @@ COMMANDS = _commands(build_parser())
 
 
 @pytest.fixture(scope="module")
-def scratch(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("fuzz")
-    frame = vl.synth.render_lab("lab").image
+def lab_frame():
+    return vl.synth.render_lab("lab").image
+
+
+@pytest.fixture
+def scratch(tmp_path, lab_frame):
+    """A fresh folder of the files each test starts from (commands may overwrite them)."""
+    folder = tmp_path
+    frame = lab_frame
     cv2.imwrite(str(folder / "good.png"), frame)
     cv2.imwrite(str(folder / "colour.jpg"), cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
     (folder / "corrupt.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 64)
