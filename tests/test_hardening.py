@@ -148,14 +148,6 @@ def test_tiny_frames_give_no_detections(recognizer, shape):
     assert result.shape == shape
 
 
-NARROW_FINDING = (
-    "contrast.measure_contrast reads pixels 3 and 4 beside an edge without checking that a "
-    "line holds the 9 pixels of the window: IndexError on lines of 3 to 8 pixels that carry an "
-    "edge (extract_edges / Recognizer.recognize)"
-)
-
-
-@pytest.mark.xfail(strict=True, raises=IndexError, reason=NARROW_FINDING)
 @pytest.mark.parametrize("length", range(3, 9))
 @pytest.mark.parametrize("axis", ["rows", "cols"])
 def test_lines_narrower_than_the_contrast_window_give_no_edges(length, axis):
@@ -166,7 +158,6 @@ def test_lines_narrower_than_the_contrast_window_give_no_edges(length, axis):
     assert len(vl.extract_edges(log, axis, threshold=10, min_contrast=0)) == 0
 
 
-@pytest.mark.xfail(strict=True, raises=IndexError, reason=NARROW_FINDING)
 def test_a_frame_eight_pixels_wide_gives_no_detections(recognizer):
     frame = np.zeros((50, 8), np.uint8)
     frame[:, 4:] = 255
@@ -219,8 +210,7 @@ def test_scaling_a_one_pixel_frame_keeps_one_pixel():
 # ---------------------------------------------------------------------------------------------
 # Properties of the recognizer over arbitrary frames
 
-# Line lengths 3 to 8 are left to the xfail tests above until measure_contrast is fixed.
-SIDES_ = st.one_of(st.integers(1, 2), st.integers(9, 600))
+SIDES_ = st.integers(1, 600)
 SWAPPABLE = {
     "gray-squares-a": "gray-squares",
     "gray-squares-b": "gray-squares",
@@ -577,3 +567,11 @@ def test_a_batch_whose_worker_dies_ends_with_one_message(image_files, tmp_path, 
     rec = vl.Recognizer([vl.builtin_target("outlet")])
     with pytest.raises(OSError, match=r"out\.jsonl: a worker process ended abruptly .*resume"):
         batch.run_batch([str(image_files / "good.png")], rec, out, workers=1)
+
+
+def test_regions_must_be_a_sequence_of_boxes(recognizer):
+    frame = np.zeros((20, 20), np.uint8)
+    with pytest.raises(TypeError, match="`regions` must be a sequence"):
+        recognizer.recognize(frame, regions=5)
+    with pytest.raises(ValueError, match="`regions`"):
+        recognizer.recognize(frame, regions=[(0, 0, 30, 5)])

@@ -49,6 +49,9 @@ def measure_contrast(
     (True, 120.0, 50.0)
     """
     width = log.shape[1]
+    if width < 2 * SIDE_FAR + 1:
+        nothing = np.zeros(pos.shape[0], np.float32)
+        return np.zeros(pos.shape[0], bool), nothing, nothing.copy()
     inside = (pos >= SIDE_FAR) & (pos <= width - 1 - SIDE_FAR)
     flat_log = np.ascontiguousarray(log).ravel()
     at = line.astype(np.intp) * width + np.where(inside, pos, SIDE_FAR)
