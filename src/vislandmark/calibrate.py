@@ -31,6 +31,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ._imageio import read_gray
 from ._validate import check_choice, check_image, check_int, check_number
 from .camera import Camera
 from .logtable import LogTable, to_gray
@@ -858,32 +859,12 @@ def load_images(paths: Sequence[str | Path], *, bits: int | None = None) -> list
         check_choice(bits, "bits", (8, 10))
     out: list[np.ndarray] = []
     for p in paths:
-        path = Path(p)
-        if path.is_dir():
-            raise ValueError(f"{path}: is a directory, expected an image file")
-        if not path.exists():
-            raise ValueError(f"{path}: no such file")
-        data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
-        image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data is not None else None
-        if image is None:
-            raise ValueError(f"{path}: not a readable image (corrupt, truncated or unknown format)")
-        if image.ndim == 3:
-            image = to_gray(image[:, :, :3] if image.shape[2] == 4 else image)
-        if image.dtype not in (np.uint8, np.uint16):
-            raise ValueError(f"{path}: {image.dtype.name} image; expected 8-bit or 16-bit")
-        depth = 8 if image.dtype == np.uint8 else 10
         want = (
             bits
             if bits is not None
-            else (depth if not out else (8 if out[0].dtype == np.uint8 else 10))
+            else (None if not out else (8 if out[0].dtype == np.uint8 else 10))
         )
-        if depth != want:
-            raise ValueError(
-                f"{path}: {image.dtype.name} image, expected "
-                f"{'uint8 (8-bit)' if want == 8 else 'uint16 (10-bit)'}"
-            )
-        if depth == 10 and int(image.max()) > 1023:
-            raise ValueError(f"{path}: reading {int(image.max())} is above 1023 (10-bit)")
+        image = read_gray(p, want)
         out.append(image)
     return out
 

@@ -62,6 +62,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ._imageio import ImageFileError, read_gray
 from ._validate import check_image
 from .logtable import to_gray
 from .recognizer import Recognition, Recognizer
@@ -323,14 +324,9 @@ def read_image_file(path: str | os.PathLike, bits: int = 8) -> np.ndarray:
     """
     name = os.fspath(path)
     try:
-        data = np.fromfile(name, dtype=np.uint8)
-    except OSError as exc:
-        raise SourceError(name, f"cannot be read ({exc.strerror or exc})") from None
-    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    if image is None:
-        raise SourceError(name, "not a readable image (corrupt, truncated or unknown format)")
-    if image.ndim == 3:
-        image = to_gray(image[:, :, :3] if image.shape[2] == 4 else image)
+        image = read_gray(name)
+    except ImageFileError as exc:
+        raise SourceError(name, exc.reason) from None
     return _check_depth(name, image, bits)
 
 

@@ -13,7 +13,8 @@ import cv2
 import numpy as np
 
 from . import __version__
-from .logtable import LogTable, to_gray
+from ._imageio import ImageFileError, read_gray
+from .logtable import LogTable
 from .recognizer import Recognition, Recognizer
 from .targets import Target, builtin_targets, resolve_target, target_schema
 
@@ -150,30 +151,10 @@ def read_image(path: str | Path, table: LogTable) -> np.ndarray:
         The file is missing, a directory, unreadable or corrupt, or its depth does not suit the
         table.
     """
-    path = Path(path)
     try:
-        if path.is_dir():
-            raise InputError(f"{path}: is a directory, expected an image file")
-        if not path.exists():
-            raise InputError(f"{path}: no such file")
-        data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
-    except PermissionError:
-        raise InputError(f"{path}: permission denied") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data is not None else None
-    if image is None:
-        raise InputError(f"{path}: not a readable image (corrupt, truncated or unknown format)")
-    if image.ndim == 3:
-        image = to_gray(image[:, :, :3] if image.shape[2] == 4 else image)
-    if table.bits == 8 and image.dtype != np.uint8:
-        raise InputError(
-            f"{path}: {image.dtype.name} image, but the table is 8-bit; give a "
-            "10-bit table with --table"
-        )
-    if table.bits == 10 and image.dtype != np.uint16:
-        raise InputError(f"{path}: {image.dtype.name} image, but the table is 10-bit (uint16)")
-    return image
+        return read_gray(path, table.bits)
+    except ImageFileError as exc:
+        raise InputError(str(exc)) from None
 
 
 def _run_recognize(args) -> int:
