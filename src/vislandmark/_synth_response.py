@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._pchip import pchip_eval, pchip_slopes
 from ._validate import check_choice
 
 EXPOSURE = 280.0
@@ -77,34 +78,9 @@ def inverse_response(reading, bits: int = 8) -> np.ndarray:
     return np.interp(r, _DENSE_R, _DENSE_O)
 
 
-def _pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Slopes dy/dx at the knots of a shape-preserving cubic (Fritsch–Carlson, as SciPy's PCHIP)."""
-    h = np.diff(x)
-    delta = np.diff(y) / h
-    d = np.zeros_like(y)
-    w1 = 2.0 * h[1:] + h[:-1]
-    w2 = h[1:] + 2.0 * h[:-1]
-    same = delta[:-1] * delta[1:] > 0
-    safe0 = np.where(same, delta[:-1], 1.0)
-    safe1 = np.where(same, delta[1:], 1.0)
-    d[1:-1] = np.where(same, (w1 + w2) / (w1 / safe0 + w2 / safe1), 0.0)
-    d[0] = _end_slope(h[0], h[1], delta[0], delta[1])
-    d[-1] = _end_slope(h[-1], h[-2], delta[-1], delta[-2])
-    return d
-
-
-def _end_slope(h0: float, h1: float, m0: float, m1: float) -> float:
-    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
-    if np.sign(d) != np.sign(m0):
-        return 0.0
-    if np.sign(m0) != np.sign(m1) and abs(d) > abs(3.0 * m0):
-        return 3.0 * m0
-    return float(d)
-
-
 _KNOT_X = np.log10(RESPONSE_TABLE[::-1, 0])
 _KNOT_Y = RESPONSE_TABLE[::-1, 1].copy()
-_KNOT_D = _pchip_slopes(_KNOT_X, _KNOT_Y)
+_KNOT_D = pchip_slopes(_KNOT_X, _KNOT_Y)
 _O_MIN, _R_MIN = RESPONSE_TABLE[-1]
 _O_MAX = RESPONSE_TABLE[0, 0]
 
@@ -112,18 +88,7 @@ _O_MAX = RESPONSE_TABLE[0, 0]
 def _response(o: np.ndarray) -> np.ndarray:
     """8-bit reading of brightness ``o`` (any float dtype), float64, same shape."""
     o = np.asarray(o, dtype=np.float64)
-    x = np.log10(np.clip(o, _O_MIN, _O_MAX))
-    k = np.clip(np.searchsorted(_KNOT_X, x, side="right") - 1, 0, _KNOT_X.size - 2)
-    h = _KNOT_X[k + 1] - _KNOT_X[k]
-    s = (x - _KNOT_X[k]) / h
-    s2 = s * s
-    s3 = s2 * s
-    y = (
-        (2 * s3 - 3 * s2 + 1) * _KNOT_Y[k]
-        + (s3 - 2 * s2 + s) * h * _KNOT_D[k]
-        + (-2 * s3 + 3 * s2) * _KNOT_Y[k + 1]
-        + (s3 - s2) * h * _KNOT_D[k + 1]
-    )
+    y = pchip_eval(_KNOT_X, _KNOT_Y, _KNOT_D, np.log10(np.clip(o, _O_MIN, _O_MAX)))
     y = np.where(o < _O_MIN, _R_MIN * np.maximum(o, 0.0) / _O_MIN, y)
     return np.where(o >= _O_MAX, 255.0, y)
 

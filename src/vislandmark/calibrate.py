@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 
 from ._imageio import read_gray
+from ._pchip import pchip
 from ._validate import check_choice, check_image, check_int, check_number
 from .camera import Camera
 from .logtable import LogTable, to_gray
@@ -617,9 +618,9 @@ def compare_with_debevec(
     x8 = np.log10(result.light[::-1])
     lo, hi = int(math.ceil(r8[0] - 1e-3)), int(math.floor(r8[-1] + 1e-3))
     readings = np.arange(lo, hi + 1)
-    ours = _pchip(r8, x8, readings.astype(float))
+    ours = pchip(r8, x8, readings.astype(float))
     reference = (lo + hi) // 2
-    ours = ours - _pchip(r8, x8, np.array([float(reference)]))[0]
+    ours = ours - pchip(r8, x8, np.array([float(reference)]))[0]
     theirs = g[readings] - g[reference]
     diff = (ours - theirs) * result.table.coefficients[0]
     return DebevecComparison(readings, ours, theirs, reference, diff)
@@ -1019,7 +1020,7 @@ def _chain(curves) -> tuple[dict[int, float], set[int]]:
                 continue
             linked[a].add(b)
             linked[b].add(a)
-            d = _pchip(mb, xb, ma[inside]) - xa[inside]
+            d = pchip(mb, xb, ma[inside]) - xa[inside]
             rows.extend(np.tile(np.eye(n)[a] - np.eye(n)[b], (d.size, 1)))
             rhs.extend(d)
     reached, todo = {ref}, [ref]
@@ -1044,7 +1045,7 @@ def _combined(curves, offsets, xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for n, (j, _, x, m) in enumerate(curves):
         xs = x + offsets[j]
         inside = (xq >= xs[0] - 1e-9) & (xq <= xs[-1] + 1e-9)
-        values[inside, n] = _pchip(xs, m, xq[inside])
+        values[inside, n] = pchip(xs, m, xq[inside])
         margin = np.minimum(xq[inside] - xs[0], xs[-1] - xq[inside]) / (BLEND * STOP)
         weights[inside, n] = np.clip(margin, 1e-3, 1.0)
     known = np.isfinite(values)
@@ -1055,45 +1056,6 @@ def _combined(curves, offsets, xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     high = np.where(known, values, -np.inf).max(axis=1)
     low = np.where(known, values, np.inf).min(axis=1)
     return mean, np.where(count > 1, high - low, 0.0)
-
-
-def _pchip(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
-    """Monotone cubic (Fritsch–Carlson) through (x, y), x strictly rising, at xq (clamped)."""
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    xq = np.clip(np.asarray(xq, float), x[0], x[-1])
-    if x.size == 2:
-        return np.interp(xq, x, y)
-    h = np.diff(x)
-    delta = np.diff(y) / h
-    d = np.zeros_like(y)
-    w1 = 2.0 * h[1:] + h[:-1]
-    w2 = h[1:] + 2.0 * h[:-1]
-    same = delta[:-1] * delta[1:] > 0
-    d[1:-1] = np.where(
-        same,
-        (w1 + w2) / (w1 / np.where(same, delta[:-1], 1.0) + w2 / np.where(same, delta[1:], 1.0)),
-        0.0,
-    )
-    d[0] = _end_slope(h[0], h[1], delta[0], delta[1])
-    d[-1] = _end_slope(h[-1], h[-2], delta[-1], delta[-2])
-    k = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, x.size - 2)
-    s = (xq - x[k]) / h[k]
-    return (
-        (2 * s**3 - 3 * s**2 + 1) * y[k]
-        + (s**3 - 2 * s**2 + s) * h[k] * d[k]
-        + (-2 * s**3 + 3 * s**2) * y[k + 1]
-        + (s**3 - s**2) * h[k] * d[k + 1]
-    )
-
-
-def _end_slope(h0: float, h1: float, m0: float, m1: float) -> float:
-    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
-    if np.sign(d) != np.sign(m0):
-        return 0.0
-    if np.sign(m0) != np.sign(m1) and abs(d) > abs(3.0 * m0):
-        return 3.0 * m0
-    return float(d)
 
 
 def _level_slope(table: LogTable, rows: np.ndarray, light: np.ndarray) -> np.ndarray:
@@ -1128,7 +1090,7 @@ def _smoothness_warnings(curves, names, apertures, table, limit, min_reading) ->
             if m[k - 1] < min_reading:
                 continue
             others = np.delete(np.arange(m.size), k)
-            predicted = _pchip(x[others], m[others], x[k : k + 1])[0]
+            predicted = pchip(x[others], m[others], x[k : k + 1])[0]
             slope = (m[k + 1] - m[k - 1]) / (x[k + 1] - x[k - 1])
             off[k] = abs(m[k] - predicted) / slope * a
         k = int(np.argmax(off))
