@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -19,6 +20,7 @@ from .recognizer import Recognition, Recognizer
 from .targets import Target, builtin_targets, resolve_target, target_schema
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
+DEMO_RUNS = 50
 DEMO_SIGMA = float(np.radians(0.05))
 """Bearing noise the demo assumes, radians: 0.05°, about 0.8 px of the thesis camera."""
 
@@ -50,6 +52,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as exc:
         sys.stderr.write(f"vislandmark: error: {exc}\n")
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # the reader of our output went away (| head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except (ValueError, TypeError, OSError, ImportError) as exc:
         sys.stderr.write(f"vislandmark: error: {exc}\n")
         return EXIT_BAD_INPUT
@@ -303,14 +309,19 @@ def _run_demo(args) -> int:
     scene, view, _ = synth.lab_scene(args.scene)
     frame = synth.render_lab(args.scene, seed=args.seed)
     recognizer = Recognizer(builtin_targets())
-    start = time.perf_counter()
     result = recognizer.recognize(frame.image)
-    elapsed = (time.perf_counter() - start) * 1000.0
+    times = []
+    for _ in range(DEMO_RUNS):
+        start = time.perf_counter()
+        recognizer.recognize(frame.image)
+        times.append((time.perf_counter() - start) * 1000.0)
+    elapsed = float(np.median(times))
     camera = view.camera
 
     print(
         f"scene {args.scene!r}: {frame.image.shape[1]} x {frame.image.shape[0]}, "
-        f"{len(frame.truth)} marks in view, recognised in {elapsed:.2f} ms"
+        f"{len(frame.truth)} marks in view, all {len(recognizer.targets)} built-in targets "
+        f"recognised in {elapsed:.2f} ms (median of {DEMO_RUNS} runs)"
     )
     truths = [(f.target, f.center, t) for t in frame.truth for f in t.features]
     print(
