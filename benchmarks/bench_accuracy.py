@@ -81,15 +81,23 @@ def evaluate(case):
         tol = 2.0 + 0.01 * (feature.box[3] - feature.box[1])
         hit = [e for e in errors if e < tol]
         rows.append((feature.target, span, bool(hit), min(hit) if hit else np.nan))
-    carried = {f.target for f in synth.MARKS[mark].features
-               if abs(((f.roll - roll) + 180) % 360 - 180) <= 20}
+    carried = {
+        f.target
+        for f in synth.MARKS[mark].features
+        if abs(((f.roll - roll) + 180) % 360 - 180) <= 20
+    }
     for d in detections:
-        near = [f for f, _ in truths if f.target == d.target
-                and np.hypot(d.center[0] - f.center[0], d.center[1] - f.center[1])
-                < 2.0 + 0.01 * (f.box[3] - f.box[1])]
+        near = [
+            f
+            for f, _ in truths
+            if f.target == d.target
+            and np.hypot(d.center[0] - f.center[0], d.center[1] - f.center[1])
+            < 2.0 + 0.01 * (f.box[3] - f.box[1])
+        ]
         on_mark = d.target in carried and any(
             t.box[0] <= d.center[0] <= t.box[2] and t.box[1] <= d.center[1] <= t.box[3]
-            for t in frame.truth)
+            for t in frame.truth
+        )
         if not near and not on_mark:
             false.append(d.target)
     return rows, false

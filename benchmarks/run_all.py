@@ -61,22 +61,30 @@ def main() -> None:
         for label, targets in [("1 target", one), (f"{len(every)} targets", every)]:
             stages = stage_medians(vl.Recognizer(targets), frame, runs)
             totals[(width, label)] = stages["total"]
-            rows.append([f"{width}x{height}", label, *(stages[s] for s in STAGES),
-                         stages["total"]])
+            rows.append([f"{width}x{height}", label, *(stages[s] for s in STAGES), stages["total"]])
         times = peers(frame, runs)
         for name, ms in times.items():
-            peer_rows.append([f"{width}x{height}", name, ms,
-                              ratio(ms, totals[(width, "1 target")])])
-    print_table("recognize, median ms per stage (one thread, every row)",
-                ["frame", "targets", *STAGES, "total"], rows)
-    print_table("peers on the same frames, median ms", ["frame", "detector", "ms",
-                                                         "vs 1 target"], peer_rows)
+            peer_rows.append(
+                [f"{width}x{height}", name, ms, ratio(ms, totals[(width, "1 target")])]
+            )
+    print_table(
+        "recognize, median ms per stage (one thread, every row)",
+        ["frame", "targets", *STAGES, "total"],
+        rows,
+    )
+    print_table(
+        "peers on the same frames, median ms", ["frame", "detector", "ms", "vs 1 target"], peer_rows
+    )
     small, large = totals[(512, "1 target")], totals[(1280, "1 target")]
-    print(f"\nall targets / one target at 512x480: "
-          f"{ratio(totals[(512, f'{len(every)} targets')], small)}; "
-          f"1280x1024 / 512x480, one target: {ratio(large, small)} (pixels 5.33x)")
-    print("aims: 512x480 one target <= 0.5 ms, >= 4x faster than cv2.aruco, within 3x of the "
-          "bare pass; all targets <= 2x one; 1280x1024 <= 6x 512x480")
+    print(
+        f"\nall targets / one target at 512x480: "
+        f"{ratio(totals[(512, f'{len(every)} targets')], small)}; "
+        f"1280x1024 / 512x480, one target: {ratio(large, small)} (pixels 5.33x)"
+    )
+    print(
+        "aims: 512x480 one target <= 0.5 ms, >= 4x faster than cv2.aruco, within 3x of the "
+        "bare pass; all targets <= 2x one; 1280x1024 <= 6x 512x480"
+    )
 
 
 if __name__ == "__main__":

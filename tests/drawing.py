@@ -95,7 +95,7 @@ def draw(
     texture = np.full((size, size), wall, np.float32)
     for (x0, y0, x1, y1), refl in rects:
         c = [int(round((v + half) * scale)) for v in (x0, y0, x1, y1)]
-        texture[c[1]:c[3], c[0]:c[2]] = refl
+        texture[c[1] : c[3], c[0] : c[2]] = refl
     texture = np.rot90(texture, -rotate % 4).copy()
     edge = size / scale / 2
     plane = np.array([[-edge, -edge], [edge, -edge], [edge, edge], [-edge, edge]])
@@ -104,8 +104,9 @@ def draw(
     homography = cv2.getPerspectiveTransform(corners_px, image_pts)
     down = cv2.resize(texture, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA)
     homography = homography @ np.array([[4.0, 0, 1.5], [0, 4.0, 1.5], [0, 0, 1]])
-    refl = cv2.warpPerspective(down, homography, (shape[1], shape[0]), flags=cv2.INTER_LINEAR,
-                               borderValue=wall)
+    refl = cv2.warpPerspective(
+        down, homography, (shape[1], shape[0]), flags=cv2.INTER_LINEAR, borderValue=wall
+    )
     reading = reading_of(EXPOSURE * refl * illumination)
     reading = cv2.GaussianBlur(reading.astype(np.float32), (5, 3), sigmaX=0.8, sigmaY=0.5)
     rng = np.random.default_rng(seed)

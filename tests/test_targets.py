@@ -15,8 +15,16 @@ from vislandmark.targets import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
-BUILTIN = {"blackboard-corner", "gray-squares-a", "gray-squares-b", "gray-squares-c",
-           "machine-label", "outlet", "switch-plate", "wang-two-bar"}
+BUILTIN = {
+    "blackboard-corner",
+    "gray-squares-a",
+    "gray-squares-b",
+    "gray-squares-c",
+    "machine-label",
+    "outlet",
+    "switch-plate",
+    "wang-two-bar",
+}
 
 MINIMAL = {
     "name": "t",
@@ -24,8 +32,14 @@ MINIMAL = {
         "edges": [
             {"direction": "falling", "contrast": [40, 255]},
             {"side": "right", "distance": [5, 50], "direction": "rising", "contrast": [30, 255]},
-            {"side": "left", "ratio": [0.8, 1.2], "slack": 2, "direction": "falling",
-             "contrast": [30, 255], "level": [-40, 40]},
+            {
+                "side": "left",
+                "ratio": [0.8, 1.2],
+                "slack": 2,
+                "direction": "falling",
+                "contrast": [30, 255],
+                "level": [-40, 40],
+            },
         ]
     },
 }
@@ -60,9 +74,12 @@ def test_minimal_file_parses_with_defaults():
 
 
 def test_alternatives_and_vertical():
-    data = {**MINIMAL, "horizontal": [MINIMAL["horizontal"], MINIMAL["horizontal"]],
-            "vertical": {**MINIMAL["horizontal"], "margin": 1.0, "min_lines": 2},
-            "geometry": {"aspect": [0.5, 2]}}
+    data = {
+        **MINIMAL,
+        "horizontal": [MINIMAL["horizontal"], MINIMAL["horizontal"]],
+        "vertical": {**MINIMAL["horizontal"], "margin": 1.0, "min_lines": 2},
+        "geometry": {"aspect": [0.5, 2]},
+    }
     target = parse_target(data)
     assert len(target.horizontal) == 2
     assert target.vertical[0].margin == 1.0 and target.vertical[0].min_lines == 2
@@ -91,23 +108,43 @@ def edited(path: str, value):
         ("name", None, "name: expected this key"),
         ("horizontal", None, "horizontal: expected this key"),
         ("colour", "red", "colour: expected no such key"),
-        ("horizontal.edges", [MINIMAL["horizontal"]["edges"][0]],
-         "horizontal.edges: expected a list of 2 to"),
-        ("horizontal.edges[0].direction", "up", "horizontal.edges\\[0\\].direction: expected "
-                                                "rising or falling"),
-        ("horizontal.edges[0].contrast", [50, 10], "edges\\[0\\].contrast: expected a range "
-                                                   "\\[min, max\\] with min <= max"),
+        (
+            "horizontal.edges",
+            [MINIMAL["horizontal"]["edges"][0]],
+            "horizontal.edges: expected a list of 2 to",
+        ),
+        (
+            "horizontal.edges[0].direction",
+            "up",
+            "horizontal.edges\\[0\\].direction: expected rising or falling",
+        ),
+        (
+            "horizontal.edges[0].contrast",
+            [50, 10],
+            "edges\\[0\\].contrast: expected a range \\[min, max\\] with min <= max",
+        ),
         ("horizontal.edges[0].contrast", [10], "edges\\[0\\].contrast: expected a range"),
         ("horizontal.edges[0].contrast", [0, 300], "within \\[0, 255\\]"),
         ("horizontal.edges[0].contrast", ["a", 3], "of numbers"),
-        ("horizontal.edges[0].side", "left", "edges\\[0\\].side: expected no such key on the "
-                                             "primary edge"),
+        (
+            "horizontal.edges[0].side",
+            "left",
+            "edges\\[0\\].side: expected no such key on the primary edge",
+        ),
         ("horizontal.edges[1].side", "up", "edges\\[1\\].side: expected right or left"),
         ("horizontal.edges[1].distance", None, "edges\\[1\\].distance: expected this key"),
-        ("horizontal.edges[1].ratio", [1, 2], "edges\\[1\\].ratio: expected no such key on the "
-                                              "second edge \\('ratio' is for the third"),
-        ("horizontal.edges[2].distance", [1, 2], "edges\\[2\\].distance: expected no such key on"
-                                                 " a third or later edge \\('distance' is for"),
+        (
+            "horizontal.edges[1].ratio",
+            [1, 2],
+            "edges\\[1\\].ratio: expected no such key on the "
+            "second edge \\('ratio' is for the third",
+        ),
+        (
+            "horizontal.edges[2].distance",
+            [1, 2],
+            "edges\\[2\\].distance: expected no such key on"
+            " a third or later edge \\('distance' is for",
+        ),
         ("horizontal.edges[2].ratio", [2, 1], "horizontal.edges\\[2\\].ratio: expected a range"),
         ("horizontal.edges[2].slack", -1, "edges\\[2\\].slack: expected a number >= 0"),
         ("horizontal.edges[2].level", [-300, 0], "edges\\[2\\].level: expected a range within"),
@@ -174,8 +211,13 @@ def test_schema_file_is_the_exported_model():
 def test_schema_describes_every_key_and_forbids_others():
     schema = target_schema()
     assert schema["additionalProperties"] is False
-    assert set(schema["properties"]) == {"name", "description", "horizontal", "vertical",
-                                         "geometry"}
+    assert set(schema["properties"]) == {
+        "name",
+        "description",
+        "horizontal",
+        "vertical",
+        "geometry",
+    }
     later = schema["$defs"]["later"]
     assert {"ratio", "slack", "side", "direction", "contrast", "level"} == set(later["properties"])
     assert "distance" in schema["$defs"]["second"]["required"]

@@ -58,8 +58,14 @@ class Matches:
 
     def subset(self, mask: np.ndarray) -> Matches:
         """The finds selected by a boolean mask or index array, order kept."""
-        return Matches(self.line[mask], self.index[mask], self.first[mask], self.last[mask],
-                       self.l1[mask], self.ident[mask])
+        return Matches(
+            self.line[mask],
+            self.index[mask],
+            self.first[mask],
+            self.last[mask],
+            self.l1[mask],
+            self.ident[mask],
+        )
 
     @property
     def center(self) -> np.ndarray:
@@ -93,9 +99,7 @@ def match_identifier(edges: Edges, identifier: Identifier) -> Matches:
     return match_identifiers(edges, [identifier])
 
 
-def match_identifiers(
-    edges: Edges, identifiers: Sequence[Identifier] | IdentifierTable
-) -> Matches:
+def match_identifiers(edges: Edges, identifiers: Sequence[Identifier] | IdentifierTable) -> Matches:
     """Find several identifiers' edge sequences on every scanned line, all at once.
 
     Parameters
@@ -112,14 +116,17 @@ def match_identifiers(
         The finds of every identifier, ``ident`` telling which, sorted by (ident, line); equal,
         identifier by identifier, to :func:`match_identifier`.
     """
-    table = identifiers if isinstance(identifiers, IdentifierTable) else IdentifierTable(
-        identifiers)
+    table = (
+        identifiers if isinstance(identifiers, IdentifierTable) else IdentifierTable(identifiers)
+    )
     n_edges = len(edges)
     contrast, level, key = edges.contrast, edges.level, edges.key
 
-    fits = ((edges.direction[None, :] == table.direction[0][:, None])
-            & (contrast[None, :] >= table.contrast_lo[0][:, None])
-            & (contrast[None, :] <= table.contrast_hi[0][:, None]))
+    fits = (
+        (edges.direction[None, :] == table.direction[0][:, None])
+        & (contrast[None, :] >= table.contrast_lo[0][:, None])
+        & (contrast[None, :] <= table.contrast_hi[0][:, None])
+    )
     ident, primary = np.nonzero(fits)
     if table.any_step:
         keep = edges.line[primary] % table.step[ident] == 0
@@ -160,14 +167,21 @@ def match_identifiers(
     exclusive = table.exclusive[ident]
     if exclusive.any():
         row_base = lines.astype(np.int64) * (edges.line_length + 1)
-        inside = (np.searchsorted(key, row_base + last, side="right")
-                  - np.searchsorted(key, row_base + first, side="left"))
+        inside = np.searchsorted(key, row_base + last, side="right") - np.searchsorted(
+            key, row_base + first, side="left"
+        )
         keep = ~exclusive | (inside == table.count[ident])
         ident, chosen, l1 = ident[keep], chosen[keep], l1[keep]
         first, last, lines = first[keep], last[keep], lines[keep]
     if table.single:
-        return Matches(lines.astype(np.int32), chosen, first.astype(np.int32),
-                       last.astype(np.int32), l1.astype(np.int32), ident.astype(np.int32))
+        return Matches(
+            lines.astype(np.int32),
+            chosen,
+            first.astype(np.int32),
+            last.astype(np.int32),
+            l1.astype(np.int32),
+            ident.astype(np.int32),
+        )
     order = np.lexsort((lines, ident))
     return Matches(
         line=lines[order].astype(np.int32),

@@ -217,10 +217,13 @@ class Recognizer:
         shape = (int(log.shape[0]), int(log.shape[1]))
         dark = float(np.count_nonzero(log < self.table.floor)) / log.size
         clock.stamp("log")
-        if regions is not None and (isinstance(regions, (str, bytes))
-                                    or not isinstance(regions, Sequence)):
-            raise TypeError("The parameter `regions` must be a sequence of (x0, y0, x1, y1), "
-                            f"got {type(regions).__name__}")
+        if regions is not None and (
+            isinstance(regions, (str, bytes)) or not isinstance(regions, Sequence)
+        ):
+            raise TypeError(
+                "The parameter `regions` must be a sequence of (x0, y0, x1, y1), "
+                f"got {type(regions).__name__}"
+            )
         areas = [None] if regions is None else [check_roi(r, shape, "regions") for r in regions]
         groups: list[_Cluster] = []
         for area in areas:
