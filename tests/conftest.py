@@ -1,4 +1,4 @@
-"""Shared helpers for the test suite: data paths and small drawn frames."""
+"""Shared fixtures of the test suite: the thesis tables copied into tests/data."""
 
 from __future__ import annotations
 
