@@ -4,7 +4,8 @@ The steps, as thesis Fig. 5.6 and §7.1.2 lay them out:
 
 1. convert the frame to log gray levels (:class:`~vislandmark.logtable.LogTable`);
 2. extract the edges along rows, once for all targets (:func:`~vislandmark.edges.extract_edges`);
-3. match each horizontal identifier on every line (:func:`~vislandmark.matching.match_identifier`);
+3. match every horizontal identifier on every line at once
+   (:func:`~vislandmark.matching.match_identifiers`);
 4. group the per-line finds whose outer edges sit at the same place on neighbouring lines into
    clusters; a cluster with ``min_lines`` lines is a candidate;
 5. apply the vertical identifier to the columns of the candidate's local area only;
@@ -361,10 +362,14 @@ def _refine(log: np.ndarray, groups: list[_Cluster]):
     if not groups:
         return [], []
     line = np.concatenate([g.matches.line[g.members] for g in groups])
-    first = _subpixel(
-        log, "rows", line, np.concatenate([g.matches.first[g.members] for g in groups])
+    outer = np.concatenate(
+        [
+            np.concatenate([g.matches.first[g.members] for g in groups]),
+            np.concatenate([g.matches.last[g.members] for g in groups]),
+        ]
     )
-    last = _subpixel(log, "rows", line, np.concatenate([g.matches.last[g.members] for g in groups]))
+    refined = _subpixel(log, np.concatenate([line, line]), outer)
+    first, last = refined[: line.shape[0]], refined[line.shape[0] :]
     starts = np.cumsum([0] + [g.members.shape[0] for g in groups])[:-1]
     counts = np.array([g.members.shape[0] for g in groups])
     x0 = np.minimum.reduceat(first, starts)
@@ -470,19 +475,14 @@ def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         labels = new
 
 
-def _subpixel(log: np.ndarray, axis: str, line: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """Edge positions refined by a parabola through |G| at pos − 1, pos, pos + 1."""
-    height, width = log.shape
-    length = width if axis == "rows" else height
+def _subpixel(log: np.ndarray, line: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """Edge positions along rows refined by a parabola through |G| at pos − 1, pos, pos + 1."""
+    width = log.shape[1]
     pos = pos.astype(np.int64)
-    ok = (pos >= 2) & (pos <= length - 3)
-    p = np.where(ok, pos, 2)
+    ok = (pos >= 2) & (pos <= width - 3)
+    at = line.astype(np.int64) * width + np.where(ok, pos, 2)
     flat = np.ascontiguousarray(log).ravel()
-    if axis == "rows":
-        at, stride = line.astype(np.int64) * width + p, 1
-    else:
-        at, stride = p * width + line, width
-    samples = np.stack([flat.take(at + o * stride) for o in (-2, -1, 0, 1, 2)]).astype(np.float64)
+    samples = np.stack([flat.take(at + o) for o in (-2, -1, 0, 1, 2)]).astype(np.float64)
     g_minus = np.abs(samples[2] - samples[0])
     g_zero = np.abs(samples[3] - samples[1])
     g_plus = np.abs(samples[4] - samples[2])
