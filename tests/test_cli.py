@@ -165,3 +165,12 @@ def test_calibrate_intrinsics_on_the_chessboard_photos(capsys, tmp_path):
 def test_calibrate_bad_input_exits_2(capsys, tmp_path, argv, message):
     status, _, err = run(capsys, *[a.format(tmp=tmp_path) for a in argv])
     assert status == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_output_folder_that_cannot_be_made_names_its_option(capsys, tmp_path, outlet_png):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    status, _, err = run(capsys, "recognize", str(outlet_png), "--overlay", str(blocker / "d"))
+    assert status == 2 and "--overlay" in err and "cannot create the folder" in err
+    status, _, err = run(capsys, "demo", "--out", str(blocker / "d"))
+    assert status == 2 and err.startswith("vislandmark: error: --out")

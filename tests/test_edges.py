@@ -173,3 +173,10 @@ def test_extract_edges_refuses_bad_arguments(kwargs, error, match):
     args = {"log": np.zeros((10, 10), np.uint8)} | kwargs
     with pytest.raises(error, match=match):
         extract_edges(**args)
+
+
+def test_column_roi_holding_no_scanned_line_gives_no_edges():
+    log = random_scene(5)
+    assert len(extract_edges(log, "cols", step=3, roi=(2, 0, 3, 120))) == 0
+    assert len(extract_edges(log, "cols", step=100, roi=(105, 10, 130, 60))) == 0
+    assert len(extract_edges(log, "rows", step=50, roi=(0, 51, 160, 60))) == 0

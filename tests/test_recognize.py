@@ -252,3 +252,51 @@ def test_geometry_aspect_rejects_a_wrong_shape():
     frame = draw("machine-label", 2.0)
     assert Recognizer([target]).recognize(frame).detections
     assert Recognizer([squashed]).recognize(frame).detections == []
+
+
+def test_eq_5_8_is_strict_at_a_whole_pixel_bound():
+    """l1 = 100 and Rmin = 0.57: an edge 57 px from the primary is not inside (eq. 5-8)."""
+    from vislandmark.edges import Edges
+    from vislandmark.matching import match_identifier
+    from vislandmark.targets import parse_target
+
+    def edges_at(third):
+        pos = np.array([100, 200, 100 + third], np.int32)
+        order = np.argsort(pos)
+        return Edges(
+            np.zeros(3, np.int32),
+            pos[order],
+            np.array([-1, 1, -1], np.int8)[order],
+            np.full(3, 200, np.float32),
+            np.full(3, 100, np.float32),
+            "rows",
+            (1, 400),
+        )
+
+    target = parse_target(
+        {
+            "name": "t",
+            "horizontal": {
+                "edges": [
+                    {"direction": "falling", "contrast": [50, 150]},
+                    {
+                        "side": "right",
+                        "distance": [1, 300],
+                        "direction": "rising",
+                        "contrast": [50, 150],
+                    },
+                    {
+                        "side": "right",
+                        "ratio": [0.57, 0.6],
+                        "slack": 0,
+                        "direction": "falling",
+                        "contrast": [50, 150],
+                    },
+                ]
+            },
+        }
+    )
+    ident = target.horizontal[0]
+    assert len(match_identifier(edges_at(57), ident)) == 0
+    assert len(match_identifier(edges_at(58), ident)) == 1
+    assert len(match_identifier(edges_at(60), ident)) == 0

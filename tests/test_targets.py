@@ -221,3 +221,11 @@ def test_schema_describes_every_key_and_forbids_others():
     later = schema["$defs"]["later"]
     assert {"ratio", "slack", "side", "direction", "contrast", "level"} == set(later["properties"])
     assert "distance" in schema["$defs"]["second"]["required"]
+
+
+@pytest.mark.parametrize("value", [["rising"], {"a": 1}, 3])
+def test_unhashable_or_wrong_choice_values_name_the_key(tmp_path, value):
+    file = tmp_path / "bad.yaml"
+    file.write_text(yaml.safe_dump(edited("horizontal.edges[0].direction", value)))
+    with pytest.raises(TargetFileError, match=r"edges\[0\]\.direction: expected rising or falling"):
+        load_target(file)

@@ -138,7 +138,7 @@ class Camera:
         """The thesis's camera: 512 x 480 pixels, 30.8° x 23.3° field of view (16 mm lens).
 
         Pulnix TM-450 with a Matrox grabber (Table 4.1, Appendix C). The focal lengths follow from
-        the field of view, fx = 256 / tan(15.4°) = 929.3 px and fy = 240 / tan(11.65°) = 1164.6 px:
+        the field of view, fx = 256 / tan(15.4°) = 929.4 px and fy = 240 / tan(11.65°) = 1164.0 px:
         the digitised pixels are not square.
         """
         hfov, vfov = (math.radians(a) for a in THESIS_FOV_DEG)

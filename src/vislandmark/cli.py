@@ -185,10 +185,18 @@ def _run_recognize(args) -> int:
     return status
 
 
+def _make_folder(folder: Path, option: str) -> None:
+    """Create an output folder, or say which option named one that cannot be made."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{option} {folder}: cannot create the folder ({exc.strerror})") from None
+
+
 def _write_overlay(folder: Path, image: str, frame: np.ndarray, result: Recognition) -> None:
     from .viz import draw_detections
 
-    folder.mkdir(parents=True, exist_ok=True)
+    _make_folder(folder, "--overlay")
     out = folder / (Path(image).stem + ".overlay.png")
     if not cv2.imwrite(str(out), draw_detections(frame, result)):
         raise InputError(f"{out}: cannot be written")
@@ -305,7 +313,7 @@ def _run_demo(args) -> int:
     from .localize import Mark, MarkMap, locate
 
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    _make_folder(out, "--out")
     scene, view, _ = synth.lab_scene(args.scene)
     frame = synth.render_lab(args.scene, seed=args.seed)
     recognizer = Recognizer(builtin_targets())

@@ -158,7 +158,9 @@ def extract_edges(
     first_line = -(-y0 // step) * step
     margin = length if threshold == 0 else 255 // threshold + 4
     xa, xb = max(0, x0 - margin), min(length, x1 + margin)
-    if axis == "rows":
+    if first_line >= y1:
+        window = np.empty((0, xb - xa), np.uint8)
+    elif axis == "rows":
         window = log[first_line:y1:step, xa:xb]
     else:
         window = cv2.transpose(np.ascontiguousarray(log[xa:xb, first_line:y1:step]))

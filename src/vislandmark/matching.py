@@ -207,10 +207,12 @@ def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
         near = per_row(table.near, ident)
         far = per_row(table.far, ident)
     else:
-        near = np.floor(l1 * per_row(table.ratio_lo[k], ident) - per_row(table.slack[k], ident))
-        near = np.maximum(near.astype(np.int64) + 1, 1)
-        far = np.ceil(l1 * per_row(table.ratio_hi[k], ident) + per_row(table.slack[k], ident))
-        far = far.astype(np.int64) - 1
+        # eq. 5-8 is strict at both ends; the bounds are rounded to 1e-9 px first so that
+        # l1 * R landing on a whole pixel (100 * 0.57) stays excluded
+        low = np.round(l1 * per_row(table.ratio_lo[k], ident) - per_row(table.slack[k], ident), 9)
+        high = np.round(l1 * per_row(table.ratio_hi[k], ident) + per_row(table.slack[k], ident), 9)
+        near = np.maximum(np.floor(low).astype(np.int64) + 1, 1)
+        far = np.ceil(high).astype(np.int64) - 1
     if one:
         if table.side[k][0] > 0:
             lo, hi = pos_p + near, np.minimum(pos_p + far, length - 1)

@@ -366,7 +366,7 @@ class _Reader:
         return float(value[0]), float(value[1])
 
     def choice(self, value: Any, key: str, choices: dict[str, int]) -> int:
-        if value not in choices:
+        if not isinstance(value, str) or value not in choices:
             self.fail(key, " or ".join(choices) + f", got {value!r}")
         return choices[value]
 
