@@ -42,7 +42,6 @@ def threshold_gradient(log: np.ndarray, threshold: int = 40) -> tuple[np.ndarray
     if log.shape[1] < 3:
         return empty
     after, before = log[:, 2:], log[:, :-2]
-    rise = cv2.subtract(after, before)
     _, mask = cv2.threshold(cv2.absdiff(after, before), threshold, 255, cv2.THRESH_BINARY)
     points = cv2.findNonZero(mask)
     if points is None:
@@ -50,8 +49,10 @@ def threshold_gradient(log: np.ndarray, threshold: int = 40) -> tuple[np.ndarray
     points = points.reshape(-1, 2)
     row = np.ascontiguousarray(points[:, 1])
     xg = np.ascontiguousarray(points[:, 0])
-    flat = row.astype(np.intp) * rise.shape[1] + xg
-    sign = np.where(rise.ravel().take(flat) > threshold, 1, -1).astype(np.int8)
+    pixels = np.ascontiguousarray(log)
+    at = row.astype(np.intp) * pixels.shape[1] + xg
+    flat = pixels.ravel()
+    sign = np.where(flat.take(at + 2) > flat.take(at), 1, -1).astype(np.int8)
     x = xg + 1
     return row, x, sign
 
