@@ -195,6 +195,10 @@ class Recognizer:
             else None
         )
         self.row_step = math.gcd(*self._rows.step.tolist())
+        self.col_step = math.gcd(*self._cols.step.tolist()) if self._cols else 1
+        self._vertical_of: dict[int, list[tuple[int, int]]] = {}
+        for j, (index, alternative) in enumerate(self._vertical):
+            self._vertical_of.setdefault(index, []).append((j, alternative))
 
     def recognize(
         self, frame: np.ndarray, regions: Sequence[tuple[int, int, int, int]] | None = None
@@ -303,14 +307,12 @@ class Recognizer:
             int(areas[:, 2].max()),
             int(areas[:, 3].max()),
         )
-        step = math.gcd(*self._cols.step.tolist())
-        edges = extract_edges(log, "cols", self.threshold, self.min_contrast, step, roi=union)
+        edges = extract_edges(
+            log, "cols", self.threshold, self.min_contrast, self.col_step, roi=union
+        )
         matches = match_identifiers(edges, self._cols)
         labels = _cluster_labels(matches, self._cols, self.cluster)
-        by_target: dict[int, list[tuple[int, int]]] = {}
-        for j, (index, alternative) in enumerate(self._vertical):
-            by_target.setdefault(index, []).append((j, alternative))
-        return _vertical_lookup(matches, labels, self._cols, by_target, shape)
+        return _vertical_lookup(matches, labels, self._cols, self._vertical_of, shape)
 
 
 def _vertical_lookup(
