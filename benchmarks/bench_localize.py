@@ -14,9 +14,9 @@ Run: ``python benchmarks/bench_localize.py``
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
+from _common import median_ms
 
 from vislandmark.localize import (
     DegenerateGeometry,
@@ -100,12 +100,8 @@ def accuracy_table() -> None:
 
 
 def median_us(fn, runs: int = 2000) -> float:
-    times = np.empty(runs)
-    for i in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        times[i] = time.perf_counter() - t0
-    return float(np.median(times) * 1e6)
+    """Median wall time of ``fn()``, microseconds."""
+    return median_ms(fn, runs, warmup=0) * 1000.0
 
 
 def timing_table() -> None:

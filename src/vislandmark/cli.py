@@ -163,10 +163,10 @@ def read_image(path: str | Path, table: LogTable) -> np.ndarray:
         raise InputError(str(exc)) from None
 
 
-def _run_recognize(args) -> int:
-    recognizer = _recognizer_from(args)
-    status = EXIT_OK
-    for name in args.images:
+def _recognize_each(names, recognizer: Recognizer, failed: list[str]):
+    """(name, frame, result, elapsed ms) of each readable image in turn; an image that cannot
+    be read or recognised is reported on stderr in one line and added to ``failed``."""
+    for name in names:
         try:
             frame = read_image(name, recognizer.table)
             start = time.perf_counter()
@@ -174,15 +174,22 @@ def _run_recognize(args) -> int:
             elapsed = (time.perf_counter() - start) * 1000.0
         except (InputError, ValueError, TypeError) as exc:
             sys.stderr.write(f"vislandmark: error: {exc}\n")
-            status = EXIT_BAD_INPUT
+            failed.append(name)
             continue
+        yield name, frame, result, elapsed
+
+
+def _run_recognize(args) -> int:
+    recognizer = _recognizer_from(args)
+    failed: list[str] = []
+    for name, frame, result, elapsed in _recognize_each(args.images, recognizer, failed):
         if args.json:
             print(json.dumps(recognition_json(name, result, elapsed)), flush=True)
         else:
             print(format_recognition(name, result, elapsed), flush=True)
         if args.overlay:
             _write_overlay(Path(args.overlay), name, frame, result)
-    return status
+    return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
 def _make_folder(folder: Path, option: str) -> None:
@@ -469,15 +476,8 @@ def _run_locate(args) -> int:
     if not 0 < args.sigma <= 45:
         raise InputError(f"--sigma {args.sigma}: expected a bearing noise in (0, 45] degrees")
     recognizer = _recognizer_from(args)
-    status = EXIT_OK
-    for name in args.images:
-        try:
-            frame = read_image(name, recognizer.table)
-            result = recognizer.recognize(frame)
-        except (InputError, ValueError, TypeError) as exc:
-            sys.stderr.write(f"vislandmark: error: {exc}\n")
-            status = EXIT_BAD_INPUT
-            continue
+    failed: list[str] = []
+    for name, _, result, _ in _recognize_each(args.images, recognizer, failed):
         location = locate(
             result.detections, camera, mark_map, prior=prior, sigma=np.radians(args.sigma)
         )
@@ -485,7 +485,7 @@ def _run_locate(args) -> int:
             print(json.dumps(location_json(name, result, location)), flush=True)
         else:
             print(format_location(name, result, location), flush=True)
-    return status
+    return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
 def location_json(image: str, result: Recognition, location) -> dict:
