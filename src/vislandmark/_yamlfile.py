@@ -23,6 +23,45 @@ MAX_NODES = 200_000
 _BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+def read_text_file(
+    path: str | Path, *, max_bytes: int = DEFAULT_MAX_BYTES, kind: str = "a text file"
+) -> str:
+    """Read a small UTF-8 text file, refusing what is not one, with a size cap.
+
+    Raises
+    ------
+    ValueError
+        The file is missing, a directory (``kind`` says what was expected), unreadable, not
+        UTF-8, or larger than ``max_bytes``. The message starts with the path.
+    """
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise ValueError(f"{path}: is a directory, expected {kind}")
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except PermissionError:
+        raise ValueError(f"{path}: permission denied") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if size > max_bytes:
+        raise ValueError(f"{path}: {size} bytes is too large (at most {max_bytes})")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except PermissionError:
+        raise ValueError(f"{path}: permission denied") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if len(text) > max_bytes:
+        raise ValueError(f"{path}: {len(text)} characters is too large (at most {max_bytes})")
+    return text
+
+
 def read_yaml_mapping(path: str | Path, *, max_bytes: int = DEFAULT_MAX_BYTES) -> dict:
     """Read a YAML file that must hold a mapping, with ``yaml.safe_load`` and a size cap.
 
@@ -47,30 +86,7 @@ def read_yaml_mapping(path: str | Path, *, max_bytes: int = DEFAULT_MAX_BYTES) -
         the path.
     """
     path = Path(path)
-    try:
-        if path.is_dir():
-            raise ValueError(f"{path}: is a directory, expected a YAML file")
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such file") from None
-    except PermissionError:
-        raise ValueError(f"{path}: permission denied") from None
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    if size > max_bytes:
-        raise ValueError(f"{path}: {size} bytes is too large (at most {max_bytes})")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such file") from None
-    except PermissionError:
-        raise ValueError(f"{path}: permission denied") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a UTF-8 text file") from None
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    if len(text) > max_bytes:
-        raise ValueError(f"{path}: {len(text)} characters is too large (at most {max_bytes})")
+    text = read_text_file(path, max_bytes=max_bytes, kind="a YAML file")
     try:
         _check_shape(text, path)
         data = yaml.load(text, Loader=_StrictLoader)

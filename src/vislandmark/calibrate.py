@@ -34,6 +34,7 @@ import numpy as np
 from ._imageio import read_gray
 from ._pchip import pchip
 from ._validate import check_choice, check_image, check_int, check_number
+from ._yamlfile import read_text_file
 from .camera import Camera
 from .logtable import LogTable, to_gray
 
@@ -1105,16 +1106,7 @@ def _smoothness_warnings(curves, names, apertures, table, limit, min_reading) ->
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    if path.is_dir():
-        raise ValueError(f"{path}: is a directory, expected a CSV file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such file") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a UTF-8 text file") from None
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot be read ({exc.strerror})") from None
+    text = read_text_file(path, kind="a CSV file")
     lines = [
         (n, ln.strip())
         for n, ln in enumerate(text.splitlines(), 1)
