@@ -157,6 +157,7 @@ def edited(path: str, value):
         ("geometry", {"aspect": [2, 1]}, "geometry.aspect: expected a range"),
         ("geometry", {"size": [2, 1]}, "geometry.size: expected no such key"),
         ("horizontal", [], "horizontal: expected an identifier or a non-empty list"),
+        ("name", "tab\there", "name: expected a non-empty string of printable characters"),
     ],
 )
 def test_every_validation_error_names_the_key(tmp_path, path, value, match):

@@ -82,6 +82,13 @@ def test_bad_boxes_are_refused(box, match):
         teach_target(image, box, "x")
 
 
+@pytest.mark.parametrize("name", ["", "  ", "a\x00b", "line\nbreak"])
+def test_names_that_no_target_file_could_hold_are_refused(name):
+    image = draw([], 3.0)
+    with pytest.raises(ValueError, match="non-empty string of printable characters"):
+        teach_target(image, (0, 0, 40, 40), name)
+
+
 def test_teach_command_writes_a_file_and_reports_variants(tmp_path, capsys):
     image, box = example("switch-plate", 0.0)
     path = tmp_path / "switch.png"

@@ -201,8 +201,8 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         reader.fail("", f"a mapping of keys, got {type(data).__name__}")
     reader.keys(data, TOP_KEYS, "")
     name = reader.string(data["name"], "name")
-    if not name.strip():
-        reader.fail("name", "a non-empty string")
+    if not name.strip() or not name.isprintable():
+        reader.fail("name", "a non-empty string of printable characters")
     horizontal = reader.identifiers(data["horizontal"], "horizontal", vertical=False)
     vertical = ()
     if data.get("vertical") is not None:

@@ -103,8 +103,10 @@ def teach_target(
     table = table if table is not None else LogTable.thesis()
     margins = margins if margins is not None else TeachMargins()
     x0, y0, x1, y1 = _check_box(box, frame.shape)
-    if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"The parameter `name` must be a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not name.strip() or not name.isprintable():
+        raise ValueError(
+            f"The parameter `name` must be a non-empty string of printable characters, got {name!r}"
+        )
     log = table.apply(frame)
     rows = extract_edges(log, "rows", threshold, min_contrast, roi=(x0, y0, x1, y1))
     horizontal = _teach_identifier(rows, margins, what="rows", min_lines=4)
