@@ -12,10 +12,11 @@ from functools import cached_property
 import cv2
 import numpy as np
 
+from ._engine import kernels, resolve_engine
 from ._validate import check_choice, check_image, check_int, check_number, check_roi
 from .contrast import SIDE_FAR, measure_contrast
 from .edgepick import pick_edges
-from .gradient import threshold_gradient
+from .gradient import threshold_gradient, threshold_mask
 
 AXES = ("rows", "cols")
 
@@ -100,6 +101,8 @@ def extract_edges(
     min_contrast: float = 20,
     step: int = 1,
     roi: tuple[int, int, int, int] | None = None,
+    *,
+    engine: str = "auto",
 ) -> Edges:
     """Find the edges of a log image along rows or columns, with their contrast.
 
@@ -119,6 +122,9 @@ def extract_edges(
     roi : (x0, y0, x1, y1), optional
         Only edges with x0 <= column < x1 and y0 <= row < y1, computed from the pixels around
         the region alone; equal to the full extraction restricted to the region.
+    engine : {"auto", "numpy", "numba"}
+        Who runs the sparse stages after the threshold: compiled kernels (the ``fast`` extra),
+        NumPy, or the kernels when Numba is installed. The results are the same.
 
     Returns
     -------
@@ -146,6 +152,7 @@ def extract_edges(
     threshold = check_int(threshold, "threshold", low=0, high=254)
     min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
     step = check_int(step, "step", low=1)
+    engine = resolve_engine(engine)
     shape = (int(log.shape[0]), int(log.shape[1]))
     if roi is not None:
         roi = check_roi(roi, shape)
@@ -164,6 +171,19 @@ def extract_edges(
         window = log[first_line:y1:step, xa:xb]
     else:
         window = cv2.transpose(np.ascontiguousarray(log[xa:xb, first_line:y1:step]))
+    if engine == "numba" and window.shape[0] > 0 and window.shape[1] >= 3:
+        found = kernels().edges_from_mask(
+            window,
+            threshold_mask(window, threshold),
+            min_contrast,
+            first_line,
+            step,
+            xa,
+            x0,
+            x1,
+            length,
+        )
+        return Edges(*found, axis, shape, step)
     if window.shape[0] == 0 or window.shape[1] == 0:
         row = x = np.empty(0, np.int32)
         sign = np.empty(0, np.int8)

@@ -41,9 +41,7 @@ def threshold_gradient(log: np.ndarray, threshold: int = 40) -> tuple[np.ndarray
     empty = (np.empty(0, np.int32), np.empty(0, np.int32), np.empty(0, np.int8))
     if log.shape[1] < 3:
         return empty
-    after, before = log[:, 2:], log[:, :-2]
-    _, mask = cv2.threshold(cv2.absdiff(after, before), threshold, 255, cv2.THRESH_BINARY)
-    points = cv2.findNonZero(mask)
+    points = cv2.findNonZero(threshold_mask(log, threshold))
     if points is None:
         return empty
     points = points.reshape(-1, 2)
@@ -55,6 +53,15 @@ def threshold_gradient(log: np.ndarray, threshold: int = 40) -> tuple[np.ndarray
     sign = np.where(flat.take(at + 2) > flat.take(at), 1, -1).astype(np.int8)
     x = xg + 1
     return row, x, sign
+
+
+def threshold_mask(log: np.ndarray, threshold: int) -> np.ndarray:
+    """255 where |G(x)| > ``threshold``, else 0: shape (H, W − 2), column j for pixel x = j + 1.
+
+    ``log`` is an already checked uint8 image at least 3 pixels wide; the mask is C-contiguous.
+    """
+    after, before = log[:, 2:], log[:, :-2]
+    return cv2.threshold(cv2.absdiff(after, before), threshold, 255, cv2.THRESH_BINARY)[1]
 
 
 def central_difference(log: np.ndarray) -> np.ndarray:

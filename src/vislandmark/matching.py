@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._engine import kernels, resolve_engine
 from .edges import Edges
 from .targets import Identifier
 
@@ -73,7 +74,7 @@ class Matches:
         return (self.first + self.last) * 0.5
 
 
-def match_identifier(edges: Edges, identifier: Identifier) -> Matches:
+def match_identifier(edges: Edges, identifier: Identifier, *, engine: str = "auto") -> Matches:
     """Find one identifier's edge sequence on every scanned line.
 
     Parameters
@@ -82,6 +83,8 @@ def match_identifier(edges: Edges, identifier: Identifier) -> Matches:
         Edges of the frame along the identifier's axis.
     identifier : Identifier
         The edge sequence; lines that are not a multiple of ``identifier.step`` are skipped.
+    engine : {"auto", "numpy", "numba"}
+        As for :func:`match_identifiers`.
 
     Returns
     -------
@@ -96,10 +99,12 @@ def match_identifier(edges: Edges, identifier: Identifier) -> Matches:
     distinct. With ``exclusive``, a find with any other edge between its outermost edges is
     rejected (§7.1.2, Fig. 7.3).
     """
-    return match_identifiers(edges, [identifier])
+    return match_identifiers(edges, [identifier], engine=engine)
 
 
-def match_identifiers(edges: Edges, identifiers: Sequence[Identifier] | IdentifierTable) -> Matches:
+def match_identifiers(
+    edges: Edges, identifiers: Sequence[Identifier] | IdentifierTable, *, engine: str = "auto"
+) -> Matches:
     """Find several identifiers' edge sequences on every scanned line, all at once.
 
     Parameters
@@ -109,6 +114,9 @@ def match_identifiers(edges: Edges, identifiers: Sequence[Identifier] | Identifi
     identifiers : sequence of Identifier, or IdentifierTable
         The edge sequences, of any lengths (an :class:`IdentifierTable` of them saves building
         it again on every frame).
+    engine : {"auto", "numpy", "numba"}
+        Compiled kernel (the ``fast`` extra), NumPy, or the kernel when Numba is installed; the
+        results are the same.
 
     Returns
     -------
@@ -119,6 +127,8 @@ def match_identifiers(edges: Edges, identifiers: Sequence[Identifier] | Identifi
     table = (
         identifiers if isinstance(identifiers, IdentifierTable) else IdentifierTable(identifiers)
     )
+    if resolve_engine(engine) == "numba":
+        return _match_compiled(edges, table)
     n_edges = len(edges)
     contrast, level, key = edges.contrast, edges.level, edges.key
 
@@ -242,6 +252,37 @@ def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
     if k == 1:
         return ident[owner], extended, np.abs(edges.pos[cand].astype(np.int64) - pos_p[owner])
     return ident[owner], extended, l1[owner]
+
+
+def _match_compiled(edges: Edges, table: IdentifierTable) -> Matches:
+    """:func:`match_identifiers` by the compiled kernel, its buffer grown when it overflows."""
+    arguments = (
+        edges.line,
+        edges.pos,
+        edges.direction,
+        edges.contrast,
+        edges.level,
+        edges.line_length,
+        table.count,
+        table.step,
+        table.exclusive,
+        table.direction,
+        table.side,
+        table.contrast_lo,
+        table.contrast_hi,
+        table.level_lo,
+        table.level_hi,
+        table.ratio_lo,
+        table.ratio_hi,
+        table.slack,
+        table.near,
+        table.far,
+    )
+    cap = max(256, 4 * len(edges))
+    found, total = kernels().match(*arguments, cap)
+    if total > cap:
+        found, total = kernels().match(*arguments, total)
+    return Matches(*found)
 
 
 class IdentifierTable:

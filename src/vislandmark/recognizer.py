@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._engine import kernels, resolve_engine
 from ._validate import check_int, check_number, check_roi
 from .edges import extract_edges
 from .logtable import LogTable
@@ -150,6 +151,9 @@ class Recognizer:
         Smallest ΔB an edge needs to be kept, log levels.
     cluster : ClusterParams
         Grouping of per-line finds.
+    engine : {"auto", "numpy", "numba"}
+        Who runs the sparse stages: compiled kernels (the ``fast`` extra), NumPy, or the
+        kernels when Numba is installed. The detections are the same.
 
     Examples
     --------
@@ -167,6 +171,7 @@ class Recognizer:
         min_contrast: float = 20,
         *,
         cluster: ClusterParams | None = None,
+        engine: str = "auto",
     ) -> None:
         targets = list(targets)
         if not targets or not all(isinstance(t, Target) for t in targets):
@@ -182,6 +187,7 @@ class Recognizer:
         self.threshold = check_int(threshold, "threshold", low=0, high=254)
         self.min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
         self.cluster = cluster if cluster is not None else ClusterParams()
+        self.engine = resolve_engine(engine)
         self._horizontal = [
             (t, a) for t, target in enumerate(targets) for a in range(len(target.horizontal))
         ]
@@ -233,14 +239,20 @@ class Recognizer:
         groups: list[_Cluster] = []
         for area in areas:
             edges = extract_edges(
-                log, "rows", self.threshold, self.min_contrast, self.row_step, roi=area
+                log,
+                "rows",
+                self.threshold,
+                self.min_contrast,
+                self.row_step,
+                roi=area,
+                engine=self.engine,
             )
             clock.stamp("edges_rows")
-            matches = match_identifiers(edges, self._rows)
+            matches = match_identifiers(edges, self._rows, engine=self.engine)
             clock.stamp("matching")
-            groups += _clusters(matches, self._rows, self.cluster)
+            groups += _clusters(matches, self._rows, self.cluster, self.engine)
             clock.stamp("clustering")
-        boxes, centers = _refine(log, groups)
+        boxes, centers = _refine(log, groups, self.engine)
         clock.stamp("clustering")
         vertical = self._vertical_evidence(log, groups, boxes)
         clock.stamp("vertical")
@@ -308,11 +320,17 @@ class Recognizer:
             int(areas[:, 3].max()),
         )
         edges = extract_edges(
-            log, "cols", self.threshold, self.min_contrast, self.col_step, roi=union
+            log,
+            "cols",
+            self.threshold,
+            self.min_contrast,
+            self.col_step,
+            roi=union,
+            engine=self.engine,
         )
-        matches = match_identifiers(edges, self._cols)
-        labels = _cluster_labels(matches, self._cols, self.cluster)
-        return _vertical_lookup(matches, labels, self._cols, self._vertical_of, shape)
+        matches = match_identifiers(edges, self._cols, engine=self.engine)
+        labels = _cluster_labels(matches, self._cols, self.cluster, self.engine)
+        return _vertical_lookup(matches, labels, self._cols, self._vertical_of, shape, self.engine)
 
 
 def _vertical_lookup(
@@ -321,6 +339,7 @@ def _vertical_lookup(
     table: IdentifierTable,
     by_target: dict,
     shape: tuple[int, int],
+    engine: str = "numpy",
 ):
     """The best vertical find of a target inside a box's local area, from clustered finds."""
     width = shape[1] + 1
@@ -330,6 +349,26 @@ def _vertical_lookup(
         for j, alternative in by_target.get(index, ()):
             ident = table.identifiers[j]
             x0, y0, x1, y1 = _local_area(box, ident.margin, shape)
+            if engine == "numba":
+                n_lines, col0, col1, row0, row1 = kernels().best_cluster_in(
+                    matches.ident,
+                    matches.line,
+                    matches.first,
+                    matches.last,
+                    labels,
+                    j,
+                    x0,
+                    y0,
+                    x1,
+                    y1,
+                )
+                if n_lines >= ident.min_lines and (best is None or n_lines > best[0]):
+                    best = (
+                        int(n_lines),
+                        alternative,
+                        (col0 - 0.5, float(row0), col1 + 0.5, float(row1)),
+                    )
+                continue
             inside = np.flatnonzero(
                 (matches.ident == j)
                 & (matches.line >= x0)
@@ -354,7 +393,7 @@ def _vertical_lookup(
     return best_in
 
 
-def _refine(log: np.ndarray, groups: list[_Cluster]):
+def _refine(log: np.ndarray, groups: list[_Cluster], engine: str = "numpy"):
     """Sub-pixel boxes and centres of horizontal finds, all at once.
 
     The box spans the outermost matched edges, refined to sub-pixel (:func:`_subpixel`), and
@@ -370,16 +409,24 @@ def _refine(log: np.ndarray, groups: list[_Cluster]):
             np.concatenate([g.matches.last[g.members] for g in groups]),
         ]
     )
-    refined = _subpixel(log, np.concatenate([line, line]), outer)
-    first, last = refined[: line.shape[0]], refined[line.shape[0] :]
-    starts = np.cumsum([0] + [g.members.shape[0] for g in groups])[:-1]
     counts = np.array([g.members.shape[0] for g in groups])
-    x0 = np.minimum.reduceat(first, starts)
-    x1 = np.maximum.reduceat(last, starts)
-    y0 = np.minimum.reduceat(line, starts) - 0.5
-    y1 = np.maximum.reduceat(line, starts) + 0.5
-    u = np.add.reduceat((first + last) * 0.5, starts) / counts
-    v = np.add.reduceat(line.astype(np.float64), starts) / counts
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    if engine == "numba":
+        x0, y0, x1, y1, u, v = (
+            kernels().refine(log, line, outer[: line.shape[0]], outer[line.shape[0] :], bounds).T
+        )
+    else:
+        refined = _subpixel(log, np.concatenate([line, line]), outer)
+        first, last = refined[: line.shape[0]], refined[line.shape[0] :]
+        starts = bounds[:-1]
+        x0 = np.minimum.reduceat(first, starts)
+        x1 = np.maximum.reduceat(last, starts)
+        y0 = np.minimum.reduceat(line, starts) - 0.5
+        y1 = np.maximum.reduceat(line, starts) + 0.5
+        # summed in order (bincount), as the compiled kernel sums
+        cluster = np.repeat(np.arange(len(groups)), counts)
+        u = np.bincount(cluster, (first + last) * 0.5, len(groups)) / counts
+        v = np.bincount(cluster, line.astype(np.float64), len(groups)) / counts
     boxes = [tuple(float(c) for c in b) for b in zip(x0, y0, x1, y1)]
     centers = [(float(a), float(b)) for a, b in zip(u, v)]
     return boxes, centers
@@ -418,12 +465,22 @@ class _Cluster:
         )
 
 
-def _clusters(matches: Matches, table: IdentifierTable, params: ClusterParams) -> list[_Cluster]:
+def _clusters(
+    matches: Matches, table: IdentifierTable, params: ClusterParams, engine: str = "numpy"
+) -> list[_Cluster]:
     """Groups of finds whose outer edges agree on neighbouring scanned lines (step 4), those
     with at least their identifier's ``min_lines`` distinct lines."""
     if len(matches) == 0:
         return []
-    labels = _cluster_labels(matches, table, params)
+    labels = _cluster_labels(matches, table, params, engine)
+    if engine == "numba":
+        members, starts, n_lines, ident_of = kernels().group_clusters(
+            labels, matches.line, matches.ident, table.min_lines
+        )
+        return [
+            _Cluster(matches, members[starts[c] : starts[c + 1]], int(n_lines[c]), int(ident_of[c]))
+            for c in range(n_lines.shape[0])
+        ]
     stride = np.int64(matches.line.max()) + 1
     pairs = np.unique(labels * stride + matches.line)
     values, n_lines = np.unique(pairs // stride, return_counts=True)
@@ -440,13 +497,27 @@ def _clusters(matches: Matches, table: IdentifierTable, params: ClusterParams) -
     ]
 
 
-def _cluster_labels(matches: Matches, table: IdentifierTable, params: ClusterParams) -> np.ndarray:
+def _cluster_labels(
+    matches: Matches, table: IdentifierTable, params: ClusterParams, engine: str = "numpy"
+) -> np.ndarray:
     """A cluster label for every find (the smallest index in its cluster): finds of one
     identifier on scanned lines at most ``max_gap`` lines apart whose outer edges agree within
     the tolerance are joined. ``matches`` must be sorted by (ident, line)."""
     n = len(matches)
     if n == 0:
         return np.empty(0, np.int64)
+    if engine == "numba":
+        return kernels().cluster_labels(
+            matches.ident,
+            matches.line,
+            matches.first,
+            matches.last,
+            matches.l1,
+            table.step,
+            params.tolerance,
+            params.tolerance_ratio,
+            params.max_gap,
+        )
     reach = (params.max_gap + 1) * table.step[matches.ident].astype(np.int64)
     span = np.int64(matches.line.max()) + int(reach.max()) + 2
     key = matches.ident.astype(np.int64) * span + matches.line

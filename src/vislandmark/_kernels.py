@@ -1,0 +1,450 @@
+"""Compiled kernels of the sparse stages (Numba, the ``fast`` extra).
+
+The dense full-frame passes (log table, central difference, threshold) stay with OpenCV; what
+follows them works on some thousands of candidate pixels and edges, where a NumPy call costs more
+in overhead than in work. These kernels do the same arithmetic as the NumPy code they stand in for
+(:mod:`~vislandmark.edgepick` and :mod:`~vislandmark.contrast` after the threshold,
+:func:`~vislandmark.matching.match_identifiers`, the recognizer's clusters, sub-pixel boxes and
+vertical look-up) and give the same results in the same order; the tests hold them to that.
+
+Imported only through :func:`vislandmark._engine.kernels`, so that ``import vislandmark`` does
+not load Numba. Compiled on first use and cached beside this file (or in Numba's user cache).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+def _jit(fn):
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # no writable cache location: compile on every start instead
+        return numba.njit(nogil=True)(fn)
+
+
+@_jit
+def _nonzero(mask):
+    """Flat indices of the non-zero bytes of a C-contiguous uint8 array, in order, skipping
+    zero bytes eight at a time."""
+    flat = mask.reshape(-1)
+    total = flat.shape[0]
+    n_words = total // 8
+    words = flat[: n_words * 8].view(np.uint64)
+    out = np.empty(total, np.int64)
+    n = 0
+    for j in range(n_words):
+        if words[j] == 0:
+            continue
+        for i in range(8 * j, 8 * j + 8):
+            if flat[i] != 0:
+                out[n] = i
+                n += 1
+    for i in range(8 * n_words, total):
+        if flat[i] != 0:
+            out[n] = i
+            n += 1
+    return out[:n]
+
+
+@_jit
+def edges_from_mask(window, mask, min_contrast, first_line, step, xa, x0, x1, length):
+    """Edges of a thresholded window: runs, eq. 4-5 positions, eq. 4-7 sides, the filters.
+
+    ``mask`` (C-contiguous, shape (h, w − 2)) is non-zero where |G| at column x + 1 of
+    ``window`` exceeds the threshold. Returns (line, pos, direction, high, low) with lines and
+    positions already in frame coordinates, and only the edges that
+    :func:`~vislandmark.edges.extract_edges` keeps.
+    """
+    w = window.shape[1]
+    mw = w - 2
+    candidates = _nonzero(mask)
+    m = candidates.shape[0]
+    out_line = np.empty(m, np.int32)
+    out_pos = np.empty(m, np.int32)
+    out_dir = np.empty(m, np.int8)
+    out_high = np.empty(m, np.float32)
+    out_low = np.empty(m, np.float32)
+    threshold_contrast = np.float32(min_contrast)
+    half = np.float32(0.5)
+    n = 0
+    c = 0
+    row, row_start = 0, 0
+    while c < m:
+        while candidates[c] >= row_start + mw:
+            row += 1
+            row_start += mw
+        first = candidates[c] - row_start + 1
+        sign = 1 if window[row, first + 1] > window[row, first - 1] else -1
+        last = first
+        c += 1
+        while c < m and candidates[c] == candidates[c - 1] + 1:
+            x = last + 1
+            if x > mw or (1 if window[row, x + 1] > window[row, x - 1] else -1) != sign:
+                break
+            last = x
+            c += 1
+        p = first + (last - first) // 2
+        pos = p + xa
+        if p < 4 or p > w - 5 or pos < x0 or pos >= x1 or pos < 4 or pos > length - 5:
+            continue
+        left = (np.float32(window[row, p - 3]) + np.float32(window[row, p - 4])) * half
+        right = (np.float32(window[row, p + 3]) + np.float32(window[row, p + 4])) * half
+        if sign > 0:
+            high, low = right, left
+        else:
+            high, low = left, right
+        contrast = high - low
+        if contrast >= threshold_contrast and contrast > 0:
+            out_line[n] = first_line + row * step
+            out_pos[n] = pos
+            out_dir[n] = sign
+            out_high[n] = high
+            out_low[n] = low
+            n += 1
+    return (
+        out_line[:n].copy(),
+        out_pos[:n].copy(),
+        out_dir[:n].copy(),
+        out_high[:n].copy(),
+        out_low[:n].copy(),
+    )
+
+
+@_jit
+def _first_at(pos, start, stop, value):
+    """The first index in [start, stop) whose sorted ``pos`` is >= value (stop if none)."""
+    while start < stop:
+        middle = (start + stop) // 2
+        if pos[middle] < value:
+            start = middle + 1
+        else:
+            stop = middle
+    return start
+
+
+@_jit
+def _round9(value):
+    return np.rint(value * 1e9) / 1e9
+
+
+@_jit
+def match(
+    line,
+    pos,
+    direction,
+    contrast,
+    level,
+    length,
+    count,
+    step,
+    exclusive,
+    t_direction,
+    t_side,
+    t_contrast_lo,
+    t_contrast_hi,
+    t_level_lo,
+    t_level_hi,
+    t_ratio_lo,
+    t_ratio_hi,
+    t_slack,
+    near1,
+    far1,
+    cap,
+):
+    """Every find of every identifier, in :func:`~vislandmark.matching.match_identifiers`'s
+    order: by identifier, then by primary edge, then by each further edge in turn.
+
+    Returns (line, index, first, last, l1, ident) of the first ``cap`` finds, and how many
+    there are in all (call again with a larger ``cap`` when that is more).
+    """
+    n_edges = pos.shape[0]
+    width, n_ident = t_direction.shape
+    line_start = np.empty(n_edges, np.int64)
+    line_stop = np.empty(n_edges, np.int64)
+    s = 0
+    for e in range(n_edges):
+        if e > 0 and line[e] != line[e - 1]:
+            for f in range(s, e):
+                line_stop[f] = e
+            s = e
+        line_start[e] = s
+    for f in range(s, n_edges):
+        line_stop[f] = n_edges
+    out_line = np.empty(cap, np.int32)
+    out_index = np.empty((cap, width), np.intp)
+    out_first = np.empty(cap, np.int32)
+    out_last = np.empty(cap, np.int32)
+    out_l1 = np.empty(cap, np.int32)
+    out_ident = np.empty(cap, np.int32)
+    chosen = np.empty(width, np.intp)
+    cursor = np.empty(width, np.int64)
+    lo = np.empty(width, np.int64)
+    hi = np.empty(width, np.int64)
+    n = 0
+    for ident in range(n_ident):
+        last_k = count[ident] - 1
+        for p in range(n_edges):
+            if direction[p] != t_direction[0, ident]:
+                continue
+            if contrast[p] < t_contrast_lo[0, ident] or contrast[p] > t_contrast_hi[0, ident]:
+                continue
+            if line[p] % step[ident] != 0:
+                continue
+            chosen[:] = -1
+            chosen[0] = p
+            pos_p = np.int64(pos[p])
+            l1 = np.int64(0)
+            k = 1
+            near, far = near1[ident], far1[ident]
+            if t_side[1, ident] > 0:
+                lo[1], hi[1] = pos_p + near, min(pos_p + far, length - 1)
+            else:
+                lo[1], hi[1] = max(pos_p - far, 0), pos_p - near
+            cursor[1] = _first_at(pos, line_start[p], line_stop[p], lo[1])
+            while k >= 1:
+                c = cursor[k]
+                stop = line_stop[p]
+                found = -1
+                while c < stop and pos[c] <= hi[k]:
+                    e = c
+                    c += 1
+                    if pos[e] < lo[k]:
+                        continue
+                    if direction[e] != t_direction[k, ident]:
+                        continue
+                    if (
+                        contrast[e] < t_contrast_lo[k, ident]
+                        or contrast[e] > t_contrast_hi[k, ident]
+                    ):
+                        continue
+                    rel = level[e] - level[p]
+                    if rel < t_level_lo[k, ident] or rel > t_level_hi[k, ident]:
+                        continue
+                    distinct = True
+                    for j in range(1, k):
+                        if chosen[j] == e:
+                            distinct = False
+                    if not distinct:
+                        continue
+                    found = e
+                    break
+                cursor[k] = c
+                if found < 0:
+                    chosen[k] = -1
+                    k -= 1
+                    continue
+                chosen[k] = found
+                if k == 1:
+                    l1 = abs(np.int64(pos[found]) - pos_p)
+                if k < last_k:
+                    k += 1
+                    low = _round9(l1 * t_ratio_lo[k, ident] - t_slack[k, ident])
+                    high = _round9(l1 * t_ratio_hi[k, ident] + t_slack[k, ident])
+                    near = max(np.int64(np.floor(low)) + 1, 1)
+                    far = np.int64(np.ceil(high)) - 1
+                    if t_side[k, ident] > 0:
+                        lo[k], hi[k] = pos_p + near, min(pos_p + far, length - 1)
+                    else:
+                        lo[k], hi[k] = max(pos_p - far, 0), pos_p - near
+                    cursor[k] = _first_at(pos, line_start[p], line_stop[p], lo[k])
+                    continue
+                first, last = pos[p], pos[p]
+                for j in range(1, k + 1):
+                    first = min(first, pos[chosen[j]])
+                    last = max(last, pos[chosen[j]])
+                if exclusive[ident]:
+                    inside = 0
+                    for e in range(line_start[p], line_stop[p]):
+                        if first <= pos[e] <= last:
+                            inside += 1
+                    if inside != count[ident]:
+                        continue
+                if n >= cap:
+                    n += 1
+                    continue
+                out_line[n] = line[p]
+                out_index[n] = chosen
+                out_first[n] = first
+                out_last[n] = last
+                out_l1[n] = l1
+                out_ident[n] = ident
+                n += 1
+    kept = min(n, cap)
+    return (
+        out_line[:kept].copy(),
+        out_index[:kept].copy(),
+        out_first[:kept].copy(),
+        out_last[:kept].copy(),
+        out_l1[:kept].copy(),
+        out_ident[:kept].copy(),
+    ), n
+
+
+@_jit
+def cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap):
+    """The recognizer's cluster label of every find (its cluster's smallest index); finds
+    sorted by (ident, line)."""
+    n = line.shape[0]
+    parent = np.arange(n)
+    for a in range(n):
+        reach = (max_gap + 1) * np.int64(step[ident[a]])
+        b = a + 1
+        while b < n and ident[b] == ident[a] and line[b] == line[a]:
+            b += 1
+        while b < n and ident[b] == ident[a] and line[b] <= line[a] + reach:
+            tol = tolerance + tolerance_ratio * np.float64(max(l1[a], l1[b]))
+            if (
+                abs(np.float64(first[a]) - np.float64(first[b])) <= tol
+                and abs(np.float64(last[a]) - np.float64(last[b])) <= tol
+            ):
+                ra, rb = _root(parent, a), _root(parent, b)
+                if ra < rb:
+                    parent[rb] = ra
+                elif rb < ra:
+                    parent[ra] = rb
+            b += 1
+    for a in range(n):
+        parent[a] = _root(parent, a)
+    return parent
+
+
+@_jit
+def _root(parent, a):
+    while parent[a] != a:
+        parent[a] = parent[parent[a]]
+        a = parent[a]
+    return a
+
+
+@_jit
+def group_clusters(labels, line, ident, min_lines):
+    """The clusters with at least their identifier's ``min_lines`` distinct lines, in label
+    order: (members, starts, n_lines, ident), the members of cluster c being
+    ``members[starts[c]:starts[c + 1]]`` in increasing order. Finds sorted by (ident, line)."""
+    n = labels.shape[0]
+    distinct = np.zeros(n, np.int64)
+    size = np.zeros(n, np.int64)
+    last_line = np.full(n, -1, np.int64)
+    for a in range(n):
+        label = labels[a]
+        size[label] += 1
+        if last_line[label] != line[a]:
+            last_line[label] = line[a]
+            distinct[label] += 1
+    offset = np.zeros(n + 1, np.int64)
+    kept = 0
+    for label in range(n):
+        if size[label] > 0 and distinct[label] >= min_lines[ident[label]]:
+            offset[label] = kept
+            kept += size[label]
+        else:
+            offset[label] = -1
+    members = np.empty(kept, np.int64)
+    fill = offset.copy()
+    for a in range(n):
+        at = fill[labels[a]]
+        if at >= 0:
+            members[at] = a
+            fill[labels[a]] = at + 1
+    n_clusters = 0
+    for label in range(n):
+        if offset[label] >= 0:
+            n_clusters += 1
+    starts = np.empty(n_clusters + 1, np.int64)
+    n_lines = np.empty(n_clusters, np.int64)
+    which = np.empty(n_clusters, np.int64)
+    c = 0
+    for label in range(n):
+        if offset[label] >= 0:
+            starts[c] = offset[label]
+            n_lines[c] = distinct[label]
+            which[c] = ident[label]
+            c += 1
+    starts[n_clusters] = kept
+    return members, starts, n_lines, which
+
+
+@_jit
+def best_cluster_in(ident, line, first, last, labels, j, x0, y0, x1, y1):
+    """The cluster of identifier ``j`` with the most distinct lines among the finds inside
+    x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a tie): (n_lines, line0,
+    line1, first0, last1), n_lines 0 when none."""
+    n = line.shape[0]
+    distinct = np.zeros(n, np.int64)
+    last_line = np.full(n, -1, np.int64)
+    for a in range(n):
+        if ident[a] == j and x0 <= line[a] < x1 and first[a] >= y0 and last[a] < y1:
+            label = labels[a]
+            if last_line[label] != line[a]:
+                last_line[label] = line[a]
+                distinct[label] += 1
+    top = 0
+    for label in range(n):
+        if distinct[label] > distinct[top]:
+            top = label
+    if n == 0 or distinct[top] == 0:
+        return 0, 0, 0, 0, 0
+    line0, line1, first0, last1 = 1 << 40, -1, 1 << 40, -1
+    for a in range(n):
+        if (
+            labels[a] == top
+            and ident[a] == j
+            and x0 <= line[a] < x1
+            and first[a] >= y0
+            and last[a] < y1
+        ):
+            line0 = min(line0, line[a])
+            line1 = max(line1, line[a])
+            first0 = min(first0, first[a])
+            last1 = max(last1, last[a])
+    return distinct[top], line0, line1, first0, last1
+
+
+@_jit
+def refine(log, line, first, last, starts):
+    """Sub-pixel boxes and centres of clusters along rows, as the recognizer's ``_refine``:
+    (x0, y0, x1, y1, u, v) per cluster, the finds of cluster c being ``starts[c]`` up to
+    ``starts[c + 1]``."""
+    n_clusters = starts.shape[0] - 1
+    out = np.empty((n_clusters, 6), np.float64)
+    for c in range(n_clusters):
+        x0, x1 = np.inf, -np.inf
+        y0, y1 = 1 << 40, -1
+        u, v = 0.0, 0.0
+        for a in range(starts[c], starts[c + 1]):
+            row = line[a]
+            left = _subpixel(log, row, first[a])
+            right = _subpixel(log, row, last[a])
+            x0 = min(x0, left)
+            x1 = max(x1, right)
+            y0 = min(y0, row)
+            y1 = max(y1, row)
+            u += (left + right) * 0.5
+            v += np.float64(row)
+        count = starts[c + 1] - starts[c]
+        out[c, 0] = x0
+        out[c, 1] = y0 - 0.5
+        out[c, 2] = x1
+        out[c, 3] = y1 + 0.5
+        out[c, 4] = u / count
+        out[c, 5] = v / count
+    return out
+
+
+@_jit
+def _subpixel(log, row, pos):
+    if pos < 2 or pos > log.shape[1] - 3:
+        return np.float64(pos)
+    s0 = np.float64(log[row, pos - 2])
+    s1 = np.float64(log[row, pos - 1])
+    s2 = np.float64(log[row, pos])
+    s3 = np.float64(log[row, pos + 1])
+    s4 = np.float64(log[row, pos + 2])
+    g_minus = abs(s2 - s0)
+    g_zero = abs(s3 - s1)
+    g_plus = abs(s4 - s2)
+    curvature = g_minus - 2 * g_zero + g_plus
+    offset = 0.5 * (g_minus - g_plus) / curvature if curvature < 0 else 0.0
+    return pos + min(max(offset, -1.0), 1.0)
