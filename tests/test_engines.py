@@ -1,0 +1,254 @@
+"""The compiled kernels (engine "numba") give exactly what the NumPy code gives.
+
+The NumPy code is the reference: every scene of the simulator, random frames and random
+identifiers are run through both engines and the edges, matches, clusters and detections are
+compared field by field, dtypes included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import vislandmark as vl
+from vislandmark import _engine, synth
+from vislandmark.matching import IdentifierTable, match_identifiers
+from vislandmark.recognizer import ClusterParams
+from vislandmark.targets import parse_target
+
+needs_numba = pytest.mark.skipif(not _engine.AVAILABLE, reason="needs the fast extra (Numba)")
+
+EDGE_FIELDS = ("line", "pos", "direction", "high", "low")
+MATCH_FIELDS = ("line", "index", "first", "last", "l1", "ident")
+
+
+def assert_same_arrays(a, b, fields) -> None:
+    assert len(a) == len(b)
+    for name in fields:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype, name
+        assert x.shape == y.shape, name
+        np.testing.assert_array_equal(x, y, err_msg=name)
+
+
+def both_engines(fn):
+    return fn("numpy"), fn("numba")
+
+
+@pytest.fixture(scope="module")
+def scene_logs() -> dict[str, np.ndarray]:
+    table = vl.LogTable.thesis()
+    return {name: table.apply(synth.render_lab(name).image) for name in synth.scene_names()}
+
+
+def test_an_unknown_engine_is_refused_by_name():
+    log = np.zeros((20, 20), np.uint8)
+    with pytest.raises(ValueError, match="`engine` must be one of 'auto', 'numpy', 'numba'"):
+        vl.extract_edges(log, engine="gpu")
+    with pytest.raises(ValueError, match="`engine`"):
+        vl.Recognizer([vl.builtin_target("outlet")], engine="fast")
+    with pytest.raises(ValueError, match="`engine`"):
+        match_identifiers(
+            vl.extract_edges(log), [vl.builtin_target("outlet").horizontal[0]], engine=None
+        )
+
+
+def test_without_numba_auto_is_numpy_and_numba_says_how_to_install(monkeypatch):
+    monkeypatch.setattr(_engine, "AVAILABLE", False)
+    assert _engine.resolve_engine("auto") == "numpy"
+    assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numpy"
+    with pytest.raises(ImportError, match=r"pip install 'vislandmark\[fast\]'"):
+        _engine.resolve_engine("numba")
+
+
+@needs_numba
+def test_auto_takes_the_kernels_when_numba_is_installed():
+    assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numba"
+
+
+@needs_numba
+@pytest.mark.parametrize("axis", ["rows", "cols"])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"step": 3},
+        {"roi": (40, 30, 300, 250)},
+        {"roi": (0, 0, 9, 480), "step": 2},
+        {"threshold": 12, "min_contrast": 20.3},
+        {"threshold": 0, "min_contrast": 0},
+    ],
+)
+def test_edges_are_the_same_on_every_scene(scene_logs, axis, options):
+    for log in scene_logs.values():
+        numpy_edges, numba_edges = both_engines(
+            lambda engine, log=log: vl.extract_edges(log, axis, engine=engine, **options)
+        )
+        assert_same_arrays(numpy_edges, numba_edges, EDGE_FIELDS)
+
+
+@needs_numba
+@pytest.mark.parametrize("axis, which", [("rows", "horizontal"), ("cols", "vertical")])
+def test_matches_are_the_same_for_every_identifier_alone_and_together(scene_logs, axis, which):
+    identifiers = [i for t in vl.builtin_targets() for i in getattr(t, which)]
+    together = IdentifierTable(identifiers)
+    found = 0
+    for log in scene_logs.values():
+        edges = vl.extract_edges(log, axis)
+        for table in [together, *(IdentifierTable([i]) for i in identifiers)]:
+            numpy_matches, numba_matches = both_engines(
+                lambda engine, t=table, e=edges: match_identifiers(e, t, engine=engine)
+            )
+            assert_same_arrays(numpy_matches, numba_matches, MATCH_FIELDS)
+            found += len(numpy_matches)
+    assert found > 1000
+
+
+@needs_numba
+@pytest.mark.parametrize(
+    "cluster", [ClusterParams(), ClusterParams(tolerance=0, tolerance_ratio=0, max_gap=0)]
+)
+def test_detections_are_the_same_on_every_scene(cluster):
+    recognizers = {
+        engine: vl.Recognizer(vl.builtin_targets(), cluster=cluster, engine=engine)
+        for engine in ("numpy", "numba")
+    }
+    found = 0
+    for name in synth.scene_names():
+        frame = synth.render_lab(name).image
+        results = {e: r.recognize(frame) for e, r in recognizers.items()}
+        assert results["numpy"].detections == results["numba"].detections, name
+        found += len(results["numpy"].detections)
+    assert found >= 10
+
+
+@needs_numba
+def test_detections_are_the_same_in_regions_and_at_other_steps():
+    frame = synth.render_lab("lab").image
+    regions = [(0, 0, 256, 480), (200, 300, 512, 480), (10, 10, 20, 20)]
+    targets = [
+        parse_target(
+            {
+                "name": "outlet-every-third-line",
+                "horizontal": {**_outlet_identifier("horizontal"), "step": 3, "min_lines": 2},
+                "vertical": {**_outlet_identifier("vertical"), "step": 2, "min_lines": 2},
+            }
+        ),
+        *vl.builtin_targets(),
+    ]
+    numpy_result, numba_result = both_engines(
+        lambda engine: vl.Recognizer(targets, engine=engine).recognize(frame, regions=regions)
+    )
+    assert numpy_result.detections == numba_result.detections
+    assert numpy_result.detections
+
+
+def _outlet_identifier(which: str) -> dict:
+    ident = getattr(vl.builtin_target("outlet"), which)[0]
+    edges = []
+    for k, spec in enumerate(ident.edges):
+        edge = {
+            "direction": "rising" if spec.direction > 0 else "falling",
+            "contrast": list(spec.contrast),
+        }
+        if k > 0:
+            edge["side"] = "right" if spec.side > 0 else "left"
+        if spec.distance is not None:
+            edge["distance"] = list(spec.distance)
+        if spec.ratio is not None:
+            edge["ratio"], edge["slack"] = list(spec.ratio), spec.slack
+        if spec.level is not None:
+            edge["level"] = list(spec.level)
+        edges.append(edge)
+    out = {"edges": edges, "exclusive": ident.exclusive}
+    if which == "vertical":
+        out["margin"] = ident.margin
+    return out
+
+
+@st.composite
+def frames(draw):
+    """Blocks of random gray on a random background, with noise: many edges of every kind."""
+    height, width = draw(st.integers(1, 60)), draw(st.integers(1, 90))
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    frame = np.full((height, width), rng.integers(0, 256), np.int32)
+    for _ in range(draw(st.integers(0, 12))):
+        y0, x0 = rng.integers(0, height), rng.integers(0, width)
+        y1, x1 = y0 + rng.integers(1, 30), x0 + rng.integers(1, 30)
+        frame[y0:y1, x0:x1] = rng.integers(0, 256)
+    frame += rng.integers(-draw(st.integers(0, 30)), draw(st.integers(0, 30)) + 1, frame.shape)
+    return np.clip(frame, 0, 255).astype(np.uint8)
+
+
+RANGES = st.tuples(st.integers(0, 200), st.integers(0, 255)).map(sorted)
+
+
+@st.composite
+def identifiers(draw):
+    """A valid random identifier of 2 to 5 edges, every option drawn."""
+    n_edges = draw(st.integers(2, 5))
+    edges = []
+    for k in range(n_edges):
+        edge = {
+            "direction": draw(st.sampled_from(["rising", "falling"])),
+            "contrast": draw(RANGES),
+        }
+        if k > 0:
+            edge["side"] = draw(st.sampled_from(["left", "right"]))
+            if draw(st.booleans()):
+                edge["level"] = sorted(draw(st.tuples(st.integers(-80, 80), st.integers(-80, 80))))
+        if k == 1:
+            near = draw(st.integers(1, 30))
+            edge["distance"] = [near, near + draw(st.integers(0, 60))]
+        if k > 1:
+            low = draw(st.floats(0, 3))
+            edge["ratio"] = [round(low, 2), round(low + draw(st.floats(0, 3)), 2)]
+            edge["slack"] = draw(st.sampled_from([0, 0.5, 1, 2, 3.7]))
+        edges.append(edge)
+    return {
+        "edges": edges,
+        "exclusive": draw(st.booleans()),
+        "step": draw(st.sampled_from([1, 1, 2, 3])),
+        "min_lines": draw(st.integers(1, 4)),
+    }
+
+
+@needs_numba
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    frame=frames(),
+    axis=st.sampled_from(["rows", "cols"]),
+    threshold=st.integers(0, 80),
+    min_contrast=st.floats(0, 60),
+    step=st.integers(1, 4),
+)
+def test_random_frames_give_the_same_edges(frame, axis, threshold, min_contrast, step):
+    numpy_edges, numba_edges = both_engines(
+        lambda engine: vl.extract_edges(frame, axis, threshold, min_contrast, step, engine=engine)
+    )
+    assert_same_arrays(numpy_edges, numba_edges, EDGE_FIELDS)
+
+
+@needs_numba
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(frame=frames(), specs=st.lists(identifiers(), min_size=1, max_size=4))
+def test_random_identifiers_give_the_same_matches_and_detections(frame, specs):
+    targets = [
+        parse_target({"name": f"t{i}", "horizontal": spec, "vertical": {**spec, "margin": 0.5}})
+        for i, spec in enumerate(specs)
+    ]
+    edges = vl.extract_edges(frame, "rows", 10, 5)
+    table = IdentifierTable([t.horizontal[0] for t in targets])
+    numpy_matches, numba_matches = both_engines(
+        lambda engine: match_identifiers(edges, table, engine=engine)
+    )
+    assert_same_arrays(numpy_matches, numba_matches, MATCH_FIELDS)
+    numpy_result, numba_result = both_engines(
+        lambda engine: vl.Recognizer(
+            targets, threshold=10, min_contrast=5, engine=engine
+        ).recognize(frame)
+    )
+    assert numpy_result.detections == numba_result.detections
