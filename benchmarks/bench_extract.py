@@ -19,18 +19,28 @@ from vislandmark import LogTable, extract_edges
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=300, help="timed runs per figure")
+    parser.add_argument(
+        "--engine",
+        choices=["auto", "numpy", "numba"],
+        default="auto",
+        help="who runs the sparse stages (auto: the compiled kernels when Numba is installed)",
+    )
     args = parser.parse_args()
     single_thread()
     table = LogTable.thesis()
     bare = bare_pass(table)
+
+    def extract(log, axis):
+        return extract_edges(log, axis, engine=args.engine)
+
     rows = []
     for width, height in [(512, 480), (1280, 1024)]:
         frame = lab_frame(width, height)
         log = table.apply(frame)
         t_bare = median_ms(lambda f=frame: bare(f), args.runs)
         t_apply = median_ms(lambda f=frame: table.apply(f), args.runs)
-        t_rows = median_ms(lambda f=frame: extract_edges(table.apply(f), "rows"), args.runs)
-        t_cols = median_ms(lambda f=frame: extract_edges(table.apply(f), "cols"), args.runs)
+        t_rows = median_ms(lambda f=frame: extract(table.apply(f), "rows"), args.runs)
+        t_cols = median_ms(lambda f=frame: extract(table.apply(f), "cols"), args.runs)
         n_rows, n_cols = len(extract_edges(log, "rows")), len(extract_edges(log, "cols"))
         rows.append(
             [
@@ -46,7 +56,7 @@ def main() -> None:
             ]
         )
     print_table(
-        "apply + extract_edges, median ms (one thread)",
+        f"apply + extract_edges, engine {args.engine}, median ms (one thread)",
         [
             "frame",
             "bare pass",

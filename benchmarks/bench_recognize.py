@@ -27,17 +27,23 @@ def stage_medians(recognizer: vl.Recognizer, frame: np.ndarray, runs: int) -> di
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=300, help="timed runs per figure")
+    parser.add_argument(
+        "--engine",
+        choices=["auto", "numpy", "numba"],
+        default="auto",
+        help="who runs the sparse stages (auto: the compiled kernels when Numba is installed)",
+    )
     args = parser.parse_args()
     single_thread()
     frame = lab_frame()
-    one = vl.Recognizer([vl.builtin_target("outlet")])
-    every = vl.Recognizer(vl.builtin_targets())
+    one = vl.Recognizer([vl.builtin_target("outlet")], engine=args.engine)
+    every = vl.Recognizer(vl.builtin_targets(), engine=args.engine)
     aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50))
     t_one = median_ms(lambda: one.recognize(frame), args.runs)
     t_all = median_ms(lambda: every.recognize(frame), args.runs)
     t_aruco = median_ms(lambda: aruco.detectMarkers(frame), args.runs)
     print_table(
-        "recognize on the 512x480 lab frame, median ms (one thread)",
+        f"recognize on the 512x480 lab frame, engine {one.engine}, median ms (one thread)",
         ["what", "ms", "vs aruco", "vs one target"],
         [
             ["one target (outlet)", t_one, ratio(t_one, t_aruco), "1.00x"],
@@ -53,7 +59,7 @@ def main() -> None:
     for name, rec in [("one target", one), ("all targets", every)]:
         stages = stage_medians(rec, frame, args.runs)
         print_table(f"stages, {name}, median ms", list(stages), [list(stages.values())])
-    print("\naim: one target <= 1 ms; all built-in targets <= 2x one target")
+    print("\naim: one target <= 0.5 ms and >= 4x faster than cv2.aruco; all targets <= 2x one")
 
 
 if __name__ == "__main__":

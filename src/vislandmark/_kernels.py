@@ -134,8 +134,8 @@ def match(
     line,
     pos,
     direction,
-    contrast,
-    level,
+    high,
+    low,
     length,
     count,
     step,
@@ -161,6 +161,8 @@ def match(
     """
     n_edges = pos.shape[0]
     width, n_ident = t_direction.shape
+    contrast = high - low
+    level = (high + low) * np.float32(0.5)
     line_start = np.empty(n_edges, np.int64)
     line_stop = np.empty(n_edges, np.int64)
     s = 0
@@ -321,8 +323,8 @@ def _root(parent, a):
 @_jit
 def group_clusters(labels, line, ident, min_lines):
     """The clusters with at least their identifier's ``min_lines`` distinct lines, in label
-    order: (members, starts, n_lines, ident), the members of cluster c being
-    ``members[starts[c]:starts[c + 1]]`` in increasing order. Finds sorted by (ident, line)."""
+    order: (members, bounds, n_lines, ident), the members of cluster c being
+    ``members[bounds[c]:bounds[c + 1]]`` in increasing order. Finds sorted by (ident, line)."""
     n = labels.shape[0]
     distinct = np.zeros(n, np.int64)
     size = np.zeros(n, np.int64)
@@ -352,68 +354,86 @@ def group_clusters(labels, line, ident, min_lines):
     for label in range(n):
         if offset[label] >= 0:
             n_clusters += 1
-    starts = np.empty(n_clusters + 1, np.int64)
+    bounds = np.empty(n_clusters + 1, np.int64)
     n_lines = np.empty(n_clusters, np.int64)
     which = np.empty(n_clusters, np.int64)
     c = 0
     for label in range(n):
         if offset[label] >= 0:
-            starts[c] = offset[label]
+            bounds[c] = offset[label]
             n_lines[c] = distinct[label]
             which[c] = ident[label]
             c += 1
-    starts[n_clusters] = kept
-    return members, starts, n_lines, which
+    bounds[n_clusters] = kept
+    return members, bounds, n_lines, which
 
 
 @_jit
-def best_cluster_in(ident, line, first, last, labels, j, x0, y0, x1, y1):
-    """The cluster of identifier ``j`` with the most distinct lines among the finds inside
-    x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a tie): (n_lines, line0,
-    line1, first0, last1), n_lines 0 when none."""
+def best_clusters_in(ident, line, first, last, labels, queries):
+    """For each query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
+    among its finds inside x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a
+    tie), as (n_lines, first line, last line, first position, last position); n_lines 0 when
+    there is none. As the recognizer's ``_best_cluster_in``."""
     n = line.shape[0]
+    out = np.zeros((queries.shape[0], 5), np.int64)
     distinct = np.zeros(n, np.int64)
-    last_line = np.full(n, -1, np.int64)
-    for a in range(n):
-        if ident[a] == j and x0 <= line[a] < x1 and first[a] >= y0 and last[a] < y1:
-            label = labels[a]
-            if last_line[label] != line[a]:
-                last_line[label] = line[a]
-                distinct[label] += 1
-    top = 0
-    for label in range(n):
-        if distinct[label] > distinct[top]:
-            top = label
-    if n == 0 or distinct[top] == 0:
-        return 0, 0, 0, 0, 0
-    line0, line1, first0, last1 = 1 << 40, -1, 1 << 40, -1
-    for a in range(n):
-        if (
-            labels[a] == top
-            and ident[a] == j
-            and x0 <= line[a] < x1
-            and first[a] >= y0
-            and last[a] < y1
-        ):
-            line0 = min(line0, line[a])
-            line1 = max(line1, line[a])
-            first0 = min(first0, first[a])
-            last1 = max(last1, last[a])
-    return distinct[top], line0, line1, first0, last1
+    last_line = np.empty(n, np.int64)
+    for q in range(queries.shape[0]):
+        j, x0, y0, x1, y1 = (
+            queries[q, 0],
+            queries[q, 1],
+            queries[q, 2],
+            queries[q, 3],
+            queries[q, 4],
+        )
+        distinct[:] = 0
+        last_line[:] = -1
+        for a in range(n):
+            if ident[a] == j and x0 <= line[a] < x1 and first[a] >= y0 and last[a] < y1:
+                label = labels[a]
+                if last_line[label] != line[a]:
+                    last_line[label] = line[a]
+                    distinct[label] += 1
+        top = 0
+        for label in range(n):
+            if distinct[label] > distinct[top]:
+                top = label
+        if n == 0 or distinct[top] == 0:
+            continue
+        line0, line1 = np.int64(1 << 62), np.int64(-1)
+        first0, last1 = np.int64(1 << 62), np.int64(-1)
+        for a in range(n):
+            if (
+                labels[a] == top
+                and ident[a] == j
+                and x0 <= line[a] < x1
+                and first[a] >= y0
+                and last[a] < y1
+            ):
+                line0 = min(line0, line[a])
+                line1 = max(line1, line[a])
+                first0 = min(first0, first[a])
+                last1 = max(last1, last[a])
+        out[q, 0] = distinct[top]
+        out[q, 1] = line0
+        out[q, 2] = line1
+        out[q, 3] = first0
+        out[q, 4] = last1
+    return out
 
 
 @_jit
-def refine(log, line, first, last, starts):
+def refine(log, line, first, last, bounds):
     """Sub-pixel boxes and centres of clusters along rows, as the recognizer's ``_refine``:
-    (x0, y0, x1, y1, u, v) per cluster, the finds of cluster c being ``starts[c]`` up to
-    ``starts[c + 1]``."""
-    n_clusters = starts.shape[0] - 1
+    (x0, y0, x1, y1, u, v) per cluster, the finds of cluster c being ``bounds[c]`` up to
+    ``bounds[c + 1]``."""
+    n_clusters = bounds.shape[0] - 1
     out = np.empty((n_clusters, 6), np.float64)
     for c in range(n_clusters):
         x0, x1 = np.inf, -np.inf
         y0, y1 = 1 << 40, -1
         u, v = 0.0, 0.0
-        for a in range(starts[c], starts[c + 1]):
+        for a in range(bounds[c], bounds[c + 1]):
             row = line[a]
             left = _subpixel(log, row, first[a])
             right = _subpixel(log, row, last[a])
@@ -423,7 +443,7 @@ def refine(log, line, first, last, starts):
             y1 = max(y1, row)
             u += (left + right) * 0.5
             v += np.float64(row)
-        count = starts[c + 1] - starts[c]
+        count = bounds[c + 1] - bounds[c]
         out[c, 0] = x0
         out[c, 1] = y0 - 0.5
         out[c, 2] = x1

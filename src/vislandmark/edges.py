@@ -153,9 +153,22 @@ def extract_edges(
     min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
     step = check_int(step, "step", low=1)
     engine = resolve_engine(engine)
-    shape = (int(log.shape[0]), int(log.shape[1]))
     if roi is not None:
-        roi = check_roi(roi, shape)
+        roi = check_roi(roi, (int(log.shape[0]), int(log.shape[1])))
+    return _extract(log, axis, threshold, min_contrast, step, roi, engine)
+
+
+def _extract(
+    log: np.ndarray,
+    axis: str,
+    threshold: int,
+    min_contrast: float,
+    step: int,
+    roi: tuple[int, int, int, int] | None,
+    engine: str,
+) -> Edges:
+    """:func:`extract_edges` on arguments already checked, ``engine`` resolved."""
+    shape = (int(log.shape[0]), int(log.shape[1]))
 
     if axis == "cols" and roi is not None:
         roi = (roi[1], roi[0], roi[3], roi[2])

@@ -260,8 +260,8 @@ def _match_compiled(edges: Edges, table: IdentifierTable) -> Matches:
         edges.line,
         edges.pos,
         edges.direction,
-        edges.contrast,
-        edges.level,
+        edges.high,
+        edges.low,
         edges.line_length,
         table.count,
         table.step,
@@ -307,6 +307,7 @@ class IdentifierTable:
         self.uneven = bool((self.count != self.width).any())
         self.step = np.array([i.step for i in identifiers])
         self.min_lines = np.array([i.min_lines for i in identifiers])
+        self.margin = np.array([i.margin for i in identifiers], np.float64)
         self.any_step = bool((self.step > 1).any())
         self.exclusive = np.array([i.exclusive for i in identifiers])
         self.direction = np.zeros(shape, np.int8)

@@ -18,12 +18,13 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from ._engine import kernels, resolve_engine
 from ._validate import check_int, check_number, check_roi
-from .edges import extract_edges
+from .edges import _extract
 from .logtable import LogTable
 from .matching import IdentifierTable, Matches, _expand, match_identifiers
 from .targets import Target
@@ -236,34 +237,39 @@ class Recognizer:
                 f"got {type(regions).__name__}"
             )
         areas = [None] if regions is None else [check_roi(r, shape, "regions") for r in regions]
-        groups: list[_Cluster] = []
+        parts = []
         for area in areas:
-            edges = extract_edges(
+            edges = _extract(
                 log,
                 "rows",
                 self.threshold,
                 self.min_contrast,
                 self.row_step,
-                roi=area,
-                engine=self.engine,
+                area,
+                self.engine,
             )
             clock.stamp("edges_rows")
             matches = match_identifiers(edges, self._rows, engine=self.engine)
             clock.stamp("matching")
-            groups += _clusters(matches, self._rows, self.cluster, self.engine)
+            parts.append(_clusters(matches, self._rows, self.cluster, self.engine))
             clock.stamp("clustering")
-        boxes, centers = _refine(log, groups, self.engine)
+        groups = parts[0] if len(parts) == 1 else _Candidates.joined(parts)
+        refined = _refine(log, groups, self.engine)
+        boxes = [tuple(r[:4]) for r in refined.tolist()]
+        centers = [tuple(r[4:]) for r in refined.tolist()]
         clock.stamp("clustering")
-        vertical = self._vertical_evidence(log, groups, boxes)
+        vertical = self._vertical_evidence(log, groups.ident, refined[:, :4])
         clock.stamp("vertical")
-        order = sorted(range(len(groups)), key=lambda k: (groups[k].ident, -groups[k].n_lines))
+        order = sorted(
+            range(len(groups.ident)), key=lambda k: (groups.ident[k], -groups.n_lines[k])
+        )
         found: list[Detection] = []
         for k in order:
-            index, alternative = self._horizontal[groups[k].ident]
+            index, alternative = self._horizontal[groups.ident[k]]
             target = self.targets[index]
             if _inside_any(centers[k], [d for d in found if d.target == target.name]):
                 continue
-            v = vertical(index, boxes[k]) if target.vertical else None
+            v = vertical(k) if target.vertical else None
             if target.vertical and v is None:
                 continue
             v_lines, v_alt, v_box = v if v is not None else (0, None, boxes[k])
@@ -284,7 +290,7 @@ class Recognizer:
                     target=target.name,
                     box=box,
                     center=centers[k],
-                    lines={"horizontal": groups[k].n_lines, "vertical": v_lines},
+                    lines={"horizontal": groups.n_lines[k], "vertical": v_lines},
                     alternative=alternative,
                     vertical_alternative=v_alt,
                     extent=extent,
@@ -295,206 +301,199 @@ class Recognizer:
         clock.stamp("decision")
         return Recognition(detections, shape, dark, clock.timings())
 
-    def _vertical_evidence(self, log: np.ndarray, groups: list[_Cluster], boxes):
-        """A function (target index, box) -> the best vertical find in the box's local area.
+    def _vertical_evidence(self, log: np.ndarray, idents: list[int], boxes: np.ndarray):
+        """A function (candidate index) -> the best vertical find in its local area, or None.
 
         The columns of the union of every candidate's local areas are extracted once, all
         vertical identifiers are matched on them at once and their finds clustered; a
         candidate's vertical find is the largest cluster's part inside its own local area (the
         finds inside an area are exactly those of extracting the area alone).
         """
-        shape = log.shape
         wanted = [
-            (k, self.targets[self._horizontal[g.ident][0]].vertical) for k, g in enumerate(groups)
+            (k, j, alternative)
+            for k, ident in enumerate(idents)
+            for j, alternative in self._vertical_of.get(self._horizontal[ident][0], ())
         ]
-        areas = [
-            _local_area(boxes[k], ident.margin, shape) for k, idents in wanted for ident in idents
-        ]
-        if not areas:
-            return lambda index, box: None
-        areas = np.array(areas)
+        if not wanted:
+            return lambda k: None
+        candidate = np.array([k for k, _, _ in wanted])
+        which = np.array([j for _, j, _ in wanted])
+        areas = _local_areas(boxes[candidate], self._cols.margin[which], log.shape)
         union = (
             int(areas[:, 0].min()),
             int(areas[:, 1].min()),
             int(areas[:, 2].max()),
             int(areas[:, 3].max()),
         )
-        edges = extract_edges(
-            log,
-            "cols",
-            self.threshold,
-            self.min_contrast,
-            self.col_step,
-            roi=union,
-            engine=self.engine,
+        edges = _extract(
+            log, "cols", self.threshold, self.min_contrast, self.col_step, union, self.engine
         )
         matches = match_identifiers(edges, self._cols, engine=self.engine)
         labels = _cluster_labels(matches, self._cols, self.cluster, self.engine)
-        return _vertical_lookup(matches, labels, self._cols, self._vertical_of, shape, self.engine)
-
-
-def _vertical_lookup(
-    matches: Matches,
-    labels: np.ndarray,
-    table: IdentifierTable,
-    by_target: dict,
-    shape: tuple[int, int],
-    engine: str = "numpy",
-):
-    """The best vertical find of a target inside a box's local area, from clustered finds."""
-    width = shape[1] + 1
-
-    def best_in(index: int, box):
-        best = None
-        for j, alternative in by_target.get(index, ()):
-            ident = table.identifiers[j]
-            x0, y0, x1, y1 = _local_area(box, ident.margin, shape)
-            if engine == "numba":
-                n_lines, col0, col1, row0, row1 = kernels().best_cluster_in(
-                    matches.ident,
-                    matches.line,
-                    matches.first,
-                    matches.last,
-                    labels,
-                    j,
-                    x0,
-                    y0,
-                    x1,
-                    y1,
+        queries = np.concatenate([which[:, None], areas], axis=1)
+        if self.engine == "numba":
+            spans = (
+                kernels()
+                .best_clusters_in(
+                    matches.ident, matches.line, matches.first, matches.last, labels, queries
                 )
-                if n_lines >= ident.min_lines and (best is None or n_lines > best[0]):
-                    best = (
-                        int(n_lines),
-                        alternative,
-                        (col0 - 0.5, float(row0), col1 + 0.5, float(row1)),
-                    )
-                continue
-            inside = np.flatnonzero(
-                (matches.ident == j)
-                & (matches.line >= x0)
-                & (matches.line < x1)
-                & (matches.first >= y0)
-                & (matches.last < y1)
+                .tolist()
             )
-            if inside.shape[0] < ident.min_lines:
+        else:
+            spans = [_best_cluster_in(matches, labels, q) for q in queries.tolist()]
+        best: dict[int, tuple] = {}
+        for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
+            if n_lines < self._cols.min_lines[j] or (k in best and n_lines <= best[k][0]):
                 continue
-            pairs = np.unique(labels[inside] * width + matches.line[inside])
-            values, counts = np.unique(pairs // width, return_counts=True)
-            top = int(np.argmax(counts))
-            n_lines = int(counts[top])
-            if n_lines < ident.min_lines or (best is not None and n_lines <= best[0]):
-                continue
-            members = inside[labels[inside] == values[top]]
-            col0, col1 = int(matches.line[members].min()), int(matches.line[members].max())
-            row0, row1 = float(matches.first[members].min()), float(matches.last[members].max())
-            best = (n_lines, alternative, (col0 - 0.5, row0, col1 + 0.5, row1))
-        return best
-
-    return best_in
+            best[k] = (n_lines, alternative, (col0 - 0.5, float(row0), col1 + 0.5, float(row1)))
+        return best.get
 
 
-def _refine(log: np.ndarray, groups: list[_Cluster], engine: str = "numpy"):
-    """Sub-pixel boxes and centres of horizontal finds, all at once.
+def _best_cluster_in(matches: Matches, labels: np.ndarray, query) -> tuple[int, ...]:
+    """For the query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
+    among its finds inside x0 <= line < x1, y0 <= first, last < y1, the smallest label on a
+    tie: (n_lines, first line, last line, first position, last position), n_lines 0 when there
+    is none."""
+    j, x0, y0, x1, y1 = query
+    inside = np.flatnonzero(
+        (matches.ident == j)
+        & (matches.line >= x0)
+        & (matches.line < x1)
+        & (matches.first >= y0)
+        & (matches.last < y1)
+    )
+    if inside.shape[0] == 0:
+        return 0, 0, 0, 0, 0
+    width = int(matches.line.max()) + 1
+    pairs = np.unique(labels[inside] * width + matches.line[inside])
+    values, counts = np.unique(pairs // width, return_counts=True)
+    top = int(np.argmax(counts))
+    members = inside[labels[inside] == values[top]]
+    return (
+        int(counts[top]),
+        int(matches.line[members].min()),
+        int(matches.line[members].max()),
+        int(matches.first[members].min()),
+        int(matches.last[members].max()),
+    )
+
+
+def _refine(log: np.ndarray, groups: _Candidates, engine: str = "numpy") -> np.ndarray:
+    """Sub-pixel boxes and centres of horizontal finds, all at once: (N, 6) rows of
+    (x0, y0, x1, y1, u, v), pixels.
 
     The box spans the outermost matched edges, refined to sub-pixel (:func:`_subpixel`), and
     the outer boundaries of the first and last lines; the centre is the mean midpoint of the
     matched lines and their mean line.
     """
-    if not groups:
-        return [], []
-    line = np.concatenate([g.matches.line[g.members] for g in groups])
-    outer = np.concatenate(
-        [
-            np.concatenate([g.matches.first[g.members] for g in groups]),
-            np.concatenate([g.matches.last[g.members] for g in groups]),
-        ]
-    )
-    counts = np.array([g.members.shape[0] for g in groups])
-    bounds = np.concatenate([[0], np.cumsum(counts)])
+    line, bounds = groups.line, groups.bounds
     if engine == "numba":
-        x0, y0, x1, y1, u, v = (
-            kernels().refine(log, line, outer[: line.shape[0]], outer[line.shape[0] :], bounds).T
-        )
-    else:
-        refined = _subpixel(log, np.concatenate([line, line]), outer)
-        first, last = refined[: line.shape[0]], refined[line.shape[0] :]
-        starts = bounds[:-1]
-        x0 = np.minimum.reduceat(first, starts)
-        x1 = np.maximum.reduceat(last, starts)
-        y0 = np.minimum.reduceat(line, starts) - 0.5
-        y1 = np.maximum.reduceat(line, starts) + 0.5
-        # summed in order (bincount), as the compiled kernel sums
-        cluster = np.repeat(np.arange(len(groups)), counts)
-        u = np.bincount(cluster, (first + last) * 0.5, len(groups)) / counts
-        v = np.bincount(cluster, line.astype(np.float64), len(groups)) / counts
-    boxes = [tuple(float(c) for c in b) for b in zip(x0, y0, x1, y1)]
-    centers = [(float(a), float(b)) for a, b in zip(u, v)]
-    return boxes, centers
-
-
-def _local_area(box, margin: float, shape: tuple[int, int]) -> tuple[int, int, int, int]:
-    """A box grown on every side by ``margin`` times its size, in whole pixels, in the image."""
-    height, width = shape
-    grow_x, grow_y = margin * (box[2] - box[0]), margin * (box[3] - box[1])
-    return (
-        max(0, math.floor(box[0] - grow_x)),
-        max(0, math.floor(box[1] - grow_y)),
-        min(width, math.ceil(box[2] + grow_x) + 1),
-        min(height, math.ceil(box[3] + grow_y) + 1),
+        return kernels().refine(log, line, groups.first, groups.last, bounds)
+    if bounds.shape[0] == 1:
+        return np.empty((0, 6))
+    refined = _subpixel(
+        log, np.concatenate([line, line]), np.concatenate([groups.first, groups.last])
     )
+    first, last = refined[: line.shape[0]], refined[line.shape[0] :]
+    starts, counts = bounds[:-1], np.diff(bounds)
+    cluster = np.repeat(np.arange(counts.shape[0]), counts)
+    out = np.stack(
+        [
+            np.minimum.reduceat(first, starts),
+            np.minimum.reduceat(line, starts) - 0.5,
+            np.maximum.reduceat(last, starts),
+            np.maximum.reduceat(line, starts) + 0.5,
+            # summed in order (bincount), as the compiled kernel sums
+            np.bincount(cluster, (first + last) * 0.5, counts.shape[0]) / counts,
+            np.bincount(cluster, line.astype(np.float64), counts.shape[0]) / counts,
+        ],
+        axis=1,
+    )
+    return out
 
 
-@dataclass(frozen=True, eq=False)
-class _Cluster:
-    """Per-line finds grouped into one find; positions along the line, lines across."""
+def _local_areas(boxes: np.ndarray, margins: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Boxes (N, 4) grown on every side by ``margins`` (N,) times their size, in whole pixels,
+    in the image: (N, 4) int64 (x0, y0, x1, y1), half-open."""
+    height, width = shape
+    grow_x = margins * (boxes[:, 2] - boxes[:, 0])
+    grow_y = margins * (boxes[:, 3] - boxes[:, 1])
+    return np.stack(
+        [
+            np.maximum(0, np.floor(boxes[:, 0] - grow_x)),
+            np.maximum(0, np.floor(boxes[:, 1] - grow_y)),
+            np.minimum(width, np.ceil(boxes[:, 2] + grow_x) + 1),
+            np.minimum(height, np.ceil(boxes[:, 3] + grow_y) + 1),
+        ],
+        axis=1,
+    ).astype(np.int64)
 
-    matches: Matches
-    members: np.ndarray
-    n_lines: int
-    ident: int = 0
 
-    @property
-    def box(self) -> tuple[int, int, int, int]:
-        """(first, line, last, line): outermost positions along the lines, first and last line."""
-        m = self.members
-        return (
-            int(self.matches.first[m].min()),
-            int(self.matches.line[m].min()),
-            int(self.matches.last[m].max()),
-            int(self.matches.line[m].max()),
+class _Candidates(NamedTuple):
+    """The horizontal finds grouped into candidates: candidate c's per-line finds are
+    ``bounds[c]`` up to ``bounds[c + 1]`` of ``line``, ``first`` and ``last`` (outermost
+    positions along the line), in the order of the finds."""
+
+    line: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+    bounds: np.ndarray
+    n_lines: list[int]
+    ident: list[int]
+
+    @staticmethod
+    def gathered(matches: Matches, members: np.ndarray, bounds, n_lines, ident) -> _Candidates:
+        """Candidates of the finds ``matches[members]``, grouped by ``bounds``."""
+        return _Candidates(
+            matches.line[members],
+            matches.first[members],
+            matches.last[members],
+            np.asarray(bounds, np.int64),
+            [int(n) for n in n_lines],
+            [int(i) for i in ident],
+        )
+
+    @staticmethod
+    def joined(parts: list[_Candidates]) -> _Candidates:
+        """The candidates of several scans, one after the other."""
+        offsets = np.cumsum([0] + [p.line.shape[0] for p in parts])
+        return _Candidates(
+            np.concatenate([p.line for p in parts]),
+            np.concatenate([p.first for p in parts]),
+            np.concatenate([p.last for p in parts]),
+            np.concatenate([[0]] + [p.bounds[1:] + o for p, o in zip(parts, offsets)]).astype(
+                np.int64
+            ),
+            [n for p in parts for n in p.n_lines],
+            [i for p in parts for i in p.ident],
         )
 
 
 def _clusters(
     matches: Matches, table: IdentifierTable, params: ClusterParams, engine: str = "numpy"
-) -> list[_Cluster]:
+) -> _Candidates:
     """Groups of finds whose outer edges agree on neighbouring scanned lines (step 4), those
-    with at least their identifier's ``min_lines`` distinct lines."""
+    with at least their identifier's ``min_lines`` distinct lines, in the order of their
+    smallest find."""
     if len(matches) == 0:
-        return []
+        return _Candidates.gathered(matches, np.empty(0, np.int64), [0], [], [])
     labels = _cluster_labels(matches, table, params, engine)
     if engine == "numba":
-        members, starts, n_lines, ident_of = kernels().group_clusters(
+        members, bounds, n_lines, ident_of = kernels().group_clusters(
             labels, matches.line, matches.ident, table.min_lines
         )
-        return [
-            _Cluster(matches, members[starts[c] : starts[c + 1]], int(n_lines[c]), int(ident_of[c]))
-            for c in range(n_lines.shape[0])
-        ]
+        return _Candidates.gathered(matches, members, bounds, n_lines.tolist(), ident_of.tolist())
     stride = np.int64(matches.line.max()) + 1
     pairs = np.unique(labels * stride + matches.line)
     values, n_lines = np.unique(pairs // stride, return_counts=True)
     ident_of = matches.ident[values]  # a label is its smallest member's index
     keep = np.flatnonzero(n_lines >= table.min_lines[ident_of])
-    if keep.shape[0] == 0:
-        return []
     order = np.argsort(labels, kind="stable")
-    bounds = np.searchsorted(labels[order], values[keep])
-    ends = np.searchsorted(labels[order], values[keep], side="right")
-    return [
-        _Cluster(matches, np.sort(order[lo:hi]), int(n_lines[k]), int(ident_of[k]))
-        for lo, hi, k in zip(bounds, ends, keep)
-    ]
+    lo = np.searchsorted(labels[order], values[keep])
+    hi = np.searchsorted(labels[order], values[keep], side="right")
+    members = np.concatenate([order[a:b] for a, b in zip(lo, hi)] + [order[:0]])
+    bounds = np.concatenate([[0], np.cumsum(hi - lo)])
+    return _Candidates.gathered(matches, members, bounds, n_lines[keep], ident_of[keep])
 
 
 def _cluster_labels(
