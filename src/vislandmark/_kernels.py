@@ -130,35 +130,20 @@ def _round9(value):
 
 
 @_jit
-def match(
-    line,
-    pos,
-    direction,
-    high,
-    low,
-    length,
-    count,
-    step,
-    exclusive,
-    t_direction,
-    t_side,
-    t_contrast_lo,
-    t_contrast_hi,
-    t_level_lo,
-    t_level_hi,
-    t_ratio_lo,
-    t_ratio_hi,
-    t_slack,
-    near1,
-    far1,
-    cap,
-):
+def match(line, pos, direction, high, low, length, counts, allowances, cap):
     """Every find of every identifier, in :func:`~vislandmark.matching.match_identifiers`'s
     order: by identifier, then by primary edge, then by each further edge in turn.
 
-    Returns (line, index, first, last, l1, ident) of the first ``cap`` finds, and how many
-    there are in all (call again with a larger ``cap`` when that is more).
+    ``counts`` and ``allowances`` are :class:`~vislandmark.matching.IdentifierTable`'s
+    ``packed_counts`` and ``packed_allowances``. Returns (line, index, first, last, l1, ident)
+    of the first ``cap`` finds, and how many there are in all (call again with a larger
+    ``cap`` when that is more).
     """
+    count, step, exclusive, near1, far1 = counts[0], counts[1], counts[2], counts[3], counts[4]
+    t_direction, t_side = allowances[0], allowances[1]
+    t_contrast_lo, t_contrast_hi = allowances[2], allowances[3]
+    t_level_lo, t_level_hi = allowances[4], allowances[5]
+    t_ratio_lo, t_ratio_hi, t_slack = allowances[6], allowances[7], allowances[8]
     n_edges = pos.shape[0]
     width, n_ident = t_direction.shape
     contrast = high - low
@@ -419,6 +404,21 @@ def best_clusters_in(ident, line, first, last, labels, queries):
         out[q, 2] = line1
         out[q, 3] = first0
         out[q, 4] = last1
+    return out
+
+
+@_jit
+def local_areas(boxes, margins, height, width):
+    """The recognizer's ``_local_areas``: boxes grown by margins times their size, in whole
+    pixels, in the image."""
+    out = np.empty((boxes.shape[0], 4), np.int64)
+    for q in range(boxes.shape[0]):
+        grow_x = margins[q] * (boxes[q, 2] - boxes[q, 0])
+        grow_y = margins[q] * (boxes[q, 3] - boxes[q, 1])
+        out[q, 0] = max(0, np.floor(boxes[q, 0] - grow_x))
+        out[q, 1] = max(0, np.floor(boxes[q, 1] - grow_y))
+        out[q, 2] = min(width, np.ceil(boxes[q, 2] + grow_x) + 1)
+        out[q, 3] = min(height, np.ceil(boxes[q, 3] + grow_y) + 1)
     return out
 
 

@@ -263,20 +263,8 @@ def _match_compiled(edges: Edges, table: IdentifierTable) -> Matches:
         edges.high,
         edges.low,
         edges.line_length,
-        table.count,
-        table.step,
-        table.exclusive,
-        table.direction,
-        table.side,
-        table.contrast_lo,
-        table.contrast_hi,
-        table.level_lo,
-        table.level_hi,
-        table.ratio_lo,
-        table.ratio_hi,
-        table.slack,
-        table.near,
-        table.far,
+        table.packed_counts,
+        table.packed_allowances,
     )
     cap = max(256, 4 * len(edges))
     found, total = kernels().match(*arguments, cap)
@@ -334,6 +322,22 @@ class IdentifierTable:
                 if spec.distance is not None:
                     self.near[i] = max(1, math.ceil(spec.distance[0]))
                     self.far[i] = math.floor(spec.distance[1])
+        self.packed_counts = np.stack(
+            [self.count, self.step, self.exclusive, self.near, self.far]
+        ).astype(np.int64)
+        self.packed_allowances = np.stack(
+            [
+                self.direction,
+                self.side,
+                self.contrast_lo,
+                self.contrast_hi,
+                self.level_lo,
+                self.level_hi,
+                self.ratio_lo,
+                self.ratio_hi,
+                self.slack,
+            ]
+        ).astype(np.float64)
 
 
 def _empty(width: int) -> Matches:

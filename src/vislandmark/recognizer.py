@@ -318,7 +318,7 @@ class Recognizer:
             return lambda k: None
         candidate = np.array([k for k, _, _ in wanted])
         which = np.array([j for _, j, _ in wanted])
-        areas = _local_areas(boxes[candidate], self._cols.margin[which], log.shape)
+        areas = _local_areas(boxes[candidate], self._cols.margin[which], log.shape, self.engine)
         union = (
             int(areas[:, 0].min()),
             int(areas[:, 1].min()),
@@ -412,10 +412,14 @@ def _refine(log: np.ndarray, groups: _Candidates, engine: str = "numpy") -> np.n
     return out
 
 
-def _local_areas(boxes: np.ndarray, margins: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+def _local_areas(
+    boxes: np.ndarray, margins: np.ndarray, shape: tuple[int, int], engine: str = "numpy"
+) -> np.ndarray:
     """Boxes (N, 4) grown on every side by ``margins`` (N,) times their size, in whole pixels,
     in the image: (N, 4) int64 (x0, y0, x1, y1), half-open."""
     height, width = shape
+    if engine == "numba":
+        return kernels().local_areas(boxes, margins, height, width)
     grow_x = margins * (boxes[:, 2] - boxes[:, 0])
     grow_y = margins * (boxes[:, 3] - boxes[:, 1])
     return np.stack(
