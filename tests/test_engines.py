@@ -69,6 +69,26 @@ def test_auto_takes_the_kernels_when_numba_is_installed():
 
 
 @needs_numba
+def test_a_recognizer_loads_every_kernel_before_its_first_frame():
+    from vislandmark import _kernels
+
+    vl.Recognizer([vl.builtin_target("outlet")])
+    dispatchers = {
+        name: fn
+        for name, fn in vars(_kernels).items()
+        if hasattr(fn, "signatures") and not name.startswith("_")
+    }
+    loaded = {name: len(fn.signatures) for name, fn in dispatchers.items()}
+    assert all(loaded.values()), loaded
+    recognizer = vl.Recognizer(vl.builtin_targets())
+    frame = synth.render_lab("lab").image
+    recognizer.recognize(frame)
+    recognizer.recognize(frame, regions=[(3, 5, 300, 200), (100, 100, 512, 480)])
+    vl.Recognizer([vl.builtin_target("outlet")], threshold=25, min_contrast=7).recognize(frame)
+    assert {name: len(fn.signatures) for name, fn in dispatchers.items()} == loaded
+
+
+@needs_numba
 @pytest.mark.parametrize("axis", ["rows", "cols"])
 @pytest.mark.parametrize(
     "options",

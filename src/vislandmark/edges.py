@@ -185,6 +185,7 @@ def _extract(
     else:
         window = cv2.transpose(np.ascontiguousarray(log[xa:xb, first_line:y1:step]))
     if engine == "numba" and window.shape[0] > 0 and window.shape[1] >= 3:
+        window = np.ascontiguousarray(window)  # one compiled layout for every window
         found = kernels().edges_from_mask(
             window,
             threshold_mask(window, threshold),

@@ -189,6 +189,8 @@ class Recognizer:
         self.min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
         self.cluster = cluster if cluster is not None else ClusterParams()
         self.engine = resolve_engine(engine)
+        if self.engine == "numba":
+            _load_kernels()
         self._horizontal = [
             (t, a) for t, target in enumerate(targets) for a in range(len(target.horizontal))
         ]
@@ -517,9 +519,9 @@ def _cluster_labels(
             matches.last,
             matches.l1,
             table.step,
-            params.tolerance,
-            params.tolerance_ratio,
-            params.max_gap,
+            float(params.tolerance),
+            float(params.tolerance_ratio),
+            int(params.max_gap),
         )
     reach = (params.max_gap + 1) * table.step[matches.ident].astype(np.int64)
     span = np.int64(matches.line.max()) + int(reach.max()) + 2
@@ -585,6 +587,34 @@ def _inside_any(center: tuple[float, float], detections: list[Detection]) -> boo
     return any(
         d.box[0] - 1 <= u <= d.box[2] + 1 and d.box[1] - 1 <= v <= d.box[3] + 1 for d in detections
     )
+
+
+_KERNELS_LOADED: list[bool] = []
+
+
+def _load_kernels() -> None:
+    """Compile (the first time ever) or load (from Numba's cache) every kernel of the per-frame
+    path, once a process, by recognising a small drawn square, so that no frame's time
+    includes it."""
+    if _KERNELS_LOADED:
+        return
+    _KERNELS_LOADED.append(True)
+    from .targets import parse_target
+
+    edges = [
+        {"direction": "falling", "contrast": [20, 255]},
+        {"side": "right", "distance": [3, 40], "direction": "rising", "contrast": [20, 255]},
+    ]
+    square = parse_target(
+        {
+            "name": "square",
+            "horizontal": {"edges": edges, "min_lines": 2},
+            "vertical": {"edges": edges, "min_lines": 2},
+        }
+    )
+    frame = np.full((48, 48), 220, np.uint8)
+    frame[14:34, 14:34] = 30
+    Recognizer([square], engine="numba").recognize(frame)
 
 
 class _Clock:
