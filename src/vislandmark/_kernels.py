@@ -298,6 +298,25 @@ def cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_rati
 
 
 @_jit
+def clusters(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap, min_lines):
+    """The recognizer's candidates: :func:`cluster_labels`, then :func:`group_clusters`, as
+    (line, first, last, bounds, n_lines, ident) with the members' lines and outer positions
+    gathered."""
+    labels = cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap)
+    members, bounds, n_lines, which = group_clusters(labels, line, ident, min_lines)
+    return line[members], first[members], last[members], bounds, n_lines, which
+
+
+@_jit
+def vertical_spans(
+    ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap, queries
+):
+    """:func:`cluster_labels`, then :func:`best_clusters_in` for the queries."""
+    labels = cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap)
+    return best_clusters_in(ident, line, first, last, labels, queries)
+
+
+@_jit
 def _root(parent, a):
     while parent[a] != a:
         parent[a] = parent[parent[a]]

@@ -331,17 +331,15 @@ class Recognizer:
             log, "cols", self.threshold, self.min_contrast, self.col_step, union, self.engine
         )
         matches = match_identifiers(edges, self._cols, engine=self.engine)
-        labels = _cluster_labels(matches, self._cols, self.cluster, self.engine)
         queries = np.concatenate([which[:, None], areas], axis=1)
         if self.engine == "numba":
             spans = (
                 kernels()
-                .best_clusters_in(
-                    matches.ident, matches.line, matches.first, matches.last, labels, queries
-                )
+                .vertical_spans(*_cluster_arguments(matches, self._cols, self.cluster), queries)
                 .tolist()
             )
         else:
+            labels = _cluster_labels(matches, self._cols, self.cluster)
             spans = [_best_cluster_in(matches, labels, q) for q in queries.tolist()]
         best: dict[int, tuple] = {}
         for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
@@ -483,12 +481,11 @@ def _clusters(
     smallest find."""
     if len(matches) == 0:
         return _Candidates.gathered(matches, np.empty(0, np.int64), [0], [], [])
-    labels = _cluster_labels(matches, table, params, engine)
     if engine == "numba":
-        members, bounds, n_lines, ident_of = kernels().group_clusters(
-            labels, matches.line, matches.ident, table.min_lines
-        )
-        return _Candidates.gathered(matches, members, bounds, n_lines.tolist(), ident_of.tolist())
+        found = kernels().clusters(*_cluster_arguments(matches, table, params), table.min_lines)
+        line, first, last, bounds, n_lines, ident_of = found
+        return _Candidates(line, first, last, bounds, n_lines.tolist(), ident_of.tolist())
+    labels = _cluster_labels(matches, table, params)
     stride = np.int64(matches.line.max()) + 1
     pairs = np.unique(labels * stride + matches.line)
     values, n_lines = np.unique(pairs // stride, return_counts=True)
@@ -502,27 +499,13 @@ def _clusters(
     return _Candidates.gathered(matches, members, bounds, n_lines[keep], ident_of[keep])
 
 
-def _cluster_labels(
-    matches: Matches, table: IdentifierTable, params: ClusterParams, engine: str = "numpy"
-) -> np.ndarray:
+def _cluster_labels(matches: Matches, table: IdentifierTable, params: ClusterParams) -> np.ndarray:
     """A cluster label for every find (the smallest index in its cluster): finds of one
     identifier on scanned lines at most ``max_gap`` lines apart whose outer edges agree within
     the tolerance are joined. ``matches`` must be sorted by (ident, line)."""
     n = len(matches)
     if n == 0:
         return np.empty(0, np.int64)
-    if engine == "numba":
-        return kernels().cluster_labels(
-            matches.ident,
-            matches.line,
-            matches.first,
-            matches.last,
-            matches.l1,
-            table.step,
-            float(params.tolerance),
-            float(params.tolerance_ratio),
-            int(params.max_gap),
-        )
     reach = (params.max_gap + 1) * table.step[matches.ident].astype(np.int64)
     span = np.int64(matches.line.max()) + int(reach.max()) + 2
     key = matches.ident.astype(np.int64) * span + matches.line
@@ -535,6 +518,21 @@ def _cluster_labels(
     tol = params.tolerance + params.tolerance_ratio * l1
     ok = (np.abs(first[a] - first[b]) <= tol) & (np.abs(last[a] - last[b]) <= tol)
     return _components(n, a[ok], b[ok])
+
+
+def _cluster_arguments(matches: Matches, table: IdentifierTable, params: ClusterParams) -> tuple:
+    """The arguments of the compiled cluster kernels for these finds."""
+    return (
+        matches.ident,
+        matches.line,
+        matches.first,
+        matches.last,
+        matches.l1,
+        table.step,
+        float(params.tolerance),
+        float(params.tolerance_ratio),
+        int(params.max_gap),
+    )
 
 
 def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
