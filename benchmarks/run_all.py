@@ -21,7 +21,7 @@ from _common import bare_pass, lab_frame, median_ms, print_table, ratio, single_
 
 import vislandmark as vl
 
-STAGES = ("log", "edges_rows", "matching", "clustering", "vertical", "decision")
+STAGES = vl.recognizer.STAGES
 
 
 def stage_medians(recognizer: vl.Recognizer, frame: np.ndarray, runs: int) -> dict[str, float]:

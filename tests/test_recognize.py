@@ -83,7 +83,10 @@ def test_detection_carries_its_evidence():
     assert det.lines["horizontal"] >= 10 and det.lines["vertical"] >= 3
     assert det.vertical_alternative == 0
     assert det.extent[1] <= det.box[1] and det.extent[3] >= det.box[3]
-    assert set(result.timings) >= {"log", "edges_rows", "matching", "vertical", "total"}
+    stages = ("log", "edges_rows", "matching", "clustering", "edges_cols", "vertical", "decision")
+    assert tuple(result.timings) == (*stages, "total")
+    assert all(result.timings[s] > 0 for s in stages[:-1])
+    assert sum(result.timings[s] for s in stages) <= result.timings["total"] + 1e-6
     assert result.shape == (480, 512) and 0 <= result.dark_fraction < 0.01
     js = det.to_json()
     assert (

@@ -29,7 +29,11 @@ from .logtable import LogTable
 from .matching import IdentifierTable, Matches, _expand, match_identifiers
 from .targets import Target
 
-STAGES = ("log", "edges_rows", "matching", "clustering", "vertical", "decision")
+STAGES = ("log", "edges_rows", "matching", "clustering", "edges_cols", "vertical", "decision")
+"""The stages timed in :attr:`Recognition.timings`: the log table; the edges along the rows;
+matching the horizontal identifiers; clustering their finds into candidates (with the sub-pixel
+boxes); the edges along the columns of the candidates' local areas; the vertical identifiers
+matched, clustered and looked up there, and the geometry checks; resolving duplicates."""
 
 
 @dataclass(frozen=True)
@@ -260,7 +264,7 @@ class Recognizer:
         boxes = [tuple(r[:4]) for r in refined.tolist()]
         centers = [tuple(r[4:]) for r in refined.tolist()]
         clock.stamp("clustering")
-        vertical = self._vertical_evidence(log, groups.ident, refined[:, :4])
+        vertical = self._vertical_evidence(log, groups.ident, refined[:, :4], clock)
         clock.stamp("vertical")
         order = sorted(
             range(len(groups.ident)), key=lambda k: (groups.ident[k], -groups.n_lines[k])
@@ -303,7 +307,9 @@ class Recognizer:
         clock.stamp("decision")
         return Recognition(detections, shape, dark, clock.timings())
 
-    def _vertical_evidence(self, log: np.ndarray, idents: list[int], boxes: np.ndarray):
+    def _vertical_evidence(
+        self, log: np.ndarray, idents: list[int], boxes: np.ndarray, clock: _Clock
+    ):
         """A function (candidate index) -> the best vertical find in its local area, or None.
 
         The columns of the union of every candidate's local areas are extracted once, all
@@ -327,9 +333,11 @@ class Recognizer:
             int(areas[:, 2].max()),
             int(areas[:, 3].max()),
         )
+        clock.stamp("vertical")
         edges = _extract(
             log, "cols", self.threshold, self.min_contrast, self.col_step, union, self.engine
         )
+        clock.stamp("edges_cols")
         matches = match_identifiers(edges, self._cols, engine=self.engine)
         queries = np.concatenate([which[:, None], areas], axis=1)
         if self.engine == "numba":
