@@ -2,11 +2,12 @@
 
 For the simulated lab frame at 512 x 480 and at 1280 x 1024, with one target and with every
 built-in target, every row scanned, one thread: the median time of each stage (log table, edges
-along the rows, matching, clustering, vertical verification with its column edges, decision) and
+along the rows, matching, clustering, edges along the columns, vertical verification, decision) and
 in total, with the compiled kernels (``pip install 'vislandmark[fast]'``) and with NumPy alone;
 beside them, measured in the same run on the same frames, the bare pass (cv2.LUT +
 central difference + threshold), OpenCV's ArUco detector and AprilTag 3 (``pupil-apriltags``,
-``pip install 'vislandmark[bench]'``) with quad_decimate 1 and 2.
+``pip install 'vislandmark[bench]'``) with quad_decimate 1 and 2. The detectors take turns in
+blocks of 20 calls, so that load from elsewhere on the machine falls on all of them alike.
 
     python benchmarks/run_all.py [--runs N]
 """
@@ -14,55 +15,75 @@ central difference + threshold), OpenCV's ArUco detector and AprilTag 3 (``pupil
 from __future__ import annotations
 
 import argparse
+import time
+from collections.abc import Callable
 
 import cv2
 import numpy as np
-from _common import bare_pass, lab_frame, median_ms, print_table, ratio, single_thread
+from _common import bare_pass, lab_frame, print_table, ratio, single_thread
 
 import vislandmark as vl
 
 STAGES = vl.recognizer.STAGES
 
 
-def stage_medians(recognizer: vl.Recognizer, frame: np.ndarray, runs: int) -> dict[str, float]:
-    """Median milliseconds per stage and in total over ``runs`` recognitions."""
-    for _ in range(5):
-        recognizer.recognize(frame)
-    samples = [recognizer.recognize(frame).timings for _ in range(runs)]
-    return {k: float(np.median([s[k] for s in samples])) for k in (*STAGES, "total")}
+def interleaved(jobs: dict[str, Callable[[], object]], runs: int, block: int = 20) -> dict:
+    """Time every job ``runs`` times, in blocks of ``block`` calls taken in turn (each block
+    after two calls untimed), and collect per job how long each call took (ms) and what it
+    returned: a burst of load elsewhere on the machine then falls on every job alike, while
+    within a block a job runs warm, as it does on a camera's stream of frames."""
+    out = {name: [] for name in jobs}
+    for _ in range(max(1, runs // block)):
+        for name, job in jobs.items():
+            job()
+            job()
+            for _ in range(block):
+                start = time.perf_counter()
+                value = job()
+                out[name].append(((time.perf_counter() - start) * 1000.0, value))
+    return out
 
 
-def peers(frame: np.ndarray, runs: int) -> dict[str, float]:
-    """Median milliseconds of the peer detectors on ``frame``."""
+def peer_jobs(frame: np.ndarray) -> dict[str, Callable[[], object]]:
+    """The peer detectors on ``frame``, as jobs."""
     bare = bare_pass(vl.LogTable.thesis())
-    out = {"bare pass": median_ms(lambda: bare(frame), runs)}
     aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50))
-    out["cv2.aruco"] = median_ms(lambda: aruco.detectMarkers(frame), runs)
+    jobs = {"bare pass": lambda: bare(frame), "cv2.aruco": lambda: aruco.detectMarkers(frame)}
     try:
         from pupil_apriltags import Detector
     except ImportError:
-        return out
+        return jobs
     for decimate in (1, 2):
         detector = Detector(families="tag36h11", nthreads=1, quad_decimate=float(decimate))
-        out[f"apriltag d={decimate}"] = median_ms(lambda d=detector: d.detect(frame), runs)
-    return out
+        jobs[f"apriltag d={decimate}"] = lambda d=detector: d.detect(frame)
+    return jobs
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=300, help="timed runs per figure")
+    parser.add_argument("--runs", type=int, default=300, help="timed rounds at 512x480")
     args = parser.parse_args()
     single_thread()
     one = [vl.builtin_target("outlet")]
     every = vl.builtin_targets()
+    all_label = f"{len(every)} targets"
     engines = ["numba", "numpy"] if vl.Recognizer(one).engine == "numba" else ["numpy"]
     rows, peer_rows, totals = [], [], {}
     for width, height in [(512, 480), (1280, 1024)]:
         frame = lab_frame(width, height)
         runs = args.runs if width == 512 else max(20, args.runs // 4)
+        jobs = {}
         for engine in engines:
-            for label, targets in [("1 target", one), (f"{len(every)} targets", every)]:
-                stages = stage_medians(vl.Recognizer(targets, engine=engine), frame, runs)
+            for label, targets in [("1 target", one), (all_label, every)]:
+                recognizer = vl.Recognizer(targets, engine=engine)
+                jobs[(engine, label)] = lambda r=recognizer, f=frame: r.recognize(f).timings
+        peers = peer_jobs(frame)
+        jobs.update(peers)
+        measured = interleaved(jobs, runs)
+        for engine in engines:
+            for label in ("1 target", all_label):
+                timings = [t for _, t in measured[(engine, label)]]
+                stages = {k: float(np.median([t[k] for t in timings])) for k in (*STAGES, "total")}
                 totals[(width, engine, label)] = stages["total"]
                 rows.append(
                     [
@@ -73,9 +94,9 @@ def main() -> None:
                         stages["total"],
                     ]
                 )
-        times = peers(frame, runs)
         fastest = totals[(width, engines[0], "1 target")]
-        for name, ms in times.items():
+        for name in peers:
+            ms = float(np.median([t for t, _ in measured[name]]))
             peer_rows.append([f"{width}x{height}", name, ms, ratio(ms, fastest)])
     print_table(
         "recognize, median ms per stage (one thread, every row)",
@@ -91,11 +112,10 @@ def main() -> None:
     small, large = totals[(512, best, "1 target")], totals[(1280, best, "1 target")]
     print(
         f"\n{best}: all targets / one target at 512x480: "
-        f"{ratio(totals[(512, best, f'{len(every)} targets')], small)}; "
+        f"{ratio(totals[(512, best, all_label)], small)}; "
         f"1280x1024 / 512x480, one target: {ratio(large, small)} (pixels 5.33x)"
     )
     if len(engines) == 2:
-        all_label = f"{len(every)} targets"
         print(
             "numpy / numba, 512x480: one target "
             f"{ratio(totals[(512, 'numpy', '1 target')], small)}, all targets "
