@@ -63,6 +63,29 @@ def test_without_numba_auto_is_numpy_and_numba_says_how_to_install(monkeypatch):
         _engine.resolve_engine("numba")
 
 
+def test_the_environment_variable_sets_what_auto_means(monkeypatch):
+    monkeypatch.setenv("VISLANDMARK_ENGINE", "numpy")
+    assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numpy"
+    assert vl.Recognizer([vl.builtin_target("outlet")], engine="numpy").engine == "numpy"
+    monkeypatch.setenv("VISLANDMARK_ENGINE", "gpu")
+    with pytest.raises(ValueError, match="VISLANDMARK_ENGINE='gpu' must be auto, numpy or numba"):
+        vl.Recognizer([vl.builtin_target("outlet")])
+    monkeypatch.setattr(_engine, "AVAILABLE", False)
+    monkeypatch.setenv("VISLANDMARK_ENGINE", "numba")
+    with pytest.raises(ImportError, match="needs Numba"):
+        vl.Recognizer([vl.builtin_target("outlet")])
+
+
+def test_a_bad_engine_variable_is_one_line_on_the_command_line(monkeypatch, capsys, tmp_path):
+    from vislandmark.cli import main
+
+    monkeypatch.setenv("VISLANDMARK_ENGINE", "fastest")
+    assert main(["demo", "--out", str(tmp_path / "demo")]) == 2
+    err = capsys.readouterr().err
+    assert "VISLANDMARK_ENGINE='fastest'" in err and "Traceback" not in err
+    assert not (tmp_path / "demo").exists()
+
+
 @needs_numba
 def test_auto_takes_the_kernels_when_numba_is_installed():
     assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numba"

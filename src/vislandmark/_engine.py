@@ -2,15 +2,19 @@
 
 ``engine`` arguments across the package take ``"auto"`` (the kernels when Numba is installed,
 ``pip install 'vislandmark[fast]'``, else NumPy), ``"numpy"`` or ``"numba"``. Both give the
-same results; the kernels are several times faster on a frame.
+same results; the kernels are several times faster on a frame. The environment variable
+``VISLANDMARK_ENGINE`` (``numpy`` or ``numba``) sets what ``"auto"`` means, for the command
+line and for code that does not choose.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import os
 from types import ModuleType
 
 ENGINES = ("auto", "numpy", "numba")
+ENVIRONMENT = "VISLANDMARK_ENGINE"
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
 
@@ -22,13 +26,21 @@ def resolve_engine(engine: str) -> str:
     ValueError
         For an unknown engine name.
     ImportError
-        For ``"numba"`` when Numba is not installed.
+        For ``"numba"`` (asked for, or set by ``VISLANDMARK_ENGINE``) when Numba is not
+        installed.
     """
     if not isinstance(engine, str) or engine not in ENGINES:
         allowed = ", ".join(repr(e) for e in ENGINES)
         raise ValueError(f"The parameter `engine` must be one of {allowed}, got {engine!r}")
     if engine == "auto":
-        return "numba" if AVAILABLE else "numpy"
+        chosen = os.environ.get(ENVIRONMENT, "").strip()
+        if not chosen or chosen == "auto":
+            return "numba" if AVAILABLE else "numpy"
+        if chosen not in ENGINES:
+            raise ValueError(
+                f"The environment variable {ENVIRONMENT}={chosen!r} must be auto, numpy or numba"
+            )
+        engine = chosen
     if engine == "numba" and not AVAILABLE:
         raise ImportError(
             "engine='numba' needs Numba: pip install 'vislandmark[fast]' (or use engine='numpy')"

@@ -270,7 +270,7 @@ def match(line, pos, direction, high, low, length, counts, allowances, cap):
 
 
 @_jit
-def cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap):
+def _cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap):
     """The recognizer's cluster label of every find (its cluster's smallest index); finds
     sorted by (ident, line)."""
     n = line.shape[0]
@@ -299,11 +299,13 @@ def cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_rati
 
 @_jit
 def clusters(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap, min_lines):
-    """The recognizer's candidates: :func:`cluster_labels`, then :func:`group_clusters`, as
+    """The recognizer's candidates: :func:`_cluster_labels`, then :func:`_group_clusters`, as
     (line, first, last, bounds, n_lines, ident) with the members' lines and outer positions
     gathered."""
-    labels = cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap)
-    members, bounds, n_lines, which = group_clusters(labels, line, ident, min_lines)
+    labels = _cluster_labels(
+        ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap
+    )
+    members, bounds, n_lines, which = _group_clusters(labels, line, ident, min_lines)
     return line[members], first[members], last[members], bounds, n_lines, which
 
 
@@ -311,9 +313,11 @@ def clusters(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max
 def vertical_spans(
     ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap, queries
 ):
-    """:func:`cluster_labels`, then :func:`best_clusters_in` for the queries."""
-    labels = cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap)
-    return best_clusters_in(ident, line, first, last, labels, queries)
+    """:func:`_cluster_labels`, then :func:`_best_clusters_in` for the queries."""
+    labels = _cluster_labels(
+        ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap
+    )
+    return _best_clusters_in(ident, line, first, last, labels, queries)
 
 
 @_jit
@@ -325,7 +329,7 @@ def _root(parent, a):
 
 
 @_jit
-def group_clusters(labels, line, ident, min_lines):
+def _group_clusters(labels, line, ident, min_lines):
     """The clusters with at least their identifier's ``min_lines`` distinct lines, in label
     order: (members, bounds, n_lines, ident), the members of cluster c being
     ``members[bounds[c]:bounds[c + 1]]`` in increasing order. Finds sorted by (ident, line)."""
@@ -373,7 +377,7 @@ def group_clusters(labels, line, ident, min_lines):
 
 
 @_jit
-def best_clusters_in(ident, line, first, last, labels, queries):
+def _best_clusters_in(ident, line, first, last, labels, queries):
     """For each query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
     among its finds inside x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a
     tie), as (n_lines, first line, last line, first position, last position); n_lines 0 when

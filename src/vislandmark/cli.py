@@ -72,7 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
             "Recognise guide marks (gray patterns, switch plates, outlets, labels) from the "
             "brightness ratios across their edges, and locate a vehicle from their bearings."
         ),
-        epilog="Exit status: 0 when every input was processed, 2 for bad input.",
+        epilog=(
+            "Exit status: 0 when every input was processed, 2 for bad input. "
+            "VISLANDMARK_ENGINE=numpy or numba chooses who runs the sparse stages "
+            "(default: the compiled kernels when Numba is installed, pip install "
+            "'vislandmark[fast]')."
+        ),
     )
     parser.add_argument("--version", action="version", version=f"vislandmark {__version__}")
     sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_Parser)
@@ -319,11 +324,11 @@ def _run_demo(args) -> int:
     from . import synth, viz
     from .localize import Mark, MarkMap, locate
 
+    recognizer = Recognizer(builtin_targets())
     out = Path(args.out)
     _make_folder(out, "--out")
     scene, view, _ = synth.lab_scene(args.scene)
     frame = synth.render_lab(args.scene, seed=args.seed)
-    recognizer = Recognizer(builtin_targets())
     result = recognizer.recognize(frame.image)
     times = []
     for _ in range(DEMO_RUNS):
