@@ -18,7 +18,7 @@ from vislandmark.matching import IdentifierTable, match_identifiers
 from vislandmark.recognizer import ClusterParams
 from vislandmark.targets import parse_target
 
-needs_numba = pytest.mark.skipif(not _engine.AVAILABLE, reason="needs the fast extra (Numba)")
+needs_numba = pytest.mark.skipif(not _engine.available(), reason="needs the fast extra (Numba)")
 
 EDGE_FIELDS = ("line", "pos", "direction", "high", "low")
 MATCH_FIELDS = ("line", "index", "first", "last", "l1", "ident")
@@ -56,11 +56,22 @@ def test_an_unknown_engine_is_refused_by_name():
 
 
 def test_without_numba_auto_is_numpy_and_numba_says_how_to_install(monkeypatch):
-    monkeypatch.setattr(_engine, "AVAILABLE", False)
+    monkeypatch.setattr(_engine, "numba_problem", lambda: "Numba is not installed")
     assert _engine.resolve_engine("auto") == "numpy"
     assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numpy"
-    with pytest.raises(ImportError, match=r"pip install 'vislandmark\[fast\]'"):
+    with pytest.raises(
+        ImportError, match=r"numba is not installed: pip install 'vislandmark\[fast\]'"
+    ):
         _engine.resolve_engine("numba")
+
+
+def test_a_numba_that_does_not_import_falls_back_with_a_warning(monkeypatch):
+    problem = "Numba is installed but does not import (ImportError: built for another NumPy)"
+    monkeypatch.setattr(_engine, "numba_problem", lambda: problem)
+    with pytest.warns(RuntimeWarning, match="built for another NumPy.*the NumPy code runs"):
+        assert _engine.resolve_engine("auto") == "numpy"
+    with pytest.raises(ImportError, match="does not import"):
+        vl.Recognizer([vl.builtin_target("outlet")], engine="numba")
 
 
 def test_the_environment_variable_sets_what_auto_means(monkeypatch):
@@ -70,7 +81,7 @@ def test_the_environment_variable_sets_what_auto_means(monkeypatch):
     monkeypatch.setenv("VISLANDMARK_ENGINE", "gpu")
     with pytest.raises(ValueError, match="VISLANDMARK_ENGINE='gpu' must be auto, numpy or numba"):
         vl.Recognizer([vl.builtin_target("outlet")])
-    monkeypatch.setattr(_engine, "AVAILABLE", False)
+    monkeypatch.setattr(_engine, "numba_problem", lambda: "Numba is not installed")
     monkeypatch.setenv("VISLANDMARK_ENGINE", "numba")
     with pytest.raises(ImportError, match="needs Numba"):
         vl.Recognizer([vl.builtin_target("outlet")])
@@ -84,6 +95,36 @@ def test_a_bad_engine_variable_is_one_line_on_the_command_line(monkeypatch, caps
     err = capsys.readouterr().err
     assert "VISLANDMARK_ENGINE='fastest'" in err and "Traceback" not in err
     assert not (tmp_path / "demo").exists()
+
+
+def test_an_identifier_of_one_edge_is_refused_by_the_table():
+    from vislandmark.targets import EdgeSpec, Identifier
+
+    one = Identifier(edges=(EdgeSpec(direction=1, contrast=(0.0, 255.0)),), min_lines=1)
+    two = vl.builtin_target("outlet").horizontal[0]
+    with pytest.raises(ValueError, match="at least two edges.*identifier 1 has 1"):
+        IdentifierTable([two, one])
+
+
+def test_the_packed_tables_hold_the_fields_in_their_named_order():
+    from vislandmark import matching
+
+    table = IdentifierTable([i for t in vl.builtin_targets() for i in t.horizontal])
+    for k, name in enumerate(matching.ALLOWANCE_FIELDS):
+        np.testing.assert_array_equal(table.packed_allowances[k], getattr(table, name))
+    for k, name in enumerate(matching.COUNT_FIELDS):
+        np.testing.assert_array_equal(table.packed_counts[k], getattr(table, name))
+
+
+@needs_numba
+def test_a_huge_step_scans_the_first_line_alike():
+    log = np.zeros((20, 40), np.uint8)
+    log[:, 20:] = 200
+    numpy_edges, numba_edges = both_engines(
+        lambda engine: vl.extract_edges(log, step=2**31, engine=engine)
+    )
+    assert_same_arrays(numpy_edges, numba_edges, EDGE_FIELDS)
+    assert numpy_edges.line.tolist() == [0]
 
 
 @needs_numba

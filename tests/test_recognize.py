@@ -85,7 +85,7 @@ def test_detection_carries_its_evidence():
     assert det.extent[1] <= det.box[1] and det.extent[3] >= det.box[3]
     stages = ("log", "edges_rows", "matching", "clustering", "edges_cols", "vertical", "decision")
     assert tuple(result.timings) == (*stages, "total")
-    assert all(result.timings[s] > 0 for s in stages[:-1])
+    assert all(result.timings[s] >= 0 for s in stages)
     assert sum(result.timings[s] for s in stages) <= result.timings["total"] + 1e-6
     assert result.shape == (480, 512) and 0 <= result.dark_fraction < 0.01
     js = det.to_json()

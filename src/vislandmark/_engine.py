@@ -9,52 +9,81 @@ line and for code that does not choose.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import os
+import warnings
 from types import ModuleType
 
 ENGINES = ("auto", "numpy", "numba")
 ENVIRONMENT = "VISLANDMARK_ENGINE"
-AVAILABLE = importlib.util.find_spec("numba") is not None
+
+
+@functools.cache
+def numba_problem() -> str | None:
+    """None when Numba can be imported; otherwise why not (not installed, or the error its
+    import raised). Imports Numba on the first call."""
+    if importlib.util.find_spec("numba") is None:
+        return "Numba is not installed"
+    try:
+        import numba  # noqa: F401
+    except Exception as exc:  # a broken install can raise anything on import
+        return f"Numba is installed but does not import ({type(exc).__name__}: {exc})"
+    return None
+
+
+def available() -> bool:
+    """Whether the compiled kernels can run here."""
+    return numba_problem() is None
 
 
 def resolve_engine(engine: str) -> str:
     """``"numpy"`` or ``"numba"`` for an ``engine`` argument.
 
+    ``"auto"`` is what ``VISLANDMARK_ENGINE`` says, or else the kernels when Numba imports and
+    NumPy when it is not installed; when it is installed but does not import, NumPy with a
+    ``RuntimeWarning`` saying why.
+
     Raises
     ------
     ValueError
-        For an unknown engine name.
+        For an unknown engine name, in the argument or in ``VISLANDMARK_ENGINE``.
     ImportError
-        For ``"numba"`` (asked for, or set by ``VISLANDMARK_ENGINE``) when Numba is not
-        installed.
+        For ``"numba"`` (asked for, or set by ``VISLANDMARK_ENGINE``) when Numba cannot be
+        imported.
     """
     if not isinstance(engine, str) or engine not in ENGINES:
         allowed = ", ".join(repr(e) for e in ENGINES)
         raise ValueError(f"The parameter `engine` must be one of {allowed}, got {engine!r}")
     if engine == "auto":
         chosen = os.environ.get(ENVIRONMENT, "").strip()
-        if not chosen or chosen == "auto":
-            return "numba" if AVAILABLE else "numpy"
-        if chosen not in ENGINES:
+        if chosen not in ("", *ENGINES):
             raise ValueError(
                 f"The environment variable {ENVIRONMENT}={chosen!r} must be auto, numpy or numba"
             )
+        if chosen in ("", "auto"):
+            problem = numba_problem()
+            if problem is not None and problem != "Numba is not installed":
+                _warn_once(f"{problem}; the NumPy code runs instead")
+            return "numpy" if problem else "numba"
         engine = chosen
-    if engine == "numba" and not AVAILABLE:
+    problem = numba_problem() if engine == "numba" else None
+    if problem is not None:
         raise ImportError(
-            "engine='numba' needs Numba: pip install 'vislandmark[fast]' (or use engine='numpy')"
+            f"engine='numba' needs Numba, and {problem[0].lower()}{problem[1:]}: "
+            "pip install 'vislandmark[fast]' (or use engine='numpy')"
         )
     return engine
 
 
-_loaded: list[ModuleType] = []
+@functools.cache
+def _warn_once(message: str) -> None:
+    warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
+@functools.cache
 def kernels() -> ModuleType:
-    """The compiled kernels (imports Numba on first call)."""
-    if not _loaded:
-        from . import _kernels
+    """The compiled kernels (compiled or loaded from the cache as they are first called)."""
+    from . import _kernels
 
-        _loaded.append(_kernels)
-    return _loaded[0]
+    return _kernels

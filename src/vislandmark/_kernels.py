@@ -126,6 +126,8 @@ def _first_at(pos, start, stop, value):
 
 @_jit
 def _round9(value):
+    """``np.round(value, 9)`` as NumPy computes it: the eq. 5-8 bounds of
+    :func:`~vislandmark.matching.match_identifiers` are rounded so."""
     return np.rint(value * 1e9) / 1e9
 
 
@@ -139,6 +141,7 @@ def match(line, pos, direction, high, low, length, counts, allowances, cap):
     of the first ``cap`` finds, and how many there are in all (call again with a larger
     ``cap`` when that is more).
     """
+    # in the order of matching.COUNT_FIELDS and matching.ALLOWANCE_FIELDS
     count, step, exclusive, near1, far1 = counts[0], counts[1], counts[2], counts[3], counts[4]
     t_direction, t_side = allowances[0], allowances[1]
     t_contrast_lo, t_contrast_hi = allowances[2], allowances[3]
@@ -313,11 +316,11 @@ def clusters(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max
 def vertical_spans(
     ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap, queries
 ):
-    """:func:`_cluster_labels`, then :func:`_best_clusters_in` for the queries."""
+    """:func:`_cluster_labels`, then :func:`_best_in_areas` for the queries."""
     labels = _cluster_labels(
         ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap
     )
-    return _best_clusters_in(ident, line, first, last, labels, queries)
+    return _best_in_areas(ident, line, first, last, labels, queries)
 
 
 @_jit
@@ -377,11 +380,11 @@ def _group_clusters(labels, line, ident, min_lines):
 
 
 @_jit
-def _best_clusters_in(ident, line, first, last, labels, queries):
+def _best_in_areas(ident, line, first, last, labels, queries):
     """For each query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
     among its finds inside x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a
     tie), as (n_lines, first line, last line, first position, last position); n_lines 0 when
-    there is none. As the recognizer's ``_best_cluster_in``."""
+    there is none: the recognizer's ``_best_in_area`` for every query at once."""
     n = line.shape[0]
     out = np.zeros((queries.shape[0], 5), np.int64)
     distinct = np.zeros(n, np.int64)
@@ -408,8 +411,7 @@ def _best_clusters_in(ident, line, first, last, labels, queries):
                 top = label
         if n == 0 or distinct[top] == 0:
             continue
-        line0, line1 = np.int64(1 << 62), np.int64(-1)
-        first0, last1 = np.int64(1 << 62), np.int64(-1)
+        line0 = line1 = first0 = last1 = np.int64(-1)  # lines and positions are >= 0
         for a in range(n):
             if (
                 labels[a] == top
@@ -418,6 +420,8 @@ def _best_clusters_in(ident, line, first, last, labels, queries):
                 and first[a] >= y0
                 and last[a] < y1
             ):
+                if line0 < 0:
+                    line0, line1, first0, last1 = line[a], line[a], first[a], last[a]
                 line0 = min(line0, line[a])
                 line1 = max(line1, line[a])
                 first0 = min(first0, first[a])
@@ -454,7 +458,7 @@ def refine(log, line, first, last, bounds):
     out = np.empty((n_clusters, 6), np.float64)
     for c in range(n_clusters):
         x0, x1 = np.inf, -np.inf
-        y0, y1 = 1 << 40, -1
+        y0 = y1 = line[bounds[c]]
         u, v = 0.0, 0.0
         for a in range(bounds[c], bounds[c + 1]):
             row = line[a]

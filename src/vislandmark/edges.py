@@ -205,7 +205,7 @@ def _extract(
         row, x, sign = threshold_gradient(window, threshold)
     row, x, direction = pick_edges(row, x, sign)
     keep, high, low = measure_contrast(window, row, x, direction, min_contrast)
-    line = (first_line + row * step).astype(np.int32, copy=False)
+    line = (first_line + row.astype(np.int64) * step).astype(np.int32)
     pos = (x + xa).astype(np.int32, copy=False)
     keep &= (pos >= x0) & (pos < x1) & (pos >= SIDE_FAR) & (pos <= length - 1 - SIDE_FAR)
     return Edges(line[keep], pos[keep], direction[keep], high[keep], low[keep], axis, shape, step)

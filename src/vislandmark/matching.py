@@ -8,7 +8,9 @@ not only the first found.
 All lines and all identifiers are matched at once: edges are keyed by (line, pos), each stage's
 search windows are found with ``searchsorted`` and expanded into candidate pairs, and every
 identifier's allowances are looked up per candidate, so the work grows with the candidates, not
-with the number of identifiers.
+with the number of identifiers. With the ``numba`` engine a compiled kernel walks the same
+combinations depth first, in the same order, from the table's packed arrays
+(:data:`COUNT_FIELDS`, :data:`ALLOWANCE_FIELDS`).
 """
 
 from __future__ import annotations
@@ -269,8 +271,24 @@ def _match_compiled(edges: Edges, table: IdentifierTable) -> Matches:
     cap = max(256, 4 * len(edges))
     found, total = kernels().match(*arguments, cap)
     if total > cap:
-        found, total = kernels().match(*arguments, total)
+        found, _ = kernels().match(*arguments, total)
     return Matches(*found)
+
+
+COUNT_FIELDS = ("count", "step", "exclusive", "near", "far")
+"""The rows of :attr:`IdentifierTable.packed_counts`, in order (the matching kernel's)."""
+ALLOWANCE_FIELDS = (
+    "direction",
+    "side",
+    "contrast_lo",
+    "contrast_hi",
+    "level_lo",
+    "level_hi",
+    "ratio_lo",
+    "ratio_hi",
+    "slack",
+)
+"""The planes of :attr:`IdentifierTable.packed_allowances`, in order (the matching kernel's)."""
 
 
 class IdentifierTable:
@@ -279,13 +297,20 @@ class IdentifierTable:
     Parameters
     ----------
     identifiers : sequence of Identifier
-        At least one.
+        At least one, each of at least two edges.
     """
 
     def __init__(self, identifiers: Sequence[Identifier]) -> None:
         identifiers = list(identifiers)
         if not identifiers:
             raise ValueError("The parameter `identifiers` must hold at least one Identifier")
+        short = [k for k, i in enumerate(identifiers) if len(i.edges) < 2]
+        if short:
+            raise ValueError(
+                f"The parameter `identifiers` must hold identifiers of at least two edges "
+                f"(a primary edge and one more); identifier {short[0]} has "
+                f"{len(identifiers[short[0]].edges)}"
+            )
         self.identifiers = identifiers
         n = len(identifiers)
         self.single = n == 1
@@ -322,22 +347,10 @@ class IdentifierTable:
                 if spec.distance is not None:
                     self.near[i] = max(1, math.ceil(spec.distance[0]))
                     self.far[i] = math.floor(spec.distance[1])
-        self.packed_counts = np.stack(
-            [self.count, self.step, self.exclusive, self.near, self.far]
-        ).astype(np.int64)
-        self.packed_allowances = np.stack(
-            [
-                self.direction,
-                self.side,
-                self.contrast_lo,
-                self.contrast_hi,
-                self.level_lo,
-                self.level_hi,
-                self.ratio_lo,
-                self.ratio_hi,
-                self.slack,
-            ]
-        ).astype(np.float64)
+        self.packed_counts = np.stack([getattr(self, f) for f in COUNT_FIELDS]).astype(np.int64)
+        self.packed_allowances = np.stack([getattr(self, f) for f in ALLOWANCE_FIELDS]).astype(
+            np.float64
+        )
 
 
 def _empty(width: int) -> Matches:

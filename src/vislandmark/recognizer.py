@@ -348,7 +348,7 @@ class Recognizer:
             )
         else:
             labels = _cluster_labels(matches, self._cols, self.cluster)
-            spans = [_best_cluster_in(matches, labels, q) for q in queries.tolist()]
+            spans = [_best_in_area(matches, labels, q) for q in queries.tolist()]
         best: dict[int, tuple] = {}
         for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
             if n_lines < self._cols.min_lines[j] or (k in best and n_lines <= best[k][0]):
@@ -357,7 +357,7 @@ class Recognizer:
         return best.get
 
 
-def _best_cluster_in(matches: Matches, labels: np.ndarray, query) -> tuple[int, ...]:
+def _best_in_area(matches: Matches, labels: np.ndarray, query) -> tuple[int, ...]:
     """For the query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
     among its finds inside x0 <= line < x1, y0 <= first, last < y1, the smallest label on a
     tie: (n_lines, first line, last line, first position, last position), n_lines 0 when there
@@ -386,7 +386,7 @@ def _best_cluster_in(matches: Matches, labels: np.ndarray, query) -> tuple[int, 
     )
 
 
-def _refine(log: np.ndarray, groups: _Candidates, engine: str = "numpy") -> np.ndarray:
+def _refine(log: np.ndarray, groups: _Candidates, engine: str) -> np.ndarray:
     """Sub-pixel boxes and centres of horizontal finds, all at once: (N, 6) rows of
     (x0, y0, x1, y1, u, v), pixels.
 
@@ -411,7 +411,8 @@ def _refine(log: np.ndarray, groups: _Candidates, engine: str = "numpy") -> np.n
             np.minimum.reduceat(line, starts) - 0.5,
             np.maximum.reduceat(last, starts),
             np.maximum.reduceat(line, starts) + 0.5,
-            # summed in order (bincount), as the compiled kernel sums
+            # np.bincount sums in order, as the compiled kernel does (np.add.reduceat sums
+            # pairwise), so that both engines give the same bits
             np.bincount(cluster, (first + last) * 0.5, counts.shape[0]) / counts,
             np.bincount(cluster, line.astype(np.float64), counts.shape[0]) / counts,
         ],
@@ -421,7 +422,7 @@ def _refine(log: np.ndarray, groups: _Candidates, engine: str = "numpy") -> np.n
 
 
 def _local_areas(
-    boxes: np.ndarray, margins: np.ndarray, shape: tuple[int, int], engine: str = "numpy"
+    boxes: np.ndarray, margins: np.ndarray, shape: tuple[int, int], engine: str
 ) -> np.ndarray:
     """Boxes (N, 4) grown on every side by ``margins`` (N,) times their size, in whole pixels,
     in the image: (N, 4) int64 (x0, y0, x1, y1), half-open."""
@@ -482,7 +483,7 @@ class _Candidates(NamedTuple):
 
 
 def _clusters(
-    matches: Matches, table: IdentifierTable, params: ClusterParams, engine: str = "numpy"
+    matches: Matches, table: IdentifierTable, params: ClusterParams, engine: str
 ) -> _Candidates:
     """Groups of finds whose outer edges agree on neighbouring scanned lines (step 4), those
     with at least their identifier's ``min_lines`` distinct lines, in the order of their
@@ -595,16 +596,17 @@ def _inside_any(center: tuple[float, float], detections: list[Detection]) -> boo
     )
 
 
-_KERNELS_LOADED: list[bool] = []
+_kernels_loaded = False
 
 
 def _load_kernels() -> None:
     """Compile (the first time ever) or load (from Numba's cache) every kernel of the per-frame
     path, once a process, by recognising a small drawn square, so that no frame's time
     includes it."""
-    if _KERNELS_LOADED:
+    global _kernels_loaded
+    if _kernels_loaded:
         return
-    _KERNELS_LOADED.append(True)
+    _kernels_loaded = True  # the recognizer below must not load them again
     from .targets import parse_target
 
     edges = [
@@ -620,7 +622,11 @@ def _load_kernels() -> None:
     )
     frame = np.full((48, 48), 220, np.uint8)
     frame[14:34, 14:34] = 30
-    Recognizer([square], engine="numba").recognize(frame)
+    try:
+        Recognizer([square], engine="numba").recognize(frame)
+    except BaseException:
+        _kernels_loaded = False
+        raise
 
 
 class _Clock:
