@@ -57,9 +57,118 @@ def edges_from_mask(window, mask, min_contrast, first_line, step, xa, x0, x1, le
     positions already in frame coordinates, and only the edges that
     :func:`~vislandmark.edges.extract_edges` keeps.
     """
+    return _edges_from_candidates(
+        window, _nonzero(mask), min_contrast, first_line, step, xa, x0, x1, length
+    )
+
+
+@_jit
+def area_edges(log, areas, threshold, min_contrast, step):
+    """The edges along the columns of each area (x0, y0, x1, y1) of ``areas``, each as
+    :func:`~vislandmark.edges.extract_edges` gives them for ``axis="cols", roi=area``, one
+    after the other: (line, pos, direction, high, low, bounds), area q's edges being
+    ``bounds[q]`` up to ``bounds[q + 1]``. The central difference and the threshold are
+    computed here, pixel by pixel, which is faster than OpenCV's passes over small areas."""
+    height, width = log.shape
+    margin = height if threshold == 0 else 255 // threshold + 4
+    n_areas = areas.shape[0]
+    total = 0
+    for q in range(n_areas):
+        first_line = -(-areas[q, 0] // step) * step
+        n_cols = max(0, (areas[q, 2] - first_line + step - 1) // step)
+        total += n_cols * (min(height, areas[q, 3] + margin) - max(0, areas[q, 1] - margin))
+    out_line = np.empty(total, np.int32)
+    out_pos = np.empty(total, np.int32)
+    out_dir = np.empty(total, np.int8)
+    out_high = np.empty(total, np.float32)
+    out_low = np.empty(total, np.float32)
+    bounds = np.zeros(n_areas + 1, np.int64)
+    n = 0
+    for q in range(n_areas):
+        x0, y0, x1, y1 = areas[q, 0], areas[q, 1], areas[q, 2], areas[q, 3]
+        first_line = -(-x0 // step) * step
+        n_cols = max(0, (x1 - first_line + step - 1) // step)
+        ya, yb = max(0, y0 - margin), min(height, y1 + margin)
+        if n_cols > 0 and yb - ya >= 3:
+            window = np.empty((n_cols, yb - ya), np.uint8)
+            for r in range(n_cols):
+                for y in range(ya, yb):
+                    window[r, y - ya] = log[y, first_line + r * step]
+            mw = yb - ya - 2
+            candidates = np.empty(n_cols * mw, np.int64)
+            m = 0
+            for r in range(n_cols):
+                for x in range(1, yb - ya - 1):
+                    g = np.int32(window[r, x + 1]) - np.int32(window[r, x - 1])
+                    if g > threshold or g < -threshold:
+                        candidates[m] = r * mw + x - 1
+                        m += 1
+            line, pos, direction, high, low = _edges_from_candidates(
+                window, candidates[:m], min_contrast, first_line, step, ya, y0, y1, height
+            )
+            k = line.shape[0]
+            out_line[n : n + k] = line
+            out_pos[n : n + k] = pos
+            out_dir[n : n + k] = direction
+            out_high[n : n + k] = high
+            out_low[n : n + k] = low
+            n += k
+        bounds[q + 1] = n
+    return (
+        out_line[:n].copy(),
+        out_pos[:n].copy(),
+        out_dir[:n].copy(),
+        out_high[:n].copy(),
+        out_low[:n].copy(),
+        bounds,
+    )
+
+
+@_jit
+def gather_areas(line, pos, direction, high, low, areas):
+    """The edges (sorted by line and position) inside each area (x0, y0, x1, y1): lines
+    x0 <= line < x1, positions y0 <= pos < y1, one area after the other, as
+    :func:`area_edges` returns them."""
+    n_areas = areas.shape[0]
+    spans = np.empty((n_areas, 2), np.int64)
+    total = 0
+    for q in range(n_areas):
+        spans[q, 0] = _first_at(line, 0, line.shape[0], areas[q, 0])
+        spans[q, 1] = _first_at(line, spans[q, 0], line.shape[0], areas[q, 2])
+        total += spans[q, 1] - spans[q, 0]
+    out_line = np.empty(total, np.int32)
+    out_pos = np.empty(total, np.int32)
+    out_dir = np.empty(total, np.int8)
+    out_high = np.empty(total, np.float32)
+    out_low = np.empty(total, np.float32)
+    bounds = np.zeros(n_areas + 1, np.int64)
+    n = 0
+    for q in range(n_areas):
+        for e in range(spans[q, 0], spans[q, 1]):
+            if areas[q, 1] <= pos[e] < areas[q, 3]:
+                out_line[n] = line[e]
+                out_pos[n] = pos[e]
+                out_dir[n] = direction[e]
+                out_high[n] = high[e]
+                out_low[n] = low[e]
+                n += 1
+        bounds[q + 1] = n
+    return (
+        out_line[:n].copy(),
+        out_pos[:n].copy(),
+        out_dir[:n].copy(),
+        out_high[:n].copy(),
+        out_low[:n].copy(),
+        bounds,
+    )
+
+
+@_jit
+def _edges_from_candidates(window, candidates, min_contrast, first_line, step, xa, x0, x1, length):
+    """The edges of :func:`edges_from_mask` from the flat indices (into the (h, w − 2) mask)
+    of the candidate pixels, in order."""
     w = window.shape[1]
     mw = w - 2
-    candidates = _nonzero(mask)
     m = candidates.shape[0]
     out_line = np.empty(m, np.int32)
     out_pos = np.empty(m, np.int32)
@@ -313,14 +422,42 @@ def clusters(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max
 
 
 @_jit
-def vertical_spans(
-    ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap, queries
+def area_spans(
+    line, pos, direction, high, low, bounds, length, queries, counts, allowances, params
 ):
-    """:func:`_cluster_labels`, then :func:`_best_in_areas` for the queries."""
-    labels = _cluster_labels(
-        ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap
-    )
-    return _best_in_areas(ident, line, first, last, labels, queries)
+    """The vertical find of each query (j, x0, y0, x1, y1): identifier j matched on the edges
+    of its area (``bounds[q]`` up to ``bounds[q + 1]`` of the edge arrays, from
+    :func:`area_edges`), its finds clustered, and the cluster with the most distinct lines, as
+    :func:`_best_in_areas` gives it. ``params`` is (tolerance, tolerance ratio, max gap)."""
+    out = np.zeros((queries.shape[0], 5), np.int64)
+    for q in range(queries.shape[0]):
+        j = queries[q, 0]
+        a, b = bounds[q], bounds[q + 1]
+        if a == b:
+            continue
+        one_counts = counts[:, j : j + 1]
+        one_allowances = allowances[:, :, j : j + 1]
+        cap = 4 * (b - a) + 256
+        arguments = (line[a:b], pos[a:b], direction[a:b], high[a:b], low[a:b], length)
+        found, total = match(*arguments, one_counts, one_allowances, cap)
+        if total > cap:
+            found, total = match(*arguments, one_counts, one_allowances, total)
+        m_line, _, m_first, m_last, m_l1, m_ident = found
+        labels = _cluster_labels(
+            m_ident,
+            m_line,
+            m_first,
+            m_last,
+            m_l1,
+            one_counts[1],
+            params[0],
+            params[1],
+            np.int64(params[2]),
+        )
+        area = queries[q : q + 1].copy()
+        area[0, 0] = 0
+        out[q] = _best_in_areas(m_ident, m_line, m_first, m_last, labels, area)[0]
+    return out
 
 
 @_jit

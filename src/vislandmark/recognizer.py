@@ -24,10 +24,15 @@ import numpy as np
 
 from ._engine import kernels, resolve_engine
 from ._validate import check_int, check_number, check_roi
-from .edges import _extract
+from .edges import Edges, _extract
 from .logtable import LogTable
 from .matching import IdentifierTable, Matches, _expand, match_identifiers
 from .targets import Target
+
+DIRECT_AREA_PIXELS = 12_000
+"""Local areas of up to this many pixels in all are differentiated pixel by pixel in the
+compiled kernel; more, and OpenCV's passes over their union are faster (the edges are the
+same either way)."""
 
 STAGES = ("log", "edges_rows", "matching", "clustering", "edges_cols", "vertical", "decision")
 """The stages timed in :attr:`Recognition.timings`: the log table; the edges along the rows;
@@ -207,6 +212,7 @@ class Recognizer:
             if self._vertical
             else None
         )
+        self._cols_alone = [IdentifierTable([targets[t].vertical[a]]) for t, a in self._vertical]
         self.row_step = math.gcd(*self._rows.step.tolist())
         self.col_step = math.gcd(*self._cols.step.tolist()) if self._cols else 1
         self._vertical_of: dict[int, list[tuple[int, int]]] = {}
@@ -312,10 +318,11 @@ class Recognizer:
     ):
         """A function (candidate index) -> the best vertical find in its local area, or None.
 
-        The columns of the union of every candidate's local areas are extracted once, all
-        vertical identifiers are matched on them at once and their finds clustered; a
-        candidate's vertical find is the largest cluster's part inside its own local area (the
-        finds inside an area are exactly those of extracting the area alone).
+        Each candidate's local area is searched on its own: the edges along its columns, its
+        target's vertical identifiers matched on them, their finds clustered; the cluster with
+        the most distinct lines is the vertical find. The NumPy engine takes the edges of an area
+        from one extraction over the union of the areas (inside an area they are exactly the
+        area's own); the compiled kernels extract each area alone.
         """
         wanted = [
             (k, j, alternative)
@@ -327,34 +334,68 @@ class Recognizer:
         candidate = np.array([k for k, _, _ in wanted])
         which = np.array([j for _, j, _ in wanted])
         areas = _local_areas(boxes[candidate], self._cols.margin[which], log.shape, self.engine)
+        queries = np.concatenate([which[:, None], areas], axis=1)
+        clock.stamp("vertical")
         union = (
             int(areas[:, 0].min()),
             int(areas[:, 1].min()),
             int(areas[:, 2].max()),
             int(areas[:, 3].max()),
         )
-        clock.stamp("vertical")
-        edges = _extract(
-            log, "cols", self.threshold, self.min_contrast, self.col_step, union, self.engine
-        )
-        clock.stamp("edges_cols")
-        matches = match_identifiers(edges, self._cols, engine=self.engine)
-        queries = np.concatenate([which[:, None], areas], axis=1)
         if self.engine == "numba":
+            if int(np.prod(areas[:, 2:] - areas[:, :2], axis=1).sum()) <= DIRECT_AREA_PIXELS:
+                *edges, bounds = kernels().area_edges(
+                    log, areas, self.threshold, self.min_contrast, self.col_step
+                )
+            else:
+                found = _extract(
+                    log, "cols", self.threshold, self.min_contrast, self.col_step, union, "numba"
+                )
+                *edges, bounds = kernels().gather_areas(
+                    found.line, found.pos, found.direction, found.high, found.low, areas
+                )
+            clock.stamp("edges_cols")
             spans = (
                 kernels()
-                .vertical_spans(*_cluster_arguments(matches, self._cols, self.cluster), queries)
+                .area_spans(
+                    *edges,
+                    bounds,
+                    log.shape[0],
+                    queries,
+                    self._cols.packed_counts,
+                    self._cols.packed_allowances,
+                    (
+                        float(self.cluster.tolerance),
+                        float(self.cluster.tolerance_ratio),
+                        int(self.cluster.max_gap),
+                    ),
+                )
                 .tolist()
             )
         else:
-            labels = _cluster_labels(matches, self._cols, self.cluster)
-            spans = [_best_in_area(matches, labels, q) for q in queries.tolist()]
+            edges = _extract(
+                log, "cols", self.threshold, self.min_contrast, self.col_step, union, "numpy"
+            )
+            clock.stamp("edges_cols")
+            spans = [self._span_in_area(edges, j, area) for j, *area in queries.tolist()]
         best: dict[int, tuple] = {}
         for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
             if n_lines < self._cols.min_lines[j] or (k in best and n_lines <= best[k][0]):
                 continue
             best[k] = (n_lines, alternative, (col0 - 0.5, float(row0), col1 + 0.5, float(row1)))
         return best.get
+
+    def _span_in_area(self, edges: Edges, j: int, area: list[int]) -> tuple[int, ...]:
+        """Vertical identifier j's find in ``area`` (NumPy): (n_lines, first line, last line,
+        first position, last position), as :func:`_best_in_area`."""
+        x0, y0, x1, y1 = area
+        inside = edges.subset(
+            (edges.line >= x0) & (edges.line < x1) & (edges.pos >= y0) & (edges.pos < y1)
+        )
+        table = self._cols_alone[j]
+        matches = match_identifiers(inside, table, engine="numpy")
+        labels = _cluster_labels(matches, table, self.cluster)
+        return _best_in_area(matches, labels, (0, x0, y0, x1, y1))
 
 
 def _best_in_area(matches: Matches, labels: np.ndarray, query) -> tuple[int, ...]:
@@ -624,6 +665,10 @@ def _load_kernels() -> None:
     frame[14:34, 14:34] = 30
     try:
         Recognizer([square], engine="numba").recognize(frame)
+        edges = _extract(frame, "cols", 40, 20.0, 1, None, "numba")  # the large-area path
+        kernels().gather_areas(
+            edges.line, edges.pos, edges.direction, edges.high, edges.low, np.zeros((1, 4), int)
+        )
     except BaseException:
         _kernels_loaded = False
         raise
