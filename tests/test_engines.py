@@ -209,6 +209,21 @@ def test_detections_are_the_same_on_every_scene(cluster):
 
 
 @needs_numba
+@pytest.mark.parametrize("direct_pixels", [0, 10**9])
+def test_both_ways_of_taking_the_local_areas_edges_agree(monkeypatch, direct_pixels):
+    from vislandmark import recognizer
+
+    monkeypatch.setattr(recognizer, "DIRECT_AREA_PIXELS", direct_pixels)
+    numpy_recognizer = vl.Recognizer(vl.builtin_targets(), engine="numpy")
+    numba_recognizer = vl.Recognizer(vl.builtin_targets(), engine="numba")
+    for name in ("lab", "fig6.3", "outlet-5.3m", "switch-3.9m-light-left"):
+        frame = synth.render_lab(name).image
+        expected = numpy_recognizer.recognize(frame).detections
+        assert numba_recognizer.recognize(frame).detections == expected, name
+        assert expected
+
+
+@needs_numba
 def test_detections_are_the_same_in_regions_and_at_other_steps():
     frame = synth.render_lab("lab").image
     regions = [(0, 0, 256, 480), (200, 300, 512, 480), (10, 10, 20, 20)]
