@@ -521,7 +521,7 @@ def _best_in_areas(ident, line, first, last, labels, queries):
     """For each query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
     among its finds inside x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a
     tie), as (n_lines, first line, last line, first position, last position); n_lines 0 when
-    there is none: the recognizer's ``_best_in_area`` for every query at once."""
+    there is none, as the recognizer's ``_spans_in_areas`` gives them."""
     n = line.shape[0]
     out = np.zeros((queries.shape[0], 5), np.int64)
     distinct = np.zeros(n, np.int64)

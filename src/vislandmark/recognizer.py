@@ -24,7 +24,7 @@ import numpy as np
 
 from ._engine import kernels, resolve_engine
 from ._validate import check_int, check_number, check_roi
-from .edges import Edges, _extract
+from .edges import _extract
 from .logtable import LogTable
 from .matching import IdentifierTable, Matches, _expand, match_identifiers
 from .targets import Target
@@ -212,7 +212,6 @@ class Recognizer:
             if self._vertical
             else None
         )
-        self._cols_alone = [IdentifierTable([targets[t].vertical[a]]) for t, a in self._vertical]
         self.row_step = math.gcd(*self._rows.step.tolist())
         self.col_step = math.gcd(*self._cols.step.tolist()) if self._cols else 1
         self._vertical_of: dict[int, list[tuple[int, int]]] = {}
@@ -377,7 +376,8 @@ class Recognizer:
                 log, "cols", self.threshold, self.min_contrast, self.col_step, union, "numpy"
             )
             clock.stamp("edges_cols")
-            spans = [self._span_in_area(edges, j, area) for j, *area in queries.tolist()]
+            matches = match_identifiers(edges, self._cols, engine="numpy")
+            spans = _spans_in_areas(matches, queries, self._cols.step, self.cluster).tolist()
         best: dict[int, tuple] = {}
         for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
             if n_lines < self._cols.min_lines[j] or (k in best and n_lines <= best[k][0]):
@@ -385,46 +385,57 @@ class Recognizer:
             best[k] = (n_lines, alternative, (col0 - 0.5, float(row0), col1 + 0.5, float(row1)))
         return best.get
 
-    def _span_in_area(self, edges: Edges, j: int, area: list[int]) -> tuple[int, ...]:
-        """Vertical identifier j's find in ``area`` (NumPy): (n_lines, first line, last line,
-        first position, last position), as :func:`_best_in_area`."""
-        x0, y0, x1, y1 = area
-        inside = edges.subset(
-            (edges.line >= x0) & (edges.line < x1) & (edges.pos >= y0) & (edges.pos < y1)
-        )
-        table = self._cols_alone[j]
-        matches = match_identifiers(inside, table, engine="numpy")
-        labels = _cluster_labels(matches, table, self.cluster)
-        return _best_in_area(matches, labels, (0, x0, y0, x1, y1))
 
-
-def _best_in_area(matches: Matches, labels: np.ndarray, query) -> tuple[int, ...]:
-    """For the query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
-    among its finds inside x0 <= line < x1, y0 <= first, last < y1, the smallest label on a
-    tie: (n_lines, first line, last line, first position, last position), n_lines 0 when there
-    is none."""
-    j, x0, y0, x1, y1 = query
-    inside = np.flatnonzero(
-        (matches.ident == j)
-        & (matches.line >= x0)
-        & (matches.line < x1)
-        & (matches.first >= y0)
-        & (matches.last < y1)
+def _spans_in_areas(
+    matches: Matches, queries: np.ndarray, steps: np.ndarray, params: ClusterParams
+) -> np.ndarray:
+    """The vertical find of each query (j, x0, y0, x1, y1), all at once: identifier j's finds
+    that lie inside the area (lines x0 <= line < x1, positions y0 <= first, last < y1; they are
+    the finds of matching the area's edges alone), clustered among themselves, and the cluster
+    with the most distinct lines (the smallest label on a tie), as rows of (n_lines, first
+    line, last line, first position, last position); n_lines 0 when there is none."""
+    out = np.zeros((queries.shape[0], 5), np.int64)
+    which, x0, y0, x1, y1 = (queries[:, c : c + 1] for c in range(5))
+    inside = (
+        (matches.ident[None, :] == which)
+        & (matches.line[None, :] >= x0)
+        & (matches.line[None, :] < x1)
+        & (matches.first[None, :] >= y0)
+        & (matches.last[None, :] < y1)
     )
-    if inside.shape[0] == 0:
-        return 0, 0, 0, 0, 0
-    width = int(matches.line.max()) + 1
-    pairs = np.unique(labels[inside] * width + matches.line[inside])
-    values, counts = np.unique(pairs // width, return_counts=True)
-    top = int(np.argmax(counts))
-    members = inside[labels[inside] == values[top]]
-    return (
-        int(counts[top]),
-        int(matches.line[members].min()),
-        int(matches.line[members].max()),
-        int(matches.first[members].min()),
-        int(matches.last[members].max()),
+    query, find = np.nonzero(inside)
+    if query.shape[0] == 0:
+        return out
+    # each query's finds clustered on their own: the query stands in for the identifier
+    own = Matches(
+        matches.line[find],
+        matches.index[find],
+        matches.first[find],
+        matches.last[find],
+        matches.l1[find],
+        query.astype(np.int32),
     )
+    labels = _cluster_labels(own, steps[queries[:, 0]], params)
+    stride = np.int64(own.line.max()) + 1
+    pairs = np.unique(labels * stride + own.line)
+    label, n_lines = np.unique(pairs // stride, return_counts=True)
+    of_query = query[label]
+    order = np.lexsort((label, -n_lines, of_query))
+    first_of_query = np.flatnonzero(np.diff(of_query[order], prepend=-1) != 0)
+    top = order[first_of_query]
+    members = np.argsort(labels, kind="stable")
+    lo = np.searchsorted(labels[members], label[top])
+    hi = np.searchsorted(labels[members], label[top], side="right")
+    owner, at = _expand(lo, hi)
+    picked = members[at]
+    starts = np.flatnonzero(np.diff(owner, prepend=-1) != 0)
+    rows = of_query[top]
+    out[rows, 0] = n_lines[top]
+    out[rows, 1] = np.minimum.reduceat(own.line[picked], starts)
+    out[rows, 2] = np.maximum.reduceat(own.line[picked], starts)
+    out[rows, 3] = np.minimum.reduceat(own.first[picked], starts)
+    out[rows, 4] = np.maximum.reduceat(own.last[picked], starts)
+    return out
 
 
 def _refine(log: np.ndarray, groups: _Candidates, engine: str) -> np.ndarray:
@@ -535,7 +546,7 @@ def _clusters(
         found = kernels().clusters(*_cluster_arguments(matches, table, params), table.min_lines)
         line, first, last, bounds, n_lines, ident_of = found
         return _Candidates(line, first, last, bounds, n_lines.tolist(), ident_of.tolist())
-    labels = _cluster_labels(matches, table, params)
+    labels = _cluster_labels(matches, table.step, params)
     stride = np.int64(matches.line.max()) + 1
     pairs = np.unique(labels * stride + matches.line)
     values, n_lines = np.unique(pairs // stride, return_counts=True)
@@ -549,14 +560,14 @@ def _clusters(
     return _Candidates.gathered(matches, members, bounds, n_lines[keep], ident_of[keep])
 
 
-def _cluster_labels(matches: Matches, table: IdentifierTable, params: ClusterParams) -> np.ndarray:
+def _cluster_labels(matches: Matches, steps: np.ndarray, params: ClusterParams) -> np.ndarray:
     """A cluster label for every find (the smallest index in its cluster): finds of one
     identifier on scanned lines at most ``max_gap`` lines apart whose outer edges agree within
     the tolerance are joined. ``matches`` must be sorted by (ident, line)."""
     n = len(matches)
     if n == 0:
         return np.empty(0, np.int64)
-    reach = (params.max_gap + 1) * table.step[matches.ident].astype(np.int64)
+    reach = (params.max_gap + 1) * steps[matches.ident].astype(np.int64)
     span = np.int64(matches.line.max()) + int(reach.max()) + 2
     key = matches.ident.astype(np.int64) * span + matches.line
     start = np.searchsorted(key, key + 1, side="left")
