@@ -6,8 +6,9 @@ along the rows, matching, clustering, edges along the columns, vertical verifica
 in total, with the compiled kernels (``pip install 'vislandmark[fast]'``) and with NumPy alone;
 beside them, measured in the same run on the same frames, the bare pass (cv2.LUT +
 central difference + threshold), OpenCV's ArUco detector and AprilTag 3 (``pupil-apriltags``,
-``pip install 'vislandmark[bench]'``) with quad_decimate 1 and 2. The detectors take turns in
-blocks of 20 calls, so that load from elsewhere on the machine falls on all of them alike.
+``pip install 'vislandmark[bench]'``) with quad_decimate 1 and 2. Every detector on every
+frame size takes its turn in 20 rounds of a block of calls each, so that a change in the
+machine's speed falls on all of them alike and the ratios hold.
 
     python benchmarks/run_all.py [--runs N]
 """
@@ -27,14 +28,15 @@ import vislandmark as vl
 STAGES = vl.recognizer.STAGES
 
 
-def interleaved(jobs: dict[str, Callable[[], object]], runs: int, block: int = 20) -> dict:
-    """Time every job ``runs`` times, in blocks of ``block`` calls taken in turn (each block
-    after two calls untimed), and collect per job how long each call took (ms) and what it
-    returned: a burst of load elsewhere on the machine then falls on every job alike, while
-    within a block a job runs warm, as it does on a camera's stream of frames."""
+def interleaved(jobs: dict, rounds: int) -> dict:
+    """Time every job in turn, ``rounds`` times over, each turn a block of calls (after two
+    untimed): ``jobs`` maps a name to (callable, calls per block). Collects per job how long
+    each call took (ms) and what it returned. A change in the machine's speed (other load on a
+    shared machine) then falls on every job alike, while within a block a job runs warm, as
+    it does on a camera's stream of frames."""
     out = {name: [] for name in jobs}
-    for _ in range(max(1, runs // block)):
-        for name, job in jobs.items():
+    for _ in range(rounds):
+        for name, (job, block) in jobs.items():
             job()
             job()
             for _ in range(block):
@@ -61,28 +63,38 @@ def peer_jobs(frame: np.ndarray) -> dict[str, Callable[[], object]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=300, help="timed rounds at 512x480")
+    parser.add_argument(
+        "--runs",
+        type=int,
+        default=400,
+        help="timed calls per figure at 512x480 (a quarter at 1280x1024)",
+    )
     args = parser.parse_args()
     single_thread()
     one = [vl.builtin_target("outlet")]
     every = vl.builtin_targets()
     all_label = f"{len(every)} targets"
     engines = ["numba", "numpy"] if vl.Recognizer(one).engine == "numba" else ["numpy"]
-    rows, peer_rows, totals = [], [], {}
-    for width, height in [(512, 480), (1280, 1024)]:
+    sizes = [(512, 480), (1280, 1024)]
+    rounds = 20
+    jobs, peer_names = {}, {}
+    for width, height in sizes:
         frame = lab_frame(width, height)
-        runs = args.runs if width == 512 else max(20, args.runs // 4)
-        jobs = {}
+        block = max(1, args.runs // rounds) if width == 512 else max(1, args.runs // rounds // 4)
         for engine in engines:
             for label, targets in [("1 target", one), (all_label, every)]:
                 recognizer = vl.Recognizer(targets, engine=engine)
-                jobs[(engine, label)] = lambda r=recognizer, f=frame: r.recognize(f).timings
+                job = lambda r=recognizer, f=frame: r.recognize(f).timings  # noqa: E731
+                jobs[(width, engine, label)] = (job, block)
         peers = peer_jobs(frame)
-        jobs.update(peers)
-        measured = interleaved(jobs, runs)
+        peer_names[width] = list(peers)
+        jobs.update({(width, name): (job, block) for name, job in peers.items()})
+    measured = interleaved(jobs, rounds)
+    rows, peer_rows, totals = [], [], {}
+    for width, height in sizes:
         for engine in engines:
             for label in ("1 target", all_label):
-                timings = [t for _, t in measured[(engine, label)]]
+                timings = [t for _, t in measured[(width, engine, label)]]
                 stages = {k: float(np.median([t[k] for t in timings])) for k in (*STAGES, "total")}
                 totals[(width, engine, label)] = stages["total"]
                 rows.append(
@@ -95,8 +107,8 @@ def main() -> None:
                     ]
                 )
         fastest = totals[(width, engines[0], "1 target")]
-        for name in peers:
-            ms = float(np.median([t for t, _ in measured[name]]))
+        for name in peer_names[width]:
+            ms = float(np.median([t for t, _ in measured[(width, name)]]))
             peer_rows.append([f"{width}x{height}", name, ms, ratio(ms, fastest)])
     print_table(
         "recognize, median ms per stage (one thread, every row)",
