@@ -25,6 +25,30 @@ def _jit(fn):
 
 
 @_jit
+def _edge_arrays(n):
+    """Room for n edges: empty (line, pos, direction, high, low) arrays."""
+    return (
+        np.empty(n, np.int32),
+        np.empty(n, np.int32),
+        np.empty(n, np.int8),
+        np.empty(n, np.float32),
+        np.empty(n, np.float32),
+    )
+
+
+@_jit
+def _first_edges(arrays, n):
+    """Copies of the first n edges of (line, pos, direction, high, low) arrays."""
+    return (
+        arrays[0][:n].copy(),
+        arrays[1][:n].copy(),
+        arrays[2][:n].copy(),
+        arrays[3][:n].copy(),
+        arrays[4][:n].copy(),
+    )
+
+
+@_jit
 def _nonzero(mask):
     """Flat indices of the non-zero bytes of a C-contiguous uint8 array, in order, skipping
     zero bytes eight at a time."""
@@ -77,11 +101,7 @@ def area_edges(log, areas, threshold, min_contrast, step):
         first_line = -(-areas[q, 0] // step) * step
         n_cols = max(0, (areas[q, 2] - first_line + step - 1) // step)
         total += n_cols * (min(height, areas[q, 3] + margin) - max(0, areas[q, 1] - margin))
-    out_line = np.empty(total, np.int32)
-    out_pos = np.empty(total, np.int32)
-    out_dir = np.empty(total, np.int8)
-    out_high = np.empty(total, np.float32)
-    out_low = np.empty(total, np.float32)
+    out_line, out_pos, out_dir, out_high, out_low = _edge_arrays(total)
     bounds = np.zeros(n_areas + 1, np.int64)
     n = 0
     for q in range(n_areas):
@@ -114,14 +134,7 @@ def area_edges(log, areas, threshold, min_contrast, step):
             out_low[n : n + k] = low
             n += k
         bounds[q + 1] = n
-    return (
-        out_line[:n].copy(),
-        out_pos[:n].copy(),
-        out_dir[:n].copy(),
-        out_high[:n].copy(),
-        out_low[:n].copy(),
-        bounds,
-    )
+    return _first_edges((out_line, out_pos, out_dir, out_high, out_low), n) + (bounds,)
 
 
 @_jit
@@ -136,11 +149,7 @@ def gather_areas(line, pos, direction, high, low, areas):
         spans[q, 0] = _first_at(line, 0, line.shape[0], areas[q, 0])
         spans[q, 1] = _first_at(line, spans[q, 0], line.shape[0], areas[q, 2])
         total += spans[q, 1] - spans[q, 0]
-    out_line = np.empty(total, np.int32)
-    out_pos = np.empty(total, np.int32)
-    out_dir = np.empty(total, np.int8)
-    out_high = np.empty(total, np.float32)
-    out_low = np.empty(total, np.float32)
+    out_line, out_pos, out_dir, out_high, out_low = _edge_arrays(total)
     bounds = np.zeros(n_areas + 1, np.int64)
     n = 0
     for q in range(n_areas):
@@ -153,14 +162,7 @@ def gather_areas(line, pos, direction, high, low, areas):
                 out_low[n] = low[e]
                 n += 1
         bounds[q + 1] = n
-    return (
-        out_line[:n].copy(),
-        out_pos[:n].copy(),
-        out_dir[:n].copy(),
-        out_high[:n].copy(),
-        out_low[:n].copy(),
-        bounds,
-    )
+    return _first_edges((out_line, out_pos, out_dir, out_high, out_low), n) + (bounds,)
 
 
 @_jit
@@ -170,11 +172,7 @@ def _edges_from_candidates(window, candidates, min_contrast, first_line, step, x
     w = window.shape[1]
     mw = w - 2
     m = candidates.shape[0]
-    out_line = np.empty(m, np.int32)
-    out_pos = np.empty(m, np.int32)
-    out_dir = np.empty(m, np.int8)
-    out_high = np.empty(m, np.float32)
-    out_low = np.empty(m, np.float32)
+    out_line, out_pos, out_dir, out_high, out_low = _edge_arrays(m)
     threshold_contrast = np.float32(min_contrast)
     half = np.float32(0.5)
     n = 0
@@ -212,13 +210,7 @@ def _edges_from_candidates(window, candidates, min_contrast, first_line, step, x
             out_high[n] = high
             out_low[n] = low
             n += 1
-    return (
-        out_line[:n].copy(),
-        out_pos[:n].copy(),
-        out_dir[:n].copy(),
-        out_high[:n].copy(),
-        out_low[:n].copy(),
-    )
+    return _first_edges((out_line, out_pos, out_dir, out_high, out_low), n)
 
 
 @_jit
