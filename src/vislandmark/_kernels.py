@@ -87,12 +87,14 @@ def edges_from_mask(window, mask, min_contrast, first_line, step, xa, x0, x1, le
 
 
 @_jit
-def area_edges(log, areas, threshold, min_contrast, step):
-    """The edges along the columns of each area (x0, y0, x1, y1) of ``areas``, each as
+def area_edges(log, queries, threshold, min_contrast, step):
+    """The edges along the columns of each query's area (x0, y0, x1, y1 in columns 1 to 4 of
+    ``queries``), each as
     :func:`~vislandmark.edges.extract_edges` gives them for ``axis="cols", roi=area``, one
     after the other: (line, pos, direction, high, low, bounds), area q's edges being
     ``bounds[q]`` up to ``bounds[q + 1]``. The central difference and the threshold are
     computed here, pixel by pixel, which is faster than OpenCV's passes over small areas."""
+    areas = queries[:, 1:]
     height, width = log.shape
     margin = height if threshold == 0 else 255 // threshold + 4
     n_areas = areas.shape[0]
@@ -138,10 +140,11 @@ def area_edges(log, areas, threshold, min_contrast, step):
 
 
 @_jit
-def gather_areas(line, pos, direction, high, low, areas):
-    """The edges (sorted by line and position) inside each area (x0, y0, x1, y1): lines
-    x0 <= line < x1, positions y0 <= pos < y1, one area after the other, as
-    :func:`area_edges` returns them."""
+def gather_areas(line, pos, direction, high, low, queries):
+    """The edges (sorted by line and position) inside each query's area (x0, y0, x1, y1 in
+    columns 1 to 4 of ``queries``): lines x0 <= line < x1, positions y0 <= pos < y1, one area
+    after the other, as :func:`area_edges` returns them."""
+    areas = queries[:, 1:]
     n_areas = areas.shape[0]
     spans = np.empty((n_areas, 2), np.int64)
     total = 0
@@ -564,18 +567,27 @@ def _best_in_areas(ident, line, first, last, labels, queries):
 
 
 @_jit
-def local_areas(boxes, margins, height, width):
-    """The recognizer's ``_local_areas``: boxes grown by margins times their size, in whole
-    pixels, in the image."""
-    out = np.empty((boxes.shape[0], 4), np.int64)
-    for q in range(boxes.shape[0]):
-        grow_x = margins[q] * (boxes[q, 2] - boxes[q, 0])
-        grow_y = margins[q] * (boxes[q, 3] - boxes[q, 1])
-        out[q, 0] = max(0, np.floor(boxes[q, 0] - grow_x))
-        out[q, 1] = max(0, np.floor(boxes[q, 1] - grow_y))
-        out[q, 2] = min(width, np.ceil(boxes[q, 2] + grow_x) + 1)
-        out[q, 3] = min(height, np.ceil(boxes[q, 3] + grow_y) + 1)
-    return out
+def vertical_queries(boxes, candidate, which, margins, height, width):
+    """The recognizer's ``_vertical_queries``: for each (candidate, vertical identifier) pair,
+    (j, x0, y0, x1, y1), the candidate's box grown by the identifier's margin times its size,
+    in whole pixels, in the image; the union of the areas; their pixels in all."""
+    queries = np.empty((candidate.shape[0], 5), np.int64)
+    union = np.array([width, height, 0, 0], np.int64)
+    pixels = 0
+    for q in range(candidate.shape[0]):
+        box, margin = boxes[candidate[q]], margins[which[q]]
+        grow_x = margin * (box[2] - box[0])
+        grow_y = margin * (box[3] - box[1])
+        queries[q, 0] = which[q]
+        queries[q, 1] = max(0, np.floor(box[0] - grow_x))
+        queries[q, 2] = max(0, np.floor(box[1] - grow_y))
+        queries[q, 3] = min(width, np.ceil(box[2] + grow_x) + 1)
+        queries[q, 4] = min(height, np.ceil(box[3] + grow_y) + 1)
+        for c in range(2):
+            union[c] = min(union[c], queries[q, 1 + c])
+            union[2 + c] = max(union[2 + c], queries[q, 3 + c])
+        pixels += (queries[q, 3] - queries[q, 1]) * (queries[q, 4] - queries[q, 2])
+    return queries, union, pixels
 
 
 @_jit

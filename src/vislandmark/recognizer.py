@@ -332,26 +332,21 @@ class Recognizer:
             return lambda k: None
         candidate = np.array([k for k, _, _ in wanted])
         which = np.array([j for _, j, _ in wanted])
-        areas = _local_areas(boxes[candidate], self._cols.margin[which], log.shape, self.engine)
-        queries = np.concatenate([which[:, None], areas], axis=1)
-        clock.stamp("vertical")
-        union = (
-            int(areas[:, 0].min()),
-            int(areas[:, 1].min()),
-            int(areas[:, 2].max()),
-            int(areas[:, 3].max()),
+        queries, union, pixels = _vertical_queries(
+            boxes, candidate, which, self._cols.margin, log.shape, self.engine
         )
+        clock.stamp("vertical")
         if self.engine == "numba":
-            if int(np.prod(areas[:, 2:] - areas[:, :2], axis=1).sum()) <= DIRECT_AREA_PIXELS:
+            if pixels <= DIRECT_AREA_PIXELS:
                 *edges, bounds = kernels().area_edges(
-                    log, areas, self.threshold, self.min_contrast, self.col_step
+                    log, queries, self.threshold, self.min_contrast, self.col_step
                 )
             else:
                 found = _extract(
                     log, "cols", self.threshold, self.min_contrast, self.col_step, union, "numba"
                 )
                 *edges, bounds = kernels().gather_areas(
-                    found.line, found.pos, found.direction, found.high, found.low, areas
+                    found.line, found.pos, found.direction, found.high, found.low, queries
                 )
             clock.stamp("edges_cols")
             spans = (
@@ -473,25 +468,32 @@ def _refine(log: np.ndarray, groups: _Candidates, engine: str) -> np.ndarray:
     return out
 
 
-def _local_areas(
-    boxes: np.ndarray, margins: np.ndarray, shape: tuple[int, int], engine: str
-) -> np.ndarray:
-    """Boxes (N, 4) grown on every side by ``margins`` (N,) times their size, in whole pixels,
-    in the image: (N, 4) int64 (x0, y0, x1, y1), half-open."""
+def _vertical_queries(
+    boxes: np.ndarray,
+    candidate: np.ndarray,
+    which: np.ndarray,
+    margins: np.ndarray,
+    shape: tuple[int, int],
+    engine: str,
+) -> tuple[np.ndarray, tuple[int, int, int, int], int]:
+    """The local areas to search: for each candidate (an index into ``boxes``, (N, 4)) and
+    vertical identifier ``which`` of its target, the row (j, x0, y0, x1, y1) of the box grown
+    on every side by the identifier's margin times its size, in whole pixels, in the image
+    (half-open); with the union of the areas and their pixels in all."""
     height, width = shape
     if engine == "numba":
-        return kernels().local_areas(boxes, margins, height, width)
-    grow_x = margins * (boxes[:, 2] - boxes[:, 0])
-    grow_y = margins * (boxes[:, 3] - boxes[:, 1])
-    return np.stack(
-        [
-            np.maximum(0, np.floor(boxes[:, 0] - grow_x)),
-            np.maximum(0, np.floor(boxes[:, 1] - grow_y)),
-            np.minimum(width, np.ceil(boxes[:, 2] + grow_x) + 1),
-            np.minimum(height, np.ceil(boxes[:, 3] + grow_y) + 1),
-        ],
-        axis=1,
-    ).astype(np.int64)
+        queries, union, pixels = kernels().vertical_queries(
+            boxes, candidate, which, margins, height, width
+        )
+        return queries, tuple(union.tolist()), int(pixels)
+    box, margin = boxes[candidate], margins[which]
+    grow = margin[:, None] * (box[:, 2:] - box[:, :2])
+    low = np.maximum(0, np.floor(box[:, :2] - grow))
+    high = np.minimum((width, height), np.ceil(box[:, 2:] + grow) + 1)
+    queries = np.concatenate([which[:, None], low, high], axis=1).astype(np.int64)
+    union = (*queries[:, 1:3].min(axis=0).tolist(), *queries[:, 3:5].max(axis=0).tolist())
+    pixels = int(np.prod(queries[:, 3:5] - queries[:, 1:3], axis=1).sum())
+    return queries, union, pixels
 
 
 class _Candidates(NamedTuple):
