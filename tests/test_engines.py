@@ -117,6 +117,23 @@ def test_the_packed_tables_hold_the_fields_in_their_named_order():
 
 
 @needs_numba
+def test_ten_bit_readings_look_up_alike_and_past_the_table_are_refused():
+    values = np.repeat(vl.LogTable.thesis().values, 4)
+    table = vl.LogTable(values)
+    frame = np.random.default_rng(5).integers(0, 1024, (37, 53)).astype(np.uint16)
+    numpy_log, numba_log = both_engines(lambda engine: table.apply(frame, engine=engine))
+    np.testing.assert_array_equal(numpy_log, values[frame])
+    np.testing.assert_array_equal(numba_log, numpy_log)
+    assert numba_log.dtype == np.uint8 and numba_log.shape == frame.shape
+    frame[3, 4] = 1024
+    for engine in ("numpy", "numba"):
+        with pytest.raises(ValueError, match="reading 1024, above 1023"):
+            table.apply(frame, engine=engine)
+    strided = np.random.default_rng(6).integers(0, 1024, (40, 60)).astype(np.uint16)[::2, ::3]
+    np.testing.assert_array_equal(table.apply(strided, engine="numba"), values[strided])
+
+
+@needs_numba
 def test_a_huge_step_scans_the_first_line_alike():
     log = np.zeros((20, 40), np.uint8)
     log[:, 20:] = 200

@@ -25,6 +25,21 @@ def _jit(fn):
 
 
 @_jit
+def lookup(frame, values):
+    """``values[frame]`` for a C-contiguous frame of readings, and the largest reading (readings
+    past the table's end look up its last entry; the caller refuses them)."""
+    flat = frame.reshape(-1)
+    out = np.empty(flat.shape[0], np.uint8)
+    last = values.shape[0] - 1
+    top = 0
+    for i in range(flat.shape[0]):
+        reading = flat[i]
+        top = max(top, reading)
+        out[i] = values[min(reading, last)]
+    return out.reshape(frame.shape), top
+
+
+@_jit
 def _edge_arrays(n):
     """Room for n edges: empty (line, pos, direction, high, low) arrays."""
     return (

@@ -14,6 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ._engine import kernels, resolve_engine
 from ._resources import data_dir
 from ._validate import check_image, check_int
 from ._yamlfile import read_yaml_mapping
@@ -250,7 +251,7 @@ class LogTable:
         values = np.clip(np.floor(values + 0.5), 0, 255).astype(np.uint8)
         return cls(values, floor=floor, name=name, coefficients=(float(slope), float(offset)))
 
-    def apply(self, frame: np.ndarray) -> np.ndarray:
+    def apply(self, frame: np.ndarray, *, engine: str = "auto") -> np.ndarray:
         """Convert a frame of grabber readings to a log image.
 
         Parameters
@@ -258,6 +259,10 @@ class LogTable:
         frame : ndarray, shape (H, W)
             uint8 readings for an 8-bit table, uint16 readings 0..1023 for a 10-bit table.
             Colour frames are refused; convert them first with :func:`to_gray`.
+        engine : {"auto", "numpy", "numba"}
+            Who looks up 10-bit readings: a compiled kernel (the ``fast`` extra), NumPy, or the
+            kernel when Numba is installed (the same result). 8-bit readings go through
+            ``cv2.LUT``.
 
         Returns
         -------
@@ -283,13 +288,16 @@ class LogTable:
                 frame = np.ascontiguousarray(frame)
             return cv2.LUT(frame, self.values)
         frame = check_image(frame, "frame", dtypes=(np.uint16,))
-        top = int(frame.max())
+        if resolve_engine(engine) == "numba":
+            log, top = kernels().lookup(np.ascontiguousarray(frame), self.values)
+        else:
+            top, log = frame.max(), None
         if top > self.max_reading:
             raise ValueError(
-                f"The parameter `frame` holds reading {top}, above {self.max_reading}, the "
+                f"The parameter `frame` holds reading {int(top)}, above {self.max_reading}, the "
                 f"largest of this {self.bits}-bit table"
             )
-        return self.values[frame]
+        return log if log is not None else self.values.take(frame)
 
     def dark_fraction(self, log: np.ndarray) -> float:
         """Fraction (0..1) of a log image under :attr:`floor`, too dark to measure (§4.1)."""

@@ -236,7 +236,7 @@ class Recognizer:
         Recognition
         """
         clock = _Clock()
-        log = self.table.apply(frame)
+        log = self.table.apply(frame, engine=self.engine)
         shape = (int(log.shape[0]), int(log.shape[1]))
         dark = float(np.count_nonzero(log < self.table.floor)) / log.size
         clock.stamp("log")
@@ -680,8 +680,9 @@ def _load_kernels() -> None:
         Recognizer([square], engine="numba").recognize(frame)
         edges = _extract(frame, "cols", 40, 20.0, 1, None, "numba")  # the large-area path
         kernels().gather_areas(
-            edges.line, edges.pos, edges.direction, edges.high, edges.low, np.zeros((1, 4), int)
+            edges.line, edges.pos, edges.direction, edges.high, edges.low, np.zeros((1, 5), int)
         )
+        kernels().lookup(np.zeros((2, 2), np.uint16), np.zeros(1024, np.uint8))  # 10-bit
     except BaseException:
         _kernels_loaded = False
         raise
