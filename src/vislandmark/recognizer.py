@@ -317,11 +317,12 @@ class Recognizer:
     ):
         """A function (candidate index) -> the best vertical find in its local area, or None.
 
-        Each candidate's local area is searched on its own: the edges along its columns, its
-        target's vertical identifiers matched on them, their finds clustered; the cluster with
-        the most distinct lines is the vertical find. The NumPy engine takes the edges of an area
-        from one extraction over the union of the areas (inside an area they are exactly the
-        area's own); the compiled kernels extract each area alone.
+        Each candidate's local area is searched on its own: its target's vertical identifiers
+        matched on the edges along the area's columns, their finds clustered among themselves;
+        the cluster with the most distinct lines is the vertical find. The edges of an area are
+        those of extracting the area alone; they are taken from one extraction over the union
+        of the areas or, by the compiled kernels when the areas are small, from the areas'
+        own pixels.
         """
         wanted = [
             (k, j, alternative)
