@@ -131,6 +131,9 @@ def test_ten_bit_readings_look_up_alike_and_past_the_table_are_refused():
             table.apply(frame, engine=engine)
     strided = np.random.default_rng(6).integers(0, 1024, (40, 60)).astype(np.uint16)[::2, ::3]
     np.testing.assert_array_equal(table.apply(strided, engine="numba"), values[strided])
+    swapped = strided.astype(">u2")
+    for engine in ("numpy", "numba"):
+        np.testing.assert_array_equal(table.apply(swapped, engine=engine), values[strided])
 
 
 @needs_numba
@@ -166,6 +169,8 @@ def test_a_recognizer_loads_every_kernel_before_its_first_frame():
     recognizer.recognize(frame)
     recognizer.recognize(frame, regions=[(3, 5, 300, 200), (100, 100, 512, 480)])
     vl.Recognizer([vl.builtin_target("outlet")], threshold=25, min_contrast=7).recognize(frame)
+    ten_bit = vl.LogTable(np.repeat(vl.LogTable.thesis().values, 4))
+    vl.Recognizer(vl.builtin_targets(), table=ten_bit).recognize(frame.astype(np.uint16) * 4)
     assert {name: len(fn.signatures) for name, fn in dispatchers.items()} == loaded
 
 

@@ -432,18 +432,34 @@ def clusters(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max
 
 
 @_jit
-def area_spans(
-    line, pos, direction, high, low, bounds, length, queries, counts, allowances, params
+def identifier_spans(
+    line,
+    pos,
+    direction,
+    high,
+    low,
+    bounds,
+    length,
+    groups,
+    queries,
+    query_bounds,
+    counts,
+    allowances,
+    params,
 ):
-    """The vertical find of each query (j, x0, y0, x1, y1): identifier j matched on the edges
-    of its area (``bounds[q]`` up to ``bounds[q + 1]`` of the edge arrays, from
-    :func:`area_edges`), its finds clustered, and the cluster with the most distinct lines, as
-    :func:`_best_in_areas` gives it. ``params`` is (tolerance, tolerance ratio, max gap)."""
+    """The vertical find of each query (j, x0, y0, x1, y1), queries sorted by identifier: for
+    each group g (one identifier j = ``groups[g, 0]``, its edges ``bounds[g]`` up to
+    ``bounds[g + 1]`` of the edge arrays, from :func:`area_edges` or :func:`gather_areas` over
+    the group's rectangle), j matched on them and its finds clustered; for each of the group's
+    queries (``query_bounds[g]`` up to ``query_bounds[g + 1]``) the cluster with the most
+    distinct lines inside its area, as :func:`_best_in_areas` gives it. ``params`` is
+    (tolerance, tolerance ratio, max gap)."""
     out = np.zeros((queries.shape[0], 5), np.int64)
-    for q in range(queries.shape[0]):
-        j = queries[q, 0]
-        a, b = bounds[q], bounds[q + 1]
-        if a == b:
+    for g in range(groups.shape[0]):
+        j = groups[g, 0]
+        a, b = bounds[g], bounds[g + 1]
+        q0, q1 = query_bounds[g], query_bounds[g + 1]
+        if a == b or q0 == q1:
             continue
         one_counts = counts[:, j : j + 1]
         one_allowances = allowances[:, :, j : j + 1]
@@ -464,9 +480,9 @@ def area_spans(
             params[1],
             np.int64(params[2]),
         )
-        area = queries[q : q + 1].copy()
-        area[0, 0] = 0
-        out[q] = _best_in_areas(m_ident, m_line, m_first, m_last, labels, area)[0]
+        own = queries[q0:q1].copy()
+        own[:, 0] = 0
+        out[q0:q1] = _best_in_areas(m_ident, m_line, m_first, m_last, labels, own)
     return out
 
 
@@ -531,7 +547,7 @@ def _best_in_areas(ident, line, first, last, labels, queries):
     """For each query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
     among its finds inside x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a
     tie), as (n_lines, first line, last line, first position, last position); n_lines 0 when
-    there is none, as the recognizer's ``_spans_in_areas`` gives them."""
+    there is none, as the recognizer's ``_best_in_areas`` gives them."""
     n = line.shape[0]
     out = np.zeros((queries.shape[0], 5), np.int64)
     distinct = np.zeros(n, np.int64)
@@ -582,15 +598,15 @@ def _best_in_areas(ident, line, first, last, labels, queries):
 
 
 @_jit
-def vertical_queries(boxes, candidate, which, margins, height, width):
+def vertical_queries(refined, candidate, which, margins, height, width):
     """The recognizer's ``_vertical_queries``: for each (candidate, vertical identifier) pair,
-    (j, x0, y0, x1, y1), the candidate's box grown by the identifier's margin times its size,
-    in whole pixels, in the image; the union of the areas; their pixels in all."""
+    (j, x0, y0, x1, y1), the candidate's box (the first four columns of its row of
+    ``refined``) grown by the identifier's margin times its size, in whole pixels, in the
+    image; and the union of the areas."""
     queries = np.empty((candidate.shape[0], 5), np.int64)
     union = np.array([width, height, 0, 0], np.int64)
-    pixels = 0
     for q in range(candidate.shape[0]):
-        box, margin = boxes[candidate[q]], margins[which[q]]
+        box, margin = refined[candidate[q]], margins[which[q]]
         grow_x = margin * (box[2] - box[0])
         grow_y = margin * (box[3] - box[1])
         queries[q, 0] = which[q]
@@ -601,8 +617,7 @@ def vertical_queries(boxes, candidate, which, margins, height, width):
         for c in range(2):
             union[c] = min(union[c], queries[q, 1 + c])
             union[2 + c] = max(union[2 + c], queries[q, 3 + c])
-        pixels += (queries[q, 3] - queries[q, 1]) * (queries[q, 4] - queries[q, 2])
-    return queries, union, pixels
+    return queries, union
 
 
 @_jit

@@ -289,7 +289,8 @@ class LogTable:
             return cv2.LUT(frame, self.values)
         frame = check_image(frame, "frame", dtypes=(np.uint16,))
         if resolve_engine(engine) == "numba":
-            log, top = kernels().lookup(np.ascontiguousarray(frame), self.values)
+            native = np.ascontiguousarray(frame.astype(np.uint16, copy=False))  # byte order too
+            log, top = kernels().lookup(native, self.values)
         else:
             top, log = frame.max(), None
         if top > self.max_reading:

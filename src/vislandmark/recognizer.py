@@ -212,6 +212,7 @@ class Recognizer:
             if self._vertical
             else None
         )
+        self._cols_alone = [IdentifierTable([targets[t].vertical[a]]) for t, a in self._vertical]
         self.row_step = math.gcd(*self._rows.step.tolist())
         self.col_step = math.gcd(*self._cols.step.tolist()) if self._cols else 1
         self._vertical_of: dict[int, list[tuple[int, int]]] = {}
@@ -269,7 +270,7 @@ class Recognizer:
         boxes = [tuple(r[:4]) for r in refined.tolist()]
         centers = [tuple(r[4:]) for r in refined.tolist()]
         clock.stamp("clustering")
-        vertical = self._vertical_evidence(log, groups.ident, refined[:, :4], clock)
+        vertical = self._vertical_evidence(log, groups.ident, refined, clock)
         clock.stamp("vertical")
         order = sorted(
             range(len(groups.ident)), key=lambda k: (groups.ident[k], -groups.n_lines[k])
@@ -313,16 +314,17 @@ class Recognizer:
         return Recognition(detections, shape, dark, clock.timings())
 
     def _vertical_evidence(
-        self, log: np.ndarray, idents: list[int], boxes: np.ndarray, clock: _Clock
+        self, log: np.ndarray, idents: list[int], refined: np.ndarray, clock: _Clock
     ):
         """A function (candidate index) -> the best vertical find in its local area, or None.
 
-        Each candidate's local area is searched on its own: its target's vertical identifiers
-        matched on the edges along the area's columns, their finds clustered among themselves;
-        the cluster with the most distinct lines is the vertical find. The edges of an area are
-        those of extracting the area alone; they are taken from one extraction over the union
-        of the areas or, by the compiled kernels when the areas are small, from the areas'
-        own pixels.
+        Each vertical identifier is matched on the edges along the columns of the rectangle
+        around the local areas it is looked for in (the edges of extracting that rectangle
+        alone) and its finds are clustered; a candidate's vertical find is the cluster with the
+        most distinct lines among the finds inside its own local area. The edges are taken
+        from one extraction over the union of all the areas or, by the compiled kernels when
+        the rectangles are small, from their own pixels. The work grows with the number of
+        vertical identifiers, not of candidates.
         """
         wanted = [
             (k, j, alternative)
@@ -333,47 +335,69 @@ class Recognizer:
             return lambda k: None
         candidate = np.array([k for k, _, _ in wanted])
         which = np.array([j for _, j, _ in wanted])
-        queries, union, pixels = _vertical_queries(
-            boxes, candidate, which, self._cols.margin, log.shape, self.engine
+        queries, union = _vertical_queries(
+            refined, candidate, which, self._cols.margin, log.shape, self.engine
+        )
+        order = np.argsort(queries[:, 0], kind="stable")
+        queries = queries[order]
+        js, first_query = np.unique(queries[:, 0], return_index=True)
+        query_bounds = np.append(first_query, queries.shape[0])
+        groups = np.concatenate(
+            [
+                js[:, None],
+                np.minimum.reduceat(queries[:, 1:3], first_query),
+                np.maximum.reduceat(queries[:, 3:5], first_query),
+            ],
+            axis=1,
         )
         clock.stamp("vertical")
         if self.engine == "numba":
-            if pixels <= DIRECT_AREA_PIXELS:
+            group_pixels = int(np.prod(groups[:, 3:5] - groups[:, 1:3], axis=1).sum())
+            if group_pixels <= DIRECT_AREA_PIXELS:
                 *edges, bounds = kernels().area_edges(
-                    log, queries, self.threshold, self.min_contrast, self.col_step
+                    log, groups, self.threshold, self.min_contrast, self.col_step
                 )
             else:
                 found = _extract(
                     log, "cols", self.threshold, self.min_contrast, self.col_step, union, "numba"
                 )
                 *edges, bounds = kernels().gather_areas(
-                    found.line, found.pos, found.direction, found.high, found.low, queries
+                    found.line, found.pos, found.direction, found.high, found.low, groups
                 )
             clock.stamp("edges_cols")
-            spans = (
-                kernels()
-                .area_spans(
-                    *edges,
-                    bounds,
-                    log.shape[0],
-                    queries,
-                    self._cols.packed_counts,
-                    self._cols.packed_allowances,
-                    (
-                        float(self.cluster.tolerance),
-                        float(self.cluster.tolerance_ratio),
-                        int(self.cluster.max_gap),
-                    ),
-                )
-                .tolist()
+            found_spans = kernels().identifier_spans(
+                *edges,
+                bounds,
+                log.shape[0],
+                groups,
+                queries,
+                query_bounds,
+                self._cols.packed_counts,
+                self._cols.packed_allowances,
+                (
+                    float(self.cluster.tolerance),
+                    float(self.cluster.tolerance_ratio),
+                    int(self.cluster.max_gap),
+                ),
             )
         else:
             edges = _extract(
                 log, "cols", self.threshold, self.min_contrast, self.col_step, union, "numpy"
             )
             clock.stamp("edges_cols")
-            matches = match_identifiers(edges, self._cols, engine="numpy")
-            spans = _spans_in_areas(matches, queries, self._cols.step, self.cluster).tolist()
+            found_spans = np.zeros((queries.shape[0], 5), np.int64)
+            for g, (j, x0, y0, x1, y1) in enumerate(groups.tolist()):  # one per identifier
+                inside = edges.subset(
+                    (edges.line >= x0) & (edges.line < x1) & (edges.pos >= y0) & (edges.pos < y1)
+                )
+                table = self._cols_alone[j]
+                matches = match_identifiers(inside, table, engine="numpy")
+                labels = _cluster_labels(matches, table.step, self.cluster)
+                q0, q1 = query_bounds[g], query_bounds[g + 1]
+                found_spans[q0:q1] = _best_in_areas(matches, labels, queries[q0:q1, 1:])
+        spans = np.empty_like(found_spans)
+        spans[order] = found_spans
+        spans = spans.tolist()
         best: dict[int, tuple] = {}
         for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
             if n_lines < self._cols.min_lines[j] or (k in best and n_lines <= best[k][0]):
@@ -382,55 +406,59 @@ class Recognizer:
         return best.get
 
 
-def _spans_in_areas(
-    matches: Matches, queries: np.ndarray, steps: np.ndarray, params: ClusterParams
-) -> np.ndarray:
-    """The vertical find of each query (j, x0, y0, x1, y1), all at once: identifier j's finds
-    that lie inside the area (lines x0 <= line < x1, positions y0 <= first, last < y1; they are
-    the finds of matching the area's edges alone), clustered among themselves, and the cluster
-    with the most distinct lines (the smallest label on a tie), as rows of (n_lines, first
-    line, last line, first position, last position); n_lines 0 when there is none."""
-    out = np.zeros((queries.shape[0], 5), np.int64)
-    which, x0, y0, x1, y1 = (queries[:, c : c + 1] for c in range(5))
+_AREA_CELLS = 1 << 22
+"""Areas x finds compared at once in :func:`_best_in_areas` (bounds its memory)."""
+
+
+def _best_in_areas(matches: Matches, labels: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """For each area (x0, y0, x1, y1): among the finds inside it (lines x0 <= line < x1,
+    positions y0 <= first, last < y1), the cluster with the most distinct lines (the smallest
+    label on a tie), as rows of (n_lines, first line, last line, first position, last
+    position); n_lines 0 when there is none."""
+    out = np.zeros((areas.shape[0], 5), np.int64)
+    n = len(matches)
+    if n == 0:
+        return out
+    block = max(1, _AREA_CELLS // n)
+    for start in range(0, areas.shape[0], block):  # blocks of areas, not a loop over finds
+        out[start : start + block] = _best_in_some_areas(
+            matches, labels, areas[start : start + block]
+        )
+    return out
+
+
+def _best_in_some_areas(matches: Matches, labels: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """:func:`_best_in_areas` for a block of areas, all at once."""
+    out = np.zeros((areas.shape[0], 5), np.int64)
+    x0, y0, x1, y1 = (areas[:, c : c + 1] for c in range(4))
     inside = (
-        (matches.ident[None, :] == which)
-        & (matches.line[None, :] >= x0)
+        (matches.line[None, :] >= x0)
         & (matches.line[None, :] < x1)
         & (matches.first[None, :] >= y0)
         & (matches.last[None, :] < y1)
     )
-    query, find = np.nonzero(inside)
-    if query.shape[0] == 0:
+    area, find = np.nonzero(inside)
+    if area.shape[0] == 0:
         return out
-    # each query's finds clustered on their own: the query stands in for the identifier
-    own = Matches(
-        matches.line[find],
-        matches.index[find],
-        matches.first[find],
-        matches.last[find],
-        matches.l1[find],
-        query.astype(np.int32),
-    )
-    labels = _cluster_labels(own, steps[queries[:, 0]], params)
-    stride = np.int64(own.line.max()) + 1
-    pairs = np.unique(labels * stride + own.line)
-    label, n_lines = np.unique(pairs // stride, return_counts=True)
-    of_query = query[label]
-    order = np.lexsort((label, -n_lines, of_query))
-    first_of_query = np.flatnonzero(np.diff(of_query[order], prepend=-1) != 0)
-    top = order[first_of_query]
-    members = np.argsort(labels, kind="stable")
-    lo = np.searchsorted(labels[members], label[top])
-    hi = np.searchsorted(labels[members], label[top], side="right")
-    owner, at = _expand(lo, hi)
-    picked = members[at]
-    starts = np.flatnonzero(np.diff(owner, prepend=-1) != 0)
-    rows = of_query[top]
+    n = np.int64(len(matches))
+    stride = np.int64(matches.line.max()) + 1
+    label = labels[find]
+    pairs = np.unique((area * n + label) * stride + matches.line[find])
+    area_label, n_lines = np.unique(pairs // stride, return_counts=True)
+    of_area, of_label = area_label // n, area_label % n
+    order = np.lexsort((of_label, -n_lines, of_area))
+    top = order[np.flatnonzero(np.diff(of_area[order], prepend=-1) != 0)]
+    best = np.full(areas.shape[0], -1)
+    best[of_area[top]] = of_label[top]
+    chosen = label == best[area]
+    area, find = area[chosen], find[chosen]
+    starts = np.flatnonzero(np.diff(area, prepend=-1) != 0)
+    rows = area[starts]
     out[rows, 0] = n_lines[top]
-    out[rows, 1] = np.minimum.reduceat(own.line[picked], starts)
-    out[rows, 2] = np.maximum.reduceat(own.line[picked], starts)
-    out[rows, 3] = np.minimum.reduceat(own.first[picked], starts)
-    out[rows, 4] = np.maximum.reduceat(own.last[picked], starts)
+    out[rows, 1] = np.minimum.reduceat(matches.line[find], starts)
+    out[rows, 2] = np.maximum.reduceat(matches.line[find], starts)
+    out[rows, 3] = np.minimum.reduceat(matches.first[find], starts)
+    out[rows, 4] = np.maximum.reduceat(matches.last[find], starts)
     return out
 
 
@@ -470,31 +498,30 @@ def _refine(log: np.ndarray, groups: _Candidates, engine: str) -> np.ndarray:
 
 
 def _vertical_queries(
-    boxes: np.ndarray,
+    refined: np.ndarray,
     candidate: np.ndarray,
     which: np.ndarray,
     margins: np.ndarray,
     shape: tuple[int, int],
     engine: str,
-) -> tuple[np.ndarray, tuple[int, int, int, int], int]:
-    """The local areas to search: for each candidate (an index into ``boxes``, (N, 4)) and
-    vertical identifier ``which`` of its target, the row (j, x0, y0, x1, y1) of the box grown
-    on every side by the identifier's margin times its size, in whole pixels, in the image
-    (half-open); with the union of the areas and their pixels in all."""
+) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """The local areas to search: for each candidate (a row of ``refined``, whose first four
+    columns are its box) and vertical identifier ``which`` of its target, the row
+    (j, x0, y0, x1, y1) of the box grown on every side by the identifier's margin times its
+    size, in whole pixels, in the image (half-open); with the union of the areas."""
     height, width = shape
     if engine == "numba":
-        queries, union, pixels = kernels().vertical_queries(
-            boxes, candidate, which, margins, height, width
+        queries, union = kernels().vertical_queries(
+            refined, candidate, which, margins, height, width
         )
-        return queries, tuple(union.tolist()), int(pixels)
-    box, margin = boxes[candidate], margins[which]
+        return queries, tuple(union.tolist())
+    box, margin = refined[candidate, :4], margins[which]
     grow = margin[:, None] * (box[:, 2:] - box[:, :2])
     low = np.maximum(0, np.floor(box[:, :2] - grow))
     high = np.minimum((width, height), np.ceil(box[:, 2:] + grow) + 1)
     queries = np.concatenate([which[:, None], low, high], axis=1).astype(np.int64)
     union = (*queries[:, 1:3].min(axis=0).tolist(), *queries[:, 3:5].max(axis=0).tolist())
-    pixels = int(np.prod(queries[:, 3:5] - queries[:, 1:3], axis=1).sum())
-    return queries, union, pixels
+    return queries, union
 
 
 class _Candidates(NamedTuple):
@@ -683,7 +710,9 @@ def _load_kernels() -> None:
         kernels().gather_areas(
             edges.line, edges.pos, edges.direction, edges.high, edges.low, np.zeros((1, 5), int)
         )
-        kernels().lookup(np.zeros((2, 2), np.uint16), np.zeros(1024, np.uint8))  # 10-bit
+        values = np.zeros(1024, np.uint8)
+        values.flags.writeable = False  # as a LogTable's are
+        kernels().lookup(np.zeros((2, 2), np.uint16), values)  # 10-bit frames
     except BaseException:
         _kernels_loaded = False
         raise
