@@ -599,13 +599,12 @@ def _best_in_areas(ident, line, first, last, labels, queries):
 
 @_jit
 def vertical_queries(refined, candidate, which, margins, height, width):
-    """The recognizer's ``_vertical_queries``: for each (candidate, vertical identifier) pair,
-    (j, x0, y0, x1, y1), the candidate's box (the first four columns of its row of
-    ``refined``) grown by the identifier's margin times its size, in whole pixels, in the
-    image; and the union of the areas."""
-    queries = np.empty((candidate.shape[0], 5), np.int64)
-    union = np.array([width, height, 0, 0], np.int64)
-    for q in range(candidate.shape[0]):
+    """The recognizer's ``_vertical_queries`` (``which`` sorted): the queries, the groups (one
+    per identifier, the rectangle around its areas), the groups' bounds in the queries, the
+    union of the areas and the groups' pixels in all."""
+    n = candidate.shape[0]
+    queries = np.empty((n, 5), np.int64)
+    for q in range(n):
         box, margin = refined[candidate[q]], margins[which[q]]
         grow_x = margin * (box[2] - box[0])
         grow_y = margin * (box[3] - box[1])
@@ -614,10 +613,29 @@ def vertical_queries(refined, candidate, which, margins, height, width):
         queries[q, 2] = max(0, np.floor(box[1] - grow_y))
         queries[q, 3] = min(width, np.ceil(box[2] + grow_x) + 1)
         queries[q, 4] = min(height, np.ceil(box[3] + grow_y) + 1)
+    n_groups = 0
+    for q in range(n):
+        if q == 0 or which[q] != which[q - 1]:
+            n_groups += 1
+    groups = np.empty((n_groups, 5), np.int64)
+    bounds = np.empty(n_groups + 1, np.int64)
+    union = np.array([width, height, 0, 0], np.int64)
+    g = -1
+    for q in range(n):
+        if q == 0 or which[q] != which[q - 1]:
+            g += 1
+            bounds[g] = q
+            groups[g] = queries[q]
         for c in range(2):
+            groups[g, 1 + c] = min(groups[g, 1 + c], queries[q, 1 + c])
+            groups[g, 3 + c] = max(groups[g, 3 + c], queries[q, 3 + c])
             union[c] = min(union[c], queries[q, 1 + c])
             union[2 + c] = max(union[2 + c], queries[q, 3 + c])
-    return queries, union
+    bounds[n_groups] = n
+    pixels = 0
+    for g in range(n_groups):
+        pixels += (groups[g, 3] - groups[g, 1]) * (groups[g, 4] - groups[g, 2])
+    return queries, groups, bounds, union, pixels
 
 
 @_jit

@@ -212,7 +212,6 @@ class Recognizer:
             if self._vertical
             else None
         )
-        self._cols_alone = [IdentifierTable([targets[t].vertical[a]]) for t, a in self._vertical]
         self.row_step = math.gcd(*self._rows.step.tolist())
         self.col_step = math.gcd(*self._cols.step.tolist()) if self._cols else 1
         self._vertical_of: dict[int, list[tuple[int, int]]] = {}
@@ -333,26 +332,14 @@ class Recognizer:
         ]
         if not wanted:
             return lambda k: None
+        wanted.sort(key=lambda w: w[1])  # by identifier; a candidate's alternatives keep order
         candidate = np.array([k for k, _, _ in wanted])
         which = np.array([j for _, j, _ in wanted])
-        queries, union = _vertical_queries(
+        queries, groups, query_bounds, union, group_pixels = _vertical_queries(
             refined, candidate, which, self._cols.margin, log.shape, self.engine
-        )
-        order = np.argsort(queries[:, 0], kind="stable")
-        queries = queries[order]
-        js, first_query = np.unique(queries[:, 0], return_index=True)
-        query_bounds = np.append(first_query, queries.shape[0])
-        groups = np.concatenate(
-            [
-                js[:, None],
-                np.minimum.reduceat(queries[:, 1:3], first_query),
-                np.maximum.reduceat(queries[:, 3:5], first_query),
-            ],
-            axis=1,
         )
         clock.stamp("vertical")
         if self.engine == "numba":
-            group_pixels = int(np.prod(groups[:, 3:5] - groups[:, 1:3], axis=1).sum())
             if group_pixels <= DIRECT_AREA_PIXELS:
                 *edges, bounds = kernels().area_edges(
                     log, groups, self.threshold, self.min_contrast, self.col_step
@@ -385,19 +372,21 @@ class Recognizer:
                 log, "cols", self.threshold, self.min_contrast, self.col_step, union, "numpy"
             )
             clock.stamp("edges_cols")
-            found_spans = np.zeros((queries.shape[0], 5), np.int64)
-            for g, (j, x0, y0, x1, y1) in enumerate(groups.tolist()):  # one per identifier
-                inside = edges.subset(
-                    (edges.line >= x0) & (edges.line < x1) & (edges.pos >= y0) & (edges.pos < y1)
-                )
-                table = self._cols_alone[j]
-                matches = match_identifiers(inside, table, engine="numpy")
-                labels = _cluster_labels(matches, table.step, self.cluster)
-                q0, q1 = query_bounds[g], query_bounds[g + 1]
-                found_spans[q0:q1] = _best_in_areas(matches, labels, queries[q0:q1, 1:])
-        spans = np.empty_like(found_spans)
-        spans[order] = found_spans
-        spans = spans.tolist()
+            # each identifier's finds over the union that lie in its rectangle are those of
+            # matching the rectangle's edges alone
+            matches = match_identifiers(edges, self._cols, engine="numpy")
+            rectangle = np.full((len(self._cols.identifiers), 4), -1)
+            rectangle[groups[:, 0]] = groups[:, 1:]
+            x0, y0, x1, y1 = rectangle[matches.ident].T
+            own = matches.subset(
+                (matches.line >= x0)
+                & (matches.line < x1)
+                & (matches.first >= y0)
+                & (matches.last < y1)
+            )
+            labels = _cluster_labels(own, self._cols.step, self.cluster)
+            found_spans = _best_in_areas(own, labels, queries)
+        spans = found_spans.tolist()
         best: dict[int, tuple] = {}
         for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
             if n_lines < self._cols.min_lines[j] or (k in best and n_lines <= best[k][0]):
@@ -410,29 +399,29 @@ _AREA_CELLS = 1 << 22
 """Areas x finds compared at once in :func:`_best_in_areas` (bounds its memory)."""
 
 
-def _best_in_areas(matches: Matches, labels: np.ndarray, areas: np.ndarray) -> np.ndarray:
-    """For each area (x0, y0, x1, y1): among the finds inside it (lines x0 <= line < x1,
-    positions y0 <= first, last < y1), the cluster with the most distinct lines (the smallest
-    label on a tie), as rows of (n_lines, first line, last line, first position, last
-    position); n_lines 0 when there is none."""
-    out = np.zeros((areas.shape[0], 5), np.int64)
+def _best_in_areas(matches: Matches, labels: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """For each query (j, x0, y0, x1, y1): among identifier j's finds inside the area (lines
+    x0 <= line < x1, positions y0 <= first, last < y1), the cluster with the most distinct
+    lines (the smallest label on a tie), as rows of (n_lines, first line, last line, first
+    position, last position); n_lines 0 when there is none."""
+    out = np.zeros((queries.shape[0], 5), np.int64)
     n = len(matches)
     if n == 0:
         return out
     block = max(1, _AREA_CELLS // n)
-    for start in range(0, areas.shape[0], block):  # blocks of areas, not a loop over finds
-        out[start : start + block] = _best_in_some_areas(
-            matches, labels, areas[start : start + block]
-        )
+    for start in range(0, queries.shape[0], block):  # blocks of queries, not a loop over finds
+        part = queries[start : start + block]
+        out[start : start + block] = _best_in_some_areas(matches, labels, part)
     return out
 
 
-def _best_in_some_areas(matches: Matches, labels: np.ndarray, areas: np.ndarray) -> np.ndarray:
-    """:func:`_best_in_areas` for a block of areas, all at once."""
-    out = np.zeros((areas.shape[0], 5), np.int64)
-    x0, y0, x1, y1 = (areas[:, c : c + 1] for c in range(4))
+def _best_in_some_areas(matches: Matches, labels: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """:func:`_best_in_areas` for a block of queries, all at once."""
+    out = np.zeros((queries.shape[0], 5), np.int64)
+    which, x0, y0, x1, y1 = (queries[:, c : c + 1] for c in range(5))
     inside = (
-        (matches.line[None, :] >= x0)
+        (matches.ident[None, :] == which)
+        & (matches.line[None, :] >= x0)
         & (matches.line[None, :] < x1)
         & (matches.first[None, :] >= y0)
         & (matches.last[None, :] < y1)
@@ -448,7 +437,7 @@ def _best_in_some_areas(matches: Matches, labels: np.ndarray, areas: np.ndarray)
     of_area, of_label = area_label // n, area_label % n
     order = np.lexsort((of_label, -n_lines, of_area))
     top = order[np.flatnonzero(np.diff(of_area[order], prepend=-1) != 0)]
-    best = np.full(areas.shape[0], -1)
+    best = np.full(queries.shape[0], -1)
     best[of_area[top]] = of_label[top]
     chosen = label == best[area]
     area, find = area[chosen], find[chosen]
@@ -504,24 +493,47 @@ def _vertical_queries(
     margins: np.ndarray,
     shape: tuple[int, int],
     engine: str,
-) -> tuple[np.ndarray, tuple[int, int, int, int]]:
-    """The local areas to search: for each candidate (a row of ``refined``, whose first four
-    columns are its box) and vertical identifier ``which`` of its target, the row
-    (j, x0, y0, x1, y1) of the box grown on every side by the identifier's margin times its
-    size, in whole pixels, in the image (half-open); with the union of the areas."""
+) -> tuple:
+    """The local areas to search, for each candidate (a row of ``refined``, whose first four
+    columns are its box) and vertical identifier ``which`` (sorted) of its target.
+
+    Returns
+    -------
+    queries : ndarray of int64, shape (Q, 5)
+        (j, x0, y0, x1, y1): the box grown on every side by the identifier's margin times its
+        size, in whole pixels, in the image (half-open).
+    groups : ndarray of int64, shape (G, 5)
+        (j, x0, y0, x1, y1) for each identifier: the rectangle around its areas.
+    query_bounds : ndarray of int64, shape (G + 1,)
+        Group g's queries are ``query_bounds[g]`` up to ``query_bounds[g + 1]``.
+    union : (int, int, int, int)
+        The rectangle around all areas.
+    pixels : int
+        The groups' rectangles' pixels in all.
+    """
     height, width = shape
     if engine == "numba":
-        queries, union = kernels().vertical_queries(
+        *found, union, pixels = kernels().vertical_queries(
             refined, candidate, which, margins, height, width
         )
-        return queries, tuple(union.tolist())
+        return (*found, tuple(union.tolist()), int(pixels))
     box, margin = refined[candidate, :4], margins[which]
     grow = margin[:, None] * (box[:, 2:] - box[:, :2])
     low = np.maximum(0, np.floor(box[:, :2] - grow))
     high = np.minimum((width, height), np.ceil(box[:, 2:] + grow) + 1)
     queries = np.concatenate([which[:, None], low, high], axis=1).astype(np.int64)
-    union = (*queries[:, 1:3].min(axis=0).tolist(), *queries[:, 3:5].max(axis=0).tolist())
-    return queries, union
+    js, first = np.unique(queries[:, 0], return_index=True)
+    groups = np.concatenate(
+        [
+            js[:, None],
+            np.minimum.reduceat(queries[:, 1:3], first),
+            np.maximum.reduceat(queries[:, 3:5], first),
+        ],
+        axis=1,
+    )
+    union = (*groups[:, 1:3].min(axis=0).tolist(), *groups[:, 3:5].max(axis=0).tolist())
+    pixels = int(np.prod(groups[:, 3:5] - groups[:, 1:3], axis=1).sum())
+    return queries, groups, np.append(first, queries.shape[0]), union, pixels
 
 
 class _Candidates(NamedTuple):
