@@ -275,10 +275,11 @@ class Recognizer:
             range(len(groups.ident)), key=lambda k: (groups.ident[k], -groups.n_lines[k])
         )
         found: list[Detection] = []
+        found_of: dict[str, list[Detection]] = {}
         for k in order:
             index, alternative = self._horizontal[groups.ident[k]]
             target = self.targets[index]
-            if _inside_any(centers[k], [d for d in found if d.target == target.name]):
+            if _inside_any(centers[k], found_of.get(target.name, ())):
                 continue
             v = vertical(k) if target.vertical else None
             if target.vertical and v is None:
@@ -296,17 +297,17 @@ class Recognizer:
                 low, high = target.geometry.aspect
                 if not low <= aspect <= high:
                     continue
-            found.append(
-                Detection(
-                    target=target.name,
-                    box=box,
-                    center=centers[k],
-                    lines={"horizontal": groups.n_lines[k], "vertical": v_lines},
-                    alternative=alternative,
-                    vertical_alternative=v_alt,
-                    extent=extent,
-                )
+            detection = Detection(
+                target=target.name,
+                box=box,
+                center=centers[k],
+                lines={"horizontal": groups.n_lines[k], "vertical": v_lines},
+                alternative=alternative,
+                vertical_alternative=v_alt,
+                extent=extent,
             )
+            found.append(detection)
+            found_of.setdefault(target.name, []).append(detection)
         clock.stamp("vertical")
         detections = _decide(found)
         clock.stamp("decision")
@@ -676,13 +677,15 @@ def _decide(found: list[Detection]) -> list[Detection]:
     """Resolve duplicates of one target (a centre inside a better find's box) and sort."""
     ranked = sorted(found, key=lambda d: (-d.score, d.target, d.center))
     kept: list[Detection] = []
+    kept_of: dict[str, list[Detection]] = {}
     for det in ranked:
-        if not _inside_any(det.center, [k for k in kept if k.target == det.target]):
+        if not _inside_any(det.center, kept_of.get(det.target, ())):
             kept.append(det)
+            kept_of.setdefault(det.target, []).append(det)
     return kept
 
 
-def _inside_any(center: tuple[float, float], detections: list[Detection]) -> bool:
+def _inside_any(center: tuple[float, float], detections: Sequence[Detection]) -> bool:
     """Whether a centre lies in (or within a pixel of) the box of one of the detections."""
     u, v = center
     return any(
