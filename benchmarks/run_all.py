@@ -16,6 +16,8 @@ machine's speed falls on all of them alike and the ratios hold.
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 from collections.abc import Callable
 
@@ -143,3 +145,7 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    if "pupil_apriltags" in sys.modules:
+        # pupil-apriltags can crash freeing its detectors at exit (pupil-labs/apriltags#46)
+        sys.stdout.flush()
+        os._exit(0)
