@@ -294,6 +294,7 @@ def match(line, pos, direction, high, low, length, counts, allowances, cap):
     n = 0
     for ident in range(n_ident):
         last_k = count[ident] - 1
+        window_start = 0  # the second edge's window moves right with the primary on a line
         for p in range(n_edges):
             if direction[p] != t_direction[0, ident]:
                 continue
@@ -311,7 +312,11 @@ def match(line, pos, direction, high, low, length, counts, allowances, cap):
                 lo[1], hi[1] = pos_p + near, min(pos_p + far, length - 1)
             else:
                 lo[1], hi[1] = max(pos_p - far, 0), pos_p - near
-            cursor[1] = _first_at(pos, line_start[p], line_stop[p], lo[1])
+            if window_start < line_start[p]:
+                window_start = line_start[p]
+            while window_start < line_stop[p] and pos[window_start] < lo[1]:
+                window_start += 1
+            cursor[1] = window_start
             while k >= 1:
                 c = cursor[k]
                 stop = line_stop[p]
