@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import time
@@ -11,6 +12,17 @@ import cv2
 import numpy as np
 
 from vislandmark import Camera, LogTable, synth
+from vislandmark._engine import ENGINES
+
+
+def add_engine_option(parser: argparse.ArgumentParser) -> None:
+    """``--engine``: who runs the sparse stages, as the package's ``engine`` arguments."""
+    parser.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="auto",
+        help="who runs the sparse stages (auto: the compiled kernels when Numba is installed)",
+    )
 
 
 def single_thread() -> None:

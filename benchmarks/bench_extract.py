@@ -11,7 +11,15 @@ from __future__ import annotations
 
 import argparse
 
-from _common import bare_pass, lab_frame, median_ms, print_table, ratio, single_thread
+from _common import (
+    add_engine_option,
+    bare_pass,
+    lab_frame,
+    median_ms,
+    print_table,
+    ratio,
+    single_thread,
+)
 
 from vislandmark import LogTable, extract_edges
 
@@ -19,12 +27,7 @@ from vislandmark import LogTable, extract_edges
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=300, help="timed runs per figure")
-    parser.add_argument(
-        "--engine",
-        choices=["auto", "numpy", "numba"],
-        default="auto",
-        help="who runs the sparse stages (auto: the compiled kernels when Numba is installed)",
-    )
+    add_engine_option(parser)
     args = parser.parse_args()
     single_thread()
     table = LogTable.thesis()

@@ -13,7 +13,7 @@ import argparse
 
 import cv2
 import numpy as np
-from _common import lab_frame, median_ms, print_table, ratio, single_thread
+from _common import add_engine_option, lab_frame, median_ms, print_table, ratio, single_thread
 
 import vislandmark as vl
 
@@ -27,12 +27,7 @@ def stage_medians(recognizer: vl.Recognizer, frame: np.ndarray, runs: int) -> di
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=300, help="timed runs per figure")
-    parser.add_argument(
-        "--engine",
-        choices=["auto", "numpy", "numba"],
-        default="auto",
-        help="who runs the sparse stages (auto: the compiled kernels when Numba is installed)",
-    )
+    add_engine_option(parser)
     args = parser.parse_args()
     single_thread()
     frame = lab_frame()
