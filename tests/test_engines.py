@@ -50,6 +50,8 @@ def test_an_unknown_engine_is_refused_by_name():
     with pytest.raises(ValueError, match="`engine`"):
         vl.Recognizer([vl.builtin_target("outlet")], engine="fast")
     with pytest.raises(ValueError, match="`engine`"):
+        vl.LogTable.thesis().apply(log, engine="gpu")
+    with pytest.raises(ValueError, match="`engine`"):
         match_identifiers(
             vl.extract_edges(log), [vl.builtin_target("outlet").horizontal[0]], engine=None
         )

@@ -425,12 +425,12 @@ def _cluster_labels(ident, line, first, last, l1, step, tolerance, tolerance_rat
 
 
 @_jit
-def clusters(ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap, min_lines):
+def clusters(ident, line, first, last, l1, step, params, min_lines):
     """The recognizer's candidates: :func:`_cluster_labels`, then :func:`_group_clusters`, as
     (line, first, last, bounds, n_lines, ident) with the members' lines and outer positions
-    gathered."""
+    gathered. ``params`` is (tolerance, tolerance ratio, max gap)."""
     labels = _cluster_labels(
-        ident, line, first, last, l1, step, tolerance, tolerance_ratio, max_gap
+        ident, line, first, last, l1, step, params[0], params[1], np.int64(params[2])
     )
     members, bounds, n_lines, which = _group_clusters(labels, line, ident, min_lines)
     return line[members], first[members], last[members], bounds, n_lines, which

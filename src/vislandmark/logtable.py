@@ -282,13 +282,14 @@ class LogTable:
         >>> LogTable.thesis().apply(np.array([[0, 9, 148, 255]], dtype=np.uint8))
         array([[  0,   9, 167, 255]], dtype=uint8)
         """
+        engine = resolve_engine(engine)
         if self.bits == 8:
             frame = check_image(frame, "frame", dtypes=(np.uint8,))
             if not frame.flags.c_contiguous:
                 frame = np.ascontiguousarray(frame)
             return cv2.LUT(frame, self.values)
         frame = check_image(frame, "frame", dtypes=(np.uint16,))
-        if resolve_engine(engine) == "numba":
+        if engine == "numba":
             native = np.ascontiguousarray(frame.astype(np.uint16, copy=False))  # byte order too
             log, top = kernels().lookup(native, self.values)
         else:

@@ -30,9 +30,9 @@ from .matching import IdentifierTable, Matches, _expand, match_identifiers
 from .targets import Target
 
 DIRECT_AREA_PIXELS = 12_000
-"""Local areas of up to this many pixels in all are differentiated pixel by pixel in the
-compiled kernel; more, and OpenCV's passes over their union are faster (the edges are the
-same either way)."""
+"""Vertical identifiers' rectangles (around their local areas) of up to this many pixels in
+all are differentiated pixel by pixel in the compiled kernel; more, and OpenCV's passes over
+the union of the areas are faster (the edges are the same either way)."""
 
 STAGES = ("log", "edges_rows", "matching", "clustering", "edges_cols", "vertical", "decision")
 """The stages timed in :attr:`Recognition.timings`: the log table; the edges along the rows;
@@ -266,8 +266,9 @@ class Recognizer:
             clock.stamp("clustering")
         groups = parts[0] if len(parts) == 1 else _Candidates.joined(parts)
         refined = _refine(log, groups, self.engine)
-        boxes = [tuple(r[:4]) for r in refined.tolist()]
-        centers = [tuple(r[4:]) for r in refined.tolist()]
+        rows = refined.tolist()
+        boxes = [tuple(r[:4]) for r in rows]
+        centers = [tuple(r[4:]) for r in rows]
         clock.stamp("clustering")
         vertical = self._vertical_evidence(log, groups.ident, refined, clock)
         clock.stamp("vertical")
@@ -362,11 +363,7 @@ class Recognizer:
                 query_bounds,
                 self._cols.packed_counts,
                 self._cols.packed_allowances,
-                (
-                    float(self.cluster.tolerance),
-                    float(self.cluster.tolerance_ratio),
-                    int(self.cluster.max_gap),
-                ),
+                _cluster_params(self.cluster),
             )
         else:
             edges = _extract(
@@ -586,8 +583,16 @@ def _clusters(
     if len(matches) == 0:
         return _Candidates.gathered(matches, np.empty(0, np.int64), [0], [], [])
     if engine == "numba":
-        found = kernels().clusters(*_cluster_arguments(matches, table, params), table.min_lines)
-        line, first, last, bounds, n_lines, ident_of = found
+        line, first, last, bounds, n_lines, ident_of = kernels().clusters(
+            matches.ident,
+            matches.line,
+            matches.first,
+            matches.last,
+            matches.l1,
+            table.step,
+            _cluster_params(params),
+            table.min_lines,
+        )
         return _Candidates(line, first, last, bounds, n_lines.tolist(), ident_of.tolist())
     labels = _cluster_labels(matches, table.step, params)
     stride = np.int64(matches.line.max()) + 1
@@ -624,19 +629,9 @@ def _cluster_labels(matches: Matches, steps: np.ndarray, params: ClusterParams) 
     return _components(n, a[ok], b[ok])
 
 
-def _cluster_arguments(matches: Matches, table: IdentifierTable, params: ClusterParams) -> tuple:
-    """The arguments of the compiled cluster kernels for these finds."""
-    return (
-        matches.ident,
-        matches.line,
-        matches.first,
-        matches.last,
-        matches.l1,
-        table.step,
-        float(params.tolerance),
-        float(params.tolerance_ratio),
-        int(params.max_gap),
-    )
+def _cluster_params(params: ClusterParams) -> tuple[float, float, int]:
+    """(tolerance, tolerance ratio, max gap) as the compiled cluster kernels take them."""
+    return float(params.tolerance), float(params.tolerance_ratio), int(params.max_gap)
 
 
 def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
