@@ -7,6 +7,8 @@ compared field by field, dtypes included.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -251,44 +253,19 @@ def test_both_ways_of_taking_the_local_areas_edges_agree(monkeypatch, direct_pix
 def test_detections_are_the_same_in_regions_and_at_other_steps():
     frame = synth.render_lab("lab").image
     regions = [(0, 0, 256, 480), (200, 300, 512, 480), (10, 10, 20, 20)]
-    targets = [
-        parse_target(
-            {
-                "name": "outlet-every-third-line",
-                "horizontal": {**_outlet_identifier("horizontal"), "step": 3, "min_lines": 2},
-                "vertical": {**_outlet_identifier("vertical"), "step": 2, "min_lines": 2},
-            }
-        ),
-        *vl.builtin_targets(),
-    ]
+    outlet = vl.builtin_target("outlet")
+    sparse = dataclasses.replace(
+        outlet,
+        name="outlet-every-third-line",
+        horizontal=(dataclasses.replace(outlet.horizontal[0], step=3, min_lines=2),),
+        vertical=(dataclasses.replace(outlet.vertical[0], step=2, min_lines=2),),
+    )
+    targets = [sparse, *vl.builtin_targets()]
     numpy_result, numba_result = both_engines(
         lambda engine: vl.Recognizer(targets, engine=engine).recognize(frame, regions=regions)
     )
     assert numpy_result.detections == numba_result.detections
     assert numpy_result.detections
-
-
-def _outlet_identifier(which: str) -> dict:
-    ident = getattr(vl.builtin_target("outlet"), which)[0]
-    edges = []
-    for k, spec in enumerate(ident.edges):
-        edge = {
-            "direction": "rising" if spec.direction > 0 else "falling",
-            "contrast": list(spec.contrast),
-        }
-        if k > 0:
-            edge["side"] = "right" if spec.side > 0 else "left"
-        if spec.distance is not None:
-            edge["distance"] = list(spec.distance)
-        if spec.ratio is not None:
-            edge["ratio"], edge["slack"] = list(spec.ratio), spec.slack
-        if spec.level is not None:
-            edge["level"] = list(spec.level)
-        edges.append(edge)
-    out = {"edges": edges, "exclusive": ident.exclusive}
-    if which == "vertical":
-        out["margin"] = ident.margin
-    return out
 
 
 @st.composite
