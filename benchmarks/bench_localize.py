@@ -18,7 +18,7 @@ import math
 import numpy as np
 from _common import median_ms
 
-from vislandmark.localize import (
+from vislandmark.pose import (
     DegenerateGeometry,
     InconsistentBearings,
     Pose,

@@ -6,7 +6,7 @@ A vehicle runs unattended for hours; memory that creeps up per frame ends it. Ph
 built-in target: simulated lab scenes of several marks and seeds, each frame a fresh array with
 its own light level (a LUT from :func:`~vislandmark.teach.dim_frame`) and a fresh sub-window, so
 shapes and contents keep changing. Phase 2 records a short FFV1 video and plays it through
-:func:`~vislandmark.capture.watch` over and over (the source is opened again for every pass, as
+:func:`~vislandmark.sources.watch` over and over (the source is opened again for every pass, as
 a looping player would), ``--passes`` times.
 
 Resident memory (RSS) is read from ``/proc/self/statm`` after a warm-up, at the middle and at
@@ -29,7 +29,7 @@ import numpy as np
 
 import vislandmark as vl
 from vislandmark import synth
-from vislandmark.capture import open_source, watch
+from vislandmark.sources import open_source, watch
 from vislandmark.teach import dim_frame
 
 SCENES = ("lab", "fig6.2", "outlet-3.5m", "switch-3.9m", "machine-1.5m", "clutter")

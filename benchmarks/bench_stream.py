@@ -5,9 +5,9 @@ and as MJPG (what USB cameras send), and as a folder of PNG files, then times, m
 several runs:
 
 * ``cv2 read``: ``cv2.VideoCapture.read`` alone (decode and colour conversion by FFmpeg);
-* ``decode``: iterating :func:`~vislandmark.capture.open_source` (adds the gray conversion);
+* ``decode``: iterating :func:`~vislandmark.sources.open_source` (adds the gray conversion);
 * ``recognize``: :meth:`Recognizer.recognize` on frames already in memory, every built-in target;
-* ``watch``: :func:`~vislandmark.capture.watch`, decoding and recognising every frame (and every
+* ``watch``: :func:`~vislandmark.sources.watch`, decoding and recognising every frame (and every
   3rd frame);
 * ``batch``: :func:`~vislandmark.batch.run_batch` over the PNG folder on 1 and 2 processes,
   PNG decoding and the JSON file included; the pool's start-up (spawned processes importing
@@ -30,7 +30,7 @@ import cv2
 import vislandmark as vl
 from vislandmark import synth
 from vislandmark.batch import RecognizerSpec, run_batch
-from vislandmark.capture import open_source, watch
+from vislandmark.sources import open_source, watch
 
 SCENES = ("lab", "fig6.2", "outlet-3.5m", "switch-3.9m", "machine-1.5m", "clutter")
 

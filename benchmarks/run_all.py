@@ -27,7 +27,7 @@ from _common import bare_pass, lab_frame, print_table, ratio, single_thread
 
 import vislandmark as vl
 
-STAGES = vl.recognizer.STAGES
+STAGES = vl.recognition.recognizer.STAGES
 
 
 def interleaved(jobs: dict, rounds: int) -> dict:

@@ -15,8 +15,8 @@ from vislandmark.batch import (
     run_batch,
     scan_output,
 )
-from vislandmark.capture import SourceError, list_images, read_image_file
 from vislandmark.cli import recognition_json
+from vislandmark.sources import SourceError, list_images, read_image_file
 
 SCENES = ("lab", "fig6.2", "outlet-3.5m", "switch-3.9m", "machine-1.5m", "clutter", "blackboard")
 SPEC = RecognizerSpec()
@@ -161,12 +161,7 @@ def test_dask_cluster_gives_the_same_lines(folder, full_run, tmp_path):
 # ------------------------------------------------------------------------------------------
 # The batch command (runs once cli.py has _add_batch/_run_batch)
 
-needs_batch = pytest.mark.skipif(
-    not hasattr(vl.cli, "_run_batch"), reason="the batch command is not in cli.py yet"
-)
 
-
-@needs_batch
 def test_batch_command(folder, full_run, tmp_path, capsys):
     out = tmp_path / "cli.jsonl"
     assert vl.cli.main(["batch", str(folder), "-o", str(out), "--workers", "1"]) == 0
@@ -174,7 +169,6 @@ def test_batch_command(folder, full_run, tmp_path, capsys):
     assert "7 images" in capsys.readouterr().out
 
 
-@needs_batch
 def test_batch_command_errors_exit_2_with_one_line(folder, tmp_path, capsys):
     out = tmp_path / "cli.jsonl"
     assert vl.cli.main(["batch", str(tmp_path / "nowhere"), "-o", str(out)]) == 2

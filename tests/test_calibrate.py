@@ -6,7 +6,7 @@ import pytest
 from conftest import DATA
 
 import vislandmark as vl
-from vislandmark import calibrate as cal
+from vislandmark import calibration as cal
 from vislandmark import synth
 from vislandmark.synth import EXPOSURE, Clutter, Scene, Viewpoint, Wall
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vislandmark.camera import Camera
+from vislandmark.pose import Camera
 
 DISTORTED = dict(distortion=(-0.25, 0.08, 0.0012, -0.0008, -0.01))
 

@@ -8,7 +8,7 @@ import pytest
 import vislandmark as vl
 import vislandmark.cli
 from vislandmark import synth
-from vislandmark.capture import (
+from vislandmark.sources import (
     CapturedFrame,
     DeviceSource,
     Dropped,
@@ -88,7 +88,7 @@ def test_video_every_frame_read_and_recognised_as_directly(video, frames, recogn
         for d in recognizer.recognize(image).detections:
             expected[d.target] = expected.get(d.target, 0) + 1
     assert summary.detections == expected and sum(expected.values()) > 6
-    assert summary.stats == vl.capture.SourceStats(read=6, yielded=6)
+    assert summary.stats == vl.sources.SourceStats(read=6, yielded=6)
 
 
 def test_folder_in_natural_order_skips_other_files(folder, frames, recognizer):
@@ -113,7 +113,7 @@ def test_corrupt_image_in_folder_is_reported_with_its_index(tmp_path, folder, fr
     assert [f.index for f in got] == [0, 1, 3, 5]
     assert [d.index for d in source.dropped] == [2, 4] and seen == source.dropped
     assert "f10.png: not a readable image" in source.dropped[0].reason
-    assert source.stats == vl.capture.SourceStats(read=6, yielded=4, corrupt=2)
+    assert source.stats == vl.sources.SourceStats(read=6, yielded=4, corrupt=2)
 
 
 def test_truncated_video_gives_the_readable_frames_then_a_report(
@@ -441,38 +441,13 @@ def test_frame_and_report_types_are_frozen():
 
 
 # ------------------------------------------------------------------------------------------
-# The watch command (runs once cli.py has _add_watch/_run_watch)
-
-needs_watch = pytest.mark.skipif(
-    not hasattr(vl.cli, "_run_watch"), reason="the watch command is not in cli.py yet"
-)
+# The watch command
 
 
-def watch_args(source, **options):
-    import argparse
-
-    defaults = dict(
-        target=None,
-        table=None,
-        threshold=40,
-        min_contrast=20,
-        every=1,
-        max_frames=None,
-        size="512x480",
-        retries=5,
-        no_reconnect=False,
-        json=False,
-        progress=False,
-    )
-    defaults.update(options)
-    return argparse.Namespace(source=str(source), **defaults)
-
-
-@needs_watch
 def test_watch_command_prints_json_lines_and_the_summary(video, capsys):
     import json
 
-    assert vl.cli._run_watch(watch_args(video, json=True)) == 0
+    assert vl.cli.main(["watch", str(video), "--json"]) == 0
     out, err = capsys.readouterr()
     lines = [json.loads(line) for line in out.splitlines()]
     assert [obj["frame"] for obj in lines] == list(range(6))
@@ -488,7 +463,6 @@ def test_watch_command_prints_json_lines_and_the_summary(video, capsys):
     assert "6 frames, 6 recognised" in err
 
 
-@needs_watch
 def test_watch_command_missing_device_exits_2_with_one_line(capsys):
     status = vl.cli.main(["watch", "/dev/video97"])
     out, err = capsys.readouterr()
@@ -498,10 +472,9 @@ def test_watch_command_missing_device_exits_2_with_one_line(capsys):
     assert "--every must be 1 or more" in capsys.readouterr().err
 
 
-@needs_watch
 def test_watch_command_truncated_video_exits_2_after_the_summary(tmp_path, video, capsys):
     data = video.read_bytes()
     (tmp_path / "cut.avi").write_bytes(data[: len(data) // 2])
-    assert vl.cli._run_watch(watch_args(tmp_path / "cut.avi")) == 2
+    assert vl.cli.main(["watch", str(tmp_path / "cut.avi")]) == 2
     out, err = capsys.readouterr()
     assert "dropped frame" in out and "could not be read" in err.splitlines()[-1]

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from vislandmark import extract_edges
-from vislandmark.edgepick import pick_edges
-from vislandmark.gradient import central_difference, threshold_gradient
+from vislandmark.extraction.edgepick import pick_edges
+from vislandmark.extraction.gradient import central_difference, threshold_gradient
 
 
 def line_image(values) -> np.ndarray:

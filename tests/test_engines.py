@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 import vislandmark as vl
 from vislandmark import _engine, synth
 from vislandmark.matching import IdentifierTable, match_identifiers
-from vislandmark.recognizer import ClusterParams
+from vislandmark.recognition import ClusterParams
 from vislandmark.targets import parse_target
 
 needs_numba = pytest.mark.skipif(not _engine.available(), reason="needs the fast extra (Numba)")
@@ -237,7 +237,7 @@ def test_detections_are_the_same_on_every_scene(cluster):
 @needs_numba
 @pytest.mark.parametrize("direct_pixels", [0, 10**9])
 def test_both_ways_of_taking_the_local_areas_edges_agree(monkeypatch, direct_pixels):
-    from vislandmark import recognizer
+    from vislandmark.recognition import recognizer
 
     monkeypatch.setattr(recognizer, "DIRECT_AREA_PIXELS", direct_pixels)
     numpy_recognizer = vl.Recognizer(vl.builtin_targets(), engine="numpy")

@@ -18,12 +18,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import vislandmark as vl
-from vislandmark import _resources, capture, teach, viz
+from vislandmark import _resources, teach, viz
+from vislandmark import sources as capture
 from vislandmark._validate import MAX_PIXELS
 from vislandmark._yamlfile import MAX_DEPTH, MAX_NODES, read_yaml_mapping
-from vislandmark.camera import Camera
 from vislandmark.cli import InputError, read_image
-from vislandmark.localize import MarkMap
+from vislandmark.pose import Camera, MarkMap
 from vislandmark.targets import Geometry, TargetFileError
 
 DATA = Path(__file__).parent / "data"
@@ -190,9 +190,9 @@ def test_bad_regions_are_refused_naming_them(recognizer, lab, regions, message):
         (lambda c: c.bearings(np.array([1.0, np.inf]), np.zeros(2)), "must be finite"),
         (lambda c: Camera(10**9, 480, 500, 500, 256, 240), r"`width` must be in \[1, 100000\]"),
         (lambda c: vl.resect(np.array([np.nan, 0, 1]), np.eye(3)[:, :2]), "`bearings`.*finite"),
-        (lambda c: vl.chi2_quantile(np.nan, 2), "`p` must be finite"),
-        (lambda c: vl.chi2_quantile(1.0, 2), "`p` must be below 1"),
-        (lambda c: vl.chi2_quantile(0.9, 2.5), "`dof` must be an integer"),
+        (lambda c: vl.pose.chi2_quantile(np.nan, 2), "`p` must be finite"),
+        (lambda c: vl.pose.chi2_quantile(1.0, 2), "`p` must be below 1"),
+        (lambda c: vl.pose.chi2_quantile(0.9, 2.5), "`dof` must be an integer"),
         (lambda c: teach.scaled_frame(np.zeros((10, 10), np.uint8), 0.0), "`scale`"),
         (lambda c: capture.fit_frame(np.zeros((10, 10), np.uint8), (0, 480)), "`size`"),
     ],

@@ -9,8 +9,8 @@ from collections import namedtuple
 import numpy as np
 import pytest
 
-from vislandmark.camera import Camera
-from vislandmark.localize import (
+from vislandmark.pose import (
+    Camera,
     DegenerateGeometry,
     InconsistentBearings,
     Mark,

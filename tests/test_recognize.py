@@ -7,7 +7,7 @@ import pytest
 from drawing import MARKS, draw, feature_truth
 
 import vislandmark as vl
-from vislandmark.recognizer import Recognizer
+from vislandmark.recognition import Recognizer
 from vislandmark.targets import builtin_target, builtin_targets, load_target, parse_target
 
 DATA = Path(__file__).parent / "data"
@@ -259,7 +259,7 @@ def test_geometry_aspect_rejects_a_wrong_shape():
 
 def test_eq_5_8_is_strict_at_a_whole_pixel_bound():
     """l1 = 100 and Rmin = 0.57: an edge 57 px from the primary is not inside (eq. 5-8)."""
-    from vislandmark.edges import Edges
+    from vislandmark.extraction.edges import Edges
     from vislandmark.matching import match_identifier
     from vislandmark.targets import parse_target
 

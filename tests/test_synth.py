@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from vislandmark.camera import Camera
+from vislandmark.pose import Camera
 from vislandmark.synth import (
     EXPOSURE,
     MARKS,
@@ -362,7 +362,7 @@ def test_marks_facing_away_are_not_in_the_truth():
 
 
 def test_every_named_scene_renders_with_its_marks():
-    from vislandmark._synth_lab import EXPECTED
+    from vislandmark.synth.lab import EXPECTED
 
     assert set(scene_names()) == set(EXPECTED)
     for name in scene_names():

@@ -1,37 +1,36 @@
 """vislandmark: recognise guide marks from brightness ratios across their edges.
 
 The flow of one frame: :class:`LogTable` (log gray scale, thesis §4.1) -> :func:`extract_edges`
-(gradient, one-pixel edges, contrast, §4.2-4.3) -> :class:`Recognizer` (primary-edge matching,
-vertical verification, decision, §5) -> :class:`Camera` bearings -> vehicle pose (App. A).
+(gradient, one-pixel edges, contrast, §4.2-4.3) -> :func:`match_identifiers` (primary edge and
+eq. 5-8, §5.1) -> :class:`Recognizer` (clusters, vertical verification, decision, §5.2) ->
+:class:`Camera` bearings -> the vehicle's pose (:func:`locate`, :class:`PoseFilter`, App. A).
+Frames come from :func:`open_source`; :mod:`vislandmark.synth` simulates them with truth.
+
+``__all__`` lists the pipeline, the targets, the pose and the sources. Every other public name
+lives in its stage's module (``vislandmark.pose.chi2_quantile``, ...); see ``ARCHITECTURE.md``.
 """
 
-from . import synth
-from .camera import Camera
-from .edges import Edges, extract_edges
-from .localize import (
+from . import _compat, synth
+from .extraction import Edges, LogTable, extract_edges, to_gray
+from .matching import Matches, match_identifier, match_identifiers
+from .pose import (
     Association,
+    Camera,
     DegenerateGeometry,
     InconsistentBearings,
-    Innovation,
     Location,
     Mark,
     MarkMap,
-    MarkPrediction,
     Pose,
     PoseFilter,
     associate,
-    chi2_quantile,
-    distance_from_size,
     locate,
-    pan_to_view,
-    predict_marks,
     resect,
     resect_distance,
     triangulate3,
 )
-from .logtable import LogTable, to_gray
-from .matching import Matches, match_identifier
-from .recognizer import ClusterParams, Detection, Recognition, Recognizer
+from .recognition import ClusterParams, Detection, Recognition, Recognizer
+from .sources import SourceError, open_source, watch
 from .targets import (
     EdgeSpec,
     Identifier,
@@ -44,48 +43,75 @@ from .targets import (
     target_schema,
 )
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
-    "Association",
-    "Camera",
-    "DegenerateGeometry",
-    "InconsistentBearings",
-    "Innovation",
-    "Location",
-    "Mark",
-    "MarkMap",
-    "MarkPrediction",
-    "Pose",
-    "PoseFilter",
-    "associate",
-    "chi2_quantile",
-    "distance_from_size",
-    "locate",
-    "pan_to_view",
-    "predict_marks",
-    "resect",
-    "resect_distance",
-    "synth",
-    "triangulate3",
+    # the pipeline
+    "LogTable",
+    "to_gray",
+    "Edges",
+    "extract_edges",
+    "Matches",
+    "match_identifier",
+    "match_identifiers",
     "ClusterParams",
     "Detection",
-    "EdgeSpec",
-    "Edges",
-    "Identifier",
-    "LogTable",
-    "Matches",
     "Recognition",
     "Recognizer",
+    # the targets
+    "EdgeSpec",
+    "Identifier",
     "Target",
     "TargetFileError",
-    "__version__",
     "builtin_target",
     "builtin_targets",
-    "extract_edges",
     "load_target",
-    "match_identifier",
     "parse_target",
     "target_schema",
-    "to_gray",
+    # the pose
+    "Camera",
+    "Mark",
+    "MarkMap",
+    "Pose",
+    "PoseFilter",
+    "Association",
+    "associate",
+    "Location",
+    "locate",
+    "resect",
+    "resect_distance",
+    "triangulate3",
+    "DegenerateGeometry",
+    "InconsistentBearings",
+    # the sources
+    "SourceError",
+    "open_source",
+    "watch",
+    # the simulator
+    "synth",
+    "__version__",
 ]
+
+_compat.MOVED_NAMES.update(
+    {
+        "Innovation": "vislandmark.pose",
+        "MarkPrediction": "vislandmark.pose",
+        "chi2_quantile": "vislandmark.pose",
+        "distance_from_size": "vislandmark.pose",
+        "pan_to_view": "vislandmark.pose",
+        "predict_marks": "vislandmark.pose",
+    }
+)
+_compat.install()
+
+
+def __getattr__(name: str):
+    import importlib
+
+    module = _compat.MOVED_NAMES.get(name)
+    if module is not None:
+        _compat.warn_moved(f"vislandmark.{name}", f"{module}.{name}")
+        return getattr(importlib.import_module(module), name)
+    if f"vislandmark.{name}" in _compat.MOVED_MODULES:
+        return importlib.import_module(f"vislandmark.{name}")
+    raise AttributeError(f"module 'vislandmark' has no attribute {name!r}")

@@ -7,7 +7,7 @@ import os
 import cv2
 import numpy as np
 
-from .logtable import to_gray
+from .extraction.logtable import to_gray
 
 
 class ImageFileError(ValueError):

@@ -37,9 +37,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .capture import ProgressBar, SourceError, list_images, read_image_file
-from .logtable import LogTable
-from .recognizer import Recognition, Recognizer
+from .extraction.logtable import LogTable
+from .recognition.recognizer import Recognition, Recognizer
+from .sources._capture import ProgressBar, SourceError, list_images, read_image_file
 from .targets import builtin_targets, resolve_target
 
 RESULT_KEYS = ("image", "width", "height", "detections", "elapsed_ms")

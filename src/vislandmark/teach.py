@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from ._validate import MAX_PIXELS, check_image, check_number
-from .edges import Edges, extract_edges
-from .logtable import LogTable
+from .extraction.edges import Edges, extract_edges
+from .extraction.logtable import LogTable
 from .targets import EdgeSpec, Geometry, Identifier, Target
 
 MIN_BOX = 9

@@ -14,10 +14,10 @@ import cv2
 import numpy as np
 
 from ._validate import check_choice, check_image, check_int
-from .edges import Edges, extract_edges
-from .gradient import central_difference
-from .logtable import LogTable
-from .recognizer import Recognition
+from .extraction.edges import Edges, extract_edges
+from .extraction.gradient import central_difference
+from .extraction.logtable import LogTable
+from .recognition.recognizer import Recognition
 
 COLOURS = [
     (0, 200, 255),

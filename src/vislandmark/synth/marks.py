@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._validate import check_choice, check_number
+from .._validate import check_choice, check_number
 
 Rect = tuple[float, float, float, float]
 

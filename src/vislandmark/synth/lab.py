@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from .synth import Clutter, Light, MarkInstance, Scene, Viewpoint, Wall
+from .scene import Clutter, Light, MarkInstance, Scene, Viewpoint, Wall
 
 DARK_WALL = 0.22
 """Reflectance of the wall carrying the outlet and the switch plate."""

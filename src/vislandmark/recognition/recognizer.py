@@ -22,12 +22,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._engine import kernels, resolve_engine
-from ._validate import check_int, check_number, check_roi
-from .edges import _extract
-from .logtable import LogTable
-from .matching import IdentifierTable, Matches, _expand, match_identifiers
-from .targets import Target
+from .._engine import kernels, resolve_engine
+from .._validate import check_int, check_number, check_roi
+from ..extraction.edges import _extract
+from ..extraction.logtable import LogTable
+from ..matching.match import IdentifierTable, Matches, _expand, match_identifiers
+from ..targets import Target
 
 DIRECT_AREA_PIXELS = 12_000
 """Vertical identifiers' rectangles (around their local areas) of up to this many pixels in
@@ -699,7 +699,7 @@ def _load_kernels() -> None:
     if _kernels_loaded:
         return
     _kernels_loaded = True  # the recognizer below must not load them again
-    from .targets import parse_target
+    from ..targets import parse_target
 
     edges = [
         {"direction": "falling", "contrast": [20, 255]},

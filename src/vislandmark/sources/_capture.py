@@ -62,10 +62,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from ._imageio import ImageFileError, read_gray
-from ._validate import check_image
-from .logtable import to_gray
-from .recognizer import Recognition, Recognizer
+from .._imageio import ImageFileError, read_gray
+from .._validate import check_image
+from ..extraction.logtable import to_gray
+from ..recognition.recognizer import Recognition, Recognizer
 
 FRAME_SIZE = (512, 480)
 """The thesis's frame buffer, (width, height) pixels (§3.3.2)."""

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from ._synth_marks import (
+from .marks import (
     SHADOW_GAIN,
     Grid,
     Patch,
@@ -21,11 +21,11 @@ from ._synth_marks import (
     paint,
     sample_noise,
 )
-from ._synth_response import fast_response
+from .response import fast_response
 
 if TYPE_CHECKING:
-    from .camera import Camera
-    from .synth import Light, Scene, Viewpoint
+    from ..pose.camera import Camera
+    from .scene import Light, Scene, Viewpoint
 
 NEAR = 0.05
 """Surfaces closer to the camera than this (metres, along the optical axis) are not drawn."""

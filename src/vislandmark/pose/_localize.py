@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validate import check_int, check_number
-from ._yamlfile import read_yaml_mapping
+from .._validate import check_int, check_number
+from .._yamlfile import read_yaml_mapping
 from .camera import Camera
 
 DEFAULT_SIGMA = math.radians(0.5)

@@ -31,12 +31,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from . import _synth_render as R
-from ._synth_marks import CLUTTER_KINDS, MARKS, Feature, MarkModel, Patch, mark_texture
-from ._synth_render import NEAR
-from ._synth_response import EXPOSURE, RESPONSE_TABLE, inverse_response, response
-from ._validate import check_choice, check_int, check_number
-from .camera import Camera
+from .._validate import check_choice, check_int, check_number
+from ..pose.camera import Camera
+from . import render as R
+from .marks import CLUTTER_KINDS, MARKS, Feature, MarkModel, Patch, mark_texture
+from .render import NEAR
+from .response import EXPOSURE, RESPONSE_TABLE, inverse_response, response
 
 __all__ = [
     "EXPOSURE",
@@ -615,7 +615,7 @@ def render_mark(
 
 def scene_names() -> tuple[str, ...]:
     """Names of the lab scenes reproducing thesis chapter 6 (and the demo scene ``"lab"``)."""
-    from ._synth_lab import SCENES
+    from .lab import SCENES
 
     return tuple(SCENES)
 
@@ -623,7 +623,7 @@ def scene_names() -> tuple[str, ...]:
 def lab_scene(name: str) -> tuple[Scene, Viewpoint, dict]:
     """A named scene of thesis chapter 6: the scene, the viewpoint and the keyword arguments of
     :func:`render` (illumination, light) that reproduce it. See :func:`scene_names`."""
-    from ._synth_lab import SCENES
+    from .lab import SCENES
 
     check_choice(name, "name", tuple(SCENES))
     scene, view, kwargs = SCENES[name]()

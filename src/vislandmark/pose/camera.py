@@ -27,8 +27,8 @@ import cv2
 import numpy as np
 import yaml
 
-from ._validate import check_int, check_number
-from ._yamlfile import read_yaml_mapping
+from .._validate import check_int, check_number
+from .._yamlfile import read_yaml_mapping
 
 THESIS_WIDTH, THESIS_HEIGHT = 512, 480
 THESIS_FOV_DEG = (30.8, 23.3)

@@ -31,12 +31,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ._imageio import read_gray
-from ._pchip import pchip
-from ._validate import check_choice, check_image, check_int, check_number
-from ._yamlfile import read_text_file
-from .camera import Camera
-from .logtable import LogTable, to_gray
+from .._imageio import read_gray
+from .._pchip import pchip
+from .._validate import check_choice, check_image, check_int, check_number
+from .._yamlfile import read_text_file
+from ..extraction.logtable import LogTable, to_gray
+from ..pose.camera import Camera
 
 __all__ = [
     "AreaCurve",

@@ -9,7 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ._validate import check_image, check_int
+from .._validate import check_image, check_int
 
 
 def threshold_gradient(log: np.ndarray, threshold: int = 40) -> tuple[np.ndarray, ...]:

@@ -12,8 +12,8 @@ from functools import cached_property
 import cv2
 import numpy as np
 
-from ._engine import kernels, resolve_engine
-from ._validate import check_choice, check_image, check_int, check_number, check_roi
+from .._engine import kernels, resolve_engine
+from .._validate import check_choice, check_image, check_int, check_number, check_roi
 from .contrast import SIDE_FAR, measure_contrast
 from .edgepick import pick_edges
 from .gradient import threshold_gradient, threshold_mask

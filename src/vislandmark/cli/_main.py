@@ -13,11 +13,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import __version__
-from ._imageio import ImageFileError, read_gray
-from .logtable import LogTable
-from .recognizer import Recognition, Recognizer
-from .targets import Target, builtin_targets, resolve_target, target_schema
+from .. import __version__
+from .._imageio import ImageFileError, read_gray
+from ..extraction.logtable import LogTable
+from ..recognition.recognizer import Recognition, Recognizer
+from ..targets import Target, builtin_targets, resolve_target, target_schema
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
 DEMO_RUNS = 50
@@ -206,7 +206,7 @@ def _make_folder(folder: Path, option: str) -> None:
 
 
 def _write_overlay(folder: Path, image: str, frame: np.ndarray, result: Recognition) -> None:
-    from .viz import draw_detections
+    from ..viz import draw_detections
 
     _make_folder(folder, "--overlay")
     out = folder / (Path(image).stem + ".overlay.png")
@@ -275,7 +275,7 @@ def _run_targets(args) -> int:
     if args.plot and not args.show:
         raise InputError("--plot goes with --show NAME")
     if args.show:
-        from .viz import format_target, plot_target
+        from ..viz import format_target, plot_target
 
         target = resolve_target(args.show)
         print(format_target(target))
@@ -291,7 +291,7 @@ def _run_targets(args) -> int:
 
 
 def _add_demo(sub) -> None:
-    from .synth import scene_names
+    from ..synth import scene_names
 
     p = sub.add_parser(
         "demo",
@@ -321,8 +321,8 @@ def _add_demo(sub) -> None:
 
 
 def _run_demo(args) -> int:
-    from . import synth, viz
-    from .localize import Mark, MarkMap, locate
+    from .. import synth, viz
+    from ..pose._localize import Mark, MarkMap, locate
 
     recognizer = Recognizer(builtin_targets())
     out = Path(args.out)
@@ -464,8 +464,8 @@ def _add_locate(sub) -> None:
 
 
 def _run_locate(args) -> int:
-    from .camera import Camera
-    from .localize import MarkMap, Pose, locate
+    from ..pose._localize import MarkMap, Pose, locate
+    from ..pose.camera import Camera
 
     mark_map = MarkMap.load(args.map)
     camera = Camera.load(args.camera) if args.camera else Camera.thesis()
@@ -594,7 +594,7 @@ def _add_inspect(sub) -> None:
 
 
 def _run_inspect(args) -> int:
-    from .viz import analyse_line, format_line, save_line_plot
+    from ..viz import analyse_line, format_line, save_line_plot
 
     table = LogTable.load(args.table) if args.table else LogTable.thesis()
     frame = read_image(args.image, table)
@@ -671,8 +671,8 @@ def _add_teach(sub) -> None:
 def _run_teach(args) -> int:
     import dataclasses
 
-    from .targets import load_target
-    from .teach import dim_frame, scaled_frame, target_yaml, teach_target
+    from ..targets import load_target
+    from ..teach import dim_frame, scaled_frame, target_yaml, teach_target
 
     table = LogTable.load(args.table) if args.table else LogTable.thesis()
     frame = read_image(args.image, table)
@@ -690,7 +690,7 @@ def _run_teach(args) -> int:
     else:
         out = Path(args.out or f"{args.name}.yaml")
     text = target_yaml(taught)
-    from .targets import parse_target
+    from ..targets import parse_target
 
     parse_target(yaml_load(text), source=str(out))
     out.write_text(text)
@@ -908,7 +908,7 @@ def _parse_numbers(text: str, option: str, count: int | None = None) -> list[flo
 
 
 def _run_calibrate_response(args) -> int:
-    from .calibrate import (
+    from ..calibration._calibrate import (
         compare_with_debevec,
         load_images,
         response_from_series,
@@ -982,7 +982,7 @@ def _run_calibrate_response(args) -> int:
 
 
 def _run_calibrate_intrinsics(args) -> int:
-    from .calibrate import calibrate_intrinsics, load_images
+    from ..calibration._calibrate import calibrate_intrinsics, load_images
 
     try:
         cols, rows = (int(v) for v in args.board.lower().split("x"))
@@ -1073,7 +1073,7 @@ def _add_watch(sub) -> None:
 
 
 def _run_watch(args) -> int:
-    from .capture import open_source, parse_size, watch
+    from ..sources._capture import open_source, parse_size, watch
 
     if args.every < 1:
         raise InputError(f"--every must be 1 or more, got {args.every}")
@@ -1175,7 +1175,7 @@ def _add_batch(sub) -> None:
 
 
 def _run_batch(args) -> int:
-    from .batch import RecognizerSpec, run_batch
+    from ..batch import RecognizerSpec, run_batch
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be 1 or more, got {args.workers}")

@@ -14,10 +14,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ._engine import kernels, resolve_engine
-from ._resources import data_dir
-from ._validate import check_image, check_int
-from ._yamlfile import read_yaml_mapping
+from .._engine import kernels, resolve_engine
+from .._resources import data_dir
+from .._validate import check_image, check_int
+from .._yamlfile import read_yaml_mapping
 
 THESIS_TABLE = "pulnix-tm450-matrox.yaml"
 MAX_TABLE_FILE_BYTES = 1_000_000

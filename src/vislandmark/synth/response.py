@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._pchip import pchip_eval, pchip_slopes
-from ._validate import check_choice
+from .._pchip import pchip_eval, pchip_slopes
+from .._validate import check_choice
 
 EXPOSURE = 280.0
 """Object brightness O of reflectance 1 under illumination ×1 (a white card of 0.85 gives 238)."""

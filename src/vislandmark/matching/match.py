@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._engine import kernels, resolve_engine
-from .edges import Edges
-from .targets import Identifier
+from .._engine import kernels, resolve_engine
+from ..extraction.edges import Edges
+from ..targets import Identifier
 
 
 @dataclass(frozen=True, eq=False)

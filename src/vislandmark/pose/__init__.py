@@ -1,0 +1,31 @@
+"""The vehicle's pose from bearings to mapped marks (thesis App. A, §7.2)."""
+
+from ._localize import (  # noqa: F401
+    COT_LIMIT,
+    DEFAULT_ALPHA,
+    DEFAULT_GATE,
+    DEFAULT_SIGMA,
+    MAX_ASSIGNMENTS,
+    MAX_START_TRIPLES,
+    MIN_RELATIVE_D,
+    Association,
+    DegenerateGeometry,
+    InconsistentBearings,
+    Innovation,
+    Location,
+    Mark,
+    MarkMap,
+    MarkPrediction,
+    Pose,
+    PoseFilter,
+    associate,
+    chi2_quantile,
+    distance_from_size,
+    locate,
+    pan_to_view,
+    predict_marks,
+    resect,
+    resect_distance,
+    triangulate3,
+)
+from .camera import Camera  # noqa: F401
