@@ -173,7 +173,7 @@ def load_target(path: str | Path) -> Target:
     Parameters
     ----------
     path : str or Path
-        A YAML file in the format of DESIGN.md (see :data:`SCHEMA`).
+        A YAML target file (see ``docs/formats.md``, *The target file*, and :data:`SCHEMA`).
 
     Returns
     -------
