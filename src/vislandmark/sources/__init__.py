@@ -24,3 +24,4 @@ from ._capture import (  # noqa: F401
     read_image_file,
     watch,
 )
+from .files import ImageFileError, read_image  # noqa: F401

@@ -62,10 +62,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from .._imageio import ImageFileError, read_gray
 from .._validate import check_image
 from ..extraction.logtable import to_gray
 from ..recognition.recognizer import Recognition, Recognizer
+from .files import ImageFileError, read_image
 
 FRAME_SIZE = (512, 480)
 """The thesis's frame buffer, (width, height) pixels (§3.3.2)."""
@@ -324,7 +324,7 @@ def read_image_file(path: str | os.PathLike, bits: int = 8) -> np.ndarray:
     """
     name = os.fspath(path)
     try:
-        image = read_gray(name)
+        image = read_image(name)
     except ImageFileError as exc:
         raise SourceError(name, exc.reason) from None
     return _check_depth(name, image, bits)
