@@ -1,31 +1,72 @@
-"""The vehicle's pose from bearings to mapped marks (thesis App. A, §7.2)."""
+"""The vehicle's pose from bearings to mapped marks (thesis App. A, §7.2).
 
-from ._localize import (  # noqa: F401
+The modules, in the order a bearing flows through them:
+
+:mod:`~vislandmark.pose.camera`
+    :class:`Camera`: a detection's pixel to its bearing, a floor point to its pixel.
+:mod:`~vislandmark.pose.marks`
+    :class:`Mark`, :class:`MarkMap`: where the marks stand, and the map file.
+:mod:`~vislandmark.pose.geometry`
+    :class:`Pose` and the bearing it predicts to a mark; :data:`DEFAULT_SIGMA`,
+    :data:`DEFAULT_GATE`; the errors :class:`DegenerateGeometry`, :class:`InconsistentBearings`.
+:mod:`~vislandmark.pose.association`
+    :func:`associate` a bearing with a mark from a pose estimate; :func:`predict_marks`,
+    :func:`pan_to_view` for the next frame.
+:mod:`~vislandmark.pose.solvers`
+    The pose from three or more bearings (:func:`triangulate3`, :func:`resect`) or two and a
+    distance (:func:`resect_distance`, :func:`distance_from_size`).
+:mod:`~vislandmark.pose.filter`
+    :class:`PoseFilter`: odometry fused with single bearings through frames with few marks.
+:mod:`~vislandmark.pose.locate`
+    :func:`locate`: one frame's detections to a :class:`Location`, end to end.
+
+:func:`chi2_quantile` is the quantile of the solvers' residual test.
+"""
+
+from ._stats import chi2_quantile
+from .association import Association, MarkPrediction, associate, pan_to_view, predict_marks
+from .camera import Camera
+from .filter import Innovation, PoseFilter
+from .geometry import DEFAULT_GATE, DEFAULT_SIGMA, DegenerateGeometry, InconsistentBearings, Pose
+from .locate import MAX_ASSIGNMENTS, Location, locate
+from .marks import Mark, MarkMap
+from .solvers import (
     COT_LIMIT,
     DEFAULT_ALPHA,
-    DEFAULT_GATE,
-    DEFAULT_SIGMA,
-    MAX_ASSIGNMENTS,
     MAX_START_TRIPLES,
     MIN_RELATIVE_D,
-    Association,
-    DegenerateGeometry,
-    InconsistentBearings,
-    Innovation,
-    Location,
-    Mark,
-    MarkMap,
-    MarkPrediction,
-    Pose,
-    PoseFilter,
-    associate,
-    chi2_quantile,
     distance_from_size,
-    locate,
-    pan_to_view,
-    predict_marks,
     resect,
     resect_distance,
     triangulate3,
 )
-from .camera import Camera  # noqa: F401
+
+__all__ = [
+    "COT_LIMIT",
+    "DEFAULT_ALPHA",
+    "DEFAULT_GATE",
+    "DEFAULT_SIGMA",
+    "MAX_ASSIGNMENTS",
+    "MAX_START_TRIPLES",
+    "MIN_RELATIVE_D",
+    "Association",
+    "Camera",
+    "DegenerateGeometry",
+    "InconsistentBearings",
+    "Innovation",
+    "Location",
+    "Mark",
+    "MarkMap",
+    "MarkPrediction",
+    "Pose",
+    "PoseFilter",
+    "associate",
+    "chi2_quantile",
+    "distance_from_size",
+    "locate",
+    "pan_to_view",
+    "predict_marks",
+    "resect",
+    "resect_distance",
+    "triangulate3",
+]

@@ -157,7 +157,7 @@ class Camera:
 
     @classmethod
     def load(cls, path: str | Path) -> Camera:
-        """Read a camera from a YAML intrinsics file.
+        """Read a camera file (see ``docs/formats.md``, *The camera file*).
 
         Keys: ``width``, ``height`` (pixels, integers), ``fx``, ``fy``, ``cx``, ``cy`` (pixels),
         ``distortion`` (a list of 4, 5, 8, 12 or 14 OpenCV coefficients, or empty / null);
@@ -208,10 +208,11 @@ class Camera:
         return cls(**kwargs)
 
     def save(self, path: str | Path) -> None:
-        """Write the camera as a YAML intrinsics file that :meth:`load` reads back.
+        """Write the camera file that :meth:`load` reads back.
 
-        Pan and tilt are written in degrees (so they come back to within a rounding of the
-        conversion, ~1e-16 rad); every other number exactly as stored.
+        See ``docs/formats.md``, *The camera file*. Pan and tilt are written in degrees (so they
+        come back to within a rounding of the conversion, ~1e-16 rad); every other number exactly
+        as stored.
         """
         data: dict = {}
         if self.name:

@@ -1,0 +1,149 @@
+"""Odometry fusion: an extended Kalman filter over the pose, one bearing at a time (§7.2).
+
+It keeps the pose through frames that see only one or two marks, the case the thesis leaves to
+further work (App. A, last paragraph, and §7.2); the measurement model is that of
+:mod:`vislandmark.pose.geometry`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validate import check_number
+from .geometry import (
+    DEFAULT_GATE,
+    DEFAULT_SIGMA,
+    Pose,
+    _check_sigma,
+    _jacobian,
+    _marks_array,
+    _wrap,
+)
+
+
+@dataclass(frozen=True)
+class Innovation:
+    """The record of one :meth:`PoseFilter.update`.
+
+    Attributes
+    ----------
+    innovation : float
+        Measured minus predicted bearing, radians, wrapped.
+    variance : float
+        Its predicted variance H P H^T + sigma^2, rad^2.
+    mahalanobis2 : float
+        innovation^2 / variance.
+    accepted : bool
+        False when the gate refused it.
+    """
+
+    innovation: float
+    variance: float
+    mahalanobis2: float
+    accepted: bool
+
+
+class PoseFilter:
+    """Extended Kalman filter over (x, y, heading), fusing wheel odometry with single bearings.
+
+    Keeps the pose through frames with one or two marks (thesis App. A, last paragraph, and
+    §7.2): each bearing to a mapped mark is one scalar update, gated by its Mahalanobis distance.
+
+    Motion model (:meth:`predict`), with the increments (d, dtheta) applied at the mid heading:
+
+        x += d cos(heading + dtheta / 2),  y += d sin(heading + dtheta / 2),  heading += dtheta
+
+    and the increments' noise variances proportional to the distance and turn:
+
+        var(d) = slip^2 |d|,   var(dtheta) = turn_slip^2 |dtheta| + drift^2 |d|
+
+    so the errors accumulate as a random walk, independent of how often predict is called.
+    Systematic errors (a wheel-scale error, a steady heading drift) are not in the model: choose
+    the parameters generously enough to cover them between two sightings. A filter that is too
+    confident refuses good bearings at the gate and then loses the pose.
+
+    Parameters
+    ----------
+    initial : Pose
+        Starting pose and covariance.
+    slip : float
+        Forward distance error after 1 m of travel, m / sqrt(m) (0.02: 2 cm after 1 m).
+    turn_slip : float
+        Turn error after turning 1 rad, rad / sqrt(rad).
+    drift : float
+        Heading error after 1 m of travel, rad / sqrt(m).
+    gate : float
+        Mahalanobis gate on the squared normalised innovation (chi-square, 1 degree of freedom;
+        9.0 is 3 sigma, 6.63 is 1 %).
+    """
+
+    def __init__(
+        self,
+        initial: Pose,
+        *,
+        slip: float = 0.02,
+        turn_slip: float = 0.02,
+        drift: float = 0.01,
+        gate: float = DEFAULT_GATE,
+    ) -> None:
+        if not isinstance(initial, Pose):
+            raise TypeError(f"The parameter `initial` must be a Pose, got {initial!r}")
+        self.slip = check_number(slip, "slip", low=0.0)
+        self.turn_slip = check_number(turn_slip, "turn_slip", low=0.0)
+        self.drift = check_number(drift, "drift", low=0.0)
+        self.gate = check_number(gate, "gate", low=0.0)
+        self._x = initial.vector.copy()
+        self._p = np.array(initial.covariance, dtype=float)
+        self.accepted = 0
+        self.refused = 0
+        self.last: Innovation | None = None
+
+    @property
+    def pose(self) -> Pose:
+        """The current estimate."""
+        return Pose(self._x[0], self._x[1], self._x[2], self._p.copy())
+
+    def predict(self, d_forward: float, d_turn: float) -> None:
+        """Apply one odometry increment: d_forward metres along the heading, d_turn radians CCW."""
+        d = check_number(d_forward, "d_forward")
+        dt = check_number(d_turn, "d_turn")
+        mid = self._x[2] + dt / 2
+        c, s = math.cos(mid), math.sin(mid)
+        f = np.array([[1.0, 0.0, -d * s], [0.0, 1.0, d * c], [0.0, 0.0, 1.0]])
+        g = np.array([[c, -d * s / 2], [s, d * c / 2], [0.0, 1.0]])
+        q = np.diag([self.slip**2 * abs(d), self.turn_slip**2 * abs(dt) + self.drift**2 * abs(d)])
+        self._x = self._x + np.array([d * c, d * s, dt])
+        self._x[2] = _wrap(self._x[2])
+        self._p = f @ self._p @ f.T + g @ q @ g.T
+
+    def update(self, bearing: float, mark_xy, sigma: float = DEFAULT_SIGMA) -> bool:
+        """Fuse one bearing to a mark at ``mark_xy`` (metres); False if the gate refused it.
+
+        The innovation nu = wrap(beta - h(x)) with variance S = H P H^T + sigma^2 is accepted
+        when nu^2 / S <= gate; the state then takes the Kalman step with the Joseph-form
+        covariance update. The record is left in :attr:`last`, the counts in :attr:`accepted`
+        and :attr:`refused`.
+        """
+        bearing = check_number(bearing, "bearing")
+        sigma = _check_sigma(sigma)
+        mark = _marks_array([mark_xy], "mark_xy", count=1)
+        jac, predicted = _jacobian(self._x, mark)
+        h = jac[0]
+        nu = float(_wrap(bearing - predicted[0]))
+        var = float(h @ self._p @ h + sigma**2)
+        m2 = nu * nu / var
+        ok = m2 <= self.gate
+        self.last = Innovation(nu, var, m2, ok)
+        if not ok:
+            self.refused += 1
+            return False
+        k = self._p @ h / var
+        self._x = self._x + k * nu
+        self._x[2] = _wrap(self._x[2])
+        a = np.eye(3) - np.outer(k, h)
+        self._p = a @ self._p @ a.T + sigma**2 * np.outer(k, k)
+        self.accepted += 1
+        return True

@@ -1,0 +1,159 @@
+"""The bearing measurement model: the pose, the bearing it predicts, and its noise.
+
+Frames and units
+----------------
+Floor (world) frame
+    x, y on the floor, metres; a heading is counter-clockwise from +x, radians (ROS REP 103).
+Vehicle frame
+    x forward, y left; a bearing is the angle of a mark from the vehicle's forward axis,
+    counter-clockwise positive, radians, as :meth:`vislandmark.pose.Camera.bearings` gives it.
+
+Every solver, the filter and the association use one measurement model,
+
+    beta_i = atan2(y_i - y, x_i - x) - heading        (wrapped to [-pi, pi))
+
+for a mark at (x_i, y_i) seen from the pose (x, y, heading). It is eqs. A-2 to A-4 of the thesis
+written in one form for every mark (the thesis measures angles from the y axis and mixes signs).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_number
+from .marks import Mark, MarkMap
+
+DEFAULT_SIGMA = math.radians(0.5)
+"""Default bearing noise, radians (1-sigma): half a degree, a few pixels of the thesis camera."""
+
+DEFAULT_GATE = 9.0
+"""Default Mahalanobis gate (squared, chi-square with 1 degree of freedom): 3 sigma."""
+
+
+class DegenerateGeometry(ValueError):
+    """The marks and bearings do not determine the pose.
+
+    Raised for the singular configurations (the vehicle on the circle through three marks, which
+    includes the line through collinear marks), too few marks, coinciding marks, or two poses
+    that fit the measurements equally well. Never replaced by a guess.
+    """
+
+
+class InconsistentBearings(ValueError):
+    """No pose fits the bearings within their noise, and the wrong one cannot be singled out."""
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A vehicle pose on the floor with its uncertainty.
+
+    Parameters
+    ----------
+    x, y : float
+        Position, metres, floor frame.
+    heading : float
+        Heading, radians counter-clockwise from +x, wrapped to [-pi, pi).
+    covariance : ndarray, shape (3, 3)
+        Covariance of (x, y, heading): m^2, m rad, rad^2.
+    rejected : tuple of int
+        Indexes (into the bearings given to :func:`~vislandmark.pose.resect`) of the bearings
+        the residual test dropped as wrong associations; empty otherwise.
+    chi2 : float
+        Sum of squared normalised residuals of the bearings used (0 for an exact solution).
+    dof : int
+        Degrees of freedom of ``chi2``: measurements used minus 3.
+    """
+
+    x: float
+    y: float
+    heading: float
+    covariance: np.ndarray = field(compare=False, repr=False)
+    rejected: tuple[int, ...] = ()
+    chi2: float = 0.0
+    dof: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", check_number(self.x, "x"))
+        object.__setattr__(self, "y", check_number(self.y, "y"))
+        object.__setattr__(self, "heading", _wrap(check_number(self.heading, "heading")))
+        cov = np.array(self.covariance, dtype=float)
+        if cov.shape != (3, 3):
+            raise ValueError(f"The parameter `covariance` must have shape (3, 3), got {cov.shape}")
+        cov.flags.writeable = False
+        object.__setattr__(self, "covariance", cov)
+        object.__setattr__(self, "rejected", tuple(int(i) for i in self.rejected))
+
+    @property
+    def std(self) -> tuple[float, float, float]:
+        """Standard deviations of x, y (metres) and heading (radians)."""
+        return tuple(float(s) for s in np.sqrt(np.clip(np.diag(self.covariance), 0, None)))
+
+    @property
+    def position_std(self) -> float:
+        """Root of the trace of the position covariance, metres (the 'radial' error)."""
+        return float(math.sqrt(max(self.covariance[0, 0] + self.covariance[1, 1], 0.0)))
+
+    @property
+    def vector(self) -> np.ndarray:
+        """(x, y, heading) as an array."""
+        return np.array([self.x, self.y, self.heading])
+
+    def bearing_to(self, xy) -> np.ndarray:
+        """Bearings from this pose to floor points (..., 2), radians, vehicle frame, wrapped."""
+        xy = np.asarray(xy, dtype=float)
+        return _wrap(np.arctan2(xy[..., 1] - self.y, xy[..., 0] - self.x) - self.heading)
+
+
+def _jacobian(params, xy) -> tuple[np.ndarray, np.ndarray]:
+    """d(bearing)/d(x, y, heading) for each mark, shape (N, 3), and the predicted bearings."""
+    dx = xy[:, 0] - params[0]
+    dy = xy[:, 1] - params[1]
+    r2 = dx * dx + dy * dy
+    if np.any(r2 == 0):
+        raise DegenerateGeometry("the vehicle stands on a mark: its bearing is undefined")
+    jac = np.empty((len(dx), 3))
+    jac[:, 0] = dy / r2
+    jac[:, 1] = -dx / r2
+    jac[:, 2] = -1.0
+    return jac, _wrap(np.arctan2(dy, dx) - params[2])
+
+
+def _wrap(angle):
+    """Wrap angles to [-pi, pi)."""
+    return (
+        (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
+        if np.ndim(angle)
+        else ((angle + math.pi) % (2 * math.pi) - math.pi)
+    )
+
+
+def _check_sigma(sigma) -> float:
+    """The bearing noise ``sigma``, radians, checked to be a positive number."""
+    sigma = check_number(sigma, "sigma")
+    if sigma <= 0:
+        raise ValueError(f"The parameter `sigma` must be positive (radians), got {sigma}")
+    return sigma
+
+
+def _marks_array(marks, name: str, *, count: int | None = None) -> np.ndarray:
+    """Mark positions (N, 2), metres, from an array, a sequence of Mark or a MarkMap."""
+    if isinstance(marks, MarkMap):
+        marks = marks.marks
+    if isinstance(marks, (list, tuple)) and marks and isinstance(marks[0], Mark):
+        marks = [m.xy for m in marks]
+    try:
+        xy = np.asarray(marks, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"The parameter `{name}` must be an (N, 2) array of positions or Marks"
+        ) from None
+    if xy.ndim != 2 or xy.shape[1] != 2:
+        raise ValueError(f"The parameter `{name}` must have shape (N, 2), got {xy.shape}")
+    if count is not None and len(xy) != count:
+        raise ValueError(f"The parameter `{name}` must hold {count} marks, got {len(xy)}")
+    if not np.all(np.isfinite(xy)):
+        raise ValueError(f"The parameter `{name}` must be finite")
+    return xy
