@@ -9,7 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from vislandmark.pose import Camera
+from vislandmark import synth
+from vislandmark.pose import Camera, Mark, MarkMap
 from vislandmark.synth import (
     EXPOSURE,
     MARKS,
@@ -376,7 +377,7 @@ def test_every_named_scene_renders_with_its_marks():
 def test_lab_scene_has_mapped_marks_for_localisation():
     scene, view, kwargs = lab_scene("lab")
     frame = render(scene, view, **kwargs)
-    mapped = {m.id: m for m in scene.map_marks()}
+    mapped = {m.id: m for m in scene.mark_map()}
     in_view = [t for t in frame.truth if t.features]
     assert len(in_view) >= 4 and len({MARKS[t.mark].name for t in in_view}) >= 4
     for t in in_view:
@@ -384,9 +385,50 @@ def test_lab_scene_has_mapped_marks_for_localisation():
         assert 3.0 <= t.distance <= 5.0
         expected = math.atan2(m.y - view.y, m.x - view.x) - view.heading
         assert t.bearing == pytest.approx(expected)
+        assert t.distance == pytest.approx(
+            math.hypot(m.x - view.x, m.y - view.y, m.height - view.height)
+        )
         assert m.target in t.targets
     bearings = sorted(t.bearing for t in in_view)
     assert bearings[-1] - bearings[0] > math.radians(15)
+
+
+def test_mark_map_holds_every_mark_some_target_recognises_where_it_stands():
+    lab = lab_scene("lab")[0]
+    unreadable = MarkInstance("gray-squares", (1.0, 0.0, 1.2), 90.0, roll=45.0, id="tilted")
+    scene = Scene(lab.walls, (*lab.marks, unreadable), lab.clutter)
+    mark_map = scene.mark_map("lab", "the demo room")
+    assert isinstance(mark_map, MarkMap) and (mark_map.name, mark_map.description) == (
+        "lab",
+        "the demo room",
+    )
+    assert all(isinstance(m, Mark) for m in mark_map)
+    assert [m.id for m in mark_map] == [m.id for m in lab.marks]
+    for placed, mapped in zip(lab.marks, mark_map, strict=True):
+        assert mapped.target == placed.features()[0].target
+        assert (mapped.x, mapped.y, mapped.height) == placed.centre
+        assert mapped.facing == pytest.approx(math.radians(placed.facing))
+    rolled = Scene(marks=(MarkInstance("gray-squares", (1.0, 0.0, 1.0), 180.0, roll=-90.0),))
+    assert [m.target for m in rolled.mark_map()] == ["gray-squares-c"]
+
+
+def test_map_marks_and_mapped_mark_still_work_with_a_warning():
+    scene = Scene(
+        marks=(
+            MarkInstance("outlet", (2.0, 1.0, 0.4), 180.0, id="o"),
+            MarkInstance("outlet", (2.0, 0.0, 0.4), 180.0, roll=90.0, id="sideways"),
+        )
+    )
+    with pytest.warns(DeprecationWarning, match="Scene.mark_map"):
+        old = scene.map_marks()
+    with pytest.warns(DeprecationWarning, match="vislandmark.pose.Mark"):
+        mapped_mark = synth.MappedMark
+    assert all(isinstance(m, mapped_mark) for m in old)
+    assert [(m.id, m.target) for m in old] == [("o", "outlet"), ("sideways", "")]
+    assert (old[0].x, old[0].y, old[0].height, old[0].facing) == (2.0, 1.0, 0.4, math.pi)
+    assert "MappedMark" not in synth.__all__
+    with pytest.raises(AttributeError, match="no_such_name"):
+        synth.no_such_name  # noqa: B018
 
 
 def test_scene_conditions_follow_the_thesis():

@@ -1,4 +1,4 @@
-"""The named scenes of :func:`vislandmark.synth.lab_scene`: thesis chapter 6 and the demo room.
+"""The named scenes: thesis chapter 6 and the demo room (:func:`lab_scene`, :func:`render_lab`).
 
 Single-wall scenes put the camera at the origin looking along +x at a wall x = D facing it; on
 that wall a point ``r`` metres to the right (as the camera sees it) is y = −r.
@@ -11,7 +11,11 @@ from __future__ import annotations
 
 import math
 
-from .scene import Clutter, Light, MarkInstance, Scene, Viewpoint, Wall
+from .._validate import check_choice
+from .render import render
+from .scene import Clutter, Frame, Light, MarkInstance, Scene, Viewpoint, Wall
+
+__all__ = ["lab_scene", "render_lab", "scene_names"]
 
 DARK_WALL = 0.22
 """Reflectance of the wall carrying the outlet and the switch plate."""
@@ -232,3 +236,23 @@ EXPECTED = {
     ),
 }
 """The targets whose features are in view in each scene."""
+
+
+def scene_names() -> tuple[str, ...]:
+    """Names of the lab scenes reproducing thesis chapter 6 (and the demo scene ``"lab"``)."""
+    return tuple(SCENES)
+
+
+def lab_scene(name: str) -> tuple[Scene, Viewpoint, dict]:
+    """A named scene of thesis chapter 6: the scene, the viewpoint and the keyword arguments of
+    :func:`render` (illumination, light) that reproduce it. See :func:`scene_names`."""
+    check_choice(name, "name", tuple(SCENES))
+    scene, view, kwargs = SCENES[name]()
+    return scene, view, dict(kwargs)
+
+
+def render_lab(name: str, seed: int = 0, **kwargs) -> Frame:
+    """Render the named lab scene; ``kwargs`` override its render arguments (e.g. ``noise``)."""
+    scene, view, defaults = lab_scene(name)
+    defaults.update(kwargs)
+    return render(scene, view, seed=seed, **defaults)

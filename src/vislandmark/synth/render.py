@@ -1,17 +1,30 @@
-"""Rendering internals of :mod:`vislandmark.synth`: camera pose, surfaces, clipping, warping and
-the sensor. Nothing here is public API."""
+"""Rendering: the frame a camera sees of a scene, and the readings its sensor gives.
+
+:func:`render` draws every surface's reflectance map box-filtered over one pixel's footprint
+(exactly, from its rectangles), warps it into the image by its plane-to-image homography
+(``cv2.warpPerspective``, linear, two texels a pixel) and composites the surfaces back to front.
+The light then gives object brightness
+
+    O = EXPOSURE · reflectance · illumination        (EXPOSURE = 280, so white 0.85 gives 238)
+
+and :func:`sensor` turns it into readings as the thesis's camera did: the response of Table 4.1,
+the analogue bandwidth blur (edges over 5 pixels along rows and 3 down columns, §6.5.2), Gaussian
+noise, saturation and 8-bit (or 10-bit, §7.1.1) quantisation.
+"""
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
+from .._validate import check_choice, check_int, check_number
+from ..pose import Camera
+from .geometry import NEAR, Canvas, camera_pose, face_axes
 from .marks import (
+    MARKS,
     SHADOW_GAIN,
     Grid,
     Patch,
@@ -21,14 +34,11 @@ from .marks import (
     paint,
     sample_noise,
 )
-from .response import fast_response
+from .response import EXPOSURE, fast_response
+from .scene import Frame, Light, MarkInstance, Scene, Viewpoint, Wall
+from .truth import mark_truth
 
-if TYPE_CHECKING:
-    from ..pose.camera import Camera
-    from .scene import Light, Scene, Viewpoint
-
-NEAR = 0.05
-"""Surfaces closer to the camera than this (metres, along the optical axis) are not drawn."""
+__all__ = ["render", "render_mark"]
 
 MAX_TEXTURE = 2048
 """Largest texture side drawn for one surface, texels."""
@@ -37,95 +47,141 @@ OVERSAMPLE = 2.0
 """Texels per pixel footprint along each face axis (walls and the floor: 1)."""
 
 
-def camera_pose(view: Viewpoint) -> tuple[np.ndarray, np.ndarray]:
-    """World-to-camera rotation (rows: right, down, forward) and the camera position."""
-    yaw = view.heading + view.camera.pan
-    tilt = view.camera.tilt
-    fwd = np.array([math.cos(yaw) * math.cos(tilt), math.sin(yaw) * math.cos(tilt), math.sin(tilt)])
-    right = np.array([math.sin(yaw), -math.cos(yaw), 0.0])
-    down = np.cross(fwd, right)
-    return np.stack([right, down, fwd]), np.array([view.x, view.y, view.height])
+def render(
+    scene: Scene,
+    view: Viewpoint,
+    *,
+    illumination: float = 1.0,
+    light: Light | None = None,
+    noise: float = 1.0,
+    bits: int = 8,
+    seed: int = 0,
+) -> Frame:
+    """Render the camera's frame of a scene, with the ground truth of every mark in view.
 
+    Parameters
+    ----------
+    scene : Scene
+    view : Viewpoint
+    illumination : float
+        Global illumination level, ×1 nominal (0.35: thesis App. D.1; 1.4: App. D.3), 0.01..20.
+    light : Light or None
+        A directional light from one side (rims and shadows of raised marks), or none.
+    noise : float
+        Standard deviation of the sensor noise, reading levels (8-bit or 10-bit units), 0..50.
+    bits : {8, 10}
+        Grabber depth: uint8 0..255, or uint16 0..1023 with the response scaled ×1023/255.
+    seed : int
+        Seed of the noise (numpy Generator); the scene itself does not change with it.
 
-def face_axes(facing: float, roll: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """World directions of a vertical face's x (right) and y (down) axes, rolled by ``roll``."""
-    phi, rho = math.radians(facing), math.radians(roll)
-    ex = np.array([-math.sin(phi), math.cos(phi), 0.0])
-    ey = np.array([0.0, 0.0, -1.0])
-    return math.cos(rho) * ex - math.sin(rho) * ey, math.sin(rho) * ex + math.cos(rho) * ey
+    Returns
+    -------
+    Frame
 
+    Notes
+    -----
+    1. Each visible surface is clipped to the view frustum; its reflectance map and coverage are
+       drawn on a texel grid of two texels per pixel footprint (one for walls and the floor),
+       each texel the exact mean over a pixel-sized box; multiplied by the wall's texture and
+       illumination gradient; and warped (premultiplied, linear) by the homography
+       K·[R·a, R·b, R·(c − C)] from the face to the image.
+    2. Surfaces are composited in painter's order: farthest first; what hangs on a wall is drawn
+       just after it (clutter, then shadows, then marks).
+    3. O = EXPOSURE · illumination · (composite); with lens distortion the composite is remapped.
+    4. Reading = response(O); blurred by a Gaussian of sigma 1.0 px along rows (5 taps) and
+       0.6 px down columns (3 taps); noise added; clipped to 0..255 (or 1023) and rounded.
+    """
+    if not isinstance(scene, Scene):
+        raise TypeError(f"The parameter `scene` must be a Scene, got {type(scene).__name__}")
+    if not isinstance(view, Viewpoint):
+        raise TypeError(f"The parameter `view` must be a Viewpoint, got {type(view).__name__}")
+    illumination = check_number(illumination, "illumination", low=0.01, high=20.0)
+    if light is not None and not isinstance(light, Light):
+        raise TypeError(f"The parameter `light` must be a Light or None, got {light!r}")
+    noise = check_number(noise, "noise", low=0.0, high=50.0)
+    check_choice(bits, "bits", (8, 10))
+    seed = check_int(seed, "seed", low=0)
 
-@dataclass(frozen=True, eq=False)
-class Canvas:
-    """The ideal (undistorted) image the surfaces are drawn in, and the remap to the camera's."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    map_x: np.ndarray | None = None
-    map_y: np.ndarray | None = None
-
-    @property
-    def matrix(self) -> np.ndarray:
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    @staticmethod
-    def of(cam: Camera) -> Canvas:
-        dist = tuple(float(d) for d in cam.distortion) if cam.distortion else ()
-        return _canvas(
-            int(cam.width),
-            int(cam.height),
-            float(cam.fx),
-            float(cam.fy),
-            float(cam.cx),
-            float(cam.cy),
-            dist,
+    cam = view.camera
+    rot, origin = camera_pose(view)
+    canvas = Canvas.of(cam)
+    radiance = np.full((canvas.height, canvas.width), scene.background, np.float32)
+    for surf in in_painter_order(surfaces(scene, light), rot, origin, canvas):
+        draw(radiance, surf, rot, origin, canvas)
+    radiance *= np.float32(EXPOSURE * illumination)
+    if canvas.map_x is not None:
+        radiance = cv2.remap(
+            radiance, canvas.map_x, canvas.map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
         )
+    image = sensor(radiance, noise=noise, bits=bits, seed=seed)
+    truth = [t for m in scene.marks if (t := mark_truth(m, rot, origin, cam, view)) is not None]
+    return Frame(image, truth, view, bits)
 
 
-@functools.lru_cache(maxsize=16)
-def _canvas(w: int, h: int, fx: float, fy: float, cx: float, cy: float, dist: tuple) -> Canvas:
-    if not any(dist):
-        return Canvas(w, h, fx, fy, cx, cy)
-    k = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
-    vv, uu = np.mgrid[0:h, 0:w].astype(np.float64)
-    pts = np.stack([uu.ravel(), vv.ravel()], axis=1).reshape(-1, 1, 2)
-    ideal = cv2.undistortPoints(pts, k, np.array(dist)).reshape(h, w, 2)
-    iu = ideal[..., 0] * fx + cx
-    iv = ideal[..., 1] * fy + cy
-    pad_l = max(0, math.ceil(-iu.min()) + 2)
-    pad_t = max(0, math.ceil(-iv.min()) + 2)
-    width = max(w, math.ceil(iu.max()) + 3) + pad_l
-    height = max(h, math.ceil(iv.max()) + 3) + pad_t
-    return Canvas(
-        width,
-        height,
-        fx,
-        fy,
-        cx + pad_l,
-        cy + pad_t,
-        (iu + pad_l).astype(np.float32),
-        (iv + pad_t).astype(np.float32),
+def render_mark(
+    mark: str,
+    distance: float,
+    *,
+    pan: float = 0.0,
+    tilt: float = 0.0,
+    slant: float = 0.0,
+    roll: float = 0.0,
+    illumination: float = 1.0,
+    noise: float = 1.0,
+    bits: int = 8,
+    seed: int = 0,
+    wall: float | None = None,
+    light: Light | None = None,
+    camera: Camera | None = None,
+) -> Frame:
+    """One mark on a plain wall straight ahead of the camera, for tests.
+
+    The camera stands at the origin 1.0 m above the floor looking along +x; the mark's centre is
+    at (distance, 0, 1.0) on a wall 20 m wide and 6 m tall facing the camera, turned by ``slant``
+    about the vertical through the mark.
+
+    Parameters
+    ----------
+    mark : str
+        A key of :data:`MARKS`.
+    distance : float
+        Camera to mark centre, metres, 0.2..100.
+    pan, tilt : float
+        Camera mount angles, degrees (pan left positive, tilt up positive).
+    slant : float
+        Wall (and mark) turned about the vertical axis, degrees counter-clockwise seen from above,
+        −80..80.
+    roll : float
+        The mark's in-plane rotation, degrees, counter-clockwise as seen facing it.
+    illumination, noise, bits, seed, light
+        As :func:`render`.
+    wall : float, optional
+        Wall reflectance; by default the mark model's usual wall (0.22, a mid-gray factory wall;
+        0.80 for the blackboard).
+    camera : Camera or None
+        Intrinsics; None is the thesis camera.
+
+    Returns
+    -------
+    Frame
+    """
+    check_choice(mark, "mark", tuple(MARKS))
+    distance = check_number(distance, "distance", low=0.2, high=100.0)
+    slant = check_number(slant, "slant", low=-80.0, high=80.0)
+    pan = check_number(pan, "pan", low=-180.0, high=180.0)
+    tilt = check_number(tilt, "tilt", low=-90.0, high=90.0)
+    wall = MARKS[mark].wall if wall is None else check_number(wall, "wall", low=0.0, high=1.5)
+    facing = 180.0 + slant
+    scene = Scene(
+        walls=(Wall((distance, 0.0, 1.0), facing, 20.0, 6.0, wall),),
+        marks=(MarkInstance(mark, (distance, 0.0, 1.0), facing, roll),),
+        floor=None,
+        name=f"{mark} at {distance:g} m",
     )
-
-
-def project(points_cam: np.ndarray, cam: Camera) -> np.ndarray:
-    """Pixel coordinates (N, 2) of camera-frame points (N, 3), with the camera's distortion."""
-    x = points_cam[:, 0] / points_cam[:, 2]
-    y = points_cam[:, 1] / points_cam[:, 2]
-    if cam.distortion is not None and any(cam.distortion):
-        d = list(cam.distortion) + [0.0] * 5
-        k1, k2, p1, p2, k3 = (float(v) for v in d[:5])
-        r2 = x * x + y * y
-        radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
-        x, y = (
-            x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
-            y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y,
-        )
-    return np.stack([cam.cx + cam.fx * x, cam.cy + cam.fy * y], axis=1)
+    view = Viewpoint(0.0, 0.0, 0.0, 1.0, math.radians(pan), math.radians(tilt), camera)
+    return render(
+        scene, view, illumination=illumination, light=light, noise=noise, bits=bits, seed=seed
+    )
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,69 +1,35 @@
-"""The simulated camera and scenes: frames with ground truth for the tests, benchmarks and demo.
+"""What the simulator draws and what it reports: the scene description and the ground truth.
 
-A :class:`Scene` holds planar surfaces in a room — walls, clutter that is not a mark, and guide
-marks (:data:`MARKS`) — in the world frame (x, y on the floor, z up, metres; ROS REP 103). A
-:class:`Viewpoint` places the camera by the vehicle's pose. :func:`render` draws every surface's
-reflectance map box-filtered over one pixel's footprint (exactly, from its rectangles), warps it
-into the image by its plane-to-image homography (``cv2.warpPerspective``, linear, two texels a
-pixel) and composites the surfaces back to front. The light then gives object brightness
-
-    O = EXPOSURE · reflectance · illumination        (EXPOSURE = 280, so white 0.85 gives 238)
-
-and the sensor turns it into readings as the thesis's camera did: the response of Table 4.1
-(:func:`response`), the analogue bandwidth blur (edges over 5 pixels along rows and 3 down columns,
-§6.5.2), Gaussian noise, saturation and 8-bit (or 10-bit, §7.1.1) quantisation.
-
-Examples
---------
->>> frame = render_lab("switch-3.9m", seed=1)
->>> frame.image.shape, frame.image.dtype.name, [t.mark for t in frame.truth]
-((480, 512), 'uint8', ['switch-plate'])
->>> [f.target for f in frame.truth[0].features]
-['switch-plate']
+A :class:`Scene` holds planar surfaces in a room (walls, clutter that is not a mark, and guide
+marks) in the world frame: x, y on the floor, z up, metres (ROS REP 103). A :class:`Viewpoint`
+places the camera by the vehicle's pose. A rendered :class:`Frame` carries the image and a
+:class:`MarkTruth` (with its :class:`FeatureTruth`) for every mark in view.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from .._validate import check_choice, check_int, check_number
-from ..pose.camera import Camera
-from . import render as R
-from .marks import CLUTTER_KINDS, MARKS, Feature, MarkModel, Patch, mark_texture
-from .render import NEAR
-from .response import EXPOSURE, RESPONSE_TABLE, inverse_response, response
+from ..pose import Camera, Mark, MarkMap
+from .marks import CLUTTER_KINDS, MARKS, Feature, MarkModel
 
 __all__ = [
-    "EXPOSURE",
-    "MARKS",
-    "RESPONSE_TABLE",
     "Clutter",
-    "Feature",
     "FeatureTruth",
     "Frame",
     "Light",
-    "MappedMark",
     "MarkInstance",
-    "MarkModel",
     "MarkTruth",
-    "Patch",
     "Placement",
     "Scene",
     "Viewpoint",
     "Wall",
-    "inverse_response",
-    "lab_scene",
-    "mark_texture",
-    "render",
-    "render_lab",
-    "render_mark",
-    "response",
-    "scene_names",
 ]
 
 ROLL_TOLERANCE = 20.0
@@ -136,7 +102,7 @@ class Clutter:
     Parameters
     ----------
     kind : {"panel", "poster", "door", "window", "box", "line"}
-        What is drawn on it (see the module ``_synth_marks.clutter_patches``).
+        What is drawn on it (see :func:`vislandmark.synth.marks.clutter_patches`).
     centre : (x, y, z)
         Centre of its face, metres; on a wall when it lies in the wall's plane.
     facing : float
@@ -221,7 +187,10 @@ Placement = MarkInstance
 
 @dataclass(frozen=True)
 class MappedMark:
-    """A mark as a localisation map knows it.
+    """A mark as a localisation map knows it, from the deprecated :meth:`Scene.map_marks`.
+
+    .. deprecated::
+        Use :class:`vislandmark.pose.Mark`, as :meth:`Scene.mark_map` gives them.
 
     Attributes
     ----------
@@ -318,21 +287,47 @@ class Scene:
             check_number(self.floor, "floor", low=0.0, high=1.5)
         check_number(self.background, "background", low=0.0, high=1.5)
 
+    def mark_map(self, name: str = "", description: str = "") -> MarkMap:
+        """The localisation map of the marks some target recognises.
+
+        Each mark is mapped under the target of its first feature that shows at its roll, at its
+        centre (x, y, height, metres) and facing (radians counter-clockwise from +x). A mark none
+        of whose features shows at its roll has no target that recognises it, so it is not on
+        the map.
+
+        Parameters
+        ----------
+        name, description : str
+            Free text of the map.
+
+        Returns
+        -------
+        MarkMap
+            Its marks in the scene's order.
+        """
+        marks = []
+        for m in self.marks:
+            feats = m.features()
+            if feats:
+                marks.append(Mark(m.id, feats[0].target, *_map_position(m)))
+        return MarkMap(tuple(marks), name, description)
+
     def map_marks(self) -> list[MappedMark]:
-        """The marks as a localisation map: id, target, x, y, height, facing (radians)."""
+        """Every mark as a :class:`MappedMark` (target "" when none recognises it).
+
+        .. deprecated::
+            Use :meth:`Scene.mark_map`, which gives a :class:`vislandmark.pose.MarkMap`.
+        """
+        warnings.warn(
+            "Scene.map_marks is deprecated; use Scene.mark_map, which returns a "
+            "vislandmark.pose.MarkMap",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         out = []
         for m in self.marks:
             feats = m.features()
-            out.append(
-                MappedMark(
-                    m.id,
-                    feats[0].target if feats else "",
-                    float(m.centre[0]),
-                    float(m.centre[1]),
-                    float(m.centre[2]),
-                    math.radians(m.facing),
-                )
-            )
+            out.append(MappedMark(m.id, feats[0].target if feats else "", *_map_position(m)))
         return out
 
 
@@ -383,7 +378,7 @@ class Viewpoint:
 
 
 # ---------------------------------------------------------------------------------------------
-# Results
+# Ground truth
 
 
 @dataclass(frozen=True)
@@ -473,172 +468,7 @@ class Frame:
 
 
 # ---------------------------------------------------------------------------------------------
-# Rendering
-
-
-def render(
-    scene: Scene,
-    view: Viewpoint,
-    *,
-    illumination: float = 1.0,
-    light: Light | None = None,
-    noise: float = 1.0,
-    bits: int = 8,
-    seed: int = 0,
-) -> Frame:
-    """Render the camera's frame of a scene, with the ground truth of every mark in view.
-
-    Parameters
-    ----------
-    scene : Scene
-    view : Viewpoint
-    illumination : float
-        Global illumination level, ×1 nominal (0.35: thesis App. D.1; 1.4: App. D.3), 0.01..20.
-    light : Light or None
-        A directional light from one side (rims and shadows of raised marks), or none.
-    noise : float
-        Standard deviation of the sensor noise, reading levels (8-bit or 10-bit units), 0..50.
-    bits : {8, 10}
-        Grabber depth: uint8 0..255, or uint16 0..1023 with the response scaled ×1023/255.
-    seed : int
-        Seed of the noise (numpy Generator); the scene itself does not change with it.
-
-    Returns
-    -------
-    Frame
-
-    Notes
-    -----
-    1. Each visible surface is clipped to the view frustum; its reflectance map and coverage are
-       drawn on a texel grid of two texels per pixel footprint (one for walls and the floor),
-       each texel the exact mean over a pixel-sized box; multiplied by the wall's texture and
-       illumination gradient; and warped (premultiplied, linear) by the homography
-       K·[R·a, R·b, R·(c − C)] from the face to the image.
-    2. Surfaces are composited in painter's order: farthest first; what hangs on a wall is drawn
-       just after it (clutter, then shadows, then marks).
-    3. O = EXPOSURE · illumination · (composite); with lens distortion the composite is remapped.
-    4. Reading = response(O); blurred by a Gaussian of sigma 1.0 px along rows (5 taps) and
-       0.6 px down columns (3 taps); noise added; clipped to 0..255 (or 1023) and rounded.
-    """
-    if not isinstance(scene, Scene):
-        raise TypeError(f"The parameter `scene` must be a Scene, got {type(scene).__name__}")
-    if not isinstance(view, Viewpoint):
-        raise TypeError(f"The parameter `view` must be a Viewpoint, got {type(view).__name__}")
-    illumination = check_number(illumination, "illumination", low=0.01, high=20.0)
-    if light is not None and not isinstance(light, Light):
-        raise TypeError(f"The parameter `light` must be a Light or None, got {light!r}")
-    noise = check_number(noise, "noise", low=0.0, high=50.0)
-    check_choice(bits, "bits", (8, 10))
-    seed = check_int(seed, "seed", low=0)
-
-    cam = view.camera
-    rot, origin = R.camera_pose(view)
-    canvas = R.Canvas.of(cam)
-    radiance = np.full((canvas.height, canvas.width), scene.background, np.float32)
-    for surf in R.in_painter_order(R.surfaces(scene, light), rot, origin, canvas):
-        R.draw(radiance, surf, rot, origin, canvas)
-    radiance *= np.float32(EXPOSURE * illumination)
-    if canvas.map_x is not None:
-        radiance = cv2.remap(
-            radiance, canvas.map_x, canvas.map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-        )
-    image = R.sensor(radiance, noise=noise, bits=bits, seed=seed)
-    truth = [t for m in scene.marks if (t := _truth(m, rot, origin, cam, view)) is not None]
-    return Frame(image, truth, view, bits)
-
-
-def render_mark(
-    mark: str,
-    distance: float,
-    *,
-    pan: float = 0.0,
-    tilt: float = 0.0,
-    slant: float = 0.0,
-    roll: float = 0.0,
-    illumination: float = 1.0,
-    noise: float = 1.0,
-    bits: int = 8,
-    seed: int = 0,
-    wall: float | None = None,
-    light: Light | None = None,
-    camera: Camera | None = None,
-) -> Frame:
-    """One mark on a plain wall straight ahead of the camera, for tests.
-
-    The camera stands at the origin 1.0 m above the floor looking along +x; the mark's centre is
-    at (distance, 0, 1.0) on a wall 20 m wide and 6 m tall facing the camera, turned by ``slant``
-    about the vertical through the mark.
-
-    Parameters
-    ----------
-    mark : str
-        A key of :data:`MARKS`.
-    distance : float
-        Camera to mark centre, metres, 0.2..100.
-    pan, tilt : float
-        Camera mount angles, degrees (pan left positive, tilt up positive).
-    slant : float
-        Wall (and mark) turned about the vertical axis, degrees counter-clockwise seen from above,
-        −80..80.
-    roll : float
-        The mark's in-plane rotation, degrees, counter-clockwise as seen facing it.
-    illumination, noise, bits, seed, light
-        As :func:`render`.
-    wall : float, optional
-        Wall reflectance; by default the mark model's usual wall (0.22, a mid-gray factory wall;
-        0.80 for the blackboard).
-    camera : Camera or None
-        Intrinsics; None is the thesis camera.
-
-    Returns
-    -------
-    Frame
-    """
-    check_choice(mark, "mark", tuple(MARKS))
-    distance = check_number(distance, "distance", low=0.2, high=100.0)
-    slant = check_number(slant, "slant", low=-80.0, high=80.0)
-    pan = check_number(pan, "pan", low=-180.0, high=180.0)
-    tilt = check_number(tilt, "tilt", low=-90.0, high=90.0)
-    wall = MARKS[mark].wall if wall is None else check_number(wall, "wall", low=0.0, high=1.5)
-    facing = 180.0 + slant
-    scene = Scene(
-        walls=(Wall((distance, 0.0, 1.0), facing, 20.0, 6.0, wall),),
-        marks=(MarkInstance(mark, (distance, 0.0, 1.0), facing, roll),),
-        floor=None,
-        name=f"{mark} at {distance:g} m",
-    )
-    view = Viewpoint(0.0, 0.0, 0.0, 1.0, math.radians(pan), math.radians(tilt), camera)
-    return render(
-        scene, view, illumination=illumination, light=light, noise=noise, bits=bits, seed=seed
-    )
-
-
-def scene_names() -> tuple[str, ...]:
-    """Names of the lab scenes reproducing thesis chapter 6 (and the demo scene ``"lab"``)."""
-    from .lab import SCENES
-
-    return tuple(SCENES)
-
-
-def lab_scene(name: str) -> tuple[Scene, Viewpoint, dict]:
-    """A named scene of thesis chapter 6: the scene, the viewpoint and the keyword arguments of
-    :func:`render` (illumination, light) that reproduce it. See :func:`scene_names`."""
-    from .lab import SCENES
-
-    check_choice(name, "name", tuple(SCENES))
-    scene, view, kwargs = SCENES[name]()
-    return scene, view, dict(kwargs)
-
-
-def render_lab(name: str, seed: int = 0, **kwargs) -> Frame:
-    """Render the named lab scene; ``kwargs`` override its render arguments (e.g. ``noise``)."""
-    scene, view, defaults = lab_scene(name)
-    defaults.update(kwargs)
-    return render(scene, view, seed=seed, **defaults)
-
-
-# ---------------------------------------------------------------------------------------------
-# Geometry
+# Checks and geometry
 
 
 def _check_vec3(value, name: str) -> None:
@@ -656,70 +486,6 @@ def _angle_diff(a: float, b: float) -> float:
     return abs((a - b + 180.0) % 360.0 - 180.0)
 
 
-def _truth(
-    m: MarkInstance, rot: np.ndarray, origin: np.ndarray, cam: Camera, view: Viewpoint
-) -> MarkTruth | None:
-    model = m.model
-    a, b = R.face_axes(m.facing, m.roll)
-    centre = np.array(m.centre, float)
-    if np.dot(np.cross(b, a), origin - centre) <= 0:
-        return None
-    w, h = model.width / 2, model.height / 2
-
-    def to_cam(face: np.ndarray) -> np.ndarray:
-        return (centre + face[:, :1] * a + face[:, 1:] * b - origin) @ rot.T
-
-    pts = to_cam(np.array([[-w, -h], [w, -h], [w, h], [-w, h], [0.0, 0.0]]))
-    if (pts[:, 2] < NEAR).any():
-        return None
-    uv = R.project(pts, cam)
-    corners = uv[:4]
-    lo = corners.min(axis=0)
-    hi = corners.max(axis=0)
-    if hi[0] < 0 or hi[1] < 0 or lo[0] > cam.width - 1 or lo[1] > cam.height - 1:
-        return None
-    box = (
-        max(0.0, lo[0]),
-        max(0.0, lo[1]),
-        min(cam.width - 1.0, hi[0]),
-        min(cam.height - 1.0, hi[1]),
-    )
-    features = []
-    for f in m.features():
-        fx0, fy0, fx1, fy1 = f.region
-        fp = to_cam(
-            np.array(
-                [[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1], [(fx0 + fx1) / 2, (fy0 + fy1) / 2]]
-            )
-        )
-        fuv = R.project(fp, cam)
-        c = fuv[:4]
-        if (c < 0).any() or (c[:, 0] > cam.width - 1).any() or (c[:, 1] > cam.height - 1).any():
-            continue
-        fb = c.min(axis=0)
-        ft = c.max(axis=0)
-        features.append(
-            FeatureTruth(
-                f.target,
-                (float(fb[0]), float(fb[1]), float(ft[0]), float(ft[1])),
-                (float(fuv[4, 0]), float(fuv[4, 1])),
-            )
-        )
-    rel = centre - origin
-    local = rel[:2] @ np.array(
-        [
-            [math.cos(view.heading), -math.sin(view.heading)],
-            [math.sin(view.heading), math.cos(view.heading)],
-        ]
-    )
-    return MarkTruth(
-        id=m.id,
-        mark=m.mark,
-        corners=tuple((float(cu), float(cv)) for cu, cv in corners),
-        box=tuple(float(v) for v in box),
-        center=(float(uv[4, 0]), float(uv[4, 1])),
-        distance=float(np.linalg.norm(rel)),
-        depth=float(pts[4, 2]),
-        bearing=float(math.atan2(local[1], local[0])),
-        features=tuple(features),
-    )
+def _map_position(m: MarkInstance) -> tuple[float, float, float, float]:
+    """x, y, height (metres) and facing (radians) of a mark on a map."""
+    return float(m.centre[0]), float(m.centre[1]), float(m.centre[2]), math.radians(m.facing)
