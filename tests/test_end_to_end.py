@@ -12,14 +12,7 @@ from vislandmark import synth
 @pytest.fixture(scope="module")
 def lab():
     scene, view, options = synth.lab_scene("lab")
-    marks = vl.MarkMap(
-        tuple(
-            vl.Mark(m.id, m.target, m.x, m.y, m.height, m.facing)
-            for m in scene.map_marks()
-            if m.target
-        )
-    )
-    return scene, view, options, marks, vl.Recognizer(vl.builtin_targets())
+    return scene, view, options, scene.mark_map(), vl.Recognizer(vl.builtin_targets())
 
 
 @pytest.mark.parametrize("dx, dy", [(0.0, 0.0), (-0.5, 0.0), (0.0, -0.5)])
