@@ -172,5 +172,5 @@ def test_an_output_folder_that_cannot_be_made_names_its_option(capsys, tmp_path,
     blocker.write_text("x")
     status, _, err = run(capsys, "recognize", str(outlet_png), "--overlay", str(blocker / "d"))
     assert status == 2 and "--overlay" in err and "cannot create the folder" in err
-    status, _, err = run(capsys, "demo", "--out", str(blocker / "d"))
-    assert status == 2 and err.startswith("vislandmark: error: --out")
+    status, _, err = run(capsys, "demo", "-o", str(blocker / "d"))
+    assert status == 2 and err.startswith("vislandmark: error: -o/--out")

@@ -213,7 +213,7 @@ def test_junk_without_a_command_exits_0_or_2(argv, capsys):
         (["recognize", "good.png", "--target", "bomb.yaml"], "bomb.yaml: expands to more than"),
         (["recognize", "folder"], "folder: is a directory"),
         (["recognize", "truncated.jpg"], "truncated.jpg: not a readable image"),
-        (["recognize", "a\x00b"], "a\x00b: no such file"),
+        (["recognize", "a\x00b"], r"a\\x00b: no such file"),
         (["watch", "99999999999999999999"], "a device index must be from 0 to 4095"),
         (["recognize", "good.png", "--threshold", "999"], "`threshold` must be in"),
     ],

@@ -1,3 +1,122 @@
-"""The ``vislandmark`` command line: one module per command."""
+"""The ``vislandmark`` command line: one module per command, each with ``add_parser(sub)`` and
+``run(args)``; :func:`main` parses, dispatches, and turns every bad input into one line on
+stderr and exit status 2."""
 
-from ._main import InputError, build_parser, main, read_image, recognition_json  # noqa: F401
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from .. import __version__
+from ..extraction.logtable import LogTable
+from ..recognition.recognizer import Recognition
+from ..sources import ImageFileError
+from ..sources import read_image as _read_image
+from . import batch, calibrate, demo, inspect, locate, recognize, targets, teach, watch
+from ._options import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    PROG,
+    InputError,
+    Parser,
+    display_name,
+    print_error,
+)
+
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "InputError",
+    "build_parser",
+    "display_name",
+    "main",
+    "read_image",
+    "recognition_json",
+]
+
+COMMANDS = (demo, recognize, locate, targets, inspect, teach, calibrate, watch, batch)
+"""The command modules, in the order ``--help`` lists them."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status (:data:`EXIT_OK`, :data:`EXIT_BAD_INPUT`,
+    :data:`EXIT_INTERRUPTED`)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if not hasattr(args, "run"):
+        parser.print_help()
+        return EXIT_OK
+    try:
+        return args.run(args)
+    except BrokenPipeError:
+        # the reader of our output went away (| head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+    except (InputError, ValueError, TypeError, OSError, ImportError) as exc:
+        # ValueError covers the library's file errors (TargetFileError, ImageFileError),
+        # OSError its SourceError and the files that cannot be opened or written
+        print_error(exc)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROG}: interrupted\n")
+        return EXIT_INTERRUPTED
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
+    parser = Parser(
+        prog=PROG,
+        description=(
+            "Recognise guide marks (gray patterns, switch plates, outlets, labels) from the "
+            "brightness ratios across their edges, and locate a vehicle from their bearings."
+        ),
+        epilog=(
+            f"Exit status: {EXIT_OK} when every input was processed, {EXIT_BAD_INPUT} for bad "
+            f"input (one line on stderr says what and where), {EXIT_INTERRUPTED} when stopped "
+            "by Ctrl-C. VISLANDMARK_ENGINE=numpy or numba chooses who runs the sparse stages "
+            "(default: the compiled kernels when Numba is installed, pip install "
+            "'vislandmark[fast]')."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=Parser)
+    for command in COMMANDS:
+        command.add_parser(sub)
+    return parser
+
+
+def recognition_json(image: str, result: Recognition, elapsed_ms: float) -> dict:
+    """One image's detection JSON object.
+
+    .. deprecated::
+        Use ``result.to_json(image, elapsed_ms)``
+        (:meth:`vislandmark.recognition.Recognition.to_json`).
+    """
+    return result.to_json(image, elapsed_ms)
+
+
+def read_image(path: str | os.PathLike, table: LogTable) -> np.ndarray:
+    """Read an image file as a gray frame of the depth ``table`` takes.
+
+    .. deprecated::
+        Use ``vislandmark.sources.read_image(path, bits=table.bits)``, which raises
+        :class:`~vislandmark.sources.ImageFileError`.
+
+    Raises
+    ------
+    InputError
+        The file is missing, a directory, unreadable or corrupt, or of another depth.
+    """
+    try:
+        return _read_image(path, bits=table.bits)
+    except ImageFileError as exc:
+        raise InputError(str(exc)) from None

@@ -1,0 +1,289 @@
+"""The commands' shared vocabulary: options, their parsing, exit codes and the one error line."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+import time
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from ..extraction.logtable import LogTable
+from ..recognition.recognizer import Recognition, Recognizer
+from ..sources import read_image
+from ..targets import Target, builtin_targets, resolve_target
+
+EXIT_OK = 0
+"""Every input was processed."""
+EXIT_BAD_INPUT = 2
+"""Bad input: a bad argument, or a file that cannot be read or written."""
+EXIT_INTERRUPTED = 130
+"""Stopped by Ctrl-C (128 + SIGINT)."""
+
+PROG = "vislandmark"
+
+
+class InputError(Exception):
+    """Bad input named by the message; the command prints it on one line and exits 2."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Printing
+
+
+def escape(text: object) -> str:
+    """``text`` with every non-printable character written as its Python escape (``\\x1b``,
+    ``\\r``, ``\\n``, ``\\udcff``), so that it is one line that cannot move the cursor."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def escape_lines(text: str) -> str:
+    """Several lines, each escaped as :func:`escape` does."""
+    return "\n".join(escape(line) for line in str(text).split("\n"))
+
+
+def display_name(path: str | Path) -> str:
+    """A file name as the commands print it: control characters escaped (see :func:`escape`)."""
+    return escape(path)
+
+
+def print_error(message: object) -> None:
+    """Write ``vislandmark: error: MESSAGE`` on stderr as one escaped line."""
+    sys.stderr.write(f"{PROG}: error: {escape(message)}\n")
+    sys.stderr.flush()
+
+
+def print_warning(message: object) -> None:
+    """Write ``vislandmark: warning: MESSAGE`` on stderr as one escaped line."""
+    sys.stderr.write(f"{PROG}: warning: {escape(message)}\n")
+    sys.stderr.flush()
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        print_error(f"{message} (see '{self.prog} --help')")
+        sys.exit(EXIT_BAD_INPUT)
+
+
+# ---------------------------------------------------------------------------------------------
+# Options
+
+
+class _Deprecated(argparse.Action):
+    """Store the value under the new option's name and say, once, that the old one is going."""
+
+    def __init__(self, option_strings, dest, *, replacement: str, **kwargs) -> None:
+        self.replacement = replacement
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print_warning(f"{option_string} is deprecated; use {self.replacement}")
+        setattr(namespace, self.dest, values)
+
+
+def add_deprecated_alias(p: argparse.ArgumentParser, old: str, new: str, dest: str) -> None:
+    """Accept ``old`` as a hidden spelling of the option ``new`` (same ``dest``), with one
+    deprecation line on stderr when it is used."""
+    p.add_argument(old, dest=dest, action=_Deprecated, replacement=new, help=argparse.SUPPRESS)
+
+
+def add_recognition_options(p: argparse.ArgumentParser, *, targets: bool = True) -> None:
+    """--target (unless ``targets`` is False), --table, --threshold, --min-contrast."""
+    group = p.add_argument_group("recognition")
+    if targets:
+        group.add_argument(
+            "--target",
+            action="append",
+            metavar="NAME_OR_FILE",
+            default=None,
+            help="a built-in target name or a target file (repeatable); default: every "
+            "built-in target",
+        )
+    group.add_argument(
+        "--table",
+        metavar="FILE",
+        help="log conversion table (YAML, as 'calibrate response' writes); default: the "
+        "thesis's Appendix C",
+    )
+    group.add_argument(
+        "--threshold",
+        type=int,
+        default=40,
+        metavar="LEVELS",
+        help="differential threshold, log levels (default 40, the thesis's)",
+    )
+    group.add_argument(
+        "--min-contrast",
+        type=float,
+        default=20,
+        metavar="LEVELS",
+        help="smallest edge contrast kept, log levels (default 20)",
+    )
+
+
+def table_from(args: argparse.Namespace) -> LogTable:
+    """The log table of ``--table``, or the thesis's."""
+    return LogTable.load(args.table) if args.table else LogTable.thesis()
+
+
+def targets_from(args: argparse.Namespace) -> list[Target]:
+    """The targets of ``--target`` (every built-in one without it); two with one name refused."""
+    if not args.target:
+        return builtin_targets()
+    targets = [resolve_target(t) for t in args.target]
+    given: dict[str, str] = {}
+    for option, target in zip(args.target, targets):
+        if target.name in given:
+            raise InputError(
+                f"--target {option}: target name {target.name!r} is also given by "
+                f"--target {given[target.name]}; each target needs its own name"
+            )
+        given[target.name] = option
+    return targets
+
+
+def recognizer_from(args: argparse.Namespace) -> Recognizer:
+    """The Recognizer the recognition options describe."""
+    return Recognizer(
+        targets_from(args),
+        table=table_from(args),
+        threshold=args.threshold,
+        min_contrast=args.min_contrast,
+    )
+
+
+def add_json_option(p: argparse.ArgumentParser, help: str) -> None:
+    """--json: machine-readable output (see ``docs/formats.md``, *The detection JSON line*)."""
+    p.add_argument("--json", action="store_true", help=help)
+
+
+def add_progress_option(p: argparse.ArgumentParser) -> None:
+    """--progress / --no-progress: the bar on stderr (default: when stderr is a terminal)."""
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a progress bar on stderr: --progress always, --no-progress never (default: "
+        "when stderr is a terminal)",
+    )
+
+
+def add_out_option(
+    p: argparse.ArgumentParser, metavar: str, help: str, *, default: str | None = None
+) -> None:
+    """-o/--out: where the command's output goes."""
+    p.add_argument("-o", "--out", metavar=metavar, default=default, help=help)
+
+
+def add_text_out_option(p: argparse.ArgumentParser) -> None:
+    """-o/--out FILE for a command that prints its results."""
+    add_out_option(p, "FILE", "write what would be printed on stdout to FILE instead")
+
+
+@contextlib.contextmanager
+def open_output(path: str | None) -> Iterator[TextIO]:
+    """A text stream for ``-o/--out``: the file (created or emptied), or stdout without one."""
+    if path is None or path == "-":
+        yield sys.stdout
+        return
+    try:
+        stream = open(path, "w", encoding="utf-8")  # noqa: SIM115
+    except OSError as exc:
+        raise InputError(
+            f"-o/--out {display_name(path)}: cannot be written ({exc.strerror or exc})"
+        ) from None
+    with stream:
+        yield stream
+
+
+def make_folder(folder: Path, option: str) -> None:
+    """Create an output folder, or say which option named one that cannot be made."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"{option} {display_name(folder)}: cannot create the folder ({exc.strerror})"
+        ) from None
+
+
+# ---------------------------------------------------------------------------------------------
+# Values
+
+
+def parse_numbers(text: str, option: str, count: int | None = None) -> list[float]:
+    """Numbers separated by commas (``"1.4,2,2.8"``); ``count`` of them when given."""
+    try:
+        values = [float(v) for v in text.replace(" ", "").split(",") if v]
+    except ValueError:
+        raise InputError(f"{option}: {text!r} must be numbers separated by commas") from None
+    if not all(np.isfinite(values)):
+        raise InputError(f"{option}: {text!r} must be finite numbers")
+    if count is not None and len(values) != count:
+        raise InputError(f"{option}: {text!r} must be {count} numbers separated by commas")
+    return values
+
+
+def parse_box(text: str, option: str) -> tuple[int, int, int, int]:
+    """A box of pixels ``X0,Y0,X1,Y1`` (integers, half-open)."""
+    try:
+        x0, y0, x1, y1 = (int(v) for v in text.replace(" ", "").split(","))
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected four integers X0,Y0,X1,Y1") from None
+    return x0, y0, x1, y1
+
+
+def parse_pair(text: str, option: str, form: str = "WxH", lo: int = 1, hi: int = 8000):
+    """Two integers joined by ``x`` (``"900x600"``), each from ``lo`` to ``hi``."""
+    try:
+        a, b = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected {form}, e.g. 900x600") from None
+    if not (lo <= a <= hi and lo <= b <= hi):
+        raise InputError(f"{option} {text!r}: both numbers must be {lo} to {hi}")
+    return a, b
+
+
+def plot_size(text: str, option: str = "--plot-size") -> tuple[int, int]:
+    """A figure's size ``WxH``, pixels, 100 to 8000 each."""
+    return parse_pair(text, option, "WxH in pixels", 100, 8000)
+
+
+def add_plot_size_option(p: argparse.ArgumentParser, default: str) -> None:
+    """--plot-size WxH, the figure's size in pixels."""
+    p.add_argument(
+        "--plot-size",
+        default=default,
+        metavar="WxH",
+        help=f"size of the --plot figure, pixels (default {default})",
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Images
+
+
+def recognize_each(
+    names: Iterable[str], recognizer: Recognizer, failed: list[str]
+) -> Iterator[tuple[str, np.ndarray, Recognition, float]]:
+    """(name, frame, result, elapsed ms) of each readable image in turn; an image that cannot
+    be read or recognised is reported in one line on stderr and added to ``failed``."""
+    for name in names:
+        try:
+            frame = read_image(name, bits=recognizer.table.bits)
+            start = time.perf_counter()
+            result = recognizer.recognize(frame)
+            elapsed = (time.perf_counter() - start) * 1000.0
+        except (ValueError, TypeError) as exc:
+            print_error(exc)
+            failed.append(name)
+            continue
+        yield name, frame, result, elapsed
