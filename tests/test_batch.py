@@ -10,13 +10,11 @@ from vislandmark import synth
 from vislandmark.batch import (
     RESULT_KEYS,
     RecognizerSpec,
-    recognition_record,
     recognize_file,
     run_batch,
     scan_output,
 )
-from vislandmark.cli import recognition_json
-from vislandmark.sources import SourceError, list_images, read_image_file
+from vislandmark.sources import SourceError, list_images, read_image
 
 SCENES = ("lab", "fig6.2", "outlet-3.5m", "switch-3.9m", "machine-1.5m", "clutter", "blackboard")
 SPEC = RecognizerSpec()
@@ -55,8 +53,8 @@ def test_every_image_in_input_order_as_recognize_json(folder, full_run):
     for name, line in zip(names, text.splitlines(), strict=True):
         obj = json.loads(line)
         assert tuple(obj) == RESULT_KEYS and obj["image"] == name
-        result = recognizer.recognize(read_image_file(name))
-        assert obj == recognition_json(name, result, obj["elapsed_ms"])
+        result = recognizer.recognize(read_image(name))
+        assert obj == result.to_json(name, obj["elapsed_ms"])
     counted = sum(len(obj["detections"]) for obj in without_elapsed(text))
     assert sum(summary.detections.values()) == counted > len(SCENES)
 
@@ -139,8 +137,10 @@ def test_records_and_single_files(folder):
     name = list_images(folder)[0]
     line, targets, error = recognize_file(name, SPEC.build())
     assert error is None and json.loads(line)["image"] == name and targets
-    result = vl.Recognizer(vl.builtin_targets()).recognize(read_image_file(name))
-    assert recognition_record(name, result, 1.5) == recognition_json(name, result, 1.5)
+    result = vl.Recognizer(vl.builtin_targets()).recognize(read_image(name))
+    record = json.loads(line)
+    assert record == result.to_json(name, record["elapsed_ms"])
+    assert targets == [d["target"] for d in record["detections"]]
     spec = RecognizerSpec(targets=("outlet",), threshold=30)
     assert [t.name for t in spec.build().targets] == ["outlet"]
 

@@ -249,9 +249,14 @@ def test_flat_frames_work():
             flat_frames(),
             APERTURES[:6],
             [(5, 5, 5, 9)],
-            r"area 0 \(5, 5, 5, 9\) is empty in im",
+            r"`areas\[0\]` = \(5, 5, 5, 9\) has no pixels .* in image 0 \(\d+ x \d+\)",
         ),
-        (flat_frames(), APERTURES[:6], [(30, 2, 40, 9)], "area 0 .* reaches outside image 0"),
+        (
+            flat_frames(),
+            APERTURES[:6],
+            [(2, 2, 14, 14), (30, 2, 40, 9)],
+            r"`areas\[1\]` = \(30, 2, 40, 9\) reaches outside image 0 \(\d+ x \d+\); need 0 <= x0",
+        ),
         (
             flat_frames(top=1.3),
             APERTURES[:6],
@@ -270,6 +275,24 @@ def test_flat_frames_work():
 def test_series_errors_name_the_argument_area_and_image(images, apertures, areas, match):
     with pytest.raises(ValueError, match=match):
         cal.response_from_series(images, apertures, areas)
+
+
+def test_an_area_that_is_not_four_integers_is_named():
+    with pytest.raises(TypeError, match=r"`areas\[0\]` must be four integers"):
+        cal.response_from_series(flat_frames(), APERTURES[:6], [(2, 2, 14)])
+
+
+def test_load_images_reads_with_read_image_and_warns(tmp_path):
+    paths = [tmp_path / "eight.png", tmp_path / "ten.png"]
+    cv2.imwrite(str(paths[0]), np.full((8, 8), 200, np.uint8))
+    cv2.imwrite(str(paths[1]), np.full((8, 8), 800, np.uint16))
+    with pytest.warns(DeprecationWarning, match="vislandmark.sources.read_image"):
+        (image,) = cal.load_images(paths[:1])
+    assert np.array_equal(image, vl.sources.read_image(paths[0]))
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match=r"ten\.png: uint16"):
+        cal.load_images(paths)
+    with pytest.warns(DeprecationWarning):
+        assert int(cal.load_images(paths[1:], bits=10)[0].max()) == 800
 
 
 def test_series_refuses_the_wrong_depth():

@@ -12,6 +12,7 @@ from vislandmark.sources import (
     CapturedFrame,
     DeviceSource,
     Dropped,
+    ImageFileError,
     ImageSource,
     ProgressBar,
     SourceError,
@@ -21,6 +22,7 @@ from vislandmark.sources import (
     list_images,
     natural_key,
     open_source,
+    read_image,
     read_image_file,
     watch,
 )
@@ -161,15 +163,32 @@ def test_missing_paths_and_non_videos_are_named(tmp_path):
         open_source(0, size=(512,))
 
 
-def test_read_image_file_depths(tmp_path):
+def test_read_image_depths(tmp_path):
     ten = (np.arange(480 * 512) % 1024).astype(np.uint16).reshape(480, 512)
     cv2.imwrite(str(tmp_path / "ten.png"), ten)
-    assert np.array_equal(read_image_file(tmp_path / "ten.png", bits=10), ten)
-    with pytest.raises(SourceError, match="uint16 image where 8-bit"):
-        read_image_file(tmp_path / "ten.png")
+    assert np.array_equal(read_image(tmp_path / "ten.png", bits=10), ten)
+    assert np.array_equal(read_image(tmp_path / "ten.png"), ten)
+    with pytest.raises(ImageFileError, match=r"ten\.png: uint16 image where 8-bit") as info:
+        read_image(tmp_path / "ten.png", bits=8)
+    assert info.value.path == str(tmp_path / "ten.png") and "bits=10" in info.value.reason
+    cv2.imwrite(str(tmp_path / "over.png"), np.full((4, 4), 1100, np.uint16))
+    with pytest.raises(ImageFileError, match=r"over\.png: reading 1100 is above 1023"):
+        read_image(tmp_path / "over.png", bits=10)
     colour = np.zeros((10, 12, 3), np.uint8)
     cv2.imwrite(str(tmp_path / "c.png"), colour)
-    assert read_image_file(tmp_path / "c.png").shape == (10, 12)
+    assert read_image(tmp_path / "c.png").shape == (10, 12)
+    with pytest.raises(ImageFileError, match=r"c\.png: uint8 image where 10-bit"):
+        read_image(tmp_path / "c.png", bits=10)
+    with pytest.raises(ValueError, match="`bits` must be 8, 10 or None"):
+        read_image(tmp_path / "c.png", bits=12)
+
+
+def test_read_image_file_is_read_image_with_a_warning_and_a_source_error(tmp_path):
+    cv2.imwrite(str(tmp_path / "ten.png"), np.full((4, 4), 700, np.uint16))
+    with pytest.warns(DeprecationWarning, match="vislandmark.sources.read_image"):
+        assert int(read_image_file(tmp_path / "ten.png", bits=10).max()) == 700
+    with pytest.warns(DeprecationWarning), pytest.raises(SourceError, match="uint16 image where"):
+        read_image_file(tmp_path / "ten.png")
 
 
 def test_natural_key():

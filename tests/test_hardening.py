@@ -22,7 +22,6 @@ from vislandmark import _resources, teach, viz
 from vislandmark import sources as capture
 from vislandmark._validate import MAX_PIXELS
 from vislandmark._yamlfile import MAX_DEPTH, MAX_NODES, read_yaml_mapping
-from vislandmark.cli import InputError, read_image
 from vislandmark.pose import Camera, MarkMap
 from vislandmark.targets import Geometry, TargetFileError
 
@@ -176,6 +175,9 @@ def test_a_region_narrower_than_the_window_inside_a_wide_frame_is_fine(recognize
         ([(5, 5, 5, 5)], r"0 <= x0 < x1"),
         ([(1, 2, 3)], "four integers"),
         ([None], "four integers"),
+        (["1234"], "four integers"),
+        ([(0, 0, 9.5, 9)], "four integers"),
+        ([(0, 0, 10, 10, 12)], "four integers"),
     ],
 )
 def test_bad_regions_are_refused_naming_them(recognizer, lab, regions, message):
@@ -536,15 +538,17 @@ def image_files(tmp_path_factory, lab):
 )
 def test_bad_image_files_are_refused_naming_the_file(image_files, name, message):
     path = image_files / name
-    with pytest.raises((ValueError, OSError), match=message) as info:
+    for bits in (None, 8, 10):
+        with pytest.raises(capture.ImageFileError, match=message) as info:
+            capture.read_image(path, bits=bits)
+        assert str(info.value).startswith(f"{path}: ") and info.value.path == str(path)
+    with pytest.warns(DeprecationWarning), pytest.raises(capture.SourceError, match=message):
         capture.read_image_file(path)
-    assert str(path) in str(info.value)
-    with pytest.raises(InputError, match=message):
-        read_image(path, vl.LogTable.thesis())
 
 
 def test_a_good_image_file_reads_back(image_files, lab):
-    assert np.array_equal(capture.read_image_file(image_files / "good.png"), lab)
+    assert np.array_equal(capture.read_image(image_files / "good.png"), lab)
+    assert np.array_equal(capture.read_image(image_files / "good.png", bits=8), lab)
 
 
 def test_a_device_index_out_of_range_is_refused_before_opening_it():

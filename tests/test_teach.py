@@ -68,17 +68,18 @@ def test_taught_file_validates_and_has_a_vertical_identifier(tmp_path):
 @pytest.mark.parametrize(
     "box, match",
     [
-        ((-5, 0, 40, 40), "not inside"),
-        ((0, 0, 600, 40), "not inside"),
-        ((10, 10, 15, 60), "at least 9 x 9"),
-        ((20, 20, 10, 60), "not inside"),
+        ((-5, 0, 40, 40), r"`box` = \(-5, 0, 40, 40\) reaches outside the frame \(\d+ x \d+\)"),
+        ((0, 0, 600, 40), r"reaches outside .*; need 0 <= x0 < x1 <= "),
+        ((10, 10, 15, 60), "is 5 x 50 pixels; at least 9 x 9"),
+        ((20, 20, 10, 60), r"has no pixels \(x1 <= x0 or y1 <= y0\)"),
         ((0, 0, 40, 40), "no edge sequence repeats"),
-        ("a,b", "four integers"),
+        ("a,b", "`box` must be four integers"),
+        ((0, 0, 40.5, 40), "`box` must be four integers"),
     ],
 )
 def test_bad_boxes_are_refused(box, match):
     image = draw([], 3.0)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises((TypeError, ValueError), match=match):
         teach_target(image, box, "x")
 
 

@@ -88,21 +88,65 @@ def check_number(value, name: str, *, low: float | None = None, high: float | No
     return value
 
 
-def check_roi(roi, shape: tuple[int, int], name: str = "roi") -> tuple[int, int, int, int]:
-    """Return ``roi`` as ``(x0, y0, x1, y1)`` after checking that it lies inside ``shape``.
+def check_box(
+    box, shape: tuple[int, int], name: str = "box", *, image: str = "the frame", min_size: int = 1
+) -> tuple[int, int, int, int]:
+    """Return ``box`` as ``(x0, y0, x1, y1)`` after checking that it lies inside ``shape``.
 
-    The region is half-open: columns ``x0 <= x < x1`` and rows ``y0 <= y < y1``.
+    The box is half-open, pixels: columns ``x0 <= x < x1`` and rows ``y0 <= y < y1``.
+
+    Parameters
+    ----------
+    box : sequence of 4 integers
+        The box to check.
+    shape : (int, int)
+        (height, width) of the frame, pixels.
+    name : str
+        Argument name used in messages (``"roi"``, ``"box"``, ``"areas[2]"``).
+    image : str
+        The frame in messages (``"the frame"``, a file name).
+    min_size : int
+        Smallest width and height accepted, pixels.
+
+    Raises
+    ------
+    TypeError
+        ``box`` is not four integers.
+    ValueError
+        ``box`` has no pixels (``x1 <= x0`` or ``y1 <= y0``), reaches outside the frame, or is
+        narrower or lower than ``min_size``.
     """
     try:
-        x0, y0, x1, y1 = (int(v) for v in roi)
-    except (TypeError, ValueError):
+        if isinstance(box, (str, bytes)):
+            raise TypeError
+        values = tuple(box)
+        if len(values) != 4 or any(isinstance(v, bool) or int(v) != v for v in values):
+            raise TypeError
+        x0, y0, x1, y1 = (int(v) for v in values)
+    except (TypeError, ValueError, OverflowError):
         raise TypeError(
-            f"The parameter `{name}` must be four integers (x0, y0, x1, y1), got {roi!r}"
+            f"The parameter `{name}` must be four integers (x0, y0, x1, y1), got {box!r}"
         ) from None
     height, width = shape
-    if not (0 <= x0 < x1 <= width and 0 <= y0 < y1 <= height):
+    found = (x0, y0, x1, y1)
+    need = f"need 0 <= x0 < x1 <= {width} and 0 <= y0 < y1 <= {height}"
+    if x1 <= x0 or y1 <= y0:
         raise ValueError(
-            f"The parameter `{name}` = {(x0, y0, x1, y1)} must satisfy 0 <= x0 < x1 <= {width} "
-            f"and 0 <= y0 < y1 <= {height}"
+            f"The parameter `{name}` = {found} has no pixels (x1 <= x0 or y1 <= y0) in {image} "
+            f"({width} x {height}); {need}"
         )
-    return x0, y0, x1, y1
+    if x0 < 0 or y0 < 0 or x1 > width or y1 > height:
+        raise ValueError(
+            f"The parameter `{name}` = {found} reaches outside {image} ({width} x {height}); {need}"
+        )
+    if x1 - x0 < min_size or y1 - y0 < min_size:
+        raise ValueError(
+            f"The parameter `{name}` = {found} is {x1 - x0} x {y1 - y0} pixels; at least "
+            f"{min_size} x {min_size} is needed"
+        )
+    return found
+
+
+def check_roi(roi, shape: tuple[int, int], name: str = "roi") -> tuple[int, int, int, int]:
+    """:func:`check_box` of a region of interest (half-open ``(x0, y0, x1, y1)``, pixels)."""
+    return check_box(roi, shape, name)

@@ -2,8 +2,9 @@
 
 :func:`run_batch` writes one line per image, in input order, each flushed as it is written:
 
-* an image that was recognised: the object of ``vislandmark recognize --json`` (DESIGN.md),
-  ``{"image", "width", "height", "detections", "elapsed_ms"}`` and nothing else;
+* an image that was recognised: the object of ``vislandmark recognize --json``,
+  ``{"image", "width", "height", "detections", "elapsed_ms"}`` and nothing else (see
+  ``docs/formats.md``, *The detection JSON line*);
 * an image that could not be read or recognised: ``{"image": PATH, "error": MESSAGE}``.
   The batch goes on; the summary lists these.
 
@@ -16,7 +17,7 @@ the line, rather than mixing outputs. To process the images with an error line a
 those lines (or use ``resume=False``, which starts the file afresh).
 
 Workers: a ``concurrent.futures.ProcessPoolExecutor`` whose initializer builds the
-:class:`~vislandmark.recognizer.Recognizer` once per process; ``workers=1`` runs in the calling
+:class:`~vislandmark.recognition.Recognizer` once per process; ``workers=1`` runs in the calling
 process. With ``dask`` (a scheduler address or a ``distributed.Client``), the same tasks run on a
 Dask cluster; the recognizer is sent once to each worker, and the workers must see the image
 paths (a shared file system). Dask is an optional dependency: ``pip install
@@ -37,13 +38,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ._progress import ProgressBar
 from .extraction.logtable import LogTable
-from .recognition.recognizer import Recognition, Recognizer
-from .sources._capture import ProgressBar, SourceError, list_images, read_image_file
+from .recognition.recognizer import Recognizer
+from .sources import ImageFileError, list_images, read_image
 from .targets import builtin_targets, resolve_target
 
 RESULT_KEYS = ("image", "width", "height", "detections", "elapsed_ms")
-"""The keys of a result line, in order (DESIGN.md's JSON object)."""
+"""The keys of a result line, in order (see ``docs/formats.md``, *The detection JSON line*)."""
 
 
 @dataclass(frozen=True)
@@ -262,11 +264,6 @@ def run_batch(
     )
 
 
-def recognition_record(image: str, result: Recognition, elapsed_ms: float) -> dict:
-    """The JSON object of one image (DESIGN.md): image, width, height, detections, elapsed_ms."""
-    return result.to_json(image, elapsed_ms)
-
-
 def scan_output(path: str | os.PathLike) -> tuple[set[str], int]:
     """The images an output file has a line for, after cutting off a cut-short last line.
 
@@ -375,15 +372,15 @@ def recognize_file(
     """
     recognizer = recognizer if recognizer is not None else _WORKER_RECOGNIZER
     try:
-        frame = read_image_file(path or name, recognizer.table.bits)
+        frame = read_image(path or name, bits=recognizer.table.bits)
         start = time.perf_counter()
         result = recognizer.recognize(frame)
         elapsed = (time.perf_counter() - start) * 1000.0
-    except (SourceError, ValueError, TypeError) as exc:
-        message = str(exc) if isinstance(exc, SourceError) else f"{name}: {exc}"
+    except (ValueError, TypeError) as exc:
+        message = f"{name}: {exc.reason}" if isinstance(exc, ImageFileError) else f"{name}: {exc}"
         return json.dumps({"image": name, "error": message}), [], message
-    record = recognition_record(name, result, elapsed)
-    return json.dumps(record), [d.target for d in result.detections], None
+    line = json.dumps(result.to_json(name, elapsed))
+    return line, [d.target for d in result.detections], None
 
 
 class _executor:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._validate import MAX_PIXELS, check_image, check_number
+from ._validate import MAX_PIXELS, check_box, check_image, check_number
 from .extraction.edges import Edges, extract_edges
 from .extraction.logtable import LogTable
 from .targets import EdgeSpec, Geometry, Identifier, Target
@@ -83,7 +83,7 @@ def teach_target(
     name : str
         The new target's name.
     table, threshold, min_contrast
-        As for :class:`~vislandmark.recognizer.Recognizer`.
+        As for :class:`~vislandmark.recognition.Recognizer`.
     margins : TeachMargins, optional
         Allowances beyond the example.
 
@@ -95,14 +95,16 @@ def teach_target(
 
     Raises
     ------
+    TypeError
+        The box is not four integers.
     ValueError
-        The box is outside the image or too small, or no edge sequence repeats on at least 3 of
-        its rows.
+        The box is outside the frame or smaller than :data:`MIN_BOX`, or no edge sequence
+        repeats on at least 3 of its rows.
     """
     frame = check_image(frame, "frame")
     table = table if table is not None else LogTable.thesis()
     margins = margins if margins is not None else TeachMargins()
-    x0, y0, x1, y1 = _check_box(box, frame.shape)
+    x0, y0, x1, y1 = check_box(box, frame.shape, "box", min_size=MIN_BOX)
     if not isinstance(name, str) or not name.strip() or not name.isprintable():
         raise ValueError(
             f"The parameter `name` must be a non-empty string of printable characters, got {name!r}"
@@ -227,7 +229,7 @@ def _teach_identifier(edges: Edges, margins: TeachMargins, *, what: str, min_lin
 
 
 def target_yaml(target: Target) -> str:
-    """The target as the text of a target file (DESIGN.md's format)."""
+    """The target as the text of a target file (see ``docs/formats.md``, *The target file*)."""
     lines = [f"name: {target.name}"]
     if target.description:
         lines.append(f"description: {_quote(target.description)}")
@@ -320,24 +322,3 @@ def scaled_frame(frame: np.ndarray, scale: float) -> np.ndarray:
         )
     interpolation = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
     return cv2.resize(frame, size, interpolation=interpolation)
-
-
-def _check_box(box, shape) -> tuple[int, int, int, int]:
-    try:
-        x0, y0, x1, y1 = (int(v) for v in box)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"The parameter `box` must be four integers x0,y0,x1,y1, got {box!r}"
-        ) from None
-    height, width = shape
-    if not (0 <= x0 < x1 <= width and 0 <= y0 < y1 <= height):
-        raise ValueError(
-            f"The box {(x0, y0, x1, y1)} is not inside the {width} x {height} image "
-            "(need 0 <= x0 < x1 <= width, 0 <= y0 < y1 <= height)"
-        )
-    if x1 - x0 < MIN_BOX or y1 - y0 < MIN_BOX:
-        raise ValueError(
-            f"The box {(x0, y0, x1, y1)} is {x1 - x0} x {y1 - y0} px; at least "
-            f"{MIN_BOX} x {MIN_BOX} is needed"
-        )
-    return x0, y0, x1, y1

@@ -1,6 +1,20 @@
-"""Camera calibration: the photometric response (thesis §4.1) and the intrinsics."""
+"""Camera calibration: the photometric response (thesis §6.3, §4.1) and the intrinsics.
 
-from ._calibrate import (  # noqa: F401
+Modules: :mod:`~vislandmark.calibration.response` (the response from an aperture series or a
+written table, and the log table built from it), :mod:`~vislandmark.calibration.debevec` (a
+cross-check against OpenCV's Debevec–Malik recovery), :mod:`~vislandmark.calibration.intrinsics`
+(focal lengths, principal point and distortion from a chessboard).
+"""
+
+from ._inputs import load_images
+from .debevec import DebevecComparison, compare_with_debevec
+from .intrinsics import (
+    IntrinsicsCalibration,
+    calibrate_from_corners,
+    calibrate_intrinsics,
+    find_board,
+)
+from .response import (
     BLEND,
     DARK_READING,
     FINE_STEP,
@@ -8,16 +22,31 @@ from ._calibrate import (  # noqa: F401
     STOP,
     THESIS_APERTURES,
     AreaCurve,
-    DebevecComparison,
-    IntrinsicsCalibration,
     ResponseCalibration,
-    calibrate_from_corners,
-    calibrate_intrinsics,
-    compare_with_debevec,
-    find_board,
     find_flat_areas,
-    load_images,
     relative_light,
     response_from_series,
     response_from_table,
 )
+
+__all__ = [
+    "BLEND",
+    "DARK_READING",
+    "FINE_STEP",
+    "SATURATED_FRACTION",
+    "STOP",
+    "THESIS_APERTURES",
+    "AreaCurve",
+    "DebevecComparison",
+    "IntrinsicsCalibration",
+    "ResponseCalibration",
+    "calibrate_from_corners",
+    "calibrate_intrinsics",
+    "compare_with_debevec",
+    "find_board",
+    "find_flat_areas",
+    "load_images",
+    "relative_light",
+    "response_from_series",
+    "response_from_table",
+]

@@ -1,27 +1,63 @@
-"""Frame sources (image files, videos, cameras) and the streaming loop."""
+"""Frame sources (image files, videos, cameras), the one image file reader, and live watching.
 
-from ._capture import (  # noqa: F401
-    FRAME_SIZE,
+:func:`open_source` opens what the user names (a device, a video, a folder, a glob pattern, an
+image file) as an iterator of :class:`CapturedFrame`; :func:`watch` recognises its frames as
+they come; :func:`read_image` reads one image file as a gray frame.
+
+Modules: :mod:`~vislandmark.sources.frames` (what every source gives),
+:mod:`~vislandmark.sources.files` (image and video files), :mod:`~vislandmark.sources.device`
+(V4L2 cameras), :mod:`~vislandmark.sources.opening` (:func:`open_source`),
+:mod:`~vislandmark.sources.stream` (:func:`watch`).
+"""
+
+from .._progress import ProgressBar
+from .device import MAX_DEVICE_INDEX, DeviceSource, device_frame, fit_frame
+from .files import (
     IMAGE_SUFFIXES,
-    MAX_DEVICE_INDEX,
+    ImageFileError,
+    ImageSource,
+    VideoSource,
+    list_images,
+    natural_key,
+    read_image,
+    read_image_file,
+)
+from .frames import (
+    FRAME_SIZE,
     CapturedFrame,
     CaptureFactory,
-    DeviceSource,
     Dropped,
-    ImageSource,
-    ProgressBar,
     Source,
     SourceError,
     SourceStats,
-    VideoSource,
-    WatchSummary,
-    device_frame,
-    fit_frame,
-    list_images,
-    natural_key,
-    open_source,
     parse_size,
-    read_image_file,
-    watch,
 )
-from .files import ImageFileError, read_image  # noqa: F401
+from .opening import open_source
+from .stream import WatchSummary, watch
+
+__all__ = [
+    "FRAME_SIZE",
+    "IMAGE_SUFFIXES",
+    "MAX_DEVICE_INDEX",
+    "CaptureFactory",
+    "CapturedFrame",
+    "DeviceSource",
+    "Dropped",
+    "ImageFileError",
+    "ImageSource",
+    "ProgressBar",
+    "Source",
+    "SourceError",
+    "SourceStats",
+    "VideoSource",
+    "WatchSummary",
+    "device_frame",
+    "fit_frame",
+    "list_images",
+    "natural_key",
+    "open_source",
+    "parse_size",
+    "read_image",
+    "read_image_file",
+    "watch",
+]

@@ -3,16 +3,32 @@
 :func:`read_image` is how the package reads an image file, whatever asks for it (a folder
 source, the batch, the calibrations, the command line): gray, 8-bit (uint8) or 10-bit (uint16
 readings 0..1023), with an error naming the file and what is wrong with it.
+
+A folder or a glob pattern is read in natural order (``f2`` before ``f10``, :func:`natural_key`);
+a video file through OpenCV's FFmpeg backend. Files are read as stored (no cropping, no
+resizing).
 """
 
 from __future__ import annotations
 
+import glob
+import math
 import os
+import re
+import warnings
+from collections.abc import Iterator, Sequence
+from pathlib import Path
 
 import cv2
 import numpy as np
 
 from ..extraction.logtable import to_gray
+from .frames import CapturedFrame, CaptureFactory, Source, SourceError
+
+IMAGE_SUFFIXES = frozenset(
+    {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pnm", ".webp"}
+)
+"""File name endings a folder source reads as images (case-insensitive)."""
 
 
 class ImageFileError(ValueError):
@@ -77,13 +93,13 @@ def read_image(path: str | os.PathLike, *, bits: int | None = None) -> np.ndarra
         image = to_gray(image[:, :, :3] if image.shape[2] == 4 else image)
     if image.dtype not in (np.uint8, np.uint16):
         raise ImageFileError(name, f"{image.dtype.name} image; expected 8-bit or 16-bit")
-    problem = depth_problem(image, bits)
+    problem = _depth_problem(image, bits)
     if problem:
         raise ImageFileError(name, problem)
     return image
 
 
-def depth_problem(image: np.ndarray, bits: int | None) -> str:
+def _depth_problem(image: np.ndarray, bits: int | None) -> str:
     """Why the gray frame ``image`` is not of the depth ``bits`` asks for; empty if it is."""
     if bits == 8 and image.dtype != np.uint8:
         return (
@@ -99,3 +115,167 @@ def depth_problem(image: np.ndarray, bits: int | None) -> str:
         if image.size and int(image.max()) > 1023:
             return f"reading {int(image.max())} is above 1023 (10-bit)"
     return ""
+
+
+def read_image_file(path: str | os.PathLike, bits: int = 8) -> np.ndarray:
+    """Deprecated: :func:`read_image` raising :class:`SourceError`.
+
+    Raises
+    ------
+    SourceError
+        What :func:`read_image` raises as :class:`ImageFileError`.
+    """
+    warnings.warn(
+        "vislandmark.sources.read_image_file is deprecated; use vislandmark.sources.read_image "
+        "(it raises ImageFileError, a ValueError)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    try:
+        return read_image(path, bits=bits)
+    except ImageFileError as exc:
+        raise SourceError(exc.path, exc.reason) from None
+
+
+def natural_key(path: str | os.PathLike) -> tuple:
+    """Sort key of a file name in natural order: digit runs compare as numbers (``f2 < f10``)."""
+    parts = re.split(r"(\d+)", os.fspath(path))
+    return tuple((0, int(p), p) if p.isdigit() else (1, 0, p.casefold()) for p in parts)
+
+
+def image_files(spec: str | os.PathLike) -> list[Path] | None:
+    """The image files a folder or a glob pattern holds, in natural order; an image file alone.
+
+    Returns
+    -------
+    list of Path or None
+        None when ``spec`` is neither a folder, a pattern nor a file ending in
+        :data:`IMAGE_SUFFIXES`.
+
+    Raises
+    ------
+    SourceError
+        A folder without images, or a pattern that matches no file.
+    """
+    text = os.fspath(spec)
+    path = Path(text)
+    if path.is_dir():
+        files = [p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()]
+        if not files:
+            raise SourceError(
+                text, "folder holds no images (" + ", ".join(sorted(IMAGE_SUFFIXES)) + ")"
+            )
+        return sorted(files, key=natural_key)
+    if glob.has_magic(text):
+        files = [Path(p) for p in glob.glob(text) if Path(p).is_file()]
+        if not files:
+            raise SourceError(text, "the pattern matches no files")
+        return sorted(files, key=natural_key)
+    if path.suffix.lower() in IMAGE_SUFFIXES and path.exists():
+        return [path]
+    return None
+
+
+def list_images(spec: str | os.PathLike | Sequence[str | os.PathLike]) -> list[str]:
+    """The image files of a folder, a glob pattern or a list of paths, in natural order.
+
+    A folder gives its files ending in :data:`IMAGE_SUFFIXES`; a pattern gives every file it
+    matches; a list is returned as given (as strings).
+
+    Raises
+    ------
+    SourceError
+        A missing folder or file, or a folder or pattern without images.
+    """
+    if not isinstance(spec, (str, os.PathLike)):
+        return [os.fspath(p) for p in spec]
+    files = image_files(spec)
+    if files is None:
+        text = os.fspath(spec)
+        if not os.path.exists(text):
+            raise SourceError(text, "no such file or folder")
+        raise SourceError(text, "not a folder, a glob pattern or an image file")
+    return [str(p) for p in files]
+
+
+class ImageSource(Source):
+    """Image files in a fixed order; an unreadable file is dropped with its index."""
+
+    kind = "images"
+
+    def __init__(self, name: str, files: Sequence[Path], *, bits: int, on_drop) -> None:
+        super().__init__(name, bits=bits, on_drop=on_drop)
+        self.files = list(files)
+        self.total = len(self.files)
+
+    def _frames(self) -> Iterator[CapturedFrame]:
+        for index, path in enumerate(self.files):
+            if self._closed:
+                return
+            try:
+                image = read_image(path, bits=self.bits)
+            except ImageFileError as exc:
+                self._drop(index, str(exc))
+                continue
+            yield CapturedFrame(index, self._since_open(), image, str(path))
+
+
+class VideoSource(Source):
+    """A video file through OpenCV's FFmpeg backend.
+
+    A frame that fails to decode is dropped with its index; when decoding stops before the
+    frame count the container declares, the unread end is dropped as one entry.
+    """
+
+    kind = "video"
+
+    def __init__(self, name: str, *, factory: CaptureFactory, bits: int, on_drop) -> None:
+        super().__init__(name, bits=bits, on_drop=on_drop)
+        self._cap = factory(name, cv2.CAP_FFMPEG)
+        if not self._cap.isOpened():
+            self._cap.release()
+            raise SourceError(name, "not a readable video (unknown format, or corrupt)")
+        count = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+        fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.total = count if count > 0 else None
+        self.fps = fps if fps > 0 and math.isfinite(fps) else None
+        if bits == 10:
+            self._cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
+
+    def close(self) -> None:
+        if not self._closed:
+            self._cap.release()
+        super().close()
+
+    def _frames(self) -> Iterator[CapturedFrame]:
+        index = 0
+        while not self._closed:
+            ok, image = self._cap.read()
+            if not ok or image is None:
+                # FFmpeg skips a damaged packet on the next read; a file that is cut stays put.
+                ok, image = self._cap.read()
+                if ok and image is not None:
+                    after = int(self._cap.get(cv2.CAP_PROP_POS_FRAMES))
+                    skipped = max(after - 1 - index, 1)
+                    self._drop(index, "frame failed to decode", skipped)
+                    index += skipped
+                else:
+                    if self.total is not None and index < self.total:
+                        self._drop(
+                            index,
+                            f"frames {index}..{self.total - 1} could not be decoded: the file "
+                            f"ends or is damaged after frame {index - 1} of the {self.total} "
+                            "it declares",
+                            self.total - index,
+                        )
+                    return
+            if image.ndim == 3:
+                image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+            problem = _depth_problem(image, self.bits)
+            if problem:
+                raise SourceError(self.name, problem)
+            seconds = float(self._cap.get(cv2.CAP_PROP_POS_MSEC)) / 1000.0
+            if not math.isfinite(seconds) or (seconds <= 0 and index and self.fps):
+                seconds = index / self.fps if self.fps else self._since_open()
+            yield CapturedFrame(index, seconds, image, self.name)
+            index += 1

@@ -1,21 +1,14 @@
-"""Calibration of the image acquisition system: photometric (thesis §6.3) and geometric.
+"""The camera's photometric response and the log table built from it (thesis §6.3, §4.1).
 
-Photometric
-    The camera's response — grabber reading against the light reaching the sensor — measured as
-    §6.3 does: one scene, the lens closed half a stop (or a stop) at a time, the mean reading of a
-    few constant-brightness areas in every image. Light is proportional to 1 / index² of the
-    aperture (eq. 4-2). Each area gives a curve over its own light range; the curves are slid
-    along the log-light axis onto each other where their readings overlap, checked for agreement,
-    smoothness and monotony, and turned into a :class:`~vislandmark.logtable.LogTable` by
-    eq. 4-3 (:meth:`LogTable.from_response`: floor 10, ceiling 255; 1024 entries for a 10-bit
-    grabber, §7.1.1). :func:`response_from_table` does the same from a written reading table such
-    as Table 4.1, and :func:`compare_with_debevec` cross-checks a series against OpenCV's
-    ``cv2.createCalibrateDebevec``.
-
-Geometric
-    :func:`calibrate_intrinsics`: focal lengths, principal point and lens distortion from
-    photographs of a chessboard (``cv2.findChessboardCorners``, ``cv2.cornerSubPix``,
-    ``cv2.calibrateCamera``), as a :class:`~vislandmark.camera.Camera`.
+The response — grabber reading against the light reaching the sensor — is measured as §6.3
+does: one scene, the lens closed half a stop (or a stop) at a time, the mean reading of a few
+constant-brightness areas in every image. Light is proportional to 1 / index² of the aperture
+(eq. 4-2). Each area gives a curve over its own light range; the curves are slid along the
+log-light axis onto each other where their readings overlap, checked for agreement, smoothness
+and monotony, and turned into a :class:`~vislandmark.extraction.logtable.LogTable` by eq. 4-3
+(:meth:`LogTable.from_response`: floor 10, ceiling 255; 1024 entries for a 10-bit grabber,
+§7.1.1). :func:`response_from_table` does the same from a written reading table such as
+Table 4.1.
 
 Readings are in grabber units (0..255, or 0..1023 for 10-bit); light is relative, scaled so that
 the brightest row of a response is 255 as in Table 4.1; log gray levels are 0..255.
@@ -31,28 +24,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .._imageio import read_gray
 from .._pchip import pchip
 from .._validate import check_choice, check_image, check_int, check_number
 from .._yamlfile import read_text_file
-from ..extraction.logtable import LogTable, to_gray
-from ..pose.camera import Camera
-
-__all__ = [
-    "AreaCurve",
-    "DebevecComparison",
-    "IntrinsicsCalibration",
-    "ResponseCalibration",
-    "calibrate_from_corners",
-    "calibrate_intrinsics",
-    "compare_with_debevec",
-    "find_board",
-    "find_flat_areas",
-    "load_images",
-    "relative_light",
-    "response_from_series",
-    "response_from_table",
-]
+from ..extraction.logtable import LogTable
+from ._inputs import check_apertures, check_areas, check_series
 
 STOP = math.log10(2.0)
 """One stop (a factor 2 of light) in log10 units."""
@@ -75,10 +51,6 @@ FINE_STEP = 0.02
 
 THESIS_APERTURES = (1.4, 1.7, 2.0, 2.4, 2.8, 3.4, 4.0, 4.7, 5.6, 6.4, 8.0, 9.5)
 """The half-stop aperture indexes of Table 4.1."""
-
-
-# ---------------------------------------------------------------------------------------------
-# Photometric results
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,10 +133,6 @@ class ResponseCalibration:
         self.table.save(path, description=description)
 
 
-# ---------------------------------------------------------------------------------------------
-# Photometric calibration
-
-
 def response_from_series(
     images: Sequence[np.ndarray],
     apertures: Sequence[float],
@@ -221,12 +189,14 @@ def response_from_series(
 
     Raises
     ------
+    TypeError
+        An area that is not four integers (the message names it, ``areas[j]``).
     ValueError
         Fewer than 3 images; apertures that do not match the images (count, non-positive, not
-        distinct); images of different shapes or of the wrong depth; an area that is empty or
-        outside the frame, or saturated in an image (the message names the area and the image);
-        a curve that is not monotone (the message says between which images); no area with 3
-        usable readings.
+        distinct); images of different shapes or of the wrong depth; an area that has no pixels
+        or reaches outside the frame, or is saturated in an image (the message names the area
+        and the image); a curve that is not monotone (the message says between which images);
+        no area with 3 usable readings.
 
     Notes
     -----
@@ -261,11 +231,11 @@ def response_from_series(
         if min_reading is None
         else check_number(min_reading, "min_reading", low=0.0, high=top)
     )
-    stack, names = _check_series(images, bits, names)
-    log_light = _check_apertures(apertures, len(stack))
+    stack, names = check_series(images, bits, names)
+    log_light = check_apertures(apertures, len(stack))
     if areas is None:
         areas = find_flat_areas(stack[int(np.argmax(log_light))], bits=bits)
-    boxes = _check_areas(areas, stack.shape[1:], names[0])
+    boxes = check_areas(areas, stack.shape[1:], names[0])
 
     means = _area_means(stack, boxes, names, apertures, top)
     warnings: list[str] = []
@@ -502,7 +472,7 @@ def response_from_table(
     if apertures.size < 3:
         raise ValueError(f"{path}: {apertures.size} rows; a response needs at least 3")
     try:
-        log_light = _check_apertures(apertures, apertures.size)
+        log_light = check_apertures(apertures, apertures.size)
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     if brightness == "column":
@@ -527,445 +497,6 @@ def response_from_table(
         raise ValueError(f"{path}: {exc} (rows counted from the brightest, 0)") from None
     zeros = np.zeros(light.size)
     return ResponseCalibration(table, light, readings.astype(float), zeros, zeros, (), ())
-
-
-# ---------------------------------------------------------------------------------------------
-# Cross-check with OpenCV (Debevec & Malik)
-
-
-@dataclass(frozen=True, eq=False)
-class DebevecComparison:
-    """Two recovered responses on one axis: log relative light against 8-bit reading.
-
-    Attributes
-    ----------
-    readings : ndarray of int, shape (K,)
-        8-bit readings compared: from the dimmest to the brightest row of the series response.
-    ours : ndarray of float, shape (K,)
-        log10 relative light of each reading by :func:`response_from_series`, zero at
-        ``reference``.
-    debevec : ndarray of float, shape (K,)
-        The same by ``cv2.createCalibrateDebevec``, zero at ``reference``.
-    reference : int
-        The reading where both are normalised to 0 (the middle of the compared range).
-    difference_levels : ndarray of float, shape (K,)
-        (ours − debevec) in log gray levels: times A of eq. 4-3.
-    """
-
-    readings: np.ndarray
-    ours: np.ndarray
-    debevec: np.ndarray
-    reference: int
-    difference_levels: np.ndarray
-
-    @property
-    def max_difference(self) -> float:
-        """Largest |difference|, log gray levels."""
-        return float(np.abs(self.difference_levels).max())
-
-
-def compare_with_debevec(
-    images: Sequence[np.ndarray],
-    apertures: Sequence[float],
-    result: ResponseCalibration | None = None,
-    *,
-    samples: int = 400,
-    smoothness: float = 10.0,
-    **kwargs,
-) -> DebevecComparison:
-    """Recover the response with OpenCV's Debevec–Malik method and set it beside ours.
-
-    ``cv2.createCalibrateDebevec`` solves for g(z) = ln(light) of every 8-bit reading z from
-    pixels seen at several exposures, exposure time ∝ 1 / index² here, with a smoothness penalty
-    on g''. It wants 8-bit three-channel images: 10-bit frames are scaled to 8 bits and gray is
-    replicated.
-
-    Parameters
-    ----------
-    images, apertures
-        As :func:`response_from_series`.
-    result : ResponseCalibration or None
-        Our response of the same series; None computes it with ``kwargs``.
-    samples : int
-        Pixels Debevec's solver samples (on a regular grid), 50..5000.
-    smoothness : float
-        Its lambda, the weight of the smoothness term.
-    **kwargs
-        Passed to :func:`response_from_series` when ``result`` is None.
-
-    Returns
-    -------
-    DebevecComparison
-        Both responses as log10 relative light against reading, normalised to 0 at the middle
-        reading of our curve's range, over the readings from our dimmest to our brightest row.
-    """
-    samples = check_int(samples, "samples", low=50, high=5000)
-    smoothness = check_number(smoothness, "smoothness", low=0.0)
-    if result is None:
-        result = response_from_series(images, apertures, **kwargs)
-    bits = result.table.bits
-    stack, _ = _check_series(images, bits, None)
-    log_light = _check_apertures(apertures, len(stack))
-    if bits == 10:
-        stack = np.rint(stack.astype(np.float32) * np.float32(255.0 / 1023.0)).astype(np.uint8)
-    colour = [cv2.merge([im, im, im]) for im in stack]
-    times = (10.0**log_light).astype(np.float32)
-    calib = cv2.createCalibrateDebevec(samples=samples, lambda_=smoothness, random=False)
-    crf = calib.process(colour, times)
-    g = np.log10(np.maximum(crf[:, 0, 0].astype(float), 1e-30))
-
-    scale = 255.0 / (2**bits - 1)
-    r8 = result.readings[::-1] * scale
-    x8 = np.log10(result.light[::-1])
-    lo, hi = int(math.ceil(r8[0] - 1e-3)), int(math.floor(r8[-1] + 1e-3))
-    readings = np.arange(lo, hi + 1)
-    ours = pchip(r8, x8, readings.astype(float))
-    reference = (lo + hi) // 2
-    ours = ours - pchip(r8, x8, np.array([float(reference)]))[0]
-    theirs = g[readings] - g[reference]
-    diff = (ours - theirs) * result.table.coefficients[0]
-    return DebevecComparison(readings, ours, theirs, reference, diff)
-
-
-# ---------------------------------------------------------------------------------------------
-# Geometric calibration
-
-
-@dataclass(frozen=True, eq=False)
-class IntrinsicsCalibration:
-    """Result of :func:`calibrate_intrinsics`.
-
-    Attributes
-    ----------
-    camera : Camera
-        Intrinsics, distortion (k1, k2, p1, p2, k3), image size; ``camera.rms`` the RMS
-        reprojection error over every corner, pixels.
-    errors : dict of str to float
-        RMS reprojection error of each image used, pixels.
-    used : tuple of str
-        The images the board was found in.
-    rejected : tuple of str
-        The images the board was not found in (left out).
-    """
-
-    camera: Camera
-    errors: dict[str, float]
-    used: tuple[str, ...]
-    rejected: tuple[str, ...]
-
-    @property
-    def rms(self) -> float:
-        """RMS reprojection error over every corner, pixels."""
-        return float(self.camera.rms)
-
-    def save(self, path: str | Path) -> None:
-        """Write the camera as a YAML intrinsics file (:meth:`Camera.save`)."""
-        self.camera.save(path)
-
-
-def calibrate_intrinsics(
-    images: Sequence[np.ndarray],
-    board: tuple[int, int] = (9, 6),
-    square: float = 0.025,
-    *,
-    names: Sequence[str] | None = None,
-    fix_k3: bool = False,
-    name: str = "",
-) -> IntrinsicsCalibration:
-    """Calibrate focal lengths, principal point and distortion from photographs of a chessboard.
-
-    Parameters
-    ----------
-    images : sequence of ndarray, shape (H, W) or (H, W, 3)
-        Photographs of a flat chessboard in different poses, one size; gray or BGR, uint8 (uint16
-        10-bit frames are scaled to 8 bits).
-    board : (columns, rows)
-        Inner corners of the board along its two sides (9, 6 for the common 10 x 7 squares).
-    square : float
-        Side of a square, metres (positive). It sets the unit of the board poses only; the
-        intrinsics do not depend on it.
-    names : sequence of str or None
-        Names of the images for the result and messages; None is "image 0", "image 1", ...
-    fix_k3 : bool
-        Hold the third radial coefficient k3 at 0 (advised for narrow lenses or few images).
-    name : str
-        Name of the camera.
-
-    Returns
-    -------
-    IntrinsicsCalibration
-
-    Raises
-    ------
-    ValueError
-        Fewer than 3 images; images of different sizes; the board found in fewer than 3 images
-        (the message lists where it was not found); a bad ``board`` or ``square``.
-
-    Notes
-    -----
-    1. ``cv2.findChessboardCorners`` (adaptive threshold, normalised image, fast check) in each
-       image (:func:`find_board`).
-    2. ``cv2.cornerSubPix`` with a window of a quarter of the smallest corner spacing, 2 to 11
-       pixels: large enough to reach the corner's saddle, small enough not to reach the
-       neighbouring corners (a fixed 11 x 11 window straddles them on a distant board).
-    3. ``cv2.calibrateCamera`` on the boards found: the pinhole with (k1, k2, p1, p2, k3).
-    """
-    board = _check_board(board)
-    square = check_number(square, "square", low=1e-9)
-    if len(images) < 3:
-        raise ValueError(f"The parameter `images` has {len(images)} images; at least 3 are needed")
-    names = _names(names, len(images))
-    corners = []
-    size = None
-    for im, nm in zip(images, names):
-        gray = _gray8(im, nm)
-        if size is None:
-            size = gray.shape
-        elif gray.shape != size:
-            raise ValueError(
-                f"{nm}: {gray.shape[1]} x {gray.shape[0]} pixels, the first image is "
-                f"{size[1]} x {size[0]}; every image must have one size"
-            )
-        corners.append(find_board(gray, board))
-    return calibrate_from_corners(
-        corners, (size[1], size[0]), board, square, names=names, fix_k3=fix_k3, name=name
-    )
-
-
-def find_board(image: np.ndarray, board: tuple[int, int] = (9, 6)) -> np.ndarray | None:
-    """Chessboard corners in one image to sub-pixel accuracy, or None when it is not found.
-
-    Parameters
-    ----------
-    image : ndarray, shape (H, W), uint8
-        Gray image.
-    board : (columns, rows)
-        Inner corners.
-
-    Returns
-    -------
-    ndarray of float32, shape (columns·rows, 2) or None
-        Corner positions (u, v), pixels, in OpenCV's row-major board order.
-    """
-    board = _check_board(board)
-    image = check_image(image, "image", dtypes=(np.uint8,))
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
-    found, corners = cv2.findChessboardCorners(image, board, flags=flags)
-    if not found:
-        return None
-    pts = corners.reshape(board[1], board[0], 2)
-    spacing = min(
-        float(np.linalg.norm(np.diff(pts, axis=1), axis=2).min()),
-        float(np.linalg.norm(np.diff(pts, axis=0), axis=2).min()),
-    )
-    half = int(np.clip(round(spacing / 4.0), 2, 11))
-    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
-    corners = cv2.cornerSubPix(image, corners, (half, half), (-1, -1), criteria)
-    return corners.reshape(-1, 2)
-
-
-def calibrate_from_corners(
-    corners: Sequence[np.ndarray | None],
-    image_size: tuple[int, int],
-    board: tuple[int, int] = (9, 6),
-    square: float = 0.025,
-    *,
-    names: Sequence[str] | None = None,
-    fix_k3: bool = False,
-    name: str = "",
-) -> IntrinsicsCalibration:
-    """``cv2.calibrateCamera`` on corners found by :func:`find_board` (None: not found).
-
-    Parameters
-    ----------
-    corners : sequence of ndarray (columns·rows, 2) or None
-        Corners of each image, pixels.
-    image_size : (width, height)
-        Pixels.
-    board, square, names, fix_k3, name
-        As :func:`calibrate_intrinsics`.
-
-    Returns
-    -------
-    IntrinsicsCalibration
-    """
-    board = _check_board(board)
-    square = check_number(square, "square", low=1e-9)
-    width = check_int(image_size[0], "image_size[0]", low=1)
-    height = check_int(image_size[1], "image_size[1]", low=1)
-    names = _names(names, len(corners))
-    used = [i for i, c in enumerate(corners) if c is not None]
-    rejected = tuple(names[i] for i, c in enumerate(corners) if c is None)
-    if len(used) < 3:
-        where = f" (not found in {', '.join(rejected)})" if rejected else ""
-        raise ValueError(
-            f"the {board[0]} x {board[1]} board was found in {len(used)} of {len(corners)} "
-            f"images{where}; at least 3 are needed"
-        )
-    n = board[0] * board[1]
-    obj = np.zeros((n, 3), np.float32)
-    obj[:, :2] = np.mgrid[0 : board[0], 0 : board[1]].T.reshape(-1, 2) * square
-    img_pts = []
-    for i in used:
-        c = np.asarray(corners[i], dtype=np.float32).reshape(-1, 2)
-        if c.shape[0] != n:
-            raise ValueError(f"{names[i]}: {c.shape[0]} corners, the board has {n}")
-        img_pts.append(c.reshape(-1, 1, 2))
-    flags = cv2.CALIB_FIX_K3 if fix_k3 else 0
-    rms, k, dist, rvecs, tvecs = cv2.calibrateCamera(
-        [obj] * len(used), img_pts, (width, height), None, None, flags=flags
-    )
-    errors = {}
-    for i, pts, r, t in zip(used, img_pts, rvecs, tvecs):
-        proj, _ = cv2.projectPoints(obj, r, t, k, dist)
-        errors[names[i]] = float(np.sqrt(np.mean(np.sum((proj - pts) ** 2, axis=2))))
-    camera = Camera(
-        width,
-        height,
-        float(k[0, 0]),
-        float(k[1, 1]),
-        float(k[0, 2]),
-        float(k[1, 2]),
-        tuple(float(d) for d in dist.ravel()[:5]),
-        name=name,
-        description=(
-            f"calibrated from {len(used)} images of a {board[0]} x {board[1]} chessboard, "
-            f"{square * 1000:g} mm squares"
-        ),
-        rms=float(rms),
-    )
-    return IntrinsicsCalibration(camera, errors, tuple(names[i] for i in used), rejected)
-
-
-# ---------------------------------------------------------------------------------------------
-# Files
-
-
-def load_images(paths: Sequence[str | Path], *, bits: int | None = None) -> list[np.ndarray]:
-    """Read image files as gray frames (colour converted by :func:`to_gray`).
-
-    Parameters
-    ----------
-    paths : sequence of str or Path
-        Image files (PNG, TIFF, JPEG, ...). 16-bit files hold 10-bit readings 0..1023.
-    bits : {8, 10} or None
-        Depth wanted: 8 requires uint8 files, 10 requires 16-bit files with readings up to 1023;
-        None accepts either, the same for every file.
-
-    Raises
-    ------
-    ValueError
-        A file is missing, unreadable, of another depth than asked or than the first file.
-    """
-    if bits is not None:
-        check_choice(bits, "bits", (8, 10))
-    out: list[np.ndarray] = []
-    for p in paths:
-        want = (
-            bits
-            if bits is not None
-            else (None if not out else (8 if out[0].dtype == np.uint8 else 10))
-        )
-        image = read_gray(p, want)
-        out.append(image)
-    return out
-
-
-# ---------------------------------------------------------------------------------------------
-# Helpers
-
-
-def _names(names: Sequence[str] | None, n: int) -> list[str]:
-    if names is None:
-        return [f"image {i}" for i in range(n)]
-    names = [str(s) for s in names]
-    if len(names) != n:
-        raise ValueError(f"The parameter `names` has {len(names)} names for {n} images")
-    return names
-
-
-def _check_series(images, bits: int, names) -> tuple[np.ndarray, list[str]]:
-    if isinstance(images, np.ndarray) and images.ndim == 3:
-        images = list(images)
-    try:
-        n = len(images)
-    except TypeError:
-        raise TypeError(
-            f"The parameter `images` must be a sequence of images, got {type(images).__name__}"
-        ) from None
-    if n < 3:
-        raise ValueError(
-            f"The parameter `images` has {n} image{'s' * (n != 1)}; a series needs at least 3"
-        )
-    names = _names(names, n)
-    dtype = np.uint8 if bits == 8 else np.uint16
-    first = None
-    for im, nm in zip(images, names):
-        im = check_image(im, nm, dtypes=(dtype,))
-        if first is None:
-            first = im.shape
-        elif im.shape != first:
-            raise ValueError(
-                f"{nm}: shape {im.shape}, the first image has {first}; a series is of one scene "
-                "from one place"
-            )
-        if bits == 10 and int(im.max()) > 1023:
-            raise ValueError(f"{nm}: reading {int(im.max())} is above 1023 (10-bit)")
-    return np.stack(images), names
-
-
-def _check_apertures(apertures, n: int) -> np.ndarray:
-    """log10 of the relative light of each aperture index, (1 / index)² (eq. 4-2)."""
-    try:
-        a = np.asarray(apertures, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"The parameter `apertures` must be numbers (aperture indexes), got {apertures!r}"
-        ) from None
-    if a.ndim != 1 or a.size != n:
-        raise ValueError(f"The parameter `apertures` has {a.size} values for {n} images")
-    bad = np.flatnonzero(~np.isfinite(a) | (a <= 0))
-    if bad.size:
-        raise ValueError(
-            f"The parameter `apertures` must be positive aperture indexes, got {a[bad[0]]:g} "
-            f"at position {bad[0]}"
-        )
-    uniq, counts = np.unique(a, return_counts=True)
-    if (counts > 1).any():
-        rep = uniq[counts > 1][0]
-        where = np.flatnonzero(a == rep).tolist()
-        raise ValueError(
-            f"The parameter `apertures` must be distinct: {rep:g} is given at positions {where}"
-        )
-    return -2.0 * np.log10(a)
-
-
-def _check_areas(areas, shape: tuple[int, int], image_name: str) -> list[tuple[int, ...]]:
-    height, width = shape
-    boxes = []
-    for j, area in enumerate(areas):
-        try:
-            x0, y0, x1, y1 = (int(v) for v in area)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"area {j} must be four integers (x0, y0, x1, y1), got {area!r}"
-            ) from None
-        box = (x0, y0, x1, y1)
-        cx0, cy0, cx1, cy1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
-        if cx1 <= cx0 or cy1 <= cy0:
-            raise ValueError(
-                f"area {j} {box} is empty in {image_name} ({width} x {height}): it has no pixels "
-                "inside the frame"
-            )
-        if box != (cx0, cy0, cx1, cy1):
-            raise ValueError(
-                f"area {j} {box} reaches outside {image_name} ({width} x {height}); keep "
-                f"0 <= x0 < x1 <= {width} and 0 <= y0 < y1 <= {height}"
-            )
-        boxes.append(box)
-    if not boxes:
-        raise ValueError("The parameter `areas` is empty; give at least one area or None")
-    return boxes
 
 
 def _area_means(stack, boxes, names, apertures, top: int) -> np.ndarray:
@@ -1128,25 +659,3 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
             ) from None
     data = np.array(values, dtype=float).reshape(-1, len(header))
     return {h: data[:, i] for i, h in enumerate(header)}
-
-
-def _check_board(board) -> tuple[int, int]:
-    try:
-        cols, rows = board
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"The parameter `board` must be (columns, rows) of inner corners, got {board!r}"
-        ) from None
-    cols = check_int(cols, "board[0]", low=2)
-    rows = check_int(rows, "board[1]", low=2)
-    return cols, rows
-
-
-def _gray8(image, name: str) -> np.ndarray:
-    if not isinstance(image, np.ndarray):
-        raise TypeError(f"{name}: must be a NumPy array, got {type(image).__name__}")
-    image = to_gray(image) if image.ndim == 3 else check_image(image, name)
-    if image.dtype == np.uint16:
-        image = np.rint(image.astype(np.float32) * np.float32(255.0 / 1023.0)).clip(0, 255)
-        image = image.astype(np.uint8)
-    return image

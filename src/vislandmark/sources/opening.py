@@ -1,0 +1,110 @@
+"""Opening a source from what the user names: a camera, a video file, a folder, a pattern.
+
+:func:`open_source` gives 512 x 480 gray frames, the thesis's frame buffer (§3.3.2), from
+
+* a camera: a device index (``0``, ``"0"``) or a path ``/dev/videoN``, read through
+  ``cv2.VideoCapture`` with the V4L2 backend (:mod:`vislandmark.sources.device`);
+* a video file, read through OpenCV's FFmpeg backend;
+* a folder of images, or a glob pattern (``"run/*.png"``), in natural order (``f2`` before
+  ``f10``); a single image file is a source of one frame.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import cv2
+
+from .device import DeviceSource, device_path
+from .files import ImageSource, VideoSource, image_files
+from .frames import FRAME_SIZE, CaptureFactory, Dropped, Source, SourceError, check_size
+
+
+def open_source(
+    spec: int | str | os.PathLike,
+    size: tuple[int, int] = FRAME_SIZE,
+    bits: int = 8,
+    *,
+    retries: int = 5,
+    backoff: float = 0.05,
+    reconnect: bool = True,
+    on_drop: Callable[[Dropped], None] | None = None,
+    capture_factory: CaptureFactory | None = None,
+    sleep: Callable[[float], None] = time.sleep,
+) -> Source:
+    """Open a camera, a video file, a folder or glob of images as a source of gray frames.
+
+    Parameters
+    ----------
+    spec : int, str or path
+        A device index (``0`` or ``"0"``) or ``/dev/videoN``; a video file; a folder of images;
+        a glob pattern of images; an image file.
+    size : (int, int)
+        Frame-buffer (width, height), pixels, of camera frames (thesis 512 x 480). Camera frames
+        are centre-cropped to this aspect, then resized; files and folders are read as stored.
+    bits : int
+        8 (uint8 frames) or 10 (uint16 frames 0..1023, for a 10-bit log table).
+    retries : int
+        Camera reads, and reopenings, tried again after a failure before giving up, >= 0.
+    backoff : float
+        Seconds before the first retry; doubled on each further retry, at most 2 s.
+    reconnect : bool
+        After ``retries`` failed reads, release the camera and open it again (else raise).
+    on_drop : callable, optional
+        Called with each :class:`Dropped` as it is found.
+    capture_factory : callable, optional
+        Builds the capture object, ``factory(target, api)``; ``cv2.VideoCapture`` by default.
+        A stand-in lets tests play a camera.
+    sleep : callable
+        Waits the backoff, seconds (``time.sleep``).
+
+    Returns
+    -------
+    Source
+
+    Raises
+    ------
+    SourceError
+        Missing, busy or inaccessible device; missing file or folder; a file that is not a
+        video; a folder without images; a camera whose modes do not give ``bits``.
+    ValueError
+        ``size``, ``bits``, ``retries`` or ``backoff`` out of range.
+
+    Examples
+    --------
+    >>> with open_source("run/*.png") as frames:               # doctest: +SKIP
+    ...     for frame in frames:
+    ...         result = recognizer.recognize(frame.image)
+    """
+    size = check_size(size)
+    if bits not in (8, 10):
+        raise ValueError(f"The parameter `bits` must be 8 or 10, got {bits!r}")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise ValueError(f"The parameter `retries` must be an integer >= 0, got {retries!r}")
+    if not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff >= 0):
+        raise ValueError(f"The parameter `backoff` must be seconds >= 0, got {backoff!r}")
+    factory = capture_factory if capture_factory is not None else cv2.VideoCapture
+    options = dict(on_drop=on_drop, bits=bits)
+    device = device_path(spec)
+    if device is not None:
+        return DeviceSource(
+            device,
+            size,
+            factory=factory,
+            retries=retries,
+            backoff=backoff,
+            reconnect=reconnect,
+            sleep=sleep,
+            **options,
+        )
+    text = os.fspath(spec)
+    files = image_files(text)
+    if files is not None:
+        return ImageSource(text, files, **options)
+    if not Path(text).exists():
+        raise SourceError(text, "no such file, folder or device")
+    return VideoSource(text, factory=factory, **options)

@@ -1,0 +1,241 @@
+"""Watching a source: recognising its frames as they come, reading ahead in a thread."""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .._progress import ProgressBar
+from ..recognition.recognizer import Recognition, Recognizer
+from .frames import CapturedFrame, Dropped, Source, SourceError, SourceStats
+from .opening import open_source
+
+
+@dataclass(frozen=True)
+class WatchSummary:
+    """What :func:`watch` did.
+
+    Attributes
+    ----------
+    source : str
+        The source's name.
+    frames : int
+        Frames yielded by the source.
+    processed : int
+        Frames recognised (every ``every``-th).
+    detections : dict
+        Detections per target name, over the processed frames.
+    elapsed_s : float
+        Seconds from the first read to the end.
+    fps : float
+        ``frames / elapsed_s``, frames per second.
+    dropped : tuple of Dropped
+        Frames the source could not give, with the reason.
+    stats : SourceStats
+        The source's counters at the end.
+    interrupted : bool
+        Ended by Ctrl-C (KeyboardInterrupt).
+    error : str or None
+        Why the source stopped early (a camera lost for good), else None.
+    """
+
+    source: str
+    frames: int
+    processed: int
+    detections: dict[str, int]
+    elapsed_s: float
+    fps: float
+    dropped: tuple[Dropped, ...] = ()
+    stats: SourceStats = field(default_factory=SourceStats)
+    interrupted: bool = False
+    error: str | None = None
+
+    @property
+    def corrupt(self) -> int:
+        """Frames dropped."""
+        return sum(d.count for d in self.dropped)
+
+    def to_json(self) -> dict:
+        """The summary as a JSON object."""
+        return {
+            "source": self.source,
+            "frames": self.frames,
+            "processed": self.processed,
+            "detections": dict(self.detections),
+            "elapsed_s": round(self.elapsed_s, 3),
+            "fps": round(self.fps, 2),
+            "dropped": [
+                {"index": d.index, "count": d.count, "reason": d.reason} for d in self.dropped
+            ],
+            "retries": self.stats.retries,
+            "reconnects": self.stats.reconnects,
+            "interrupted": self.interrupted,
+            "error": self.error,
+        }
+
+    def format(self) -> str:
+        """A few readable lines."""
+        found = ", ".join(f"{k} {v}" for k, v in sorted(self.detections.items())) or "none"
+        lines = [
+            f"{self.source}: {self.frames} frames, {self.processed} recognised in "
+            f"{self.elapsed_s:.2f} s ({self.fps:.1f} frames/s); detections: {found}"
+        ]
+        if self.stats.retries or self.stats.reconnects:
+            lines.append(
+                f"  {self.stats.retries} reads retried, {self.stats.reconnects} reconnects"
+            )
+        for d in self.dropped:
+            lines.append(
+                f"  dropped frame {d.index}"
+                + (f" (+{d.count - 1})" if d.count > 1 else "")
+                + f": {d.reason}"
+            )
+        if self.interrupted:
+            lines.append("  interrupted")
+        if self.error:
+            lines.append(f"  stopped: {self.error}")
+        return "\n".join(lines)
+
+
+def watch(
+    source: Source | int | str | os.PathLike,
+    recognizer: Recognizer,
+    *,
+    every: int = 1,
+    max_frames: int | None = None,
+    on_result: Callable[[CapturedFrame, Recognition, float], None] | None = None,
+    progress: bool | None = None,
+    stream=None,
+    prefetch: int = 2,
+) -> WatchSummary:
+    """Recognise the frames of a source as they come; Ctrl-C ends with the summary.
+
+    Parameters
+    ----------
+    source : Source, or a spec for :func:`open_source`
+        A spec is opened (with the recognizer table's depth) and closed here; a ``Source`` is
+        consumed and closed.
+    recognizer : Recognizer
+        What to look for.
+    every : int
+        Recognise frames whose index is a multiple of ``every`` (1: all), >= 1.
+    max_frames : int, optional
+        Stop after this many frames from the source.
+    on_result : callable, optional
+        ``on_result(frame, recognition, elapsed_ms)`` after each recognised frame.
+    progress : bool, optional
+        A text bar on ``stream`` for sources of known length; None: only when ``stream`` is a
+        terminal.
+    stream : file, optional
+        Where the bar goes (``sys.stderr``).
+    prefetch : int
+        Frames read ahead by a background thread, so that decoding (or the camera's wait)
+        overlaps recognition; 0 reads in the calling thread. At the end or on Ctrl-C the read
+        ahead frames (at most ``prefetch``) are discarded.
+
+    Returns
+    -------
+    WatchSummary
+    """
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise ValueError(f"The parameter `every` must be an integer >= 1, got {every!r}")
+    if max_frames is not None and (
+        isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 0
+    ):
+        raise ValueError(f"The parameter `max_frames` must be an integer >= 0, got {max_frames!r}")
+    if isinstance(prefetch, bool) or not isinstance(prefetch, int) or prefetch < 0:
+        raise ValueError(f"The parameter `prefetch` must be an integer >= 0, got {prefetch!r}")
+    if not isinstance(recognizer, Recognizer):
+        raise TypeError(
+            f"The parameter `recognizer` must be a Recognizer, got {type(recognizer).__name__}"
+        )
+    if not isinstance(source, Source):
+        source = open_source(source, bits=recognizer.table.bits)
+    total = source.total if max_frames is None else min(source.total or max_frames, max_frames)
+    bar = ProgressBar(
+        total, label=Path(source.name).name or source.name, enabled=progress, stream=stream
+    )
+    frames = processed = 0
+    detections: dict[str, int] = {}
+    interrupted, error = False, None
+    start = time.perf_counter()
+    try:
+        with source:
+            stream_of = source if not prefetch else _read_ahead(source, prefetch, max_frames)
+            for frame in stream_of:
+                if max_frames is not None and frames >= max_frames:
+                    break
+                frames += 1
+                if frame.index % every == 0:
+                    tick = time.perf_counter()
+                    result = recognizer.recognize(frame.image)
+                    elapsed_ms = (time.perf_counter() - tick) * 1000.0
+                    processed += 1
+                    for d in result.detections:
+                        detections[d.target] = detections.get(d.target, 0) + 1
+                    if on_result is not None:
+                        on_result(frame, result, elapsed_ms)
+                bar.update(frame.index + 1 if max_frames is None else frames)
+    except KeyboardInterrupt:
+        interrupted = True
+    except SourceError as exc:
+        error = str(exc)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - start
+    return WatchSummary(
+        source=source.name,
+        frames=frames,
+        processed=processed,
+        detections=detections,
+        elapsed_s=elapsed,
+        fps=frames / elapsed if elapsed > 0 else 0.0,
+        dropped=tuple(source.dropped),
+        stats=source.stats,
+        interrupted=interrupted,
+        error=error,
+    )
+
+
+def _read_ahead(source: Source, depth: int, limit: int | None) -> Iterator[CapturedFrame]:
+    """The frames of ``source`` read by a background thread, ``depth`` ahead of the consumer."""
+    frames: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    end = object()
+
+    def put(item) -> bool:
+        while not stop.is_set():
+            try:
+                frames.put(item, timeout=0.05)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def reader() -> None:
+        try:
+            for count, frame in enumerate(source, start=1):
+                if not put(frame) or (limit is not None and count >= limit):
+                    break
+            put((end, None))
+        except BaseException as exc:  # handed to the consumer, which raises it
+            put((end, exc))
+
+    thread = threading.Thread(target=reader, name=f"read {source.name}", daemon=True)
+    thread.start()
+    try:
+        while True:
+            item = frames.get()
+            if isinstance(item, tuple) and item[0] is end:
+                if item[1] is not None:
+                    raise item[1]
+                return
+            yield item
+    finally:
+        stop.set()
+        thread.join()
