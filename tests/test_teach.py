@@ -117,7 +117,8 @@ def test_teach_command_writes_a_file_and_reports_variants(tmp_path, capsys):
     )
     assert status == 0 and len(load_target(out).horizontal) == 2
     assert main(["teach", str(path), "--box", "1,2,3", "--name", "x"]) == 2
-    assert "`box` must be four integers" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--box '1,2,3'" in err and "four integers" in err
 
 
 def test_dim_frame_shifts_log_levels_by_the_light_ratio():
