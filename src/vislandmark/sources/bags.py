@@ -1,0 +1,452 @@
+"""Recorded drives: camera frames and wheel odometry from ROS bags, and odometry CSV files.
+
+:class:`BagSource` reads the image topic of a ROS 1 ``.bag``, a ROS 2 bag folder (sqlite3 or
+MCAP storage) or a bare ``.mcap`` or ``.db3`` file through ``rosbags`` (the ``ros`` extra),
+as gray :class:`~vislandmark.sources.CapturedFrame` stamped with each message's header stamp.
+:func:`read_odometry` reads ``nav_msgs/Odometry`` from a bag, or a CSV of
+``stamp,x,y,heading`` (seconds, metres, metres, degrees), as :class:`Odometry` arrays.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import struct
+from collections.abc import Iterator
+from pathlib import Path
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+from .frames import CapturedFrame, Source, SourceError
+
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
+"""Message types :class:`BagSource` reads (ROS 1 names are normalised to these by rosbags)."""
+
+ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
+"""Message type :func:`read_odometry` reads from a bag."""
+
+ENCODINGS = ("mono8", "mono16", "bgr8", "rgb8", "bgra8", "rgba8", "yuv422", "uyvy", "yuyv")
+"""``sensor_msgs/Image`` encodings converted to gray (mono16 stays uint16)."""
+
+MAX_PIXELS = 64_000_000
+"""Default largest frame a message may declare, pixels (64 megapixels)."""
+
+CSV_HEADER = ("stamp", "x", "y", "heading")
+"""Columns of an odometry CSV: seconds, metres, metres, degrees counter-clockwise from +x."""
+
+
+class Odometry(NamedTuple):
+    """Odometry poses in time order, in the odometry's own frame.
+
+    Attributes
+    ----------
+    stamp : ndarray of float
+        Seconds, strictly increasing.
+    x, y : ndarray of float
+        Position, metres.
+    heading : ndarray of float
+        Heading, radians counter-clockwise from +x.
+    """
+
+    stamp: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+
+
+def is_bag(path: str | os.PathLike) -> bool:
+    """Whether ``path`` names a bag: a ``.bag``, ``.mcap`` or ``.db3`` file, or a folder holding
+    a ROS 2 ``metadata.yaml``."""
+    p = Path(path)
+    if p.is_dir():
+        return (p / "metadata.yaml").is_file()
+    return p.suffix.lower() in (".bag", ".mcap", ".db3") and p.is_file()
+
+
+def _any_reader(path: Path):
+    """An open-able ``rosbags`` reader over a bag, or a SourceError naming it."""
+    try:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise SourceError(
+            str(path), "reading bags needs rosbags: pip install 'vislandmark[ros]'"
+        ) from None
+    if not is_bag(path):
+        raise SourceError(
+            str(path), "not a bag (a .bag, .mcap or .db3 file, or a ROS 2 bag folder)"
+        )
+    return AnyReader([path], default_typestore=get_typestore(Stores.LATEST))
+
+
+def _open(reader, path: Path) -> None:
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags raises several unrelated types for unreadable bags
+        raise SourceError(str(path), f"cannot read the bag: {exc}") from None
+
+
+def _choose(connections, topic: str | None, types: tuple[str, ...], what: str, path: Path):
+    """The connections of ``topic`` (or of the only topic of ``types``), or a SourceError."""
+    topics = sorted({c.topic for c in connections if c.msgtype in types})
+    if topic is None:
+        if len(topics) != 1:
+            found = ", ".join(topics) if topics else "none"
+            raise SourceError(
+                str(path),
+                f"{len(topics)} {what} topics ({found}): choose one"
+                if topics
+                else f"no {what} topic (found {found})",
+            )
+        topic = topics[0]
+    chosen = [c for c in connections if c.topic == topic]
+    if not chosen or any(c.msgtype not in types for c in chosen):
+        kind = f"is {chosen[0].msgtype}, not {what}" if chosen else "is not in the bag"
+        raise SourceError(
+            str(path), f"topic {topic!r} {kind}; {what} topics: {', '.join(topics) or 'none'}"
+        )
+    return topic, chosen
+
+
+def _stamp(msg, fallback_ns: int) -> float:
+    """The header stamp, seconds (the bag's receive time when the header is zero)."""
+    stamp = msg.header.stamp
+    seconds = stamp.sec + stamp.nanosec * 1e-9
+    return seconds if seconds > 0 else fallback_ns * 1e-9
+
+
+class BagSource(Source):
+    """The frames of one image topic of a bag, gray, stamped with their header stamps.
+
+    Parameters
+    ----------
+    path : str or path
+        A ROS 1 ``.bag``, a ROS 2 bag folder (sqlite3 or MCAP), or a ``.mcap`` / ``.db3`` file.
+    topic : str or None
+        The image topic; None takes the only ``sensor_msgs/Image`` or ``CompressedImage`` topic.
+    max_pixels : int, keyword only
+        Messages declaring more pixels than this are dropped before decoding.
+    on_drop : callable or None, keyword only
+        Called with each :class:`~vislandmark.sources.Dropped` as it happens.
+
+    Notes
+    -----
+    Each frame's ``timestamp`` is its header stamp, seconds (the recording time when the header
+    stamp is zero); ``index`` counts the topic's messages from 0, dropped ones included; ``name``
+    is the topic. ``sensor_msgs/Image`` in the :data:`ENCODINGS` is converted to uint8 gray
+    (mono16 is kept as uint16); ``CompressedImage`` (PNG, JPEG, ...) is decoded by OpenCV. A
+    message that cannot be decoded, is cut short, has another encoding or too many pixels is
+    a dropped frame, listed in :attr:`dropped` with the reason.
+
+    Raises
+    ------
+    SourceError
+        The bag is missing or unreadable, ``rosbags`` is not installed, or the topic is missing,
+        not an image, or not given when there are several image topics.
+    """
+
+    kind = "bag"
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        topic: str | None = None,
+        *,
+        max_pixels: int = MAX_PIXELS,
+        on_drop=None,
+    ) -> None:
+        self.path = Path(path)
+        super().__init__(os.fspath(path), bits=8, on_drop=on_drop)
+        if isinstance(max_pixels, bool) or not isinstance(max_pixels, int) or max_pixels < 1:
+            raise ValueError(f"The parameter `max_pixels` must be a positive int, got {max_pixels!r}")
+        self.max_pixels = max_pixels
+        self._reader = _any_reader(self.path)
+        _open(self._reader, self.path)
+        try:
+            self.topic, self._connections = _choose(
+                self._reader.connections, topic, IMAGE_TYPES, "image", self.path
+            )
+        except SourceError:
+            self._reader.close()
+            raise
+        self.total = sum(c.msgcount for c in self._connections)
+
+    def close(self) -> None:
+        """Close the bag."""
+        if not self._closed and getattr(self, "_reader", None) is not None:
+            self._reader.close()
+        super().close()
+
+    def _frames(self) -> Iterator[CapturedFrame]:
+        from rosbags.image import image_to_cvimage
+
+        for index, (conn, t_ns, raw) in enumerate(self._reader.messages(self._connections)):
+            try:
+                msg = self._reader.deserialize(raw, conn.msgtype)
+            except Exception as exc:  # a corrupt message, whatever the serializer raises
+                self._drop(index, f"message at {t_ns * 1e-9:.6f} s cannot be read: {exc}")
+                continue
+            stamp = _stamp(msg, t_ns)
+            if conn.msgtype.endswith("CompressedImage"):
+                image, why = _decode_compressed(msg, self.max_pixels)
+            else:
+                image, why = _convert_raw(msg, self.max_pixels, image_to_cvimage)
+            if image is None:
+                self._drop(index, f"frame at {stamp:.6f} s: {why}")
+                continue
+            yield CapturedFrame(index, stamp, image, self.topic)
+
+
+def _convert_raw(msg, max_pixels: int, to_cv) -> tuple[np.ndarray | None, str]:
+    """A ``sensor_msgs/Image`` as gray, or None and why not."""
+    width, height, enc = int(msg.width), int(msg.height), str(msg.encoding).lower()
+    if width * height > max_pixels:
+        return None, f"{width}x{height} pixels is more than the limit of {max_pixels}"
+    if enc not in ENCODINGS:
+        return None, f"encoding {msg.encoding!r} is not one of {', '.join(ENCODINGS)}"
+    per_pixel = {"mono8": 1, "mono16": 2, "bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4}.get(enc, 2)
+    need = width * per_pixel * height
+    if width == 0 or height == 0 or len(msg.data) < need or int(msg.step) != width * per_pixel:
+        return None, (
+            f"{enc} {width}x{height} with step {msg.step} needs {need} bytes, "
+            f"the message holds {len(msg.data)}"
+        )
+    try:
+        if enc == "mono16":
+            image = to_cv(msg)
+        else:
+            image = to_cv(msg, "mono8")
+    except Exception as exc:  # rosbags.image and cv2 errors for malformed data
+        return None, f"cannot convert {enc}: {exc}"
+    return np.ascontiguousarray(image), ""
+
+
+def _decode_compressed(msg, max_pixels: int) -> tuple[np.ndarray | None, str]:
+    """A ``sensor_msgs/CompressedImage`` decoded to gray, or None and why not."""
+    data = np.asarray(msg.data, dtype=np.uint8)
+    size = encoded_size(data.tobytes()[:65536])
+    if size is not None and size[0] * size[1] > max_pixels:
+        return None, f"{size[0]}x{size[1]} pixels is more than the limit of {max_pixels}"
+    image = cv2.imdecode(data, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR) if data.size else None
+    if image is None:
+        return None, f"cannot decode the {msg.format or 'compressed'} data ({data.size} bytes)"
+    if image.shape[0] * image.shape[1] > max_pixels:
+        return None, (
+            f"decoded {image.shape[1]}x{image.shape[0]} pixels is more than the limit of "
+            f"{max_pixels}"
+        )
+    if image.ndim == 3:
+        code = cv2.COLOR_BGRA2GRAY if image.shape[2] == 4 else cv2.COLOR_BGR2GRAY
+        image = cv2.cvtColor(image, code)
+    if image.dtype not in (np.uint8, np.uint16):
+        return None, f"decoded pixels of type {image.dtype}, not 8 or 16 bits"
+    return image, ""
+
+
+def encoded_size(head: bytes) -> tuple[int, int] | None:
+    """(width, height) in pixels from a PNG or JPEG header, or None when it is neither or cut.
+
+    Parameters
+    ----------
+    head : bytes
+        The start of the encoded data (the JPEG frame header may follow some kilobytes of
+        metadata).
+    """
+    if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR" and len(head) >= 24:
+        return struct.unpack(">II", head[16:24])
+    if head[:2] != b"\xff\xd8":
+        return None
+    pos = 2
+    while pos + 9 <= len(head):
+        if head[pos] != 0xFF:
+            return None
+        marker = head[pos + 1]
+        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
+            pos += 2
+            continue
+        length = struct.unpack(">H", head[pos + 2 : pos + 4])[0]
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
+            height, width = struct.unpack(">HH", head[pos + 5 : pos + 9])
+            return width, height
+        pos += 2 + length
+    return None
+
+
+def read_odometry(path: str | os.PathLike, topic: str | None = None) -> Odometry:
+    """Odometry poses from a bag's ``nav_msgs/Odometry`` topic or from a CSV file.
+
+    Parameters
+    ----------
+    path : str or path
+        A bag (see :class:`BagSource`), or a ``.csv`` file whose header is ``stamp,x,y,heading``:
+        seconds, metres, metres, and the heading in **degrees** counter-clockwise from +x.
+    topic : str or None
+        The odometry topic of a bag; None takes the only ``nav_msgs/Odometry`` topic.
+
+    Returns
+    -------
+    Odometry
+        Sorted by stamp (header stamps, seconds); heading in radians from the quaternion's yaw
+        (or the CSV's degrees). Samples with a repeated stamp keep the first.
+
+    Raises
+    ------
+    SourceError
+        The file is missing or unreadable, the topic is missing or not odometry, the CSV's
+        header or a value is wrong (naming the line), or fewer than two samples.
+    """
+    p = Path(path)
+    if p.suffix.lower() == ".csv":
+        stamp, x, y, heading = _read_csv(p)
+    else:
+        reader = _any_reader(p)
+        _open(reader, p)
+        try:
+            _, conns = _choose(reader.connections, topic, (ODOMETRY_TYPE,), "odometry", p)
+            rows = []
+            for conn, t_ns, raw in reader.messages(conns):
+                try:
+                    msg = reader.deserialize(raw, conn.msgtype)
+                except Exception as exc:  # a corrupt message
+                    raise SourceError(
+                        str(p), f"odometry message at {t_ns * 1e-9:.6f} s: {exc}"
+                    ) from None
+                pos, q = msg.pose.pose.position, msg.pose.pose.orientation
+                yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+                rows.append((_stamp(msg, t_ns), pos.x, pos.y, yaw))
+        finally:
+            reader.close()
+        stamp, x, y, heading = (np.array(c, dtype=float) for c in zip(*rows)) if rows else [[]] * 4
+    stamp = np.asarray(stamp, dtype=float)
+    if len(stamp) < 2:
+        raise SourceError(str(p), f"{len(stamp)} odometry samples: at least two are needed")
+    order = np.argsort(stamp, kind="stable")
+    keep = np.concatenate([[True], np.diff(stamp[order]) > 0])
+    order = order[keep]
+    return Odometry(
+        stamp[order], np.asarray(x)[order], np.asarray(y)[order], np.asarray(heading)[order]
+    )
+
+
+def _read_csv(path: Path):
+    """The four columns of an odometry CSV, heading converted to radians."""
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SourceError(str(path), f"cannot read: {exc}") from None
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    header = tuple(c.strip().lower() for c in rows[0]) if rows else ()
+    if header != CSV_HEADER:
+        raise SourceError(
+            str(path),
+            f"line 1 must be the header {','.join(CSV_HEADER)} (seconds, metres, metres, "
+            f"degrees), got {','.join(header) or 'nothing'}",
+        )
+    values = []
+    for line, row in enumerate(rows[1:], start=2):
+        try:
+            nums = [float(c) for c in row]
+        except ValueError:
+            nums = []
+        if len(nums) != 4 or not all(math.isfinite(v) for v in nums):
+            raise SourceError(str(path), f"line {line}: expected four numbers, got {row!r}")
+        values.append(nums)
+    if not values:
+        return [], [], [], []
+    arr = np.array(values)
+    if np.any(np.diff(arr[:, 0]) <= 0):
+        line = int(np.flatnonzero(np.diff(arr[:, 0]) <= 0)[0]) + 3
+        raise SourceError(str(path), f"line {line}: stamps must increase")
+    return arr[:, 0], arr[:, 1], arr[:, 2], np.radians(arr[:, 3])
+
+
+BAG_FORMATS = ("mcap", "rosbag2", "rosbag1")
+"""What :class:`BagWriter` writes: a ROS 2 bag folder with MCAP or sqlite3 storage, or a ROS 1
+``.bag`` file."""
+
+
+class BagWriter:
+    """A new bag to write messages into, through ``rosbags``; a context manager.
+
+    Parameters
+    ----------
+    path : str or path
+        Must not exist. ``"rosbag1"`` writes this file (named ``*.bag``); ``"mcap"`` and
+        ``"rosbag2"`` write a ROS 2 bag folder of this name (readers open the folder).
+    format : {"mcap", "rosbag2", "rosbag1"} or None
+        None: ``"rosbag1"`` for a path ending ``.bag``, otherwise ``"mcap"``.
+
+    Examples
+    --------
+    ``with BagWriter("run") as bag: bag.write("/pose", stamp, bag.new("geometry_msgs/msg/..."))``
+    """
+
+    def __init__(self, path: str | os.PathLike, format: str | None = None) -> None:
+        try:
+            from rosbags.rosbag1 import Writer as Writer1
+            from rosbags.rosbag2 import StoragePlugin, Writer as Writer2
+            from rosbags.typesys import Stores, get_typestore
+        except ImportError:
+            raise SourceError(
+                os.fspath(path), "writing bags needs rosbags: pip install 'vislandmark[ros]'"
+            ) from None
+        self.path = Path(path)
+        if format is None:
+            format = "rosbag1" if self.path.suffix.lower() == ".bag" else "mcap"
+        if format not in BAG_FORMATS:
+            raise ValueError(f"The parameter `format` must be one of {BAG_FORMATS}, got {format!r}")
+        if self.path.exists():
+            raise SourceError(str(self.path), "already exists: a bag is written only as new")
+        self.format = format
+        if format == "rosbag1":
+            self.typestore = get_typestore(Stores.ROS1_NOETIC)
+            self._writer = Writer1(self.path)
+            self._serialize = self.typestore.serialize_ros1
+        else:
+            self.typestore = get_typestore(Stores.LATEST)
+            plugin = StoragePlugin.MCAP if format == "mcap" else StoragePlugin.SQLITE3
+            self._writer = Writer2(self.path, version=9, storage_plugin=plugin)
+            self._serialize = self.typestore.serialize_cdr
+        self._connections: dict[str, object] = {}
+        try:
+            self._writer.open()
+        except Exception as exc:  # rosbags writer errors and OSError
+            raise SourceError(str(self.path), f"cannot write the bag: {exc}") from None
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Finish the bag (its index and metadata)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+    def type(self, msgtype: str):
+        """The message class of ``msgtype`` (``"sensor_msgs/msg/Image"``)."""
+        return self.typestore.types[msgtype]
+
+    def header(self, stamp: float, frame_id: str):
+        """A ``std_msgs/Header`` at ``stamp`` seconds."""
+        sec = math.floor(stamp)
+        nsec = min(int(round((stamp - sec) * 1e9)), 999_999_999)
+        time = self.type("builtin_interfaces/msg/Time")(sec=int(sec), nanosec=nsec)
+        fields = self.type("std_msgs/msg/Header").__dataclass_fields__
+        if "seq" in fields:
+            return self.type("std_msgs/msg/Header")(seq=0, stamp=time, frame_id=frame_id)
+        return self.type("std_msgs/msg/Header")(stamp=time, frame_id=frame_id)
+
+    def write(self, topic: str, stamp: float, msg) -> None:
+        """Write ``msg`` on ``topic`` at ``stamp`` seconds (the bag's record time)."""
+        conn = self._connections.get(topic)
+        if conn is None:
+            conn = self._writer.add_connection(topic, msg.__msgtype__, typestore=self.typestore)
+            self._connections[topic] = conn
+        self._writer.write(conn, int(round(stamp * 1e9)), self._serialize(msg, msg.__msgtype__))

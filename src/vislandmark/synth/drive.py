@@ -1,0 +1,361 @@
+"""A simulated drive through the lab scene: frames, true poses and drifting odometry, as a bag.
+
+The vehicle shuttles towards the room's north-east corner, where the lab scene's five marks hang,
+and back: forward along one gentle S-curve from 4.3 m to 2.3 m from the corner, then in reverse
+along its mirror image, each leg with a smooth start and stop. Its heading follows the path, so
+the marks drift across the narrow view and out of it: most frames see one to five marks.
+
+Odometry is integrated from the true motion with the errors of a badly calibrated vehicle:
+
+    d_odom     = (1 + scale_error) d + N(0, slip^2 |d|)
+    dturn_odom = dturn + heading_drift |d| + N(0, turn_noise^2 |dturn| + drift_noise^2 |d|)
+
+for each increment d (metres, signed, negative in reverse) and dturn (radians) between odometry
+samples, starting at (0, 0, 0) in its own frame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .._validate import check_choice, check_int, check_number
+from ..sources.bags import BagWriter, Odometry
+from .lab import lab_scene
+from .render import render
+from .scene import Scene, Viewpoint
+
+CORNER = (7.6, 5.6)
+"""The point the shuttle heads for, metres: the middle of the lab scene's marks."""
+
+APPROACH = math.radians(221.0)
+"""Direction from the corner to the shuttle's path, radians counter-clockwise from +x."""
+
+CAMERA_TOPIC = "/camera/image_raw"
+"""Topic of the frames (``sensor_msgs/Image`` mono8, or ``.../compressed`` for PNG)."""
+
+ODOM_TOPIC = "/odom"
+"""Topic of the odometry, ``nav_msgs/Odometry`` in frame ``odom``."""
+
+TRUTH_TOPIC = "/truth"
+"""Topic of the true poses, ``geometry_msgs/PoseStamped`` in frame ``map``, one per frame."""
+
+START_STAMP = 1_700_000_000.0
+"""Stamp of the first frame, seconds (a plausible wall-clock time)."""
+
+
+@dataclass(frozen=True)
+class Drive:
+    """A simulated drive: frame stamps, true poses, odometry and what renders the frames.
+
+    Attributes
+    ----------
+    scene : Scene
+    stamps : ndarray, shape (N,)
+        Frame stamps, seconds.
+    truth : ndarray, shape (N, 3)
+        True pose at each frame: x, y (metres), heading (radians), map frame.
+    odometry : Odometry
+        Odometry samples in the odometry's frame (from (0, 0, 0)), at ``odom_rate``.
+    odometry_truth : ndarray, shape (M, 3)
+        True pose at each odometry sample.
+    camera_height : float
+        Metres.
+    noise : float
+        Sensor noise of the frames, reading levels.
+    seed : int
+    """
+
+    scene: Scene
+    stamps: np.ndarray
+    truth: np.ndarray
+    odometry: Odometry
+    odometry_truth: np.ndarray
+    camera_height: float = 1.0
+    noise: float = 1.0
+    seed: int = 0
+    params: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.stamps)
+
+    @property
+    def camera(self):
+        """The camera the frames are rendered with."""
+        return Viewpoint().camera
+
+    def mark_map(self):
+        """The map of the scene's marks (:meth:`Scene.mark_map`)."""
+        return self.scene.mark_map("lab", "the marks of the simulated drive")
+
+    def image(self, i: int) -> np.ndarray:
+        """Frame ``i``, rendered: uint8, (480, 512)."""
+        x, y, h = self.truth[i]
+        view = Viewpoint(float(x), float(y), float(h), self.camera_height)
+        return render(self.scene, view, noise=self.noise, seed=self.seed + i).image
+
+    def images(self) -> Iterator[np.ndarray]:
+        """Every frame in order, rendered as needed."""
+        for i in range(len(self)):
+            yield self.image(i)
+
+    def dead_reckoning(self) -> np.ndarray:
+        """The odometry carried from the first true pose, at the frame stamps, (N, 3) map frame:
+        where the vehicle would think it is with odometry alone."""
+        odo = np.column_stack([self.odometry.x, self.odometry.y, self.odometry.heading])
+        x0, y0, h0 = self.odometry_truth[0]
+        c, s = math.cos(h0 - odo[0, 2]), math.sin(h0 - odo[0, 2])
+        dx, dy = odo[:, 0] - odo[0, 0], odo[:, 1] - odo[0, 1]
+        world = np.column_stack([x0 + c * dx - s * dy, y0 + s * dx + c * dy, odo[:, 2] + h0])
+        heading = np.interp(self.stamps, self.odometry.stamp, np.unwrap(world[:, 2]))
+        return np.column_stack(
+            [
+                np.interp(self.stamps, self.odometry.stamp, world[:, 0]),
+                np.interp(self.stamps, self.odometry.stamp, world[:, 1]),
+                _wrap(heading),
+            ]
+        )
+
+
+def shuttle_path(t, *, leg: float = 5.0, near: float = 2.3, far: float = 4.3, sway: float = 0.25):
+    """True poses of the shuttle at times ``t`` (seconds from the start).
+
+    Parameters
+    ----------
+    t : array_like
+        Seconds.
+    leg : float
+        Duration of one leg (forward or back), seconds.
+    near, far : float
+        Distances of the legs' ends from :data:`CORNER`, metres.
+    sway : float
+        Sideways bulge of the S-curves at mid-leg, metres.
+
+    Returns
+    -------
+    xy : ndarray, shape (N, 2)
+        Positions, metres.
+    heading : ndarray, shape (N,)
+        Radians (the path's tangent towards the corner: the vehicle reverses on odd legs).
+    forward : ndarray of bool, shape (N,)
+        True on the forward legs.
+    """
+    t = np.asarray(t, dtype=float)
+    k = np.floor(t / leg).astype(int)
+    tau = t / leg - k
+    forward = k % 2 == 0
+    s = (1 - np.cos(np.pi * tau)) / 2
+    u = np.where(forward, s, 1 - s)
+    side = np.where(forward, 1.0, -1.0)
+    e = np.array([math.cos(APPROACH), math.sin(APPROACH)])
+    n = np.array([-e[1], e[0]])
+    r = far - (far - near) * u
+    lat = side * sway * np.sin(np.pi * u) ** 2
+    xy = np.asarray(CORNER) + r[:, None] * e + lat[:, None] * n
+    tangent = -(far - near) * e[None, :] + (side * sway * np.pi * np.sin(2 * np.pi * u))[
+        :, None
+    ] * n
+    return xy, np.arctan2(tangent[:, 1], tangent[:, 0]), forward
+
+
+def simulate_drive(
+    duration: float = 60.0,
+    fps: float = 25.0,
+    *,
+    scale_error: float = 0.03,
+    heading_drift: float = math.radians(3.0),
+    slip: float = 0.005,
+    turn_noise: float = 0.005,
+    drift_noise: float = 0.002,
+    odom_rate: float = 50.0,
+    noise: float = 1.0,
+    seed: int = 0,
+) -> Drive:
+    """A drive along :func:`shuttle_path` with frames at ``fps`` and drifting odometry.
+
+    Parameters
+    ----------
+    duration : float
+        Seconds (60: twelve legs, about 24 m driven).
+    fps : float
+        Frames per second, 1..120.
+    scale_error : float
+        Odometry distance scale error, fraction (0.03: it reads 3 % long).
+    heading_drift : float
+        Odometry heading bias, radians per metre driven in either direction (3°/m default).
+    slip : float
+        Random distance error, m / sqrt(m).
+    turn_noise : float
+        Random turn error, rad / sqrt(rad).
+    drift_noise : float
+        Random heading error per distance, rad / sqrt(m).
+    odom_rate : float
+        Odometry samples per second.
+    noise : float
+        Sensor noise of the frames, reading levels.
+    seed : int
+        Seed of the odometry's noise and of the frames' sensor noise.
+
+    Returns
+    -------
+    Drive
+    """
+    duration = check_number(duration, "duration", low=0.1, high=3600.0)
+    fps = check_number(fps, "fps", low=1.0, high=120.0)
+    odom_rate = check_number(odom_rate, "odom_rate", low=1.0, high=1000.0)
+    for name, value in (("slip", slip), ("turn_noise", turn_noise), ("drift_noise", drift_noise)):
+        check_number(value, name, low=0.0)
+    scale_error = check_number(scale_error, "scale_error", low=-0.5, high=0.5)
+    heading_drift = check_number(heading_drift, "heading_drift")
+    seed = check_int(seed, "seed", low=0)
+    scene = lab_scene("lab")[0]
+    t_frames = np.arange(0.0, duration, 1.0 / fps)
+    xy, heading, _ = shuttle_path(t_frames)
+    truth = np.column_stack([xy, heading])
+    t_odom = np.arange(0.0, duration + 1.0 / odom_rate, 1.0 / odom_rate)
+    oxy, oheading, forward = shuttle_path(t_odom)
+    step = np.hypot(*np.diff(oxy, axis=0).T) * np.where(forward[1:], 1.0, -1.0)
+    turn = _wrap(np.diff(oheading))
+    rng = np.random.default_rng(seed)
+    d = (1 + scale_error) * step + rng.normal(size=step.size) * slip * np.sqrt(np.abs(step))
+    dturn = (
+        turn
+        + heading_drift * np.abs(step)
+        + rng.normal(size=turn.size)
+        * np.sqrt(turn_noise**2 * np.abs(turn) + drift_noise**2 * np.abs(step))
+    )
+    theta = np.concatenate([[0.0], np.cumsum(dturn)])
+    mid = theta[:-1] + dturn / 2
+    ox = np.concatenate([[0.0], np.cumsum(d * np.cos(mid))])
+    oy = np.concatenate([[0.0], np.cumsum(d * np.sin(mid))])
+    odometry = Odometry(START_STAMP + t_odom, ox, oy, _wrap(theta))
+    params = dict(
+        duration=duration,
+        fps=fps,
+        scale_error=scale_error,
+        heading_drift=heading_drift,
+        slip=slip,
+        turn_noise=turn_noise,
+        drift_noise=drift_noise,
+    )
+    return Drive(
+        scene,
+        START_STAMP + t_frames,
+        truth,
+        odometry,
+        np.column_stack([oxy, oheading]),
+        noise=noise,
+        seed=seed,
+        params=params,
+    )
+
+
+def write_bag(
+    drive: Drive,
+    path,
+    format: str = "mcap",
+    *,
+    compressed: bool = False,
+    topic: str = CAMERA_TOPIC,
+) -> None:
+    """Write a drive as a bag: the frames, ``/odom`` and ``/truth``, stamped in time order.
+
+    Parameters
+    ----------
+    drive : Drive
+    path : str or path
+        The bag to create (see :class:`~vislandmark.sources.bags.BagWriter`).
+    format : {"mcap", "rosbag2", "rosbag1"}
+    compressed : bool, keyword only
+        Frames as ``sensor_msgs/CompressedImage`` PNG on ``topic + "/compressed"`` instead of
+        ``sensor_msgs/Image`` mono8 on ``topic``.
+    topic : str, keyword only
+        The camera topic.
+    """
+    if not isinstance(drive, Drive):
+        raise TypeError(f"The parameter `drive` must be a Drive, got {type(drive).__name__}")
+    check_choice(format, "format", ("mcap", "rosbag2", "rosbag1"))
+    odo = drive.odometry
+    events = [(float(s), 1, i) for i, s in enumerate(odo.stamp)]
+    events += [(float(s), 0, i) for i, s in enumerate(drive.stamps)]
+    events.sort()
+    with BagWriter(path, format) as bag:
+        types = {name: bag.type(name) for name in _TYPES}
+        images = drive.images()
+        for stamp, kind, i in events:
+            if kind == 1:
+                bag.write(ODOM_TOPIC, stamp, _odometry_msg(bag, types, odo, i))
+                continue
+            image = next(images)
+            header = bag.header(stamp, "camera")
+            if compressed:
+                ok, png = cv2.imencode(".png", image)
+                msg = types["sensor_msgs/msg/CompressedImage"](
+                    header=header, format="png", data=np.frombuffer(png.tobytes(), np.uint8)
+                )
+                bag.write(topic + "/compressed", stamp, msg)
+            else:
+                h, w = image.shape
+                msg = types["sensor_msgs/msg/Image"](
+                    header=header,
+                    height=h,
+                    width=w,
+                    encoding="mono8",
+                    is_bigendian=0,
+                    step=w,
+                    data=image.reshape(-1),
+                )
+                bag.write(topic, stamp, msg)
+            x, y, h = drive.truth[i]
+            truth = types["geometry_msgs/msg/PoseStamped"](
+                header=bag.header(stamp, "map"), pose=_pose_msg(types, x, y, h)
+            )
+            bag.write(TRUTH_TOPIC, stamp, truth)
+
+
+_TYPES = (
+    "sensor_msgs/msg/Image",
+    "sensor_msgs/msg/CompressedImage",
+    "nav_msgs/msg/Odometry",
+    "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/PoseWithCovariance",
+    "geometry_msgs/msg/TwistWithCovariance",
+    "geometry_msgs/msg/Twist",
+    "geometry_msgs/msg/Vector3",
+    "geometry_msgs/msg/Pose",
+    "geometry_msgs/msg/Point",
+    "geometry_msgs/msg/Quaternion",
+)
+
+
+def _pose_msg(types, x: float, y: float, heading: float):
+    """A ``geometry_msgs/Pose`` on the floor: (x, y, 0) and the yaw ``heading`` (radians)."""
+    return types["geometry_msgs/msg/Pose"](
+        position=types["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
+        orientation=types["geometry_msgs/msg/Quaternion"](
+            x=0.0, y=0.0, z=math.sin(heading / 2), w=math.cos(heading / 2)
+        ),
+    )
+
+
+def _odometry_msg(bag, types, odo: Odometry, i: int):
+    zero = types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    return types["nav_msgs/msg/Odometry"](
+        header=bag.header(float(odo.stamp[i]), "odom"),
+        child_frame_id="base_link",
+        pose=types["geometry_msgs/msg/PoseWithCovariance"](
+            pose=_pose_msg(types, odo.x[i], odo.y[i], odo.heading[i]), covariance=np.zeros(36)
+        ),
+        twist=types["geometry_msgs/msg/TwistWithCovariance"](
+            twist=types["geometry_msgs/msg/Twist"](linear=zero, angular=zero),
+            covariance=np.zeros(36),
+        ),
+    )
+
+
+def _wrap(angle):
+    return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
