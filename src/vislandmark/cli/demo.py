@@ -80,9 +80,9 @@ def match_truth(
 
 def run(args: argparse.Namespace) -> int:
     """Render, recognise, compare, locate, and write the files."""
+    recognizer = Recognizer(builtin_targets())
     out = Path(args.out)
     make_folder(out, "-o/--out")
-    recognizer = Recognizer(builtin_targets())
     scene, view, _ = synth.lab_scene(args.scene)
     frame = synth.render_lab(args.scene, seed=args.seed)
     result = recognizer.recognize(frame.image)
