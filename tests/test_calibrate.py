@@ -353,3 +353,9 @@ def test_photos_without_the_board_are_reported(chessboard):
     with pytest.raises(ValueError, match="d: 320 x 256 pixels, the first image is 640 x 512"):
         small = cv2.resize(images[0], (320, 256))
         cal.calibrate_intrinsics([*images[:3], small], names=["a", "b", "c", "d"])
+
+
+def test_calibration_exports_every_name_of_its_all():
+    for name in cal.__all__:
+        assert getattr(cal, name) is not None, name
+    assert cal.compare_with_debevec.__module__ == "vislandmark.calibration.debevec"

@@ -497,3 +497,11 @@ def test_watch_command_truncated_video_exits_2_after_the_summary(tmp_path, video
     assert vl.cli.main(["watch", str(tmp_path / "cut.avi")]) == 2
     out, err = capsys.readouterr()
     assert "dropped frame" in out and "could not be read" in err.splitlines()[-1]
+
+
+def test_sources_exports_every_name_of_its_all():
+    assert {"read_image", "ImageFileError", "ProgressBar", "open_source", "watch"} <= set(
+        vl.sources.__all__
+    )
+    for name in vl.sources.__all__:
+        assert getattr(vl.sources, name) is not None, name
