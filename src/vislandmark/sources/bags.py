@@ -161,7 +161,9 @@ class BagSource(Source):
         self.path = Path(path)
         super().__init__(os.fspath(path), bits=8, on_drop=on_drop)
         if isinstance(max_pixels, bool) or not isinstance(max_pixels, int) or max_pixels < 1:
-            raise ValueError(f"The parameter `max_pixels` must be a positive int, got {max_pixels!r}")
+            raise ValueError(
+                f"The parameter `max_pixels` must be a positive int, got {max_pixels!r}"
+            )
         self.max_pixels = max_pixels
         self._reader = _any_reader(self.path)
         _open(self._reader, self.path)

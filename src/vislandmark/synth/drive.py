@@ -156,9 +156,9 @@ def shuttle_path(t, *, leg: float = 5.0, near: float = 2.3, far: float = 4.3, sw
     r = far - (far - near) * u
     lat = side * sway * np.sin(np.pi * u) ** 2
     xy = np.asarray(CORNER) + r[:, None] * e + lat[:, None] * n
-    tangent = -(far - near) * e[None, :] + (side * sway * np.pi * np.sin(2 * np.pi * u))[
-        :, None
-    ] * n
+    tangent = (
+        -(far - near) * e[None, :] + (side * sway * np.pi * np.sin(2 * np.pi * u))[:, None] * n
+    )
     return xy, np.arctan2(tangent[:, 1], tangent[:, 0]), forward
 
 

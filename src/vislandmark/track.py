@@ -1,0 +1,480 @@
+"""A pose for every frame of a recorded drive: recognition, association, resection and odometry.
+
+:func:`track` runs each frame through the recognizer, turns the detections into bearings, and
+keeps one :class:`~vislandmark.pose.PoseFilter` over the drive (thesis App. A and §7.2):
+
+1. Before the filter has started, a frame with three or more marks that :func:`~vislandmark.
+   pose.locate` resolves without a prior starts it (or ``prior`` does, from the first frame).
+2. Between frames the filter is predicted by the odometry's increment (interpolated at the
+   frames' stamps); without odometry it stands still and its covariance grows with time.
+3. Each frame's detections are associated with the map from the predicted pose
+   (:func:`~vislandmark.pose.associate`) and each bearing is one gated update: one or two marks
+   are enough to carry the pose.
+4. When three or more marks are seen and the filter refuses most of them, or associates none,
+   :func:`~vislandmark.pose.resect` (from the frame alone) re-anchors it.
+
+Motion noise adapts to the odometry: the squared normalised innovations (NIS, expected 1) are
+averaged over the last frames, and the filter's ``slip``, ``turn_slip`` and ``drift`` are scaled
+by a factor that grows while the average NIS is above 1 and shrinks while it is below, so badly
+calibrated odometry (a scale or heading bias) widens the filter instead of letting it lag.
+
+:func:`write_track` writes the records as a bag: ``geometry_msgs/PoseWithCovarianceStamped`` on
+``/vislandmark/pose`` and one ``visualization_msgs/ImageMarker`` per detection on
+``/vislandmark/detections``, stamped like the frames.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from .pose import (
+    DEFAULT_GATE,
+    DEFAULT_SIGMA,
+    Camera,
+    DegenerateGeometry,
+    InconsistentBearings,
+    MarkMap,
+    Pose,
+    PoseFilter,
+    associate,
+    locate,
+    resect,
+)
+from .recognition import Recognizer
+from .sources import CapturedFrame, open_source
+from .sources.bags import BagSource, BagWriter, Odometry, is_bag, read_odometry
+from .targets import builtin_targets
+
+SLIP = 0.02
+"""Base forward-distance noise of the filter, m / sqrt(m)."""
+
+TURN_SLIP = 0.02
+"""Base turn noise, rad / sqrt(rad)."""
+
+DRIFT = math.radians(1.0)
+"""Base heading noise per distance, rad / sqrt(m)."""
+
+STILL_NOISE = 0.05
+"""Without odometry: position noise of a vehicle that may move, m / sqrt(s) (heading: rad)."""
+
+ADAPT_RANGE = (1.0, 400.0)
+"""Bounds of the motion-noise factor (on the variances)."""
+
+ADAPT_RATE = 0.15
+"""How fast the factor follows the average NIS, per frame with a bearing."""
+
+POSE_TOPIC = "/vislandmark/pose"
+"""Topic of :func:`write_track`'s poses."""
+
+DETECTIONS_TOPIC = "/vislandmark/detections"
+"""Topic of :func:`write_track`'s detections."""
+
+
+@dataclass(frozen=True)
+class TrackRecord:
+    """The outcome of one frame of :func:`track`.
+
+    Attributes
+    ----------
+    frame : int
+        The frame's index in its source.
+    stamp : float
+        Its stamp, seconds.
+    pose : Pose or None
+        None only before the filter has started.
+    method : str
+        ``"start"`` (the filter started here), ``"resect"`` (re-anchored by resection),
+        ``"update"`` (predicted and updated by bearings), ``"predict"`` (no bearing used) or
+        ``"none"`` (not started).
+    detections : tuple
+        The recognizer's detections, best first.
+    bearings : tuple of float
+        Each detection's bearing, radians.
+    marks : tuple of (str or None)
+        The map id each detection was used as, or None.
+    reasons : tuple of str
+        Per detection: empty when used, otherwise why not.
+    """
+
+    frame: int
+    stamp: float
+    pose: Pose | None
+    method: str
+    detections: tuple
+    bearings: tuple[float, ...]
+    marks: tuple[str | None, ...]
+    reasons: tuple[str, ...]
+
+    @property
+    def used(self) -> tuple[int, ...]:
+        """Indexes of the detections the pose used."""
+        return tuple(i for i, m in enumerate(self.marks) if m is not None)
+
+    def to_json(self) -> dict:
+        """``{"stamp", "frame", "method", "pose", "marks", "unused"}``; ``pose`` is the object
+        ``vislandmark locate --json`` prints (metres, degrees), or null."""
+        detail = [
+            {
+                "target": d.target,
+                "center": [round(float(c), 2) for c in d.center],
+                "bearing_deg": round(math.degrees(b), 3),
+            }
+            for d, b in zip(self.detections, self.bearings)
+        ]
+        return {
+            "stamp": round(self.stamp, 6),
+            "frame": self.frame,
+            "method": self.method,
+            "pose": pose_json(self.pose),
+            "marks": [{"id": m, **detail[i]} for i, m in enumerate(self.marks) if m is not None],
+            "unused": [
+                {**detail[i], "reason": r}
+                for i, r in enumerate(self.reasons)
+                if self.marks[i] is None
+            ],
+        }
+
+
+def pose_json(pose: Pose | None) -> dict | None:
+    """A pose as JSON: x, y (metres, 4 decimals), heading_deg (3), std of the three."""
+    if pose is None:
+        return None
+    sx, sy, sh = pose.std
+    return {
+        "x": round(pose.x, 4),
+        "y": round(pose.y, 4),
+        "heading_deg": round(math.degrees(pose.heading), 3),
+        "std": {"x": round(sx, 4), "y": round(sy, 4), "heading_deg": round(math.degrees(sh), 3)},
+    }
+
+
+class _Motion:
+    """Odometry increments between two stamps, in the vehicle frame."""
+
+    def __init__(self, odometry: Odometry) -> None:
+        self.t = np.asarray(odometry.stamp, dtype=float)
+        self.x = np.asarray(odometry.x, dtype=float)
+        self.y = np.asarray(odometry.y, dtype=float)
+        self.h = np.unwrap(np.asarray(odometry.heading, dtype=float))
+
+    def between(self, t0: float, t1: float) -> tuple[float, float]:
+        """(d_forward metres, d_turn radians) from t0 to t1 (clamped to the odometry's span)."""
+        ts = np.array([t0, t1])
+        x, y, h = (np.interp(ts, self.t, v) for v in (self.x, self.y, self.h))
+        dx, dy, dturn = x[1] - x[0], y[1] - y[0], h[1] - h[0]
+        mid = h[0] + dturn / 2
+        return float(dx * math.cos(mid) + dy * math.sin(mid)), float(dturn)
+
+
+def _inflated(filt: PoseFilter, extra: np.ndarray) -> PoseFilter:
+    """A filter like ``filt`` with ``extra`` (3 x 3) added to its covariance."""
+    p = filt.pose
+    out = PoseFilter(
+        Pose(p.x, p.y, p.heading, p.covariance + extra),
+        slip=filt.slip,
+        turn_slip=filt.turn_slip,
+        drift=filt.drift,
+        gate=filt.gate,
+    )
+    out.accepted, out.refused = filt.accepted, filt.refused
+    return out
+
+
+def _frames_of(frames, max_pixels: int | None) -> Iterable[CapturedFrame]:
+    if isinstance(frames, (str, os.PathLike)):
+        if is_bag(frames):
+            kwargs = {} if max_pixels is None else {"max_pixels": max_pixels}
+            return BagSource(frames, **kwargs)
+        return open_source(frames)
+    return frames
+
+
+def track(
+    frames,
+    mark_map: MarkMap,
+    *,
+    camera: Camera | None = None,
+    recognizer: Recognizer | None = None,
+    odometry: Odometry | str | os.PathLike | None = None,
+    prior: Pose | None = None,
+    sigma: float = DEFAULT_SIGMA,
+    gate: float = DEFAULT_GATE,
+    adaptive: bool = True,
+    slip: float = SLIP,
+    turn_slip: float = TURN_SLIP,
+    drift: float = DRIFT,
+) -> Iterator[TrackRecord]:
+    """Track the vehicle through a sequence of frames: one :class:`TrackRecord` per frame.
+
+    Parameters
+    ----------
+    frames : iterable of CapturedFrame, or str or path
+        A source (:class:`~vislandmark.sources.bags.BagSource`, :func:`~vislandmark.sources.
+        open_source`), or a bag, video, folder or pattern to open.
+    mark_map : MarkMap
+    camera : Camera, keyword only
+        Must match the frames' size; default :meth:`Camera.thesis`.
+    recognizer : Recognizer, keyword only
+        Default: the built-in targets the map uses.
+    odometry : Odometry, str or path, keyword only
+        Odometry poses (:func:`~vislandmark.sources.bags.read_odometry`, or a file it reads).
+    prior : Pose, keyword only
+        Start pose and covariance; without it the filter starts at the first frame that
+        resolves three marks.
+    sigma : float, keyword only
+        Bearing noise, radians (:data:`~vislandmark.pose.DEFAULT_SIGMA`).
+    gate : float, keyword only
+        Association and update gate, chi-square 1 dof.
+    adaptive : bool, keyword only
+        Scale the motion noise by the innovations (see the module's notes).
+    slip, turn_slip, drift : float, keyword only
+        Base motion noise of :class:`~vislandmark.pose.PoseFilter`.
+
+    Yields
+    ------
+    TrackRecord
+        Once the filter has started, every record has a pose.
+
+    Raises
+    ------
+    ValueError
+        A frame whose size is not the camera's.
+    """
+    if not isinstance(mark_map, MarkMap):
+        raise TypeError(f"The parameter `mark_map` must be a MarkMap, got {mark_map!r}")
+    camera = Camera.thesis() if camera is None else camera
+    if not isinstance(camera, Camera):
+        raise TypeError(f"The parameter `camera` must be a Camera, got {camera!r}")
+    if prior is not None and not isinstance(prior, Pose):
+        raise TypeError(f"The parameter `prior` must be a Pose, got {prior!r}")
+    if recognizer is None:
+        wanted = {m.target for m in mark_map.marks}
+        targets = [t for t in builtin_targets() if t.name in wanted] or builtin_targets()
+        recognizer = Recognizer(targets)
+    if isinstance(odometry, (str, os.PathLike)):
+        odometry = read_odometry(odometry)
+    motion = _Motion(odometry) if odometry is not None else None
+    base = np.array([slip, turn_slip, drift], dtype=float)
+    factor, nis = ADAPT_RANGE[0], 1.0
+    filt: PoseFilter | None = None
+    last_stamp = None
+    source = _frames_of(frames, None)
+    for frame in source:
+        image = frame.image
+        if image.shape != (camera.height, camera.width):
+            raise ValueError(
+                f"{frame.name or 'frame'} {frame.index}: {image.shape[1]}x{image.shape[0]} "
+                f"pixels, but the camera is calibrated for {camera.width}x{camera.height}"
+            )
+        detections = tuple(recognizer.recognize(image).detections)
+        if detections:
+            uv = np.array([d.center for d in detections], dtype=float)
+            bearings = camera.bearings(uv[:, 0], uv[:, 1])
+        else:
+            bearings = np.zeros(0)
+        n = len(detections)
+        marks: list[str | None] = [None] * n
+        reasons = [""] * n
+        method = "none"
+        if filt is None and prior is not None:
+            filt = PoseFilter(prior, slip=slip, turn_slip=turn_slip, drift=drift, gate=gate)
+            method = "start"
+        elif filt is not None:
+            if motion is not None:
+                filt.predict(*motion.between(last_stamp, frame.timestamp))
+            else:
+                dt = abs(frame.timestamp - last_stamp)
+                filt = _inflated(filt, np.diag([1.0, 1.0, 0.1]) * STILL_NOISE**2 * dt)
+        last_stamp = frame.timestamp
+        if filt is None:
+            loc = locate(detections, camera, mark_map, sigma=sigma, gate=gate)
+            if loc.pose is not None and loc.method == "resect":
+                filt = PoseFilter(loc.pose, slip=slip, turn_slip=turn_slip, drift=drift, gate=gate)
+                method = "start"
+                marks = [m.id if s == "used" else None for m, s in zip(loc.marks, loc.status)]
+                reasons = list(loc.reasons)
+            else:
+                why = "the track has not started: " + (loc.message or "no pose")
+                reasons = [r or why for r in loc.reasons]
+            yield TrackRecord(
+                frame.index,
+                frame.timestamp,
+                None if filt is None else filt.pose,
+                method,
+                detections,
+                tuple(bearings.tolist()),
+                tuple(marks),
+                tuple(reasons),
+            )
+            continue
+        pairs = [(d.target, float(b)) for d, b in zip(detections, bearings)]
+        found = associate(pairs, mark_map, filt.pose, camera, sigma=sigma, gate=gate)
+        chosen = [a for a in found if a.mark is not None]
+        for a in found:
+            reasons[a.index] = a.reason
+        innovations = []
+        accepted = []
+        if method != "start":
+            method = "predict"
+        for a in chosen:
+            ok = filt.update(a.bearing, a.mark.xy, sigma)
+            innovations.append(filt.last.mahalanobis2)
+            if ok:
+                accepted.append(a)
+                marks[a.index] = a.mark.id
+            else:
+                reasons[a.index] = (
+                    f"refused by the gate ({math.sqrt(filt.last.mahalanobis2):.1f} sigma)"
+                )
+        if accepted and method == "predict":
+            method = "update"
+        if n >= 3 and (not chosen or 2 * len(accepted) < len(chosen)):
+            anchored = _reanchor(detections, bearings, chosen, camera, mark_map, sigma, gate)
+            if anchored is not None:
+                pose, ids = anchored
+                filt = PoseFilter(
+                    pose, slip=filt.slip, turn_slip=filt.turn_slip, drift=filt.drift, gate=gate
+                )
+                marks = list(ids)
+                reasons = [r if ids[i] is None else "" for i, r in enumerate(reasons)]
+                method = "resect"
+        if adaptive and innovations:
+            nis = 0.7 * nis + 0.3 * float(np.mean(innovations))
+            factor *= math.exp(ADAPT_RATE * math.log(max(nis, 1e-3)))
+            factor = min(max(factor, ADAPT_RANGE[0]), ADAPT_RANGE[1])
+            filt.slip, filt.turn_slip, filt.drift = (base * math.sqrt(factor)).tolist()
+        yield TrackRecord(
+            frame.index,
+            frame.timestamp,
+            filt.pose,
+            method,
+            detections,
+            tuple(bearings.tolist()),
+            tuple(marks),
+            tuple(reasons),
+        )
+
+
+def _reanchor(detections, bearings, chosen, camera, mark_map, sigma, gate):
+    """A resection from this frame alone: (pose, map id per detection), or None."""
+    if len(chosen) >= 3:
+        try:
+            pose = resect(
+                bearings[[a.index for a in chosen]],
+                np.array([a.mark.xy for a in chosen]),
+                sigma,
+            )
+        except (DegenerateGeometry, InconsistentBearings):
+            pose = None
+        if pose is not None:
+            ids: list[str | None] = [None] * len(detections)
+            for k, a in enumerate(chosen):
+                if k not in pose.rejected:
+                    ids[a.index] = a.mark.id
+            return pose, ids
+    loc = locate(detections, camera, mark_map, sigma=sigma, gate=gate)
+    if loc.pose is None or loc.method != "resect":
+        return None
+    return loc.pose, [m.id if s == "used" else None for m, s in zip(loc.marks, loc.status)]
+
+
+def write_track(
+    records: Iterable[TrackRecord],
+    path: str | os.PathLike,
+    format: str | None = None,
+    *,
+    frame_id: str = "map",
+    camera_frame: str = "camera",
+) -> int:
+    """Write tracked poses and detections as a bag for rviz2 or Foxglove to replay.
+
+    ``/vislandmark/pose``: ``geometry_msgs/PoseWithCovarianceStamped`` in ``frame_id`` (z 0,
+    yaw quaternion; covariance of x, y and yaw, m^2, m rad, rad^2, in the 6 x 6 row-major layout),
+    one per record with a pose. ``/vislandmark/detections``: one ``visualization_msgs/
+    ImageMarker`` per detection in ``camera_frame``, a CIRCLE at its centre (pixels) of the
+    box's half-width, ``ns`` ``"used"`` (green) or ``"unused"`` (red), ``id`` the detection's
+    index, lasting 0.1 s. Both stamped with the frame's stamp.
+
+    Parameters
+    ----------
+    records : iterable of TrackRecord
+    path : str or path
+        A new bag (:class:`~vislandmark.sources.bags.BagWriter`; ``.bag``: ROS 1).
+    format : {"mcap", "rosbag2", "rosbag1"} or None
+
+    Returns
+    -------
+    int
+        Poses written.
+    """
+    count = 0
+    with BagWriter(path, format) as bag:
+        t = {
+            k: bag.type(f"{k}")
+            for k in (
+                "geometry_msgs/msg/PoseWithCovarianceStamped",
+                "geometry_msgs/msg/PoseWithCovariance",
+                "geometry_msgs/msg/Pose",
+                "geometry_msgs/msg/Point",
+                "geometry_msgs/msg/Quaternion",
+                "visualization_msgs/msg/ImageMarker",
+                "std_msgs/msg/ColorRGBA",
+                "builtin_interfaces/msg/Duration",
+            )
+        }
+        green = t["std_msgs/msg/ColorRGBA"](r=0.1, g=0.9, b=0.2, a=1.0)
+        red = t["std_msgs/msg/ColorRGBA"](r=0.9, g=0.1, b=0.1, a=1.0)
+        clear = t["std_msgs/msg/ColorRGBA"](r=0.0, g=0.0, b=0.0, a=0.0)
+        dur = t["builtin_interfaces/msg/Duration"]
+        life = (
+            dur(sec=0, nanosec=100_000_000)
+            if "nanosec" in dur.__dataclass_fields__
+            else dur(sec=0, nsec=100_000_000)
+        )
+        for rec in records:
+            if rec.pose is not None:
+                p = rec.pose
+                cov = np.zeros((6, 6))
+                idx = [0, 1, 5]
+                cov[np.ix_(idx, idx)] = p.covariance
+                msg = t["geometry_msgs/msg/PoseWithCovarianceStamped"](
+                    header=bag.header(rec.stamp, frame_id),
+                    pose=t["geometry_msgs/msg/PoseWithCovariance"](
+                        pose=t["geometry_msgs/msg/Pose"](
+                            position=t["geometry_msgs/msg/Point"](x=p.x, y=p.y, z=0.0),
+                            orientation=t["geometry_msgs/msg/Quaternion"](
+                                x=0.0, y=0.0, z=math.sin(p.heading / 2), w=math.cos(p.heading / 2)
+                            ),
+                        ),
+                        covariance=cov.reshape(-1),
+                    ),
+                )
+                bag.write(POSE_TOPIC, rec.stamp, msg)
+                count += 1
+            for i, d in enumerate(rec.detections):
+                used = rec.marks[i] is not None
+                x0, _, x1, _ = d.box
+                marker = t["visualization_msgs/msg/ImageMarker"](
+                    header=bag.header(rec.stamp, camera_frame),
+                    ns="used" if used else "unused",
+                    id=i,
+                    type=0,
+                    action=0,
+                    position=t["geometry_msgs/msg/Point"](
+                        x=float(d.center[0]), y=float(d.center[1]), z=0.0
+                    ),
+                    scale=max(float(x1 - x0) / 2, 2.0),
+                    outline_color=green if used else red,
+                    filled=0,
+                    fill_color=clear,
+                    lifetime=life,
+                    points=[],
+                    outline_colors=[],
+                )
+                bag.write(DETECTIONS_TOPIC, rec.stamp, marker)
+    return count
