@@ -390,7 +390,8 @@ class BagWriter:
     def __init__(self, path: str | os.PathLike, format: str | None = None) -> None:
         try:
             from rosbags.rosbag1 import Writer as Writer1
-            from rosbags.rosbag2 import StoragePlugin, Writer as Writer2
+            from rosbags.rosbag2 import StoragePlugin
+            from rosbags.rosbag2 import Writer as Writer2
             from rosbags.typesys import Stores, get_typestore
         except ImportError:
             raise SourceError(
