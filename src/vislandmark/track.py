@@ -3,14 +3,14 @@
 :func:`track` runs each frame through the recognizer, turns the detections into bearings, and
 keeps one :class:`~vislandmark.pose.PoseFilter` over the drive (thesis App. A and §7.2):
 
-1. Before the filter has started, a frame with three or more marks that :func:`~vislandmark.
+1. Before the filter has started, a frame with ``start_marks`` (four) marks that :func:`~vislandmark.
    pose.locate` resolves without a prior starts it (or ``prior`` does, from the first frame).
 2. Between frames the filter is predicted by the odometry's increment (interpolated at the
    frames' stamps); without odometry it stands still and its covariance grows with time.
 3. Each frame's detections are associated with the map from the predicted pose
    (:func:`~vislandmark.pose.associate`) and each bearing is one gated update: one or two marks
    are enough to carry the pose.
-4. When three or more marks are seen and the filter refuses most of them, or associates none,
+4. When three or more detections are seen and the filter refuses most, or associates none,
    :func:`~vislandmark.pose.resect` (from the frame alone) re-anchors it.
 
 Motion noise adapts to the odometry: the squared normalised innovations (NIS, expected 1) are
@@ -59,8 +59,9 @@ TURN_SLIP = 0.02
 DRIFT = math.radians(1.0)
 """Base heading noise per distance, rad / sqrt(m)."""
 
-STILL_NOISE = 0.05
-"""Without odometry: position noise of a vehicle that may move, m / sqrt(s) (heading: rad)."""
+STILL_NOISE = (0.1, 0.1, 0.05)
+"""Without odometry: the random walk of a vehicle that may move, in x, y (m / sqrt(s)) and
+heading (rad / sqrt(s))."""
 
 ADAPT_RANGE = (1.0, 400.0)
 """Bounds of the motion-noise factor (on the variances)."""
@@ -208,6 +209,7 @@ def track(
     slip: float = SLIP,
     turn_slip: float = TURN_SLIP,
     drift: float = DRIFT,
+    start_marks: int = 4,
 ) -> Iterator[TrackRecord]:
     """Track the vehicle through a sequence of frames: one :class:`TrackRecord` per frame.
 
@@ -234,6 +236,10 @@ def track(
         Scale the motion noise by the innovations (see the module's notes).
     slip, turn_slip, drift : float, keyword only
         Base motion noise of :class:`~vislandmark.pose.PoseFilter`.
+    start_marks : int, keyword only
+        Marks a resection from one frame alone needs to start or re-anchor the track, >= 3.
+        Three bearings fit any pose exactly, so a false detection among three goes unseen;
+        with four the residual test can catch it.
 
     Yields
     ------
@@ -252,6 +258,8 @@ def track(
         raise TypeError(f"The parameter `camera` must be a Camera, got {camera!r}")
     if prior is not None and not isinstance(prior, Pose):
         raise TypeError(f"The parameter `prior` must be a Pose, got {prior!r}")
+    if isinstance(start_marks, bool) or not isinstance(start_marks, int) or start_marks < 3:
+        raise ValueError(f"The parameter `start_marks` must be an int >= 3, got {start_marks!r}")
     if recognizer is None:
         wanted = {m.target for m in mark_map.marks}
         targets = [t for t in builtin_targets() if t.name in wanted] or builtin_targets()
@@ -289,17 +297,19 @@ def track(
                 filt.predict(*motion.between(last_stamp, frame.timestamp))
             else:
                 dt = abs(frame.timestamp - last_stamp)
-                filt = _inflated(filt, np.diag([1.0, 1.0, 0.1]) * STILL_NOISE**2 * dt)
+                filt = _inflated(filt, np.diag(np.square(STILL_NOISE)) * dt)
         last_stamp = frame.timestamp
         if filt is None:
             loc = locate(detections, camera, mark_map, sigma=sigma, gate=gate)
-            if loc.pose is not None and loc.method == "resect":
+            if loc.pose is not None and loc.method == "resect" and loc.pose.dof >= start_marks - 3:
                 filt = PoseFilter(loc.pose, slip=slip, turn_slip=turn_slip, drift=drift, gate=gate)
                 method = "start"
                 marks = [m.id if s == "used" else None for m, s in zip(loc.marks, loc.status)]
                 reasons = list(loc.reasons)
             else:
-                why = "the track has not started: " + (loc.message or "no pose")
+                why = "the track has not started: " + (
+                    loc.message or f"{len(loc.used)} marks resolved, {start_marks} are needed"
+                )
                 reasons = [r or why for r in loc.reasons]
             yield TrackRecord(
                 frame.index,
@@ -334,7 +344,9 @@ def track(
         if accepted and method == "predict":
             method = "update"
         if n >= 3 and (not chosen or 2 * len(accepted) < len(chosen)):
-            anchored = _reanchor(detections, bearings, chosen, camera, mark_map, sigma, gate)
+            anchored = _reanchor(
+                detections, bearings, chosen, camera, mark_map, sigma, gate, start_marks
+            )
             if anchored is not None:
                 pose, ids = anchored
                 filt = PoseFilter(
@@ -360,9 +372,9 @@ def track(
         )
 
 
-def _reanchor(detections, bearings, chosen, camera, mark_map, sigma, gate):
+def _reanchor(detections, bearings, chosen, camera, mark_map, sigma, gate, start_marks):
     """A resection from this frame alone: (pose, map id per detection), or None."""
-    if len(chosen) >= 3:
+    if len(chosen) >= start_marks:
         try:
             pose = resect(
                 bearings[[a.index for a in chosen]],
@@ -378,7 +390,7 @@ def _reanchor(detections, bearings, chosen, camera, mark_map, sigma, gate):
                     ids[a.index] = a.mark.id
             return pose, ids
     loc = locate(detections, camera, mark_map, sigma=sigma, gate=gate)
-    if loc.pose is None or loc.method != "resect":
+    if loc.pose is None or loc.method != "resect" or loc.pose.dof < start_marks - 3:
         return None
     return loc.pose, [m.id if s == "used" else None for m, s in zip(loc.marks, loc.status)]
 

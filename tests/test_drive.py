@@ -1,0 +1,97 @@
+"""The simulated drive: its path, its drifting odometry, and the bag it writes."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vislandmark.synth.drive import (
+    CAMERA_TOPIC,
+    TRUTH_TOPIC,
+    shuttle_path,
+    simulate_drive,
+    write_bag,
+)
+
+
+def test_the_path_is_smooth_and_reverses_at_each_end():
+    t = np.arange(0.0, 20.0, 0.01)
+    xy, heading, forward = shuttle_path(t)
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    assert step.max() / 0.01 < 0.7  # m/s
+    assert np.abs(np.diff(np.unwrap(heading))).max() < math.radians(1.0)
+    assert forward[0] and not forward[np.searchsorted(t, 7.0)]
+    far, near = xy[0], xy[np.searchsorted(t, 5.0) - 1]
+    assert np.hypot(*(far - (7.6, 5.6))) == pytest.approx(4.3, abs=1e-6)
+    assert np.hypot(*(near - (7.6, 5.6))) == pytest.approx(2.3, abs=1e-3)
+
+
+def test_odometry_without_noise_shows_exactly_its_scale_and_heading_bias():
+    drive = simulate_drive(
+        10.0,
+        20.0,
+        scale_error=0.03,
+        heading_drift=math.radians(2.0),
+        slip=0.0,
+        turn_noise=0.0,
+        drift_noise=0.0,
+    )
+    odo, true = drive.odometry, drive.odometry_truth
+    travelled = np.hypot(*np.diff(true[:, :2], axis=0).T).sum()
+    measured = np.hypot(np.diff(odo.x), np.diff(odo.y)).sum()
+    assert measured == pytest.approx(1.03 * travelled, rel=1e-3)
+    turned = np.unwrap(odo.heading)[-1] - (true[-1, 2] - true[0, 2])
+    assert turned == pytest.approx(math.radians(2.0) * travelled, rel=1e-3)
+    assert (odo.x[0], odo.y[0], odo.heading[0]) == (0.0, 0.0, 0.0)
+
+
+def test_dead_reckoning_of_perfect_odometry_is_the_truth_and_drift_grows():
+    perfect = simulate_drive(
+        6.0, 15.0, scale_error=0.0, heading_drift=0.0, slip=0.0, turn_noise=0.0, drift_noise=0.0
+    )
+    np.testing.assert_allclose(perfect.dead_reckoning()[:, :2], perfect.truth[:, :2], atol=1e-3)
+    bad = simulate_drive(60.0, 5.0, scale_error=0.03, heading_drift=math.radians(3.0))
+    err = np.hypot(*(bad.dead_reckoning()[:, :2] - bad.truth[:, :2]).T)
+    assert err.max() > 0.5
+
+
+def test_frames_render_and_the_map_holds_the_lab_marks():
+    drive = simulate_drive(0.2, 10.0)
+    image = drive.image(0)
+    assert image.shape == (480, 512) and image.dtype == np.uint8
+    assert {m.id for m in drive.mark_map().marks} == {"W1", "S1", "O1", "G1", "M1"}
+    with pytest.raises(ValueError, match="fps"):
+        simulate_drive(1.0, 0.0)
+
+
+@pytest.mark.parametrize(("fmt", "name"), [("rosbag1", "d.bag"), ("rosbag2", "d"), ("mcap", "d")])
+def test_write_bag_holds_frames_odometry_and_truth(tmp_path, fmt, name):
+    pytest.importorskip("rosbags")
+    from vislandmark.sources.bags import BagSource, read_odometry
+
+    drive = simulate_drive(0.3, 10.0, odom_rate=20.0)
+    path = tmp_path / name
+    write_bag(drive, path, fmt, compressed=fmt == "mcap")
+    frames = list(BagSource(path))
+    assert len(frames) == len(drive)
+    np.testing.assert_allclose([f.timestamp for f in frames], drive.stamps, atol=1e-6)
+    np.testing.assert_array_equal(frames[1].image, drive.image(1))
+    odo = read_odometry(path)
+    np.testing.assert_allclose(odo.x, drive.odometry.x, atol=1e-12)
+    np.testing.assert_allclose(odo.heading, drive.odometry.heading, atol=1e-12)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([path]) as reader:
+        topics = {c.topic: c.msgtype for c in reader.connections}
+        truth = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(
+                [c for c in reader.connections if c.topic == TRUTH_TOPIC]
+            )
+        ]
+    camera = CAMERA_TOPIC + ("/compressed" if fmt == "mcap" else "")
+    assert topics[camera].endswith("Image")
+    assert len(truth) == len(drive)
+    q = truth[2].pose.orientation
+    assert truth[2].pose.position.x == pytest.approx(drive.truth[2, 0])
+    assert 2 * math.atan2(q.z, q.w) == pytest.approx(drive.truth[2, 2])

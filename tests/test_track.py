@@ -1,0 +1,130 @@
+"""track on a simulated drive written as a bag: poses against the truth, records, output bag."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+
+from vislandmark.pose import Camera, Pose  # noqa: E402
+from vislandmark.sources import CapturedFrame  # noqa: E402
+from vislandmark.sources.bags import read_odometry  # noqa: E402
+from vislandmark.synth.drive import simulate_drive, write_bag  # noqa: E402
+from vislandmark.track import POSE_TOPIC, track, write_track  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def drive_bag(tmp_path_factory):
+    """A 6 s drive at 15 frames/s (90 frames) with 3 % scale error and 3°/m heading drift."""
+    drive = simulate_drive(6.0, 15.0, scale_error=0.03, heading_drift=math.radians(3.0), seed=2)
+    path = tmp_path_factory.mktemp("drive") / "drive.bag"
+    write_bag(drive, path, "rosbag1")
+    return drive, path
+
+
+@pytest.fixture(scope="module")
+def records(drive_bag):
+    drive, path = drive_bag
+    return list(track(path, drive.mark_map(), camera=drive.camera, odometry=read_odometry(path)))
+
+
+def _errors(drive, records, first=0):
+    est = np.array([[r.pose.x, r.pose.y, r.pose.heading] for r in records])
+    truth = drive.truth[first : first + len(est)]
+    e = np.hypot(*(est[:, :2] - truth[:, :2]).T)
+    dh = (est[:, 2] - truth[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    return e, np.degrees(np.abs(dh))
+
+
+def test_every_frame_has_a_pose_close_to_the_truth(drive_bag, records):
+    drive, _ = drive_bag
+    assert len(records) == len(drive)
+    start = next(i for i, r in enumerate(records) if r.pose is not None)
+    assert records[start].method == "start" and start < len(records) // 2
+    assert all(r.pose is not None for r in records[start:])
+    assert all(why for r in records[:start] for why in r.reasons)
+    e, eh = _errors(drive, records[start:], start)
+    assert np.median(e) < 0.03 and np.percentile(e, 95) < 0.08
+    assert np.median(eh) < 0.5
+    dead = np.hypot(*(drive.dead_reckoning()[:, :2] - drive.truth[:, :2]).T)
+    assert dead.max() > 3 * np.percentile(e, 95)
+    assert [r.frame for r in records] == list(range(len(drive)))
+    np.testing.assert_allclose([r.stamp for r in records], drive.stamps, atol=1e-6)
+    assert sum(r.method == "update" for r in records) > len(records) / 2
+
+
+def test_the_json_record_carries_the_locate_pose_object(records):
+    rec = next(r for r in records if r.used)
+    assert records[0].to_json()["pose"] is None
+    out = json.loads(json.dumps(rec.to_json()))
+    assert set(out) == {"stamp", "frame", "method", "pose", "marks", "unused"}
+    assert set(out["pose"]) == {"x", "y", "heading_deg", "std"}
+    assert set(out["pose"]["std"]) == {"x", "y", "heading_deg"}
+    assert out["pose"]["heading_deg"] == pytest.approx(math.degrees(rec.pose.heading), abs=1e-3)
+    assert [m["id"] for m in out["marks"]] == [m for m in rec.marks if m is not None]
+    assert all(u["reason"] for r in records for u in r.to_json()["unused"])
+    assert {"target", "center", "bearing_deg"} <= set(out["marks"][0])
+
+
+def test_without_odometry_a_prior_starts_the_track(drive_bag):
+    drive, path = drive_bag
+    x, y, h = drive.truth[0]
+    prior = Pose(x + 0.1, y - 0.1, h + 0.02, np.diag([0.04, 0.04, 0.01]))
+    from vislandmark.sources.bags import BagSource
+
+    frames = [f for f, _ in zip(BagSource(path), range(30))]
+    recs = list(track(frames, drive.mark_map(), camera=drive.camera, prior=prior))
+    assert recs[0].method == "start" and all(r.pose is not None for r in recs)
+    e, _ = _errors(drive, recs)
+    assert e[0] < math.hypot(0.1, 0.1)
+
+
+def test_a_camera_of_another_size_is_refused(drive_bag):
+    drive, _ = drive_bag
+    frames = [CapturedFrame(0, 0.0, np.zeros((480, 512), np.uint8), "f")]
+    wrong = Camera(640, 512, 900.0, 900.0, 319.5, 255.5)
+    with pytest.raises(
+        ValueError, match="512x480 pixels, but the camera is calibrated for 640x512"
+    ):
+        list(track(frames, drive.mark_map(), camera=wrong))
+
+
+def test_before_the_start_records_say_why(drive_bag):
+    drive, _ = drive_bag
+    blank = [CapturedFrame(i, float(i), np.full((480, 512), 90, np.uint8), "f") for i in range(2)]
+    recs = list(track(blank, drive.mark_map()))
+    assert [r.pose for r in recs] == [None, None] and recs[0].method == "none"
+    assert recs[0].to_json()["pose"] is None
+
+
+@pytest.mark.parametrize("name", ["out.mcap", "out.bag"])
+def test_write_track_reads_back(tmp_path, drive_bag, records, name):
+    from rosbags.highlevel import AnyReader
+
+    path = tmp_path / name
+    with_pose = [r for r in records if r.pose is not None]
+    assert write_track(records, path) == len(with_pose)
+    with AnyReader([path]) as reader:
+        by_topic = {c.topic: c for c in reader.connections}
+        poses = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages([by_topic[POSE_TOPIC]])
+        ]
+        marks = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages([by_topic["/vislandmark/detections"]])
+        ]
+    assert by_topic[POSE_TOPIC].msgtype == "geometry_msgs/msg/PoseWithCovarianceStamped"
+    assert len(poses) == len(with_pose)
+    p, r = poses[5], with_pose[5]
+    assert p.pose.pose.position.x == pytest.approx(r.pose.x)
+    assert 2 * math.atan2(p.pose.pose.orientation.z, p.pose.pose.orientation.w) == pytest.approx(
+        r.pose.heading
+    )
+    assert p.pose.covariance.reshape(6, 6)[5, 5] == pytest.approx(r.pose.covariance[2, 2])
+    stamp = p.header.stamp.sec + p.header.stamp.nanosec * 1e-9
+    assert stamp == pytest.approx(r.stamp, abs=1e-6)
+    assert len(marks) == sum(len(r.detections) for r in records)
+    assert {m.ns for m in marks} <= {"used", "unused"}
