@@ -3,8 +3,8 @@
 :func:`track` runs each frame through the recognizer, turns the detections into bearings, and
 keeps one :class:`~vislandmark.pose.PoseFilter` over the drive (thesis App. A and §7.2):
 
-1. Before the filter has started, a frame with ``start_marks`` (four) marks that :func:`~vislandmark.
-   pose.locate` resolves without a prior starts it (or ``prior`` does, from the first frame).
+1. Before the filter has started, a frame whose ``start_marks`` (four) marks
+   :func:`~vislandmark.pose.locate` resolves without a prior starts it (or ``prior`` does).
 2. Between frames the filter is predicted by the odometry's increment (interpolated at the
    frames' stamps); without odometry it stands still and its covariance grows with time.
 3. Each frame's detections are associated with the map from the predicted pose

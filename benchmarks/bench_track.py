@@ -1,0 +1,95 @@
+"""track on a simulated 60 s drive: frames per second including decoding, and the error table.
+
+The drive (:func:`vislandmark.synth.drive.simulate_drive`, 25 frames/s, about 24 m) is rendered
+once and written as an MCAP bag; ``track`` then reads it back (decoding every frame) on one
+core. The error table sweeps the odometry's heading drift (0-4°/m) and scale error (0-3 %),
+with the dead-reckoning error of odometry alone for comparison.
+
+    python benchmarks/bench_track.py [--duration 60] [--fps 25] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+
+import numpy as np
+
+from vislandmark.sources.bags import BagSource, read_odometry
+from vislandmark.synth.drive import simulate_drive, write_bag
+from vislandmark.track import track
+
+
+def errors(drive, records):
+    """Position error (m) and heading error (degrees) of the frames with a pose, and the start."""
+    start = next(i for i, r in enumerate(records) if r.pose is not None)
+    est = np.array([[r.pose.x, r.pose.y, r.pose.heading] for r in records[start:]])
+    truth = drive.truth[start : start + len(est)]
+    e = np.hypot(*(est[:, :2] - truth[:, :2]).T)
+    dh = np.degrees(np.abs((est[:, 2] - truth[:, 2] + math.pi) % (2 * math.pi) - math.pi))
+    return e, dh, start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0, help="seconds")
+    parser.add_argument("--fps", type=float, default=25.0, help="frames per second")
+    parser.add_argument("--out", help="folder for the bags (default: a temporary one)")
+    args = parser.parse_args()
+    out = args.out or tempfile.mkdtemp(prefix="bench_track_")
+    print(f"rendering a {args.duration:g} s drive at {args.fps:g} frames/s ...", flush=True)
+    drives = {}
+    rows = []
+    for drift_deg in (0.0, 1.0, 2.0, 3.0, 4.0):
+        for scale in (0.0, 0.03):
+            drives[drift_deg, scale] = simulate_drive(
+                args.duration, args.fps, scale_error=scale, heading_drift=math.radians(drift_deg)
+            )
+    base = drives[3.0, 0.03]
+    path = os.path.join(out, "drive")
+    t0 = time.perf_counter()
+    write_bag(base, path, "mcap")
+    print(f"written {path} in {time.perf_counter() - t0:.1f} s", flush=True)
+    frames = list(BagSource(path))  # warm the recognizer's kernels and the file cache
+    del frames
+    t0 = time.perf_counter()
+    records = list(track(path, base.mark_map(), camera=base.camera, odometry=read_odometry(path)))
+    elapsed = time.perf_counter() - t0
+    print(
+        f"\ntrack, one core, decoding included: {len(records)} frames in {elapsed:.2f} s = "
+        f"{len(records) / elapsed:.0f} frames/s\n"
+    )
+    images = [f.image for f in BagSource(path)]
+    print(
+        "drift °/m  scale  odometry alone max cm  median cm  p95 cm  heading median °  "
+        "heading p95 °  start frame"
+    )
+    for (drift_deg, scale), drive in drives.items():
+        odo = drive.odometry
+        frames = _frames(drive, images)
+        recs = list(track(frames, drive.mark_map(), camera=drive.camera, odometry=odo))
+        e, dh, start = errors(drive, recs)
+        dead = np.hypot(*(drive.dead_reckoning()[:, :2] - drive.truth[:, :2]).T).max()
+        rows.append((drift_deg, scale, dead, e, dh, start))
+        print(
+            f"{drift_deg:9.1f}  {scale * 100:4.0f}%  {dead * 100:21.1f}  "
+            f"{np.median(e) * 100:9.2f}  {np.percentile(e, 95) * 100:6.2f}  "
+            f"{np.median(dh):16.3f}  {np.percentile(dh, 95):13.3f}  {start:11d}",
+            flush=True,
+        )
+
+
+def _frames(drive, images):
+    from vislandmark.sources import CapturedFrame
+
+    return (
+        CapturedFrame(i, float(s), img, "sim")
+        for i, (s, img) in enumerate(zip(drive.stamps, images))
+    )
+
+
+if __name__ == "__main__":
+    main()
