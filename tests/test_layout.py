@@ -96,3 +96,19 @@ def test_a_module_imports_only_its_own_layer_or_those_below():
             if _layer(top) > own:
                 wrong.append(f"{'/'.join(rel)} imports {top}")
     assert not wrong, wrong
+
+
+def test_the_command_lines_old_helpers_warn_and_still_work(tmp_path):
+    import cv2
+    import numpy as np
+
+    from vislandmark import cli
+
+    frame = vl.synth.render_lab("lab").image
+    cv2.imwrite(str(tmp_path / "f.png"), frame)
+    with pytest.warns(DeprecationWarning, match="vislandmark.sources.read_image"):
+        image = cli.read_image(tmp_path / "f.png", vl.LogTable.thesis())
+    assert np.array_equal(image, frame)
+    result = vl.Recognizer(vl.builtin_targets()).recognize(image)
+    with pytest.warns(DeprecationWarning, match="Recognition.to_json"):
+        assert cli.recognition_json("f.png", result, 1.0) == result.to_json("f.png", 1.0)

@@ -36,7 +36,7 @@ MOVED_NAMES: dict[str, str] = {}
 def warn_moved(old: str, new: str, stacklevel: int = 3) -> None:
     """Warn that ``old`` is deprecated in favour of ``new``."""
     warnings.warn(
-        f"{old} is deprecated; use {new} (the same object)",
+        f"{old} is deprecated; use {new}",
         DeprecationWarning,
         stacklevel=stacklevel,
     )

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .. import __version__
+from .._compat import warn_moved
 from ..extraction.logtable import LogTable
 from ..recognition.recognizer import Recognition
 from ..sources import ImageFileError
@@ -101,6 +102,7 @@ def recognition_json(image: str, result: Recognition, elapsed_ms: float) -> dict
         Use ``result.to_json(image, elapsed_ms)``
         (:meth:`vislandmark.recognition.Recognition.to_json`).
     """
+    warn_moved("vislandmark.cli.recognition_json", "Recognition.to_json(image, elapsed_ms)")
     return result.to_json(image, elapsed_ms)
 
 
@@ -116,6 +118,7 @@ def read_image(path: str | os.PathLike, table: LogTable) -> np.ndarray:
     InputError
         The file is missing, a directory, unreadable or corrupt, or of another depth.
     """
+    warn_moved("vislandmark.cli.read_image", "vislandmark.sources.read_image(path, bits=...)")
     try:
         return _read_image(path, bits=table.bits)
     except ImageFileError as exc:
