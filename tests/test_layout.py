@@ -50,13 +50,22 @@ def test_every_name_in_all_is_there_and_unknown_names_raise():
 
 
 LAYERS = [
-    {"_validate", "_yamlfile", "_resources", "_pchip", "_engine", "_kernels", "_compat", "_progress"},
+    {
+        "_validate",
+        "_yamlfile",
+        "_resources",
+        "_pchip",
+        "_engine",
+        "_kernels",
+        "_compat",
+        "_progress",
+    },
     {"targets"},
     {"extraction"},
     {"matching"},
     {"recognition"},
     {"pose"},
-    {"sources", "_imageio", "batch", "calibration", "teach", "viz", "synth", "track"},
+    {"sources", "batch", "calibration", "teach", "viz", "synth", "track"},
     {"cli"},
 ]
 
