@@ -198,7 +198,7 @@ def test_too_many_pixels_and_corrupt_messages_are_dropped_not_fatal(tmp_path):
     assert [f.index for f in frames] == [4]
     reasons = [d.reason for d in source.dropped]
     assert [d.index for d in source.dropped] == [0, 1, 2, 3] and drops == source.dropped
-    assert "40x40 pixels is more than the limit of 1000" in reasons[0]
+    assert "40x40 = 1600 pixels, more than the limit of 1000" in reasons[0]
     assert "needs 768 bytes, the message holds 100" in reasons[1]
     assert "encoding '32FC1' is not one of" in reasons[2]
     assert "message at 4.000000 s cannot be read" in reasons[3]
@@ -217,7 +217,7 @@ def test_too_many_pixels_and_corrupt_messages_are_dropped_not_fatal(tmp_path):
     source = BagSource(comp, max_pixels=1000)
     assert list(source) == []
     reasons = [d.reason for d in source.dropped]
-    assert all("40x40 pixels is more than the limit of 1000" in r for r in reasons[:2])
+    assert all("40x40 = 1600 pixels, more than the limit of 1000" in r for r in reasons[:2])
     assert "cannot decode the png data (50 bytes)" in reasons[2]
 
 

@@ -234,6 +234,73 @@ class Camera:
             data["rms"] = self.rms
         Path(path).write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
 
+    def scaled(self, width: int, height: int) -> Camera:
+        """The same camera at another resolution of its whole sensor (the same aspect ratio).
+
+        Focal lengths and the principal point are scaled by ``width / self.width`` (pixel
+        centres: ``c' = (c + 0.5) s - 0.5``); distortion, pan and tilt are kept.
+
+        Raises
+        ------
+        ValueError
+            ``width / height`` is not exactly ``self.width / self.height`` (a crop or another
+            sensor mode, which no scaling gives).
+        """
+        width = check_int(width, "width", low=1, high=MAX_SIDE)
+        height = check_int(height, "height", low=1, high=MAX_SIDE)
+        if width * self.height != height * self.width:
+            raise ValueError(
+                f"a {self.width}x{self.height} calibration cannot be scaled to {width}x{height}: "
+                "the aspect ratios differ"
+            )
+        s = width / self.width
+        return Camera(
+            width,
+            height,
+            self.fx * s,
+            self.fy * s,
+            (self.cx + 0.5) * s - 0.5,
+            (self.cy + 0.5) * s - 0.5,
+            self.distortion,
+            self.pan,
+            self.tilt,
+            name=self.name,
+            description=self.description,
+            rms=None if self.rms is None else self.rms * s,
+        )
+
+    def for_frame(self, width: int, height: int, *, source: str = "the camera") -> Camera:
+        """This camera for frames of ``width`` x ``height`` pixels: itself, or scaled.
+
+        Parameters
+        ----------
+        width, height : int
+            The frames' size, pixels.
+        source : str, keyword only
+            What the error calls the calibration (the camera file's name).
+
+        Returns
+        -------
+        Camera
+            ``self`` when the sizes are equal; :meth:`scaled` when only the resolution differs
+            (the same aspect ratio exactly). Callers compare ``result is self`` to say so.
+
+        Raises
+        ------
+        ValueError
+            Another aspect ratio: the calibration does not hold for these frames (see
+            ``docs/formats.md``, *The camera file*).
+        """
+        if (width, height) == (self.width, self.height):
+            return self
+        if width * self.height != height * self.width:
+            raise ValueError(
+                f"{source} is calibrated for {self.width}x{self.height} pixels but the frames "
+                f"are {width}x{height} (another aspect ratio): calibrate the camera at the "
+                "frames' size"
+            )
+        return self.scaled(width, height)
+
     @property
     def matrix(self) -> np.ndarray:
         """The 3 x 3 intrinsic matrix K."""

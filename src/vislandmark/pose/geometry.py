@@ -27,7 +27,22 @@ from .._validate import check_number
 from .marks import Mark, MarkMap
 
 DEFAULT_SIGMA = math.radians(0.5)
-"""Default bearing noise, radians (1-sigma): half a degree, a few pixels of the thesis camera."""
+"""Default bearing noise, radians (1 sigma): half a degree, about 8 pixels of the thesis camera.
+
+It is the one default of ``locate``, ``track`` and ``demo`` (``--sigma`` in degrees overrides
+it) and of :func:`~vislandmark.pose.locate`, :func:`~vislandmark.pose.resect`,
+:func:`~vislandmark.pose.associate` and :class:`~vislandmark.pose.PoseFilter`. It stands for
+everything that moves a bearing from the truth: the detection's centre jitter, the
+calibration's error (focal length, principal point, distortion), the mount's pan and the
+vehicle's vibration. Poses' ``std`` scale with it.
+
+To measure it for a camera, keep the vehicle still in front of a mapped mark, record some
+hundred frames, and take the standard deviation of that mark's bearing over the frames
+(``vislandmark locate --json`` prints ``bearing_deg`` per detection); add the calibration's
+share, ``rms / fx`` radians. The simulator's frames spread by about 0.001° (sensor noise
+alone); real cameras are dominated by calibration and vibration, so the default is
+deliberately wide: a sigma too small makes the filter refuse good bearings and trust a wrong
+pose, one too large only widens the reported ``std``."""
 
 DEFAULT_GATE = 9.0
 """Default Mahalanobis gate (squared, chi-square with 1 degree of freedom): 3 sigma."""

@@ -1,19 +1,22 @@
-"""Frame sources (image files, videos, cameras), the one image file reader, and live watching.
+"""Frame sources (image files, videos, cameras, bags), the one image reader, and live watching.
 
-:func:`open_source` opens what the user names (a device, a video, a folder, a glob pattern, an
-image file) as an iterator of :class:`CapturedFrame`; :func:`watch` recognises its frames as
-they come; :func:`read_image` reads one image file as a gray frame.
+:func:`open_source` opens what the user names (a device, a ROS bag, a video, a folder, a glob
+pattern, an image file) as an iterator of :class:`CapturedFrame`; :func:`watch` recognises its
+frames as they come; :func:`read_image` reads one image file as a gray frame.
 
 Modules: :mod:`~vislandmark.sources.frames` (what every source gives),
 :mod:`~vislandmark.sources.files` (image and video files), :mod:`~vislandmark.sources.device`
-(V4L2 cameras), :mod:`~vislandmark.sources.opening` (:func:`open_source`),
-:mod:`~vislandmark.sources.stream` (:func:`watch`).
+(V4L2 cameras), :mod:`~vislandmark.sources.bags` (ROS bags and odometry: :class:`BagSource`,
+:func:`read_odometry`, :class:`BagWriter`), :mod:`~vislandmark.sources.opening`
+(:func:`open_source`), :mod:`~vislandmark.sources.stream` (:func:`watch`).
 """
 
 from .._progress import ProgressBar
+from .bags import BagSource, BagWriter, Odometry, is_bag, read_odometry
 from .device import MAX_DEVICE_INDEX, DeviceSource, device_frame, fit_frame
 from .files import (
     IMAGE_SUFFIXES,
+    MAX_PIXELS,
     ImageFileError,
     ImageSource,
     VideoSource,
@@ -39,12 +42,16 @@ __all__ = [
     "FRAME_SIZE",
     "IMAGE_SUFFIXES",
     "MAX_DEVICE_INDEX",
+    "MAX_PIXELS",
+    "BagSource",
+    "BagWriter",
     "CaptureFactory",
     "CapturedFrame",
     "DeviceSource",
     "Dropped",
     "ImageFileError",
     "ImageSource",
+    "Odometry",
     "ProgressBar",
     "Source",
     "SourceError",
@@ -53,11 +60,13 @@ __all__ = [
     "WatchSummary",
     "device_frame",
     "fit_frame",
+    "is_bag",
     "list_images",
     "natural_key",
     "open_source",
     "parse_size",
     "read_image",
     "read_image_file",
+    "read_odometry",
     "watch",
 ]

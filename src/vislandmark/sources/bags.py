@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import struct
 from collections.abc import Iterator
 from pathlib import Path
 from typing import NamedTuple
@@ -20,6 +19,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
+from .files import MAX_PIXELS, check_max_pixels, encoded_size, too_many_pixels
 from .frames import CapturedFrame, Source, SourceError
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
@@ -30,9 +30,6 @@ ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
 
 ENCODINGS = ("mono8", "mono16", "bgr8", "rgb8", "bgra8", "rgba8", "yuv422", "uyvy", "yuyv")
 """``sensor_msgs/Image`` encodings converted to gray (mono16 stays uint16)."""
-
-MAX_PIXELS = 64_000_000
-"""Default largest frame a message may declare, pixels (64 megapixels)."""
 
 CSV_HEADER = ("stamp", "x", "y", "heading")
 """Columns of an odometry CSV: seconds, metres, metres, degrees counter-clockwise from +x."""
@@ -160,11 +157,7 @@ class BagSource(Source):
     ) -> None:
         self.path = Path(path)
         super().__init__(os.fspath(path), bits=8, on_drop=on_drop)
-        if isinstance(max_pixels, bool) or not isinstance(max_pixels, int) or max_pixels < 1:
-            raise ValueError(
-                f"The parameter `max_pixels` must be a positive int, got {max_pixels!r}"
-            )
-        self.max_pixels = max_pixels
+        self.max_pixels = check_max_pixels(max_pixels)
         self._reader = _any_reader(self.path)
         _open(self._reader, self.path)
         try:
@@ -206,7 +199,7 @@ def _convert_raw(msg, max_pixels: int, to_cv) -> tuple[np.ndarray | None, str]:
     """A ``sensor_msgs/Image`` as gray, or None and why not."""
     width, height, enc = int(msg.width), int(msg.height), str(msg.encoding).lower()
     if width * height > max_pixels:
-        return None, f"{width}x{height} pixels is more than the limit of {max_pixels}"
+        return None, too_many_pixels(width, height, max_pixels)
     if enc not in ENCODINGS:
         return None, f"encoding {msg.encoding!r} is not one of {', '.join(ENCODINGS)}"
     per_pixel = {"mono8": 1, "mono16": 2, "bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4}.get(enc, 2)
@@ -229,52 +222,20 @@ def _convert_raw(msg, max_pixels: int, to_cv) -> tuple[np.ndarray | None, str]:
 def _decode_compressed(msg, max_pixels: int) -> tuple[np.ndarray | None, str]:
     """A ``sensor_msgs/CompressedImage`` decoded to gray, or None and why not."""
     data = np.asarray(msg.data, dtype=np.uint8)
-    size = encoded_size(data.tobytes()[:65536])
+    size = encoded_size(data[:65536].tobytes())
     if size is not None and size[0] * size[1] > max_pixels:
-        return None, f"{size[0]}x{size[1]} pixels is more than the limit of {max_pixels}"
+        return None, too_many_pixels(size[0], size[1], max_pixels)
     image = cv2.imdecode(data, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR) if data.size else None
     if image is None:
         return None, f"cannot decode the {msg.format or 'compressed'} data ({data.size} bytes)"
     if image.shape[0] * image.shape[1] > max_pixels:
-        return None, (
-            f"decoded {image.shape[1]}x{image.shape[0]} pixels is more than the limit of "
-            f"{max_pixels}"
-        )
+        return None, too_many_pixels(image.shape[1], image.shape[0], max_pixels)
     if image.ndim == 3:
         code = cv2.COLOR_BGRA2GRAY if image.shape[2] == 4 else cv2.COLOR_BGR2GRAY
         image = cv2.cvtColor(image, code)
     if image.dtype not in (np.uint8, np.uint16):
         return None, f"decoded pixels of type {image.dtype}, not 8 or 16 bits"
     return image, ""
-
-
-def encoded_size(head: bytes) -> tuple[int, int] | None:
-    """(width, height) in pixels from a PNG or JPEG header, or None when it is neither or cut.
-
-    Parameters
-    ----------
-    head : bytes
-        The start of the encoded data (the JPEG frame header may follow some kilobytes of
-        metadata).
-    """
-    if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR" and len(head) >= 24:
-        return struct.unpack(">II", head[16:24])
-    if head[:2] != b"\xff\xd8":
-        return None
-    pos = 2
-    while pos + 9 <= len(head):
-        if head[pos] != 0xFF:
-            return None
-        marker = head[pos + 1]
-        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
-            pos += 2
-            continue
-        length = struct.unpack(">H", head[pos + 2 : pos + 4])[0]
-        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
-            height, width = struct.unpack(">HH", head[pos + 5 : pos + 9])
-            return width, height
-        pos += 2 + length
-    return None
 
 
 def read_odometry(path: str | os.PathLike, topic: str | None = None) -> Odometry:

@@ -15,6 +15,7 @@ import glob
 import math
 import os
 import re
+import struct
 import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -29,6 +30,9 @@ IMAGE_SUFFIXES = frozenset(
     {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pnm", ".webp"}
 )
 """File name endings a folder source reads as images (case-insensitive)."""
+
+MAX_PIXELS = 64_000_000
+"""Default largest image an image file or a bag message may declare, pixels (64 megapixels)."""
 
 
 class ImageFileError(ValueError):
@@ -47,7 +51,9 @@ class ImageFileError(ValueError):
         self.path, self.reason = path, reason
 
 
-def read_image(path: str | os.PathLike, *, bits: int | None = None) -> np.ndarray:
+def read_image(
+    path: str | os.PathLike, *, bits: int | None = None, max_pixels: int = MAX_PIXELS
+) -> np.ndarray:
     """Read an image file as a 2-D gray frame.
 
     Colour images are converted to gray (:func:`~vislandmark.extraction.logtable.to_gray`;
@@ -60,6 +66,9 @@ def read_image(path: str | os.PathLike, *, bits: int | None = None) -> np.ndarra
     bits : {8, 10} or None
         8 requires an 8-bit image (uint8 readings 0..255); 10 a 16-bit image holding readings
         0..1023; None takes either.
+    max_pixels : int, keyword only
+        Largest width x height accepted. PNG, JPEG and BMP files are refused from their header,
+        before decoding; other formats after decoding.
 
     Returns
     -------
@@ -69,12 +78,13 @@ def read_image(path: str | os.PathLike, *, bits: int | None = None) -> np.ndarra
     ------
     ImageFileError
         The file is missing, a directory, unreadable, empty, corrupt or of an unknown format,
-        or not of the depth ``bits`` asks for.
+        or not of the depth ``bits`` asks for, or larger than ``max_pixels``.
     ValueError
-        ``bits`` is not 8, 10 or None.
+        ``bits`` is not 8, 10 or None; ``max_pixels`` is not a positive integer.
     """
     if bits not in (8, 10, None):
         raise ValueError(f"The parameter `bits` must be 8, 10 or None, got {bits!r}")
+    max_pixels = check_max_pixels(max_pixels)
     name = os.fspath(path)
     try:
         if os.path.isdir(name):
@@ -86,9 +96,14 @@ def read_image(path: str | os.PathLike, *, bits: int | None = None) -> np.ndarra
         raise ImageFileError(name, "permission denied") from None
     except OSError as exc:
         raise ImageFileError(name, f"cannot be read ({exc.strerror or exc})") from None
+    size = encoded_size(data[:65536].tobytes())
+    if size is not None and size[0] * size[1] > max_pixels:
+        raise ImageFileError(name, too_many_pixels(*size, max_pixels))
     image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
     if image is None:
         raise ImageFileError(name, "not a readable image (corrupt, truncated or unknown format)")
+    if image.shape[0] * image.shape[1] > max_pixels:
+        raise ImageFileError(name, too_many_pixels(image.shape[1], image.shape[0], max_pixels))
     if image.ndim == 3:
         image = to_gray(image[:, :, :3] if image.shape[2] == 4 else image)
     if image.dtype not in (np.uint8, np.uint16):
@@ -97,6 +112,55 @@ def read_image(path: str | os.PathLike, *, bits: int | None = None) -> np.ndarra
     if problem:
         raise ImageFileError(name, problem)
     return image
+
+
+def check_max_pixels(max_pixels) -> int:
+    """``max_pixels`` after checking it is a positive integer."""
+    if isinstance(max_pixels, bool) or not isinstance(max_pixels, int) or max_pixels < 1:
+        raise ValueError(f"The parameter `max_pixels` must be a positive int, got {max_pixels!r}")
+    return max_pixels
+
+
+def too_many_pixels(width: int, height: int, max_pixels: int) -> str:
+    """The reason an image of ``width`` x ``height`` pixels is refused."""
+    return (
+        f"declares {width}x{height} = {width * height} pixels, more than the limit of "
+        f"{max_pixels} (--max-pixels)"
+    )
+
+
+def encoded_size(head: bytes) -> tuple[int, int] | None:
+    """(width, height) in pixels from a PNG, JPEG or BMP header; None for other data, or cut.
+
+    Parameters
+    ----------
+    head : bytes
+        The start of the encoded data (a JPEG's frame header may follow some kilobytes of
+        metadata; 64 KiB is plenty).
+    """
+    if head[:8] == b"\x89PNG\r\n\x1a\n":
+        if head[12:16] == b"IHDR" and len(head) >= 24:
+            return struct.unpack(">II", head[16:24])
+        return None
+    if head[:2] == b"BM" and len(head) >= 26:
+        width, height = struct.unpack("<ii", head[18:26])
+        return abs(width), abs(height)
+    if head[:2] != b"\xff\xd8":
+        return None
+    pos = 2
+    while pos + 9 <= len(head):
+        if head[pos] != 0xFF:
+            return None
+        marker = head[pos + 1]
+        if marker in (0xD8, 0x01, 0xFF) or 0xD0 <= marker <= 0xD7:
+            pos += 1 if marker == 0xFF else 2
+            continue
+        length = struct.unpack(">H", head[pos + 2 : pos + 4])[0]
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
+            height, width = struct.unpack(">HH", head[pos + 5 : pos + 9])
+            return width, height
+        pos += 2 + length
+    return None
 
 
 def _depth_problem(image: np.ndarray, bits: int | None) -> str:
@@ -203,8 +267,17 @@ class ImageSource(Source):
 
     kind = "images"
 
-    def __init__(self, name: str, files: Sequence[Path], *, bits: int, on_drop) -> None:
+    def __init__(
+        self,
+        name: str,
+        files: Sequence[Path],
+        *,
+        bits: int,
+        on_drop,
+        max_pixels: int = MAX_PIXELS,
+    ) -> None:
         super().__init__(name, bits=bits, on_drop=on_drop)
+        self.max_pixels = check_max_pixels(max_pixels)
         self.files = list(files)
         self.total = len(self.files)
 
@@ -213,7 +286,7 @@ class ImageSource(Source):
             if self._closed:
                 return
             try:
-                image = read_image(path, bits=self.bits)
+                image = read_image(path, bits=self.bits, max_pixels=self.max_pixels)
             except ImageFileError as exc:
                 self._drop(index, str(exc))
                 continue

@@ -1,9 +1,12 @@
-"""Opening a source from what the user names: a camera, a video file, a folder, a pattern.
+"""Opening a source from what the user names: a camera, a bag, a video, a folder, a pattern.
 
 :func:`open_source` gives 512 x 480 gray frames, the thesis's frame buffer (§3.3.2), from
 
 * a camera: a device index (``0``, ``"0"``) or a path ``/dev/videoN``, read through
   ``cv2.VideoCapture`` with the V4L2 backend (:mod:`vislandmark.sources.device`);
+* a ROS bag (a ``.bag``, ``.mcap`` or ``.db3`` file, or a ROS 2 bag folder), one image topic
+  of it, each frame stamped with its header stamp (:mod:`vislandmark.sources.bags`, the
+  ``ros`` extra);
 * a video file, read through OpenCV's FFmpeg backend;
 * a folder of images, or a glob pattern (``"run/*.png"``), in natural order (``f2`` before
   ``f10``); a single image file is a source of one frame.
@@ -19,8 +22,9 @@ from pathlib import Path
 
 import cv2
 
+from .bags import BagSource, is_bag
 from .device import DeviceSource, device_path
-from .files import ImageSource, VideoSource, image_files
+from .files import MAX_PIXELS, ImageSource, VideoSource, check_max_pixels, image_files
 from .frames import FRAME_SIZE, CaptureFactory, Dropped, Source, SourceError, check_size
 
 
@@ -35,14 +39,17 @@ def open_source(
     on_drop: Callable[[Dropped], None] | None = None,
     capture_factory: CaptureFactory | None = None,
     sleep: Callable[[float], None] = time.sleep,
+    topic: str | None = None,
+    max_pixels: int = MAX_PIXELS,
 ) -> Source:
-    """Open a camera, a video file, a folder or glob of images as a source of gray frames.
+    """Open a camera, a bag, a video file, a folder or glob of images as a source of gray frames.
 
     Parameters
     ----------
     spec : int, str or path
-        A device index (``0`` or ``"0"``) or ``/dev/videoN``; a video file; a folder of images;
-        a glob pattern of images; an image file.
+        A device index (``0`` or ``"0"``) or ``/dev/videoN``; a bag (``.bag``, ``.mcap``,
+        ``.db3``, or a folder holding a ROS 2 ``metadata.yaml``); a video file; a folder of
+        images; a glob pattern of images; an image file.
     size : (int, int)
         Frame-buffer (width, height), pixels, of camera frames (thesis 512 x 480). Camera frames
         are centre-cropped to this aspect, then resized; files and folders are read as stored.
@@ -61,6 +68,11 @@ def open_source(
         A stand-in lets tests play a camera.
     sleep : callable
         Waits the backoff, seconds (``time.sleep``).
+    topic : str, optional
+        A bag's image topic (default: its only ``sensor_msgs/Image`` or ``CompressedImage``
+        topic); refused for other sources.
+    max_pixels : int
+        Image files and bag messages declaring more pixels are dropped before decoding.
 
     Returns
     -------
@@ -87,8 +99,13 @@ def open_source(
         raise ValueError(f"The parameter `retries` must be an integer >= 0, got {retries!r}")
     if not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff >= 0):
         raise ValueError(f"The parameter `backoff` must be seconds >= 0, got {backoff!r}")
+    max_pixels = check_max_pixels(max_pixels)
     factory = capture_factory if capture_factory is not None else cv2.VideoCapture
     options = dict(on_drop=on_drop, bits=bits)
+    if isinstance(spec, (str, os.PathLike)) and is_bag(spec):
+        return BagSource(spec, topic, max_pixels=max_pixels, on_drop=on_drop)
+    if topic is not None:
+        raise SourceError(os.fspath(spec), f"not a bag, so it has no topic {topic!r}")
     device = device_path(spec)
     if device is not None:
         return DeviceSource(
@@ -104,7 +121,7 @@ def open_source(
     text = os.fspath(spec)
     files = image_files(text)
     if files is not None:
-        return ImageSource(text, files, **options)
+        return ImageSource(text, files, max_pixels=max_pixels, **options)
     if not Path(text).exists():
         raise SourceError(text, "no such file, folder or device")
     return VideoSource(text, factory=factory, **options)
