@@ -472,7 +472,7 @@ def test_watch_command_prints_json_lines_and_the_summary(video, capsys):
     assert [obj["frame"] for obj in lines] == list(range(6))
     assert set(lines[0]) == {
         "frame",
-        "timestamp",
+        "stamp",
         "image",
         "width",
         "height",

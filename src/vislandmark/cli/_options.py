@@ -13,8 +13,9 @@ from typing import TextIO
 import numpy as np
 
 from ..extraction.logtable import LogTable
+from ..pose import DEFAULT_SIGMA, Camera, Pose
 from ..recognition.recognizer import Recognition, Recognizer
-from ..sources import read_image
+from ..sources import MAX_PIXELS, read_image
 from ..targets import Target, builtin_targets, resolve_target
 
 EXIT_OK = 0
@@ -215,6 +216,112 @@ def make_folder(folder: Path, option: str) -> None:
         ) from None
 
 
+def add_topic_option(p: argparse.ArgumentParser) -> None:
+    """--topic T: a bag's image topic."""
+    p.add_argument(
+        "--topic",
+        metavar="T",
+        help="the image topic of a bag (default: its only sensor_msgs/Image or CompressedImage "
+        "topic)",
+    )
+
+
+def add_max_pixels_option(p: argparse.ArgumentParser) -> None:
+    """--max-pixels N: images declaring more pixels are refused before decoding."""
+    p.add_argument(
+        "--max-pixels",
+        type=int,
+        default=MAX_PIXELS,
+        metavar="N",
+        help=f"refuse images (files, bag messages) declaring more than N pixels, before "
+        f"decoding (default {MAX_PIXELS}, 64 megapixels)",
+    )
+
+
+def max_pixels_from(args: argparse.Namespace) -> int:
+    """The --max-pixels value, checked."""
+    value = getattr(args, "max_pixels", MAX_PIXELS)
+    if value < 1:
+        raise InputError(f"--max-pixels must be 1 or more, got {value}")
+    return value
+
+
+def add_sigma_option(p: argparse.ArgumentParser) -> None:
+    """--sigma DEGREES: the bearing noise (default :data:`vislandmark.pose.DEFAULT_SIGMA`)."""
+    p.add_argument(
+        "--sigma",
+        type=float,
+        default=float(np.degrees(DEFAULT_SIGMA)),
+        metavar="DEGREES",
+        help=f"bearing noise, degrees, 1 sigma (default {np.degrees(DEFAULT_SIGMA):g}: the "
+        "spread of a still mark's bearing over frames, with the calibration's error)",
+    )
+
+
+def sigma_from(args: argparse.Namespace) -> float:
+    """The --sigma value in radians, checked."""
+    if not 0 < args.sigma <= 45:
+        raise InputError(f"--sigma {args.sigma}: expected a bearing noise in (0, 45] degrees")
+    return float(np.radians(args.sigma))
+
+
+def add_camera_option(p: argparse.ArgumentParser) -> None:
+    """--camera FILE: the camera file."""
+    p.add_argument(
+        "--camera",
+        metavar="FILE",
+        help="intrinsics YAML ('vislandmark calibrate intrinsics' writes it; see docs/formats.md, "
+        "'The camera file'); default: the thesis's camera, 512 x 480 pixels, 30.8 x 23.3 "
+        "degrees. Frames of another size are refused, or of the same aspect ratio rescaled",
+    )
+
+
+def camera_from(args: argparse.Namespace) -> Camera:
+    """The camera of --camera, or the thesis's."""
+    return Camera.load(args.camera) if args.camera else Camera.thesis()
+
+
+def camera_for_frame(
+    camera: Camera, width: int, height: int, option: str | None, said: set | None = None
+) -> Camera:
+    """``camera`` for frames of ``width`` x ``height`` pixels: itself, or rescaled with one
+    warning line (once per size when ``said`` collects them); another aspect is refused.
+
+    ``option`` is the camera file (``--camera``), None for the default camera."""
+    source = f"--camera {display_name(option)}" if option else "the default (thesis) camera"
+    fitted = camera.for_frame(width, height, source=source)
+    key = (width, height)
+    if fitted is not camera and (said is None or key not in said):
+        print_warning(
+            f"{source} is calibrated for {camera.width}x{camera.height} pixels; the frames are "
+            f"{width}x{height}, the same aspect ratio: using it scaled by "
+            f"{width / camera.width:g}"
+        )
+        if said is not None:
+            said.add(key)
+    return fitted
+
+
+PRIOR_COVARIANCE = np.diag([0.25, 0.25, np.radians(10.0) ** 2])
+"""Covariance given to a --prior: (0.5 m)² in x and y, (10°)² in heading, radians²."""
+
+
+def add_prior_option(p: argparse.ArgumentParser, help: str) -> None:
+    """--prior X,Y,HEADING: a pose estimate, metres and degrees."""
+    p.add_argument("--prior", metavar="X,Y,HEADING", help=help)
+
+
+def prior_from(args: argparse.Namespace) -> Pose | None:
+    """The --prior pose (covariance :data:`PRIOR_COVARIANCE`), or None."""
+    if not args.prior:
+        return None
+    try:
+        x, y, heading = parse_numbers(args.prior, "--prior", 3)
+    except InputError:
+        raise InputError(f"--prior {args.prior!r}: expected X,Y,HEADING (m, m, degrees)") from None
+    return Pose(x, y, float(np.radians(heading)), PRIOR_COVARIANCE)
+
+
 # ---------------------------------------------------------------------------------------------
 # Values
 
@@ -272,13 +379,14 @@ def add_plot_size_option(p: argparse.ArgumentParser, default: str) -> None:
 
 
 def recognize_each(
-    names: Iterable[str], recognizer: Recognizer, failed: list[str]
+    names: Iterable[str], recognizer: Recognizer, failed: list[str], max_pixels: int = MAX_PIXELS
 ) -> Iterator[tuple[str, np.ndarray, Recognition, float]]:
     """(name, frame, result, elapsed ms) of each readable image in turn; an image that cannot
-    be read or recognised is reported in one line on stderr and added to ``failed``."""
+    be read or recognised (or declares more than ``max_pixels``) is reported in one line on
+    stderr and added to ``failed``."""
     for name in names:
         try:
-            frame = read_image(name, bits=recognizer.table.bits)
+            frame = read_image(name, bits=recognizer.table.bits, max_pixels=max_pixels)
             start = time.perf_counter()
             result = recognizer.recognize(frame)
             elapsed = (time.perf_counter() - start) * 1000.0

@@ -7,24 +7,32 @@ import json
 
 import numpy as np
 
-from ..pose import Camera, Location, MarkMap, Pose, locate
+from ..pose import Location, MarkMap, locate
 from ..recognition.recognizer import Recognition
+from ..track import pose_json
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_OK,
-    InputError,
+    PRIOR_COVARIANCE,
+    add_camera_option,
     add_json_option,
+    add_max_pixels_option,
+    add_prior_option,
     add_recognition_options,
+    add_sigma_option,
     add_text_out_option,
+    camera_for_frame,
+    camera_from,
     display_name,
+    max_pixels_from,
     open_output,
-    parse_numbers,
+    prior_from,
     recognize_each,
     recognizer_from,
+    sigma_from,
 )
 
-PRIOR_COVARIANCE = np.diag([0.25, 0.25, np.radians(10.0) ** 2])
-"""Covariance given to a --prior: (0.5 m)² in x and y, (10°)² in heading, radians²."""
+__all__ = ["PRIOR_COVARIANCE", "add_parser", "format_location", "location_json", "run"]
 
 
 def add_parser(sub) -> None:
@@ -50,25 +58,14 @@ def add_parser(sub) -> None:
         help="YAML map: marks: [{id, target, x, y (metres), height? (metres), facing? "
         "(degrees)}]; see docs/formats.md, 'The map file'",
     )
-    p.add_argument(
-        "--camera",
-        metavar="FILE",
-        help="intrinsics YAML ('vislandmark calibrate intrinsics' writes it); default: the "
-        "thesis's camera, 512 x 480 pixels, 30.8 x 23.3 degrees",
+    add_camera_option(p)
+    add_prior_option(
+        p,
+        "pose estimate: metres, metres, degrees (enables association by predicted bearing and "
+        "one- or two-mark updates)",
     )
-    p.add_argument(
-        "--prior",
-        metavar="X,Y,HEADING",
-        help="pose estimate: metres, metres, degrees (enables association by "
-        "predicted bearing and one- or two-mark updates)",
-    )
-    p.add_argument(
-        "--sigma",
-        type=float,
-        default=0.5,
-        metavar="DEGREES",
-        help="bearing noise, degrees, 1 sigma (default 0.5)",
-    )
+    add_sigma_option(p)
+    add_max_pixels_option(p)
     add_recognition_options(p)
     add_json_option(p, "print one JSON object per image on its own line")
     add_text_out_option(p)
@@ -78,25 +75,18 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     """Locate the vehicle in each image; 0 when all were read, 2 when one was not."""
     mark_map = MarkMap.load(args.map)
-    camera = Camera.load(args.camera) if args.camera else Camera.thesis()
-    prior = None
-    if args.prior:
-        try:
-            x, y, heading = parse_numbers(args.prior, "--prior", 3)
-        except InputError:
-            raise InputError(
-                f"--prior {args.prior!r}: expected X,Y,HEADING (m, m, degrees)"
-            ) from None
-        prior = Pose(x, y, np.radians(heading), PRIOR_COVARIANCE)
-    if not 0 < args.sigma <= 45:
-        raise InputError(f"--sigma {args.sigma}: expected a bearing noise in (0, 45] degrees")
+    camera = camera_from(args)
+    prior = prior_from(args)
+    sigma = sigma_from(args)
+    max_pixels = max_pixels_from(args)
     recognizer = recognizer_from(args)
     failed: list[str] = []
+    said: set = set()
     with open_output(args.out) as out:
-        for name, _, result, _ in recognize_each(args.images, recognizer, failed):
-            location = locate(
-                result.detections, camera, mark_map, prior=prior, sigma=np.radians(args.sigma)
-            )
+        for name, _, result, _ in recognize_each(args.images, recognizer, failed, max_pixels):
+            height, width = result.shape
+            fitted = camera_for_frame(camera, width, height, args.camera, said)
+            location = locate(result.detections, fitted, mark_map, prior=prior, sigma=sigma)
             if args.json:
                 print(json.dumps(location_json(name, result, location)), file=out, flush=True)
             else:
@@ -106,25 +96,12 @@ def run(args: argparse.Namespace) -> int:
 
 def location_json(image: str, result: Recognition, location: Location) -> dict:
     """One image's pose (metres, degrees) and the use made of each detection, as JSON."""
-    pose = location.pose
     out: dict = {
         "image": str(image),
-        "pose": None,
+        "pose": pose_json(location.pose),
         "method": location.method,
         "message": location.message,
     }
-    if pose is not None:
-        sx, sy, sh = pose.std
-        out["pose"] = {
-            "x": round(pose.x, 4),
-            "y": round(pose.y, 4),
-            "heading_deg": round(float(np.degrees(pose.heading)), 3),
-            "std": {
-                "x": round(sx, 4),
-                "y": round(sy, 4),
-                "heading_deg": round(float(np.degrees(sh)), 3),
-            },
-        }
     out["detections"] = [
         {
             **d.to_json(),

@@ -1,4 +1,4 @@
-"""``vislandmark watch``: the targets frame by frame in a camera, a video or a folder of images."""
+"""``vislandmark watch``: the targets frame by frame in a camera, a bag, a video or a folder."""
 
 from __future__ import annotations
 
@@ -13,10 +13,13 @@ from ._options import (
     EXIT_OK,
     InputError,
     add_json_option,
+    add_max_pixels_option,
     add_progress_option,
     add_recognition_options,
     add_text_out_option,
+    add_topic_option,
     escape_lines,
+    max_pixels_from,
     open_output,
     print_error,
     recognizer_from,
@@ -27,10 +30,12 @@ def add_parser(sub) -> None:
     """Register the command."""
     p = sub.add_parser(
         "watch",
-        help="recognise targets in a live camera, a video file or a folder of images",
+        help="recognise targets in a live camera, a ROS bag, a video file or a folder of images",
         description=(
-            "Recognise targets frame by frame in a V4L2 camera (an index or /dev/videoN), a "
-            "video file, or a folder or glob pattern of images (natural order). Camera frames "
+            "Recognise targets frame by frame in a V4L2 camera (an index or /dev/videoN), a ROS "
+            "bag (.bag, .mcap, .db3 or a ROS 2 bag folder; --topic chooses the image topic, "
+            "frames stamped with their header stamps), a video file, or a folder or glob "
+            "pattern of images (natural order). Camera frames "
             "are converted to gray and centre-cropped, then resized, to the frame-buffer size. "
             "Prints the detections of each frame (pixels; timestamps in seconds), then a "
             "summary (frames, detections per target, frames/s, frames that could not be "
@@ -42,8 +47,10 @@ def add_parser(sub) -> None:
     p.add_argument(
         "source",
         metavar="SOURCE",
-        help="camera index or /dev/videoN, a video file, a folder or a glob pattern of images",
+        help="camera index or /dev/videoN, a bag, a video file, a folder or a glob pattern of "
+        "images",
     )
+    add_topic_option(p)
     add_recognition_options(p)
     p.add_argument(
         "--every", type=int, default=1, metavar="N", help="recognise every Nth frame (default 1)"
@@ -69,9 +76,11 @@ def add_parser(sub) -> None:
     )
     add_json_option(
         p,
-        "one JSON object per recognised frame (recognize --json's, with frame and timestamp "
-        "in seconds); the summary goes to stderr",
+        "one JSON object per recognised frame (recognize --json's, with frame, the index, and "
+        "stamp, seconds: a bag's header stamp, a video's position, else since the start); the "
+        "summary goes to stderr",
     )
+    add_max_pixels_option(p)
     add_progress_option(p)
     add_text_out_option(p)
     p.set_defaults(run=run)
@@ -96,12 +105,14 @@ def run(args: argparse.Namespace) -> int:
         recognizer.table.bits,
         retries=args.retries,
         reconnect=not args.no_reconnect,
+        topic=args.topic,
+        max_pixels=max_pixels_from(args),
     )
     with open_output(args.out) as out:
 
         def on_result(frame, result, elapsed_ms) -> None:
             if args.json:
-                record = {"frame": frame.index, "timestamp": round(frame.timestamp, 4)}
+                record = {"frame": frame.index, "stamp": round(frame.timestamp, 6)}
                 record.update(result.to_json(frame.name, elapsed_ms))
                 print(json.dumps(record), file=out, flush=True)
             elif result.detections:
