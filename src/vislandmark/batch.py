@@ -8,25 +8,34 @@
 * an image that could not be read or recognised: ``{"image": PATH, "error": MESSAGE}``.
   The batch goes on; the summary lists these.
 
-The output is resumable. When it exists (and ``resume`` is on), the images it already has a line
-for, a result or an error, are skipped and the new lines are appended, so an interrupted run
-and its rerun leave the same lines as one full run (``elapsed_ms`` aside, which is measured
-anew). A last line cut short by an interruption (no newline, or not JSON) is cut off the file
-before writing; any other line that is not such an object stops the batch, naming the file and
-the line, rather than mixing outputs. To process the images with an error line again, remove
-those lines (or use ``resume=False``, which starts the file afresh).
+The output is resumable. When it exists (and ``resume`` is on), the images it already has a
+result line for are skipped and the new lines are appended, so an interrupted run and its rerun
+leave the same lines as one full run (``elapsed_ms`` aside, which is measured anew). Images
+whose line is an error are tried again: their error lines are removed first, and the summary
+counts them as ``retried``. A last line cut short by an interruption (no newline, or not JSON)
+is cut off the file before writing; any other line that is not such an object stops the batch,
+naming the file and the line, rather than mixing outputs.
+
+A bag (see :mod:`vislandmark.sources.bags`) is read in this process, frame by frame: each line
+is the result object with ``frame`` (the index in the topic) and ``stamp`` (the header stamp,
+seconds) after ``image`` (the bag), and resuming skips the frames already written.
 
 Workers: a ``concurrent.futures.ProcessPoolExecutor`` whose initializer builds the
 :class:`~vislandmark.recognition.Recognizer` once per process; ``workers=1`` runs in the calling
-process. With ``dask`` (a scheduler address or a ``distributed.Client``), the same tasks run on a
-Dask cluster; the recognizer is sent once to each worker, and the workers must see the image
-paths (a shared file system). Dask is an optional dependency: ``pip install
+process. A pool costs about :data:`POOL_START_S` to start (processes spawned, the package
+imported, the kernels loaded), against some milliseconds an image, so the first
+:data:`PROBE_IMAGES` images are recognised in this process and timed, and the pool is sized to
+what remains: ``min(workers, remaining time / (2 POOL_START_S))`` processes, none (this
+process) below two. With ``dask`` (a scheduler address or a ``distributed.Client``), the same
+tasks run on a Dask cluster; the recognizer is sent once to each worker, and the workers must
+see the image paths (a shared file system). Dask is an optional dependency: ``pip install
 'vislandmark[dask]'``.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing
 import os
 import signal
@@ -41,11 +50,18 @@ from typing import Any
 from ._progress import ProgressBar
 from .extraction.logtable import LogTable
 from .recognition.recognizer import Recognizer
-from .sources import ImageFileError, list_images, read_image
+from .sources import MAX_PIXELS, BagSource, ImageFileError, is_bag, list_images, read_image
 from .targets import builtin_targets, resolve_target
 
 RESULT_KEYS = ("image", "width", "height", "detections", "elapsed_ms")
 """The keys of a result line, in order (see ``docs/formats.md``, *The detection JSON line*)."""
+
+POOL_START_S = 1.5
+"""Seconds a pool of worker processes takes to start: spawned, the package imported and the
+recognizer built (measured 1.45 s on two cores with the kernels cached)."""
+
+PROBE_IMAGES = 8
+"""Images recognised in this process, and timed, before a pool is sized."""
 
 
 @dataclass(frozen=True)
@@ -110,6 +126,10 @@ class BatchSummary:
         Bytes of a cut-short last line removed from the output before resuming.
     interrupted : bool
         Ended by Ctrl-C; rerun to finish.
+    retried : int
+        Images whose earlier line was an error, tried again by this run (in ``processed``).
+    workers : int
+        Processes that recognised images: 1 when this process did it alone.
     """
 
     output: str
@@ -121,6 +141,8 @@ class BatchSummary:
     elapsed_s: float = 0.0
     repaired: int = 0
     interrupted: bool = False
+    retried: int = 0
+    workers: int = 1
 
     @property
     def images_per_s(self) -> float:
@@ -137,7 +159,8 @@ class BatchSummary:
         found = ", ".join(f"{k} {v}" for k, v in sorted(self.detections.items())) or "none"
         lines = [
             f"{self.output}: {self.processed} images in {self.elapsed_s:.2f} s "
-            f"({self.images_per_s:.1f}/s), {self.skipped} already done, "
+            f"({self.images_per_s:.1f}/s, {self.workers} process{'es' * (self.workers > 1)}), "
+            f"{self.skipped} already done, {self.retried} retried after an error, "
             f"{len(self.errors)} errors; detections: {found}"
         ]
         if self.repaired:
@@ -159,13 +182,15 @@ def run_batch(
     progress: bool | Callable[[int, int], None] | None = None,
     dask: Any = None,
     stream=None,
+    topic: str | None = None,
+    max_pixels: int = MAX_PIXELS,
 ) -> BatchSummary:
     """Recognise every image and write one JSON line per image, in input order.
 
     Parameters
     ----------
     inputs : str, path or sequence of paths
-        A folder (its images, natural order), a glob pattern, or a list of image files.
+        A folder (its images, natural order), a glob pattern, a list of image files, or a bag.
     recognizer : RecognizerSpec or Recognizer
         What to look for; a spec is built once in each worker.
     output_jsonl : str or path
@@ -183,6 +208,10 @@ def run_batch(
         Run on this Dask cluster (a scheduler address such as ``"tcp://host:8786"``).
     stream : file, optional
         Where the bar goes (``sys.stderr``).
+    topic : str, optional
+        A bag's image topic (default: its only image topic).
+    max_pixels : int
+        Images (files, bag messages) declaring more pixels are refused before decoding.
 
     Returns
     -------
@@ -212,10 +241,15 @@ def run_batch(
             "The parameter `recognizer` must be a RecognizerSpec or a Recognizer, got "
             f"{type(recognizer).__name__}"
         )
-    names = list_images(inputs)
     output = Path(output_jsonl)
-    done, repaired = scan_output(output) if resume else (set(), 0)
+    if isinstance(inputs, (str, os.PathLike)) and is_bag(inputs):
+        return _run_bag(inputs, built, output, resume, progress, stream, topic, max_pixels)
+    names = list_images(inputs)
+    done, failed, repaired = _scan(output) if resume else (set(), set(), 0)
     todo = [n for n in names if n not in done]
+    retry = {n for n in todo if n in failed}
+    if retry:
+        _drop_error_lines(output, retry)
     skipped = len(names) - len(todo)
 
     callback = progress if callable(progress) else None
@@ -235,13 +269,21 @@ def run_batch(
         if callback is not None:
             callback(skipped + tally.written, len(names))
 
-    window = 4 * max(workers, 2) if dask is None else 256
+    used = 1 if dask is None else workers
     try:
-        with (
-            _executor(spec, built, workers, dask) as submit,
-            open(output, mode, encoding="utf-8") as out,
-        ):
-            _write_in_order(todo, submit, out, window, tally, on_line)
+        with open(output, mode, encoding="utf-8") as out:
+            rest = todo
+            if dask is None and workers > 1:
+                probe, rest = todo[:PROBE_IMAGES], todo[PROBE_IMAGES:]
+                tick = time.perf_counter()
+                with _executor(spec, built, 1, None, max_pixels) as submit:
+                    _write_in_order(probe, submit, out, 1, tally, on_line)
+                per_image = (time.perf_counter() - tick) / max(len(probe), 1)
+                used = pool_size(workers, len(rest), per_image)
+            if rest:
+                window = 4 * max(used, 2) if dask is None else 256
+                with _executor(spec, built, used, dask, max_pixels) as submit:
+                    _write_in_order(rest, submit, out, window, tally, on_line)
     except KeyboardInterrupt:
         interrupted = True
     except BrokenExecutor as exc:
@@ -261,6 +303,91 @@ def run_batch(
         elapsed_s=time.perf_counter() - start,
         repaired=repaired,
         interrupted=interrupted,
+        retried=len(retry),
+        workers=used,
+    )
+
+
+def pool_size(workers: int, images: int, per_image_s: float) -> int:
+    """Processes worth starting for ``images`` of ``per_image_s`` seconds each, at most
+    ``workers``: 1 (this process) unless the work outweighs twice a pool's start per process.
+
+    Parameters
+    ----------
+    workers : int
+        The most processes wanted.
+    images : int
+        Images to go.
+    per_image_s : float
+        Seconds an image takes in one process.
+    """
+    worth = math.floor(images * per_image_s / (2 * POOL_START_S))
+    return max(1, min(workers, worth)) if worth >= 2 else 1
+
+
+def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixels):
+    """The frames of a bag's image topic into the output, in this process."""
+    source = BagSource(path, topic, max_pixels=max_pixels)
+    name = os.fspath(path)
+    done, failed, repaired = _scan(output) if resume else (set(), set(), 0)
+    retry = {k for k in failed if k.startswith(name + "#")}
+    if retry:
+        _drop_error_lines(output, retry)
+    total = source.total or 0
+    callback = progress if callable(progress) else None
+    bar = ProgressBar(
+        total,
+        label=output.name,
+        enabled=None if progress is None else (bool(progress) and callback is None),
+        stream=stream,
+    )
+    tally, skipped, interrupted = _Tally(), 0, False
+    start = time.perf_counter()
+    mode = "a" if resume and output.exists() else "w"
+    try:
+        with source, open(output, mode, encoding="utf-8") as out:
+            for frame in source:
+                if f"{name}#{frame.index}" in done:
+                    skipped += 1
+                    continue
+                tick = time.perf_counter()
+                result = recognizer.recognize(frame.image)
+                elapsed = (time.perf_counter() - tick) * 1000.0
+                obj = result.to_json(name, elapsed)
+                line = {"image": obj.pop("image"), "frame": frame.index}
+                line["stamp"] = round(frame.timestamp, 6)
+                line.update(obj)
+                out.write(json.dumps(line) + "\n")
+                out.flush()
+                tally.written += 1
+                for d in result.detections:
+                    tally.detections[d.target] = tally.detections.get(d.target, 0) + 1
+                bar.update(skipped + tally.written)
+                if callback is not None:
+                    callback(skipped + tally.written, total)
+            for d in source.dropped:
+                message = f"{name}: frame {d.index}: {d.reason}"
+                if f"{name}#{d.index}" not in done:
+                    line = {"image": name, "frame": d.index, "error": message}
+                    out.write(json.dumps(line) + "\n")
+                    tally.written += 1
+                tally.errors.append((f"{name}#{d.index}", message))
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+    frames = skipped + tally.written
+    return BatchSummary(
+        output=str(output),
+        images=frames,
+        skipped=skipped,
+        processed=tally.written,
+        errors=tuple(tally.errors),
+        detections=tally.detections,
+        elapsed_s=time.perf_counter() - start,
+        repaired=repaired,
+        interrupted=interrupted,
+        retried=len(retry),
     )
 
 
@@ -285,26 +412,44 @@ def scan_output(path: str | os.PathLike) -> tuple[set[str], int]:
         A line before the last that is not an object with an ``"image"``, naming the file and
         the line number.
     """
+    done, failed, repaired = _scan(path)
+    return done | failed, repaired
+
+
+def _scan(path: str | os.PathLike) -> tuple[set[str], set[str], int]:
+    """(images with a result line, images with an error line, bytes cut off the end); a bag's
+    frame is keyed ``BAG#INDEX``."""
     path = Path(path)
     if not path.exists():
-        return set(), 0
+        return set(), set(), 0
     data = path.read_bytes()
     *whole, tail = data.split(b"\n")  # tail: the text after the last newline, a cut-short line
-    images: set[str] = set()
+    done: set[str] = set()
+    failed: set[str] = set()
     for number, raw in enumerate(whole, start=1):
-        image = _image_of(raw)
-        if image is None:
+        key = _key_of(raw)
+        if key is None:
             raise ValueError(
                 f"{path}: line {number} is not a vislandmark batch line (a JSON object with "
                 '"image"); give another output file, or resume=False to overwrite it'
             )
-        images.add(image)
+        (failed if key[1] else done).add(key[0])
+    failed -= done
     good_end = len(data) - len(tail)
     repaired = len(data) - good_end
     if repaired:
         with open(path, "r+b") as f:
             f.truncate(good_end)
-    return images, repaired
+    return done, failed, repaired
+
+
+def _drop_error_lines(path: Path, keys: set[str]) -> None:
+    """Rewrite ``path`` without the error lines of ``keys`` (atomically, through a new file)."""
+    lines = path.read_bytes().split(b"\n")[:-1]
+    kept = [raw for raw in lines if not ((k := _key_of(raw)) and k[1] and k[0] in keys)]
+    new = path.with_name(path.name + ".resume")
+    new.write_bytes(b"".join(raw + b"\n" for raw in kept))
+    os.replace(new, path)
 
 
 @dataclass
@@ -363,16 +508,20 @@ def _init_worker(spec: RecognizerSpec | None, recognizer: Recognizer | None) -> 
 
 
 def recognize_file(
-    name: str, recognizer: Recognizer | None = None, path: str | None = None
+    name: str,
+    recognizer: Recognizer | None = None,
+    path: str | None = None,
+    max_pixels: int = MAX_PIXELS,
 ) -> tuple[str, list[str], str | None]:
     """Recognise one image file: (JSON line, detected target names, error message or None).
 
-    ``name`` is what the line reports as ``"image"``; ``path`` (default ``name``) is read.
-    Without ``recognizer``, the worker's (built by the pool's initializer) is used.
+    ``name`` is what the line reports as ``"image"``; ``path`` (default ``name``) is read,
+    refused when it declares more than ``max_pixels``. Without ``recognizer``, the worker's
+    (built by the pool's initializer) is used.
     """
     recognizer = recognizer if recognizer is not None else _WORKER_RECOGNIZER
     try:
-        frame = read_image(path or name, bits=recognizer.table.bits)
+        frame = read_image(path or name, bits=recognizer.table.bits, max_pixels=max_pixels)
         start = time.perf_counter()
         result = recognizer.recognize(frame)
         elapsed = (time.perf_counter() - start) * 1000.0
@@ -386,8 +535,9 @@ def recognize_file(
 class _executor:
     """A ``submit(name) -> Future`` over a process pool, this process, or a Dask client."""
 
-    def __init__(self, spec, recognizer, workers: int, dask) -> None:
+    def __init__(self, spec, recognizer, workers: int, dask, max_pixels: int = MAX_PIXELS) -> None:
         self.spec, self.recognizer, self.workers, self.dask = spec, recognizer, workers, dask
+        self.max_pixels = max_pixels
         self._pool = self._client = self._own_client = None
 
     def __enter__(self) -> Callable[[str], Future]:
@@ -401,11 +551,13 @@ class _executor:
             initializer=_init_worker,
             initargs=(self.spec, None if self.spec is not None else self.recognizer),
         )
-        return lambda name: self._pool.submit(recognize_file, name, None, os.path.abspath(name))
+        return lambda name: self._pool.submit(
+            recognize_file, name, None, os.path.abspath(name), self.max_pixels
+        )
 
     def _local(self, name: str) -> Future:
         future: Future = Future()
-        future.set_result(recognize_file(name, self.recognizer))
+        future.set_result(recognize_file(name, self.recognizer, max_pixels=self.max_pixels))
         return future
 
     def _enter_dask(self):
@@ -425,7 +577,7 @@ class _executor:
         shared = self._client.scatter(self.recognizer, broadcast=True)
         client = self._client
         return lambda name: client.submit(
-            recognize_file, name, shared, os.path.abspath(name), pure=False
+            recognize_file, name, shared, os.path.abspath(name), self.max_pixels, pure=False
         )
 
     def __exit__(self, *exc) -> None:
@@ -435,14 +587,16 @@ class _executor:
             self._own_client.close()
 
 
-def _image_of(raw: bytes) -> str | None:
+def _key_of(raw: bytes) -> tuple[str, bool] | None:
+    """(the line's key, whether it is an error line), or None for a line that is not ours."""
     try:
         obj = json.loads(raw)
     except ValueError:
         return None
-    if isinstance(obj, dict) and isinstance(obj.get("image"), str):
-        return obj["image"]
-    return None
+    if not (isinstance(obj, dict) and isinstance(obj.get("image"), str)):
+        return None
+    key = obj["image"] if "frame" not in obj else f"{obj['image']}#{obj['frame']}"
+    return key, "error" in obj
 
 
 def _absolute_if_file(name: str) -> str:
