@@ -81,14 +81,25 @@ def test_without_odometry_a_prior_starts_the_track(drive_bag):
     assert e[0] < math.hypot(0.1, 0.1)
 
 
-def test_a_camera_of_another_size_is_refused(drive_bag):
+def test_a_camera_of_another_aspect_is_refused_and_one_of_the_same_is_rescaled(drive_bag):
     drive, _ = drive_bag
     frames = [CapturedFrame(0, 0.0, np.zeros((480, 512), np.uint8), "f")]
     wrong = Camera(640, 512, 900.0, 900.0, 319.5, 255.5)
     with pytest.raises(
-        ValueError, match="512x480 pixels, but the camera is calibrated for 640x512"
+        ValueError, match=r"calibrated for 640x512 pixels but the frames are 512x480"
     ):
-        list(track(frames, drive.mark_map(), camera=wrong))
+        list(track(frames, drive.mark_map(), camera=wrong, camera_name="cam.yaml"))
+    # the drive's own camera at twice the resolution: scaled back, said once, same poses
+    big = drive.camera.scaled(1024, 960)
+    assert big.scaled(512, 480) == drive.camera
+    notes = []
+    frames = [
+        CapturedFrame(i, float(s), drive.image(i), "f") for i, s in enumerate(drive.stamps[:30])
+    ]
+    got = list(track(frames, drive.mark_map(), camera=big, on_note=notes.append))
+    want = list(track(frames, drive.mark_map(), camera=drive.camera))
+    assert len(notes) == 1 and "same aspect ratio" in notes[0] and "scaled by 0.5" in notes[0]
+    assert [r.pose for r in got] == [r.pose for r in want]
 
 
 def test_before_the_start_records_say_why(drive_bag):

@@ -242,6 +242,8 @@ def run_batch(
             f"{type(recognizer).__name__}"
         )
     output = Path(output_jsonl)
+    if topic is not None and not (isinstance(inputs, (str, os.PathLike)) and is_bag(inputs)):
+        raise ValueError(f"topic {topic!r}: {inputs} is not a bag")
     if isinstance(inputs, (str, os.PathLike)) and is_bag(inputs):
         return _run_bag(inputs, built, output, resume, progress, stream, topic, max_pixels)
     names = list_images(inputs)

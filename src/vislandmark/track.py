@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterable, Iterator
+import warnings
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,8 +47,8 @@ from .pose import (
     resect,
 )
 from .recognition import Recognizer
-from .sources import CapturedFrame, open_source
-from .sources.bags import BagSource, BagWriter, Odometry, is_bag, read_odometry
+from .sources import MAX_PIXELS, CapturedFrame, open_source
+from .sources.bags import BagWriter, Odometry, read_odometry
 from .targets import builtin_targets
 
 SLIP = 0.02
@@ -186,12 +187,9 @@ def _inflated(filt: PoseFilter, extra: np.ndarray) -> PoseFilter:
     return out
 
 
-def _frames_of(frames, max_pixels: int | None) -> Iterable[CapturedFrame]:
+def _frames_of(frames, topic: str | None, max_pixels: int) -> Iterable[CapturedFrame]:
     if isinstance(frames, (str, os.PathLike)):
-        if is_bag(frames):
-            kwargs = {} if max_pixels is None else {"max_pixels": max_pixels}
-            return BagSource(frames, **kwargs)
-        return open_source(frames)
+        return open_source(frames, topic=topic, max_pixels=max_pixels)
     return frames
 
 
@@ -210,6 +208,10 @@ def track(
     turn_slip: float = TURN_SLIP,
     drift: float = DRIFT,
     start_marks: int = 4,
+    topic: str | None = None,
+    max_pixels: int = MAX_PIXELS,
+    on_note: Callable[[str], None] | None = None,
+    camera_name: str | None = None,
 ) -> Iterator[TrackRecord]:
     """Track the vehicle through a sequence of frames: one :class:`TrackRecord` per frame.
 
@@ -220,7 +222,9 @@ def track(
         open_source`), or a bag, video, folder or pattern to open.
     mark_map : MarkMap
     camera : Camera, keyword only
-        Must match the frames' size; default :meth:`Camera.thesis`.
+        Default :meth:`Camera.thesis`. Frames of its size are used as they are; of another
+        size with the same aspect ratio, through :meth:`Camera.scaled` (said once through
+        ``on_note``); of another aspect ratio, refused.
     recognizer : Recognizer, keyword only
         Default: the built-in targets the map uses.
     odometry : Odometry, str or path, keyword only
@@ -240,6 +244,15 @@ def track(
         Marks a resection from one frame alone needs to start or re-anchor the track, >= 3.
         Three bearings fit any pose exactly, so a false detection among three goes unseen;
         with four the residual test can catch it.
+    topic : str, keyword only
+        The image topic when ``frames`` names a bag.
+    max_pixels : int, keyword only
+        When ``frames`` names a source: images declaring more pixels are dropped undecoded.
+    on_note : callable, keyword only
+        Called with a one-line message when the camera is rescaled to the frames; default
+        :func:`warnings.warn`.
+    camera_name : str, keyword only
+        What messages call the camera (its file); default ``the camera (NAME)``.
 
     Yields
     ------
@@ -249,7 +262,7 @@ def track(
     Raises
     ------
     ValueError
-        A frame whose size is not the camera's.
+        A frame whose aspect ratio is not the camera's.
     """
     if not isinstance(mark_map, MarkMap):
         raise TypeError(f"The parameter `mark_map` must be a MarkMap, got {mark_map!r}")
@@ -271,14 +284,22 @@ def track(
     factor, nis = ADAPT_RANGE[0], 1.0
     filt: PoseFilter | None = None
     last_stamp = None
-    source = _frames_of(frames, None)
+    source = _frames_of(frames, topic, max_pixels)
+    given, fitted = camera, camera
+    what = camera_name or f"the camera ({camera.name or 'unnamed'})"
+    note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=3))
     for frame in source:
         image = frame.image
         if image.shape != (camera.height, camera.width):
-            raise ValueError(
-                f"{frame.name or 'frame'} {frame.index}: {image.shape[1]}x{image.shape[0]} "
-                f"pixels, but the camera is calibrated for {camera.width}x{camera.height}"
-            )
+            height, width = image.shape
+            camera = given.for_frame(width, height, source=what)
+            if camera is not fitted and camera is not given:
+                note(
+                    f"{what} is calibrated for {given.width}x{given.height} pixels; frame "
+                    f"{frame.index} is {width}x{height}, the same aspect ratio: using it "
+                    f"scaled by {width / given.width:g}"
+                )
+            fitted = camera
         detections = tuple(recognizer.recognize(image).detections)
         if detections:
             uv = np.array([d.center for d in detections], dtype=float)
