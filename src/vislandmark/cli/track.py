@@ -1,0 +1,238 @@
+"""``vislandmark track``: a pose for every frame of a recording (a bag, a video, a folder)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from .._progress import ProgressBar
+from ..pose import MarkMap
+from ..recognition.recognizer import Recognizer
+from ..sources import is_bag, open_source, read_odometry
+from ..targets import builtin_targets
+from ..track import track, write_track
+from ._options import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    InputError,
+    add_camera_option,
+    add_json_option,
+    add_max_pixels_option,
+    add_prior_option,
+    add_progress_option,
+    add_recognition_options,
+    add_sigma_option,
+    add_topic_option,
+    camera_from,
+    display_name,
+    max_pixels_from,
+    print_error,
+    print_warning,
+    prior_from,
+    sigma_from,
+    table_from,
+    targets_from,
+)
+
+
+def add_parser(sub) -> None:
+    """Register the command."""
+    p = sub.add_parser(
+        "track",
+        help="a pose for every frame of a recorded drive (ROS bag, video, folder), with odometry",
+        description=(
+            "Recognise the marks in every frame of a recording, associate them with the map "
+            "and keep one pose filter over the drive: it starts at the first frame that "
+            "resolves four marks (or at --prior), moves with the odometry between frames "
+            "(nav_msgs/Odometry from the bag, or --odom-csv), and is updated by every bearing, "
+            "so that frames with one or two marks keep a pose; three or more re-anchor it by "
+            "resection when the filter refuses them. Prints one line per frame (metres, "
+            "degrees), or with --json one JSON object per frame: stamp (seconds), frame "
+            "(index), method, pose (as locate --json prints it), marks (the detections used, "
+            "with their map id) and unused (the others, with the reason). -o writes the poses "
+            "and detections as a bag that rviz2 or Foxglove replay beside the camera topic."
+        ),
+        epilog="Exit status: 0 when every frame was read, 2 for bad input or unreadable "
+        "frames, 130 when stopped by Ctrl-C.",
+    )
+    p.add_argument(
+        "source",
+        metavar="SOURCE",
+        help="a bag (.bag, .mcap, .db3, a ROS 2 bag folder), a video file, a folder or a glob "
+        "pattern of images",
+    )
+    p.add_argument(
+        "--map",
+        required=True,
+        metavar="FILE",
+        help="YAML map of the marks (see docs/formats.md, 'The map file')",
+    )
+    add_topic_option(p)
+    odom = p.add_mutually_exclusive_group()
+    odom.add_argument(
+        "--odom-topic",
+        metavar="T",
+        help="the bag's nav_msgs/Odometry topic (default: its only one; none: no odometry)",
+    )
+    odom.add_argument(
+        "--odom-csv",
+        metavar="FILE",
+        help="odometry as CSV: header stamp,x,y,heading (seconds, metres, metres, degrees)",
+    )
+    add_camera_option(p)
+    add_prior_option(
+        p, "start pose: metres, metres, degrees (default: the first frame with four marks)"
+    )
+    add_sigma_option(p)
+    add_recognition_options(p)
+    add_max_pixels_option(p)
+    add_json_option(p, "one JSON object per frame on its own line")
+    p.add_argument(
+        "-o",
+        "--out",
+        metavar="BAG",
+        help="also write the track as a new bag: NAME.bag a ROS 1 file; NAME.db3 a ROS 2 "
+        "bag folder NAME with sqlite3 storage; any other NAME (run.mcap) a ROS 2 bag folder "
+        "of that name with MCAP storage; with geometry_msgs/PoseWithCovarianceStamped on "
+        "/vislandmark/pose and visualization_msgs/ImageMarker on /vislandmark/detections",
+    )
+    add_progress_option(p)
+    p.set_defaults(run=run)
+
+
+def _odometry(args: argparse.Namespace):
+    """The odometry the options name, or None (with a line saying the track runs without)."""
+    if args.odom_csv:
+        return read_odometry(args.odom_csv)
+    if not is_bag(args.source):
+        if args.odom_topic:
+            raise InputError(f"--odom-topic {args.odom_topic}: {args.source} is not a bag")
+        return None
+    if args.odom_topic == "none":
+        return None
+    try:
+        return read_odometry(args.source, args.odom_topic)
+    except OSError as exc:
+        if args.odom_topic is None and "no odometry topic" in str(exc):
+            print_warning(f"{display_name(args.source)}: no odometry topic; tracking without")
+            return None
+        raise
+
+
+def _out_format(path: str) -> tuple[str, str | None]:
+    """(bag path, format) for -o: ``.bag`` ROS 1, ``.db3`` a sqlite3 folder, else MCAP."""
+    p = Path(path)
+    if p.suffix.lower() == ".bag":
+        return path, "rosbag1"
+    if p.suffix.lower() == ".db3":
+        return os.fspath(p.with_suffix("")), "rosbag2"
+    return path, "mcap"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Track the source to its end and print a line per frame."""
+    mark_map = MarkMap.load(args.map)
+    camera = camera_from(args)
+    prior = prior_from(args)
+    sigma = sigma_from(args)
+    max_pixels = max_pixels_from(args)
+    if args.target:
+        targets = targets_from(args)
+    else:
+        wanted = {m.target for m in mark_map.marks}
+        targets = [t for t in builtin_targets() if t.name in wanted] or builtin_targets()
+    recognizer = Recognizer(
+        targets, table=table_from(args), threshold=args.threshold, min_contrast=args.min_contrast
+    )
+    odometry = _odometry(args)
+    out_path, out_format = _out_format(args.out) if args.out else (None, None)
+    if out_path is not None and os.path.exists(out_path):
+        raise InputError(f"-o/--out {display_name(out_path)}: already exists")
+    source = open_source(
+        args.source, bits=recognizer.table.bits, topic=args.topic, max_pixels=max_pixels
+    )
+    bar = ProgressBar(
+        source.total,
+        label=Path(source.name).name or source.name,
+        enabled=args.progress,
+        stream=sys.stderr,
+    )
+    counts = {"frames": 0, "posed": 0}
+    start = time.perf_counter()
+    camera_name = f"--camera {display_name(args.camera)}" if args.camera else None
+
+    def records():
+        for rec in track(
+            source,
+            mark_map,
+            camera=camera,
+            recognizer=recognizer,
+            odometry=odometry,
+            prior=prior,
+            sigma=sigma,
+            on_note=print_warning,
+            camera_name=camera_name or "the default (thesis) camera",
+        ):
+            counts["frames"] += 1
+            counts["posed"] += rec.pose is not None
+            if args.json:
+                print(json.dumps(rec.to_json()), flush=True)
+            else:
+                print(format_record(rec), flush=True)
+            bar.update(rec.frame + 1)
+            yield rec
+
+    interrupted = False
+    try:
+        if out_path is not None:
+            write_track(records(), out_path, out_format)
+        else:
+            for _ in records():
+                pass
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+        source.close()
+    elapsed = time.perf_counter() - start
+    rate = counts["frames"] / elapsed if elapsed > 0 else 0.0
+    summary = (
+        f"{display_name(args.source)}: {counts['frames']} frames, {counts['posed']} with a pose, "
+        f"in {elapsed:.2f} s ({rate:.0f} frames/s)"
+    )
+    if out_path is not None:
+        summary += f"; wrote {display_name(out_path)}"
+    print(summary, file=sys.stderr if args.json else sys.stdout, flush=True)
+    if interrupted:
+        return EXIT_INTERRUPTED
+    if source.dropped:
+        first = source.dropped[0]
+        print_error(
+            f"{sum(d.count for d in source.dropped)} frames could not be read; frame "
+            f"{first.index}: {first.reason}"
+        )
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
+def format_record(rec) -> str:
+    """One frame's pose as a line: stamp (s), method, x, y (m), heading (degrees), marks."""
+    head = f"frame {rec.frame} ({rec.stamp:.3f} s) {rec.method:<7}"
+    if rec.pose is None:
+        why = next((r for r in rec.reasons if r), "no detections")
+        return f"{head} no pose: {why}"
+    p = rec.pose
+    sx, sy, sh = p.std
+    used = ", ".join(m for m in rec.marks if m is not None) or "-"
+    unused = len(rec.detections) - len(rec.used)
+    return (
+        f"{head} x {p.x:.3f} ± {sx:.3f} m, y {p.y:.3f} ± {sy:.3f} m, heading "
+        f"{math.degrees(p.heading):.2f} ± {math.degrees(sh):.2f}°; marks {used}"
+        + (f" ({unused} detections unused)" if unused else "")
+    )
