@@ -42,6 +42,7 @@ from .targets import (
     parse_target,
     target_schema,
 )
+from .track import TrackRecord, track, write_track
 
 __version__ = "0.2.0"
 
@@ -87,6 +88,10 @@ __all__ = [
     "SourceError",
     "open_source",
     "watch",
+    # recorded drives
+    "TrackRecord",
+    "track",
+    "write_track",
     # the simulator
     "synth",
     "__version__",

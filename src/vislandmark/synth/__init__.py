@@ -27,6 +27,9 @@ The modules, each importing only those listed before it:
 ``lab``
     The named scenes of thesis chapter 6 and the demo room (:func:`scene_names`,
     :func:`lab_scene`, :func:`render_lab`).
+``drive``
+    A simulated drive through the lab with drifting odometry (:func:`simulate_drive`,
+    :class:`Drive`, :func:`shuttle_path`), written as a ROS bag (:func:`write_bag`).
 
 Examples
 --------
@@ -39,6 +42,7 @@ Examples
 
 import warnings
 
+from .drive import Drive, shuttle_path, simulate_drive, write_bag
 from .lab import lab_scene, render_lab, scene_names
 from .marks import MARKS, Feature, MarkModel, Patch, mark_texture
 from .render import render, render_mark
@@ -62,6 +66,7 @@ __all__ = [
     "MARKS",
     "RESPONSE_TABLE",
     "Clutter",
+    "Drive",
     "Feature",
     "FeatureTruth",
     "Frame",
@@ -82,6 +87,9 @@ __all__ = [
     "render_mark",
     "response",
     "scene_names",
+    "shuttle_path",
+    "simulate_drive",
+    "write_bag",
 ]
 
 
