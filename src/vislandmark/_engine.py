@@ -1,4 +1,8 @@
-"""Which code runs the sparse stages: NumPy, or the compiled kernels of :mod:`._kernels`.
+"""Which code runs the sparse stages: NumPy, or the compiled kernels beside each stage.
+
+Each stage package keeps its kernels in a ``_kernels`` module (``extraction._kernels``,
+``matching._kernels``, ``recognition._kernels``), imported only through :func:`kernels`, so that
+``import vislandmark`` does not load Numba.
 
 ``engine`` arguments across the package take ``"auto"`` (the kernels when Numba is installed,
 ``pip install 'vislandmark[fast]'``, else NumPy), ``"numpy"`` or ``"numba"``. Both give the
@@ -10,9 +14,11 @@ line and for code that does not choose.
 from __future__ import annotations
 
 import functools
+import importlib
 import importlib.util
 import os
 import warnings
+from collections.abc import Callable
 from types import ModuleType
 
 ENGINES = ("auto", "numpy", "numba")
@@ -82,8 +88,35 @@ def _warn_once(message: str) -> None:
 
 
 @functools.cache
-def kernels() -> ModuleType:
-    """The compiled kernels (compiled or loaded from the cache as they are first called)."""
-    from . import _kernels
+def kernels(stage: str) -> ModuleType:
+    """The compiled kernels of one stage package (``"extraction"``, ``"matching"`` or
+    ``"recognition"``), each compiled or loaded from Numba's cache as it is first called."""
+    return importlib.import_module(f"{__package__}.{stage}._kernels")
 
-    return _kernels
+
+def jit(fn):
+    """``fn`` compiled by Numba (no Python objects, the GIL released), cached on disk beside its
+    module or in Numba's user cache; compiled on every start when no cache is writable."""
+    import numba
+
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # no writable cache location
+        return numba.njit(nogil=True)(fn)
+
+
+_warmed: set[Callable[[], None]] = set()
+
+
+def warm_up(engine: str, load: Callable[[], None]) -> None:
+    """Run ``load`` once a process when ``engine`` is ``"numba"``: it calls every kernel a
+    caller needs, so that compiling or loading them from the cache falls before the first
+    frame. ``load`` may itself reach this call again (it returns at once then)."""
+    if engine != "numba" or load in _warmed:
+        return
+    _warmed.add(load)
+    try:
+        load()
+    except BaseException:
+        _warmed.discard(load)
+        raise

@@ -10,7 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 SIDE_NEAR = 3
+"""Pixels from an edge to the nearer pixel of each side's pair (eq. 4-7)."""
 SIDE_FAR = 4
+"""Pixels from an edge to the farther pixel of each side's pair: an edge needs this many pixels
+on either side of it on its line to be measured."""
+SHORTEST_LINE = 2 * SIDE_FAR + 1
+"""Pixels of the shortest line on which an edge can be measured."""
 
 
 def measure_contrast(
@@ -49,7 +54,7 @@ def measure_contrast(
     (True, 120.0, 50.0)
     """
     width = log.shape[1]
-    if width < 2 * SIDE_FAR + 1:
+    if width < SHORTEST_LINE:
         nothing = np.zeros(pos.shape[0], np.float32)
         return np.zeros(pos.shape[0], bool), nothing, nothing.copy()
     inside = (pos >= SIDE_FAR) & (pos <= width - 1 - SIDE_FAR)

@@ -158,6 +158,18 @@ def extract_edges(
     return _extract(log, axis, threshold, min_contrast, step, roi, engine)
 
 
+def context_margin(threshold: int, length: int) -> int:
+    """Pixels beyond a region, along a line of ``length`` pixels, that its edges depend on.
+
+    The levels along a run of |G| > ``threshold`` of one sign change by more than ``threshold``
+    every second pixel, over at most 255 levels, so that either end of the run lies at most
+    ``255 // threshold`` pixels from its edge (eq. 4-5); beyond that the pixels that end the
+    run and the window of eq. 4-7 reach :data:`~.contrast.SIDE_FAR` pixels further. With
+    threshold 0 a run can take the whole line.
+    """
+    return length if threshold == 0 else 255 // threshold + SIDE_FAR
+
+
 def _extract(
     log: np.ndarray,
     axis: str,
@@ -176,7 +188,7 @@ def _extract(
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, length, n_lines)
 
     first_line = -(-y0 // step) * step
-    margin = length if threshold == 0 else 255 // threshold + 4
+    margin = context_margin(threshold, length)
     xa, xb = max(0, x0 - margin), min(length, x1 + margin)
     if first_line >= y1:
         window = np.empty((0, xb - xa), np.uint8)
@@ -186,7 +198,7 @@ def _extract(
         window = cv2.transpose(np.ascontiguousarray(log[xa:xb, first_line:y1:step]))
     if engine == "numba" and window.shape[0] > 0 and window.shape[1] >= 3:
         window = np.ascontiguousarray(window)  # one compiled layout for every window
-        found = kernels().edges_from_mask(
+        places, direction, levels = kernels("extraction").edges_from_mask(
             window,
             threshold_mask(window, threshold),
             min_contrast,
@@ -197,7 +209,7 @@ def _extract(
             x1,
             length,
         )
-        return Edges(*found, axis, shape, step)
+        return Edges(*places, direction, *levels, axis, shape, step)
     if window.shape[0] == 0 or window.shape[1] == 0:
         row = x = np.empty(0, np.int32)
         sign = np.empty(0, np.int8)

@@ -291,7 +291,7 @@ class LogTable:
         frame = check_image(frame, "frame", dtypes=(np.uint16,))
         if engine == "numba":
             native = np.ascontiguousarray(frame.astype(np.uint16, copy=False))  # byte order too
-            log, top = kernels().lookup(native, self.values)
+            log, top = kernels("extraction").lookup(native, self.values)
         else:
             top, log = frame.max(), None
         if top > self.max_reading:

@@ -2,8 +2,8 @@
 
 Every edge that fits the primary specification is a candidate; every edge on its line that fits
 the second specification at the given side and distance extends it; each later edge must lie at
-l1·Rmin − Px < l_k < l1·Rmax + Px from the primary edge (eq. 5-8). Every combination is kept,
-not only the first found.
+l1·Rmin − Px < l_k < l1·Rmax + Px from the primary edge (eq. 5-8, in whole pixels by
+:mod:`.bounds`). Every combination is kept, not only the first found.
 
 All lines and all identifiers are matched at once: edges are keyed by (line, pos), each stage's
 search windows are found with ``searchsorted`` and expanded into candidate pairs, and every
@@ -15,15 +15,16 @@ combinations depth first, in the same order, from the table's packed arrays
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._engine import kernels, resolve_engine
+from ..extraction.areas import AreaEdges
 from ..extraction.edges import Edges
 from ..targets import Identifier
+from .bounds import distance_window, ratio_windows
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,14 +132,29 @@ def match_identifiers(
     )
     if resolve_engine(engine) == "numba":
         return _match_compiled(edges, table)
+    return _match(edges, table)
+
+
+def _match(
+    edges: Edges,
+    table: IdentifierTable,
+    key: np.ndarray | None = None,
+    own: np.ndarray | None = None,
+) -> Matches:
+    """:func:`match_identifiers` in NumPy. ``key`` (sorted) tells the lines apart in place of
+    :attr:`Edges.key`, pos being its last digit; with ``own``, edge e is a primary edge of
+    identifier ``own[e]`` only."""
     n_edges = len(edges)
-    contrast, level, key = edges.contrast, edges.level, edges.key
+    contrast, level = edges.contrast, edges.level
+    key = edges.key if key is None else key
 
     fits = (
         (edges.direction[None, :] == table.direction[0][:, None])
         & (contrast[None, :] >= table.contrast_lo[0][:, None])
         & (contrast[None, :] <= table.contrast_hi[0][:, None])
     )
+    if own is not None:
+        fits &= own[None, :] == np.arange(fits.shape[0])[:, None]
     ident, primary = np.nonzero(fits)
     if table.any_step:
         keep = edges.line[primary] % table.step[ident] == 0
@@ -178,7 +194,7 @@ def match_identifiers(
     lines = edges.line[chosen[:, 0]]
     exclusive = table.exclusive[ident]
     if exclusive.any():
-        row_base = lines.astype(np.int64) * (edges.line_length + 1)
+        row_base = key[chosen[:, 0]] - edges.pos[chosen[:, 0]]
         inside = np.searchsorted(key, row_base + last, side="right") - np.searchsorted(
             key, row_base + first, side="left"
         )
@@ -219,12 +235,8 @@ def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
         near = per_row(table.near, ident)
         far = per_row(table.far, ident)
     else:
-        # eq. 5-8 is strict at both ends; the bounds are rounded to 1e-9 px first so that
-        # l1 * R landing on a whole pixel (100 * 0.57) stays excluded
-        low = np.round(l1 * per_row(table.ratio_lo[k], ident) - per_row(table.slack[k], ident), 9)
-        high = np.round(l1 * per_row(table.ratio_hi[k], ident) + per_row(table.slack[k], ident), 9)
-        near = np.maximum(np.floor(low).astype(np.int64) + 1, 1)
-        far = np.ceil(high).astype(np.int64) - 1
+        windows = table.windows(length)
+        near, far = windows[0][k, ident, l1], windows[1][k, ident, l1]
     if one:
         if table.side[k][0] > 0:
             lo, hi = pos_p + near, np.minimum(pos_p + far, length - 1)
@@ -267,12 +279,75 @@ def _match_compiled(edges: Edges, table: IdentifierTable) -> Matches:
         edges.line_length,
         table.packed_counts,
         table.packed_allowances,
+        *table.windows(edges.line_length),
     )
     cap = max(256, 4 * len(edges))
-    found, total = kernels().match(*arguments, cap)
+    found, total = kernels("matching").match(*arguments, cap)
     if total > cap:
-        found, _ = kernels().match(*arguments, total)
-    return Matches(*found)
+        found, _ = kernels("matching").match(*arguments, total)
+    return _unpacked(*found)
+
+
+def match_areas(
+    edges: AreaEdges, which: np.ndarray, table: IdentifierTable, *, engine: str
+) -> tuple[Matches, np.ndarray]:
+    """Identifier ``which[g]`` of ``table`` matched on area g's edges alone, for every area.
+
+    Parameters
+    ----------
+    edges : AreaEdges
+        The areas' edges along their lines (from
+        :func:`~vislandmark.extraction.areas.area_edges`).
+    which : ndarray of int64, shape (G,)
+        Each area's identifier, increasing.
+    table : IdentifierTable
+        The identifiers.
+    engine : {"numpy", "numba"}
+        Resolved engine.
+
+    Returns
+    -------
+    matches : Matches
+        The areas' finds one area after the other, each area's sorted by line: sorted by
+        (ident, line). ``ident`` is the identifier's index in ``table``; ``index`` points into
+        the arrays of ``edges``, −1 padding it to the table's width.
+    bounds : ndarray of int64, shape (G + 1,)
+        Area g's finds are ``bounds[g]`` up to ``bounds[g + 1]``.
+    """
+    length = edges.shape[0]
+    if engine == "numba":
+        found, bounds = kernels("matching").match_areas(
+            edges.line,
+            edges.pos,
+            edges.direction,
+            edges.high,
+            edges.low,
+            edges.bounds,
+            length,
+            which,
+            table.packed_counts,
+            table.packed_allowances,
+            *table.windows(length),
+        )
+        return _unpacked(*found), bounds
+    # the areas' edges matched as one frame's: each area's lines told apart from the others'
+    # by the key, each edge a primary edge of its area's identifier only
+    area = np.repeat(np.arange(which.shape[0]), np.diff(edges.bounds))
+    lines = int(edges.line.max(initial=0)) + 1
+    key = (area * np.int64(lines) + edges.line) * (length + 1) + edges.pos
+    joined = Edges(
+        edges.line,
+        edges.pos,
+        edges.direction,
+        edges.high,
+        edges.low,
+        "cols",
+        edges.shape,
+        edges.step,
+    )
+    found = _match(joined, table, key, which[area])
+    bounds = np.append(np.searchsorted(found.ident, which), len(found)).astype(np.int64)
+    return found, bounds
 
 
 COUNT_FIELDS = ("count", "step", "exclusive", "near", "far")
@@ -334,6 +409,7 @@ class IdentifierTable:
         self.slack = np.zeros(shape)
         self.near = np.ones(n, np.int64)
         self.far = np.zeros(n, np.int64)
+        self._windows: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for i, ident in enumerate(identifiers):
             for k, spec in enumerate(ident.edges):
                 self.direction[k, i] = spec.direction
@@ -345,12 +421,30 @@ class IdentifierTable:
                     self.ratio_lo[k, i], self.ratio_hi[k, i] = spec.ratio
                     self.slack[k, i] = spec.slack
                 if spec.distance is not None:
-                    self.near[i] = max(1, math.ceil(spec.distance[0]))
-                    self.far[i] = math.floor(spec.distance[1])
+                    self.near[i], self.far[i] = distance_window(spec.distance)
         self.packed_counts = np.stack([getattr(self, f) for f in COUNT_FIELDS]).astype(np.int64)
         self.packed_allowances = np.stack([getattr(self, f) for f in ALLOWANCE_FIELDS]).astype(
             np.float64
         )
+
+    def windows(self, length: int) -> tuple[np.ndarray, np.ndarray]:
+        """(near, far) of eq. 5-8 for lines of ``length`` pixels, int64 arrays of shape
+        (K, N, length) indexed [edge, identifier, l1] (:func:`.bounds.ratio_windows`); kept
+        for the last few lengths asked for."""
+        found = self._windows.get(length)
+        if found is None:
+            if len(self._windows) >= 4:
+                self._windows.pop(next(iter(self._windows)))
+            found = ratio_windows(self.ratio_lo, self.ratio_hi, self.slack, length)
+            self._windows[length] = found
+        return found
+
+
+def _unpacked(fields: np.ndarray, index: np.ndarray) -> Matches:
+    """The Matches of the kernels' (fields, index): fields' rows are line, first, last, l1 and
+    ident."""
+    line, first, last, l1, ident = fields
+    return Matches(line, index, first, last, l1, ident)
 
 
 def _empty(width: int) -> Matches:

@@ -1,0 +1,161 @@
+"""The decision (thesis §5.2, §7.1.2, Fig. 5.6 step 6): geometry checks, duplicates, order.
+
+A candidate of a target with vertical identifiers needs a vertical find; the union of both
+finds must have the target's aspect ratio; of the detections of one target whose centre lies
+in a better one's box only the better is kept; the rest are ranked, most lines first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..targets import Target
+from .clustering import Candidates
+from .vertical import VerticalFind
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One recognised target.
+
+    Attributes
+    ----------
+    target : str
+        The target's name.
+    box : (float, float, float, float)
+        (x0, y0, x1, y1), pixels: the outermost matched edges (sub-pixel) and the outer
+        boundaries of the first and last lines of the horizontal find (line ∓ 0.5).
+    center : (float, float)
+        (u, v), pixels: the mean midpoint of the matched lines and their mean line.
+    lines : dict
+        ``{"horizontal": N, "vertical": M}``: lines that carried each identifier's feature.
+    alternative : int
+        Which horizontal identifier of the target matched (its index in the file).
+    vertical_alternative : int or None
+        Which vertical identifier verified it; None for targets without one.
+    extent : (float, float, float, float)
+        Union of the horizontal and vertical finds' boxes.
+    """
+
+    target: str
+    box: tuple[float, float, float, float]
+    center: tuple[float, float]
+    lines: dict[str, int]
+    alternative: int = 0
+    vertical_alternative: int | None = None
+    extent: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    @property
+    def score(self) -> int:
+        """Lines found by both identifiers: the ranking key (more is better)."""
+        return self.lines["horizontal"] + self.lines["vertical"]
+
+    def to_json(self) -> dict:
+        """The detection as an object of the detection JSON line: target, center, box (pixels,
+        rounded to 0.01) and lines; see ``docs/formats.md``, *The detection JSON line*."""
+        return {
+            "target": self.target,
+            "center": [round(self.center[0], 2), round(self.center[1], 2)],
+            "box": [round(v, 2) for v in self.box],
+            "lines": dict(self.lines),
+        }
+
+
+def decide(
+    candidates: Candidates,
+    refined: np.ndarray,
+    vertical: dict[int, VerticalFind],
+    targets: Sequence[Target],
+    horizontal: Sequence[tuple[int, int]],
+) -> list[Detection]:
+    """The detections of one frame, best first.
+
+    Parameters
+    ----------
+    candidates : Candidates
+        The horizontal candidates.
+    refined : ndarray, shape (N, 6)
+        Their boxes and centres, (x0, y0, x1, y1, u, v) pixels.
+    vertical : dict
+        Candidate -> its vertical find, from
+        :func:`~vislandmark.recognition.vertical.vertical_evidence`.
+    targets : sequence of Target
+        The recognizer's targets.
+    horizontal : sequence of (int, int)
+        (target, alternative) of each horizontal identifier (a candidate's ``ident``).
+
+    Returns
+    -------
+    list of Detection
+        Most lines first, then by target name and centre; no centre inside (or within a pixel
+        of) the box of a better detection of the same target.
+    """
+    rows = refined.tolist()
+    order = sorted(
+        range(len(candidates.ident)),
+        key=lambda k: (candidates.ident[k], -candidates.n_lines[k]),
+    )
+    found: list[Detection] = []
+    found_of: dict[str, list[Detection]] = {}
+    for k in order:
+        index, alternative = horizontal[candidates.ident[k]]
+        target = targets[index]
+        box, center = tuple(rows[k][:4]), tuple(rows[k][4:])
+        if _inside_any(center, found_of.get(target.name, ())):
+            continue
+        v = vertical.get(k) if target.vertical else None
+        if target.vertical and v is None:
+            continue
+        v_lines, v_alt, v_box = v if v is not None else (0, None, box)
+        extent = (
+            min(box[0], v_box[0]),
+            min(box[1], v_box[1]),
+            max(box[2], v_box[2]),
+            max(box[3], v_box[3]),
+        )
+        if not _fits_aspect(target, extent):
+            continue
+        detection = Detection(
+            target=target.name,
+            box=box,
+            center=center,
+            lines={"horizontal": candidates.n_lines[k], "vertical": v_lines},
+            alternative=alternative,
+            vertical_alternative=v_alt,
+            extent=extent,
+        )
+        found.append(detection)
+        found_of.setdefault(target.name, []).append(detection)
+    return _ranked(found)
+
+
+def _fits_aspect(target: Target, extent: tuple[float, float, float, float]) -> bool:
+    """Whether height / width of ``extent`` lies in the target's aspect range (if it has one)."""
+    if target.geometry.aspect is None:
+        return True
+    aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
+    low, high = target.geometry.aspect
+    return low <= aspect <= high
+
+
+def _ranked(found: list[Detection]) -> list[Detection]:
+    """Resolve duplicates of one target (a centre inside a better find's box) and sort."""
+    ranked = sorted(found, key=lambda d: (-d.score, d.target, d.center))
+    kept: list[Detection] = []
+    kept_of: dict[str, list[Detection]] = {}
+    for det in ranked:
+        if not _inside_any(det.center, kept_of.get(det.target, ())):
+            kept.append(det)
+            kept_of.setdefault(det.target, []).append(det)
+    return kept
+
+
+def _inside_any(center: tuple[float, float], detections: Sequence[Detection]) -> bool:
+    """Whether a centre lies in (or within a pixel of) the box of one of the detections."""
+    u, v = center
+    return any(
+        d.box[0] - 1 <= u <= d.box[2] + 1 and d.box[1] - 1 <= v <= d.box[3] + 1 for d in detections
+    )
