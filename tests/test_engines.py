@@ -2,12 +2,14 @@
 
 The NumPy code is the reference: every scene of the simulator, random frames and random
 identifiers are run through both engines and the edges, matches, clusters and detections are
-compared field by field, dtypes included.
+compared field by field, dtypes included; and each stage of recognition alone, both engines on
+the same inputs (the NumPy engine's), so that a disagreement names its stage.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,8 +18,13 @@ from hypothesis import strategies as st
 
 import vislandmark as vl
 from vislandmark import _engine, synth
+from vislandmark.extraction.areas import area_edges, gather_areas
+from vislandmark.extraction.edges import _extract
 from vislandmark.matching import IdentifierTable, match_identifiers
+from vislandmark.matching.match import match_areas
 from vislandmark.recognition import ClusterParams
+from vislandmark.recognition.clustering import cluster_labels, clusters, refine
+from vislandmark.recognition.vertical import best_in_areas, local_areas, vertical_evidence
 from vislandmark.targets import parse_target
 
 needs_numba = pytest.mark.skipif(not _engine.available(), reason="needs the fast extra (Numba)")
@@ -156,15 +163,36 @@ def test_auto_takes_the_kernels_when_numba_is_installed():
     assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numba"
 
 
+def test_importing_the_package_does_not_import_numba():
+    import subprocess
+    import sys
+
+    code = "import sys, vislandmark; print('numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
 @needs_numba
 def test_a_recognizer_loads_every_kernel_before_its_first_frame():
-    from vislandmark import _kernels
-
     vl.Recognizer([vl.builtin_target("outlet")])
     dispatchers = {
-        name: fn
-        for name, fn in vars(_kernels).items()
+        f"{stage}.{name}": fn
+        for stage in ("extraction", "matching", "recognition")
+        for name, fn in vars(_engine.kernels(stage)).items()
         if hasattr(fn, "signatures") and not name.startswith("_")
+    }
+    assert set(dispatchers) == {
+        "extraction.lookup",
+        "extraction.edges_from_mask",
+        "extraction.area_edges",
+        "extraction.gather_areas",
+        "matching.match",
+        "matching.match_areas",
+        "recognition.clusters",
+        "recognition.cluster_labels",
+        "recognition.refine",
+        "recognition.local_areas",
+        "recognition.best_in_areas",
     }
     loaded = {name: len(fn.signatures) for name, fn in dispatchers.items()}
     assert all(loaded.values()), loaded
@@ -237,9 +265,9 @@ def test_detections_are_the_same_on_every_scene(cluster):
 @needs_numba
 @pytest.mark.parametrize("direct_pixels", [0, 10**9])
 def test_both_ways_of_taking_the_local_areas_edges_agree(monkeypatch, direct_pixels):
-    from vislandmark.recognition import recognizer
+    from vislandmark.extraction import areas
 
-    monkeypatch.setattr(recognizer, "DIRECT_AREA_PIXELS", direct_pixels)
+    monkeypatch.setattr(areas, "DIRECT_AREA_PIXELS", direct_pixels)
     numpy_recognizer = vl.Recognizer(vl.builtin_targets(), engine="numpy")
     numba_recognizer = vl.Recognizer(vl.builtin_targets(), engine="numba")
     for name in ("lab", "fig6.3", "outlet-5.3m", "switch-3.9m-light-left"):
@@ -352,3 +380,229 @@ def test_random_identifiers_give_the_same_matches_and_detections(frame, specs):
         ).recognize(frame)
     )
     assert numpy_result.detections == numba_result.detections
+    stages = numpy_stages(vl.Recognizer(targets, threshold=10, min_contrast=5), frame)
+    for check in STAGE_CHECKS.values():
+        check(stages)
+
+
+def numpy_stages(recognizer: vl.Recognizer, frame: np.ndarray) -> SimpleNamespace:
+    """Every stage's input and output on one frame, by the NumPy engine (the recognizer's
+    tables and options)."""
+    one = SimpleNamespace(recognizer=recognizer, cluster=recognizer.cluster, rows=recognizer._rows)
+    one.log = recognizer.table.apply(frame, engine="numpy")
+    one.edges_args = (recognizer.threshold, recognizer.min_contrast, recognizer.row_step)
+    one.edges = _extract(one.log, "rows", *one.edges_args, None, "numpy")
+    one.matches = match_identifiers(one.edges, one.rows, engine="numpy")
+    one.candidates = clusters(one.matches, one.rows, one.cluster, engine="numpy")
+    one.refined = refine(one.log, one.candidates, engine="numpy")
+    wanted = [
+        (k, j, alternative)
+        for k, ident in enumerate(one.candidates.ident)
+        for j, alternative in recognizer._vertical_of_ident[ident]
+    ]
+    one.wanted = wanted
+    one.cols = recognizer._cols
+    if not wanted:
+        return one
+    wanted = sorted(wanted, key=lambda w: w[1])
+    one.candidate = np.array([k for k, _, _ in wanted], np.int64)
+    one.which = np.array([j for _, j, _ in wanted], np.int64)
+    one.areas = local_areas(
+        one.refined, one.candidate, one.which, one.cols.margin, one.log.shape, engine="numpy"
+    )
+    one.cols_args = (recognizer.threshold, recognizer.min_contrast, recognizer.col_step)
+    one.area_edges = area_edges(one.log, one.areas.rectangles, *one.cols_args, engine="numpy")
+    one.area_matches, one.find_bounds = match_areas(
+        one.area_edges, one.areas.which, one.cols, engine="numpy"
+    )
+    one.area_labels = cluster_labels(one.area_matches, one.cols.step, one.cluster, engine="numpy")
+    one.best = best_in_areas(
+        one.area_matches, one.area_labels, one.areas, one.find_bounds, engine="numpy"
+    )
+    return one
+
+
+def assert_same(a, b, what: str) -> None:
+    assert type(a) is type(b), what
+    if isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype and a.shape == b.shape, what
+        np.testing.assert_array_equal(a, b, err_msg=what)
+    elif isinstance(a, (tuple, list)) and not hasattr(a, "_fields"):
+        assert len(a) == len(b), what
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{what}[{i}]")
+    elif hasattr(a, "_fields"):  # a named tuple
+        for name in a._fields:
+            assert_same(getattr(a, name), getattr(b, name), f"{what}.{name}")
+    elif dataclasses.is_dataclass(a):
+        for f in dataclasses.fields(a):
+            assert_same(getattr(a, f.name), getattr(b, f.name), f"{what}.{f.name}")
+    else:
+        assert a == b, what
+
+
+def check_edges_rows(one) -> None:
+    found = _extract(one.log, "rows", *one.edges_args, None, "numba")
+    assert_same(found, one.edges, "edges along the rows")
+
+
+def check_matching(one) -> None:
+    found = match_identifiers(one.edges, one.rows, engine="numba")
+    assert_same(found, one.matches, "matches of the horizontal identifiers")
+
+
+def check_clustering(one) -> None:
+    found = clusters(one.matches, one.rows, one.cluster, engine="numba")
+    assert_same(found, one.candidates, "candidates")
+    labels = both_engines(
+        lambda engine: cluster_labels(one.matches, one.rows.step, one.cluster, engine=engine)
+    )
+    assert_same(labels[1], labels[0], "cluster labels of the horizontal finds")
+
+
+def check_refine(one) -> None:
+    found = refine(one.log, one.candidates, engine="numba")
+    assert_same(found, one.refined, "sub-pixel boxes")
+
+
+def check_local_areas(one) -> None:
+    if not one.wanted:
+        return
+    found = local_areas(
+        one.refined, one.candidate, one.which, one.cols.margin, one.log.shape, engine="numba"
+    )
+    assert_same(found, one.areas, "local areas")
+
+
+def check_area_edges(one) -> None:
+    if not one.wanted:
+        return
+    for direct_pixels in (0, 10**9):
+        found = area_edges(
+            one.log,
+            one.areas.rectangles,
+            *one.cols_args,
+            engine="numba",
+            direct_pixels=direct_pixels,
+        )
+        assert_same(found, one.area_edges, f"edges of the areas, direct_pixels={direct_pixels}")
+    for g, area in enumerate(one.areas.rectangles.tolist()):
+        alone = _extract(one.log, "cols", *one.cols_args, tuple(area), "numpy")
+        assert_same_arrays(one.area_edges.area(g), alone, EDGE_FIELDS)
+    union = _extract(one.log, "cols", *one.cols_args, None, "numpy")
+    gathered = gather_areas(union, one.areas.rectangles, engine="numba")
+    assert_same(gathered, one.area_edges, "edges gathered from the whole frame's")
+
+
+def check_match_areas(one) -> None:
+    if not one.wanted:
+        return
+    found = match_areas(one.area_edges, one.areas.which, one.cols, engine="numba")
+    assert_same(found, (one.area_matches, one.find_bounds), "matches in the areas")
+    for g, j in enumerate(one.areas.which.tolist()):
+        alone = match_identifiers(
+            one.area_edges.area(g), IdentifierTable([one.cols.identifiers[j]])
+        )
+        part = one.area_matches.subset(slice(*one.find_bounds[g : g + 2].tolist()))
+        for name in ("line", "first", "last", "l1"):
+            np.testing.assert_array_equal(getattr(part, name), getattr(alone, name))
+
+
+def check_vertical_clustering(one) -> None:
+    if not one.wanted:
+        return
+    found = cluster_labels(one.area_matches, one.cols.step, one.cluster, engine="numba")
+    assert_same(found, one.area_labels, "cluster labels of the vertical finds")
+
+
+def check_best_in_areas(one) -> None:
+    if not one.wanted:
+        return
+    args = (one.area_matches, one.area_labels, one.areas, one.find_bounds)
+    assert_same(best_in_areas(*args, engine="numba"), one.best, "best vertical find per area")
+
+
+def check_vertical_evidence(one) -> None:
+    def evidence(engine):
+        return vertical_evidence(
+            one.log,
+            one.refined,
+            one.wanted,
+            one.cols,
+            threshold=one.recognizer.threshold,
+            min_contrast=one.recognizer.min_contrast,
+            step=one.recognizer.col_step,
+            cluster=one.cluster,
+            engine=engine,
+        )
+
+    numpy_found, numba_found = both_engines(evidence)
+    assert numba_found == numpy_found
+
+
+STAGE_CHECKS = {
+    "edges_rows": check_edges_rows,
+    "matching": check_matching,
+    "clustering": check_clustering,
+    "refine": check_refine,
+    "local_areas": check_local_areas,
+    "area_edges": check_area_edges,
+    "match_areas": check_match_areas,
+    "vertical_clustering": check_vertical_clustering,
+    "best_in_areas": check_best_in_areas,
+    "vertical_evidence": check_vertical_evidence,
+}
+
+
+@pytest.fixture(scope="module")
+def scene_stages() -> list[SimpleNamespace]:
+    """The NumPy engine's stages on every scene, with the default clustering and a tight one."""
+    recognizers = [
+        vl.Recognizer(vl.builtin_targets(), engine="numpy"),
+        vl.Recognizer(
+            vl.builtin_targets(),
+            cluster=ClusterParams(tolerance=0, tolerance_ratio=0, max_gap=0),
+            engine="numpy",
+        ),
+    ]
+    return [
+        numpy_stages(recognizer, synth.render_lab(name).image)
+        for recognizer in recognizers
+        for name in synth.scene_names()
+    ]
+
+
+@needs_numba
+@pytest.mark.parametrize("stage", sorted(STAGE_CHECKS))
+def test_each_stage_gives_the_same_on_the_same_inputs(scene_stages, stage):
+    for one in scene_stages:
+        STAGE_CHECKS[stage](one)
+    assert sum(len(one.wanted) for one in scene_stages) > 20
+    assert sum(len(one.area_matches) for one in scene_stages if one.wanted) > 100
+
+
+@needs_numba
+def test_matching_grows_its_room_when_the_finds_outnumber_it():
+    stripes = np.where(np.arange(200) % 10 < 5, 50, 200).astype(np.uint8)
+    log = np.ascontiguousarray(np.repeat(stripes[:, None], 40, axis=1))
+    edges = [
+        {"direction": "rising", "contrast": [20, 255]},
+        {"side": "right", "distance": [1, 190], "direction": "falling", "contrast": [20, 255]},
+        {"side": "right", "ratio": [0, 20], "direction": "rising", "contrast": [20, 255]},
+    ]
+    identifier = parse_target({"name": "many", "horizontal": {"edges": edges}}).horizontal[0]
+    table = IdentifierTable([vl.builtin_target("outlet").vertical[0], identifier])
+    areas = np.array([[0, 0, 40, 200], [2, 0, 6, 200]], np.int64)
+    found = area_edges(log, areas, 40, 20, 1, engine="numpy")
+    numpy_found, numba_found = both_engines(
+        lambda engine: match_areas(found, np.array([0, 1]), table, engine=engine)
+    )
+    assert_same(numba_found, numpy_found, "matches in the areas")
+    assert len(numpy_found[0]) > 4 * len(found) + 256 * 2  # more than the kernel's first room
+    columns = match_identifiers(vl.extract_edges(log, "cols"), [identifier], engine="numpy")
+    assert len(columns) > 4 * len(vl.extract_edges(log, "cols")) + 256
+    assert_same(
+        match_identifiers(vl.extract_edges(log, "cols"), [identifier], engine="numba"),
+        columns,
+        "matches along the columns",
+    )
