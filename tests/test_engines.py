@@ -67,6 +67,7 @@ def test_an_unknown_engine_is_refused_by_name():
 
 
 def test_without_numba_auto_is_numpy_and_numba_says_how_to_install(monkeypatch):
+    monkeypatch.delenv("VISLANDMARK_ENGINE", raising=False)
     monkeypatch.setattr(_engine, "numba_problem", lambda: "Numba is not installed")
     assert _engine.resolve_engine("auto") == "numpy"
     assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numpy"
@@ -77,6 +78,7 @@ def test_without_numba_auto_is_numpy_and_numba_says_how_to_install(monkeypatch):
 
 
 def test_a_numba_that_does_not_import_falls_back_with_a_warning(monkeypatch):
+    monkeypatch.delenv("VISLANDMARK_ENGINE", raising=False)
     problem = "Numba is installed but does not import (ImportError: built for another NumPy)"
     monkeypatch.setattr(_engine, "numba_problem", lambda: problem)
     with pytest.warns(RuntimeWarning, match="built for another NumPy.*the NumPy code runs"):
@@ -159,7 +161,8 @@ def test_a_huge_step_scans_the_first_line_alike():
 
 
 @needs_numba
-def test_auto_takes_the_kernels_when_numba_is_installed():
+def test_auto_takes_the_kernels_when_numba_is_installed(monkeypatch):
+    monkeypatch.delenv("VISLANDMARK_ENGINE", raising=False)
     assert vl.Recognizer([vl.builtin_target("outlet")]).engine == "numba"
 
 
