@@ -49,21 +49,27 @@ def _first_edges(places, direction, levels, n):
 @jit
 def _nonzero(mask):
     """Flat indices of the non-zero bytes of a C-contiguous uint8 array, in order, skipping
-    zero bytes eight at a time."""
+    zero bytes 64 at a time, then 8 at a time."""
     flat = mask.reshape(-1)
     total = flat.shape[0]
     n_words = total // 8
     words = flat[: n_words * 8].view(np.uint64)
     out = np.empty(total, np.int64)
     n = 0
-    for j in range(n_words):
-        if words[j] == 0:
+    for block in range(n_words // 8):
+        j0 = 8 * block
+        either = words[j0] | words[j0 + 1] | words[j0 + 2] | words[j0 + 3]
+        either |= words[j0 + 4] | words[j0 + 5] | words[j0 + 6] | words[j0 + 7]
+        if either == 0:
             continue
-        for i in range(8 * j, 8 * j + 8):
-            if flat[i] != 0:
-                out[n] = i
-                n += 1
-    for i in range(8 * n_words, total):
+        for j in range(j0, j0 + 8):
+            if words[j] == 0:
+                continue
+            for i in range(8 * j, 8 * j + 8):
+                if flat[i] != 0:
+                    out[n] = i
+                    n += 1
+    for i in range(64 * (n_words // 8), total):
         if flat[i] != 0:
             out[n] = i
             n += 1
