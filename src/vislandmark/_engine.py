@@ -9,6 +9,10 @@ Each stage package keeps its kernels in a ``_kernels`` module (``extraction._ker
 same results; the kernels are several times faster on a frame. The environment variable
 ``VISLANDMARK_ENGINE`` (``numpy`` or ``numba``) sets what ``"auto"`` means, for the command
 line and for code that does not choose.
+
+The first process after installing compiles the kernels (about 20 s on two cores); later ones
+load them from Numba's cache (about 0.2 s). When loading takes longer than
+:data:`COMPILE_NOTICE_AFTER`, one line on stderr says so, and another how long it took.
 """
 
 from __future__ import annotations
@@ -17,12 +21,17 @@ import functools
 import importlib
 import importlib.util
 import os
+import sys
+import threading
+import time
 import warnings
 from collections.abc import Callable
 from types import ModuleType
 
 ENGINES = ("auto", "numpy", "numba")
 ENVIRONMENT = "VISLANDMARK_ENGINE"
+COMPILE_NOTICE_AFTER = 1.0
+"""Seconds of loading the kernels after which stderr says that they are being compiled."""
 
 
 @functools.cache
@@ -115,8 +124,27 @@ def warm_up(engine: str, load: Callable[[], None]) -> None:
     if engine != "numba" or load in _warmed:
         return
     _warmed.add(load)
+    said = threading.Event()
+
+    def announce() -> None:
+        said.set()
+        _say("compiling the kernels, once after installing (about 20 s); later runs load them")
+
+    timer = threading.Timer(COMPILE_NOTICE_AFTER, announce)
+    timer.daemon = True
+    start = time.perf_counter()
+    timer.start()
     try:
         load()
     except BaseException:
         _warmed.discard(load)
         raise
+    finally:
+        timer.cancel()
+    if said.is_set():
+        _say(f"kernels compiled in {time.perf_counter() - start:.1f} s and cached")
+
+
+def _say(message: str) -> None:
+    sys.stderr.write(f"vislandmark: {message}\n")
+    sys.stderr.flush()
