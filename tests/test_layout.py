@@ -56,7 +56,6 @@ LAYERS = [
         "_resources",
         "_pchip",
         "_engine",
-        "_kernels",
         "_compat",
         "_progress",
     },
@@ -96,7 +95,7 @@ def test_a_module_imports_only_its_own_layer_or_those_below():
     wrong = []
     for path in PACKAGE.rglob("*.py"):
         rel = path.relative_to(PACKAGE).with_suffix("").parts
-        if rel == ("__init__",) or rel[0] == "_kernels":
+        if rel == ("__init__",):
             continue
         own = _layer(rel[0])
         for top in _imports(path):
