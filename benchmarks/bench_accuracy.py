@@ -1,21 +1,30 @@
-"""Accuracy of recognition over distance, view angle, light and noise, on simulated frames.
+"""Accuracy of recognition over roll, view angle and motion blur, on simulated frames.
 
-Each built-in mark is rendered alone on its wall by ``vislandmark.synth.render_mark`` over a
-sweep — distance 1 to 5.5 m in 0.5 m steps, pan -20/0/20 degrees, tilt -10/0/10 degrees,
-illumination x0.25/x0.5/x1/x1.5 and noise sigma 0/1.5/3 reading levels — and recognised with
-every built-in target. Per target it prints the detection rate (where the target's feature — the
-region its identifier finds — spans at least 12 pixels across, and over all frames in which the
-feature is in view), the false detections (a detection of a target at no true feature of it,
-and not on a mark that carries it but is partly out of view) and the centre error in pixels.
-Each frame's noise is seeded from its case, so runs repeat.
+Each built-in mark is drawn alone on a plain wall in front of the thesis camera and recognised
+with every built-in target, in three sweeps (light x0.3/x0.6/x1.2, sensor noise 1.5 levels):
 
-    python benchmarks/bench_accuracy.py [--quick] [--workers N]
+- ``roll``: the mark turned in its plane by 0, ±5, ±10, ±15, ±20 degrees, at 1.5-4.5 m;
+- ``pan``: the mark seen from -45 to 45 degrees to its left or right (the wall turned about the
+  vertical) and from 15 degrees below or above (the camera tilted up or down at a mark raised or
+  lowered to stay in the middle of the frame), at 2 and 3.5 m;
+- ``blur``: horizontal motion blur of 0, 4 and 8 pixels (8 px: a vehicle turning at 30°/s with a
+  1/60 s exposure, the thesis camera spanning 512 px across 30.8°), at 2-4 m.
+
+Per target it prints the found rate where the target's feature spans at least 12 pixels across,
+by roll, by view angle and by blur; the false detections (a detection of a target at no true
+feature of it, and not on a mark that carries it but partly out of view); and the error of the
+detection's centre against the mark's true reference point (the projected centre of the mark;
+for ``blackboard-corner``, the board's top-left corner), in pixels. Each frame's noise is seeded
+from its case, so runs repeat.
+
+    python benchmarks/bench_accuracy.py [--parts roll,pan,blur] [--workers N]
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import zlib
 from concurrent.futures import ProcessPoolExecutor
 
@@ -35,15 +44,31 @@ MARKS = [
     ("wang-two-bar", 0.0),
 ]
 MIN_SPAN_PX = 12
+LIGHTS = (0.3, 0.6, 1.2)
+NOISE = 1.5
+ROLLS = (-20.0, -15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0, 20.0)
+PANS = (-45.0, -30.0, -15.0, 0.0, 15.0, 30.0, 45.0)
+TILTS = (-15.0, 0.0, 15.0)
+BLURS = (0.0, 4.0, 8.0)
+PARTS = ("roll", "pan", "blur")
+CORNER_TARGETS = ("blackboard-corner",)
+"""Targets whose reference point is the mark's top-left corner rather than its centre."""
 
 
-def sweep(quick: bool):
-    distances = np.arange(1.0, 5.51, 1.5 if quick else 0.5)
-    pans = (-20.0, 0.0, 20.0)
-    tilts = (0.0,) if quick else (-10.0, 0.0, 10.0)
-    lights = (0.25, 1.0, 1.5) if quick else (0.25, 0.5, 1.0, 1.5)
-    noises = (1.5,) if quick else (0.0, 1.5, 3.0)
-    return list(itertools.product(MARKS, distances, pans, tilts, lights, noises))
+def sweep(parts) -> list[tuple]:
+    """Cases (part, (mark, base roll), distance, roll, pan, tilt, light, blur)."""
+    cases = []
+    for mark in MARKS:
+        if "roll" in parts:
+            for d, roll, light in itertools.product((1.5, 2.5, 3.5, 4.5), ROLLS, LIGHTS):
+                cases.append(("roll", mark, d, roll, 0.0, 0.0, light, 0.0))
+        if "pan" in parts:
+            for d, pan, tilt, light in itertools.product((2.0, 3.5), PANS, TILTS, LIGHTS[::2]):
+                cases.append(("pan", mark, d, 0.0, pan, tilt, light, 0.0))
+        if "blur" in parts:
+            for d, blur, light in itertools.product((2.0, 3.0, 4.0), BLURS, LIGHTS):
+                cases.append(("blur", mark, d, 0.0, 0.0, 0.0, light, blur))
+    return cases
 
 
 _RECOGNIZER = None
@@ -55,45 +80,57 @@ def _init() -> None:
     _RECOGNIZER = vl.Recognizer(vl.builtin_targets())
 
 
+def frame_of(case) -> synth.Frame:
+    """The frame of one case: the mark ``distance`` ahead, in the middle of the frame."""
+    _, (mark, base), distance, roll, pan, tilt, light, blur = case
+    seed = zlib.crc32(repr(case).encode())
+    height = 1.0 + distance * math.tan(math.radians(tilt))
+    facing = 180.0 + pan
+    scene = synth.Scene(
+        walls=(synth.Wall((distance, 0.0, height), facing, 20.0, 8.0, synth.MARKS[mark].wall),),
+        marks=(synth.MarkInstance(mark, (distance, 0.0, height), facing, base + roll),),
+        floor=None,
+    )
+    view = synth.Viewpoint(0.0, 0.0, 0.0, 1.0, 0.0, math.radians(tilt))
+    kwargs = {"blur_px": blur} if blur else {}
+    return synth.render(scene, view, illumination=light, noise=NOISE, seed=seed, **kwargs)
+
+
+def reference(truth: synth.MarkTruth, target: str) -> tuple[float, float]:
+    """The mark's true reference point for ``target``, pixels."""
+    return truth.corners[0] if target in CORNER_TARGETS else truth.center
+
+
 def evaluate(case):
     """Outcome rows (target, span px, found, centre error) and false detections of one frame."""
-    (mark, roll), distance, pan, tilt, light, noise = case
-    seed = zlib.crc32(repr(case).encode())
-    frame = synth.render_mark(
-        mark,
-        float(distance),
-        pan=pan,
-        tilt=tilt,
-        roll=roll,
-        illumination=light,
-        noise=noise,
-        seed=seed,
-    )
+    frame = frame_of(case)
     detections = _RECOGNIZER.recognize(frame.image).detections
     rows, false = [], []
     truths = [(f, t) for t in frame.truth for f in t.features]
-    for feature, _ in truths:
+    for feature, mark in truths:
         span = feature.box[2] - feature.box[0]
-        mine = [d for d in detections if d.target == feature.target]
+        point = reference(mark, feature.target)
         errors = [
-            np.hypot(d.center[0] - feature.center[0], d.center[1] - feature.center[1]) for d in mine
+            math.hypot(d.center[0] - point[0], d.center[1] - point[1])
+            for d in detections
+            if d.target == feature.target
         ]
-        tol = 2.0 + 0.01 * (feature.box[3] - feature.box[1])
+        tol = 2.0 + 0.1 * span
         hit = [e for e in errors if e < tol]
         rows.append((feature.target, span, bool(hit), min(hit) if hit else np.nan))
+    base = case[1][1] + case[3]
     carried = {
         f.target
-        for f in synth.MARKS[mark].features
-        if abs(((f.roll - roll) + 180) % 360 - 180) <= 20
+        for f in synth.MARKS[case[1][0]].features
+        if abs(((f.roll - base) + 180) % 360 - 180) <= 20
     }
     for d in detections:
-        near = [
-            f
-            for f, _ in truths
-            if f.target == d.target
-            and np.hypot(d.center[0] - f.center[0], d.center[1] - f.center[1])
-            < 2.0 + 0.01 * (f.box[3] - f.box[1])
-        ]
+        near = any(
+            f.target == d.target
+            and math.hypot(*np.subtract(d.center, reference(t, f.target)))
+            < 2.0 + 0.1 * (f.box[2] - f.box[0])
+            for f, t in truths
+        )
         on_mark = d.target in carried and any(
             t.box[0] <= d.center[0] <= t.box[2] and t.box[1] <= d.center[1] <= t.box[3]
             for t in frame.truth
@@ -103,70 +140,94 @@ def evaluate(case):
     return rows, false
 
 
+def _rate(rows) -> str:
+    big = [r for r in rows if r[1] >= MIN_SPAN_PX]
+    return f"{100 * np.mean([r[2] for r in big]):.1f}" if big else "-"
+
+
+def by_condition(names, cases, outcomes, part, column, values, label) -> None:
+    """Found rate (%) of each target for each value of one condition of one sweep."""
+    table = []
+    for name in names:
+        row = [name]
+        for value in values:
+            rows = [
+                r
+                for c, (rs, _) in zip(cases, outcomes)
+                if c[0] == part and c[column] == value
+                for r in rs
+                if r[0] == name
+            ]
+            row.append(_rate(rows))
+        table.append(row)
+    false = [
+        sum(len(f) for c, (_, f) in zip(cases, outcomes) if c[0] == part and c[column] == v)
+        for v in values
+    ]
+    table.append(["false detections", *false])
+    print_table(
+        f"found %, feature >= {MIN_SPAN_PX} px, by {label}",
+        ["target", *[f"{v:g}" for v in values]],
+        table,
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a coarser sweep (about 1/20)")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    parser.add_argument(
+        "--parts", default=",".join(PARTS), help="sweeps to run, of roll, pan, blur (all)"
+    )
     args = parser.parse_args()
-    cases = sweep(args.quick)
+    parts = [p for p in args.parts.split(",") if p]
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown:
+        parser.error(f"--parts: no such sweep {unknown}; the sweeps are {', '.join(PARTS)}")
+    cases = sweep(parts)
     with ProcessPoolExecutor(args.workers, initializer=_init) as pool:
         outcomes = list(pool.map(evaluate, cases, chunksize=8))
     names = sorted(t.name for t in vl.builtin_targets())
-    table = []
+    summary = []
     for name in names:
-        rows = [r for rows, _ in outcomes for r in rows if r[0] == name]
-        false = sum(f.count(name) for _, f in outcomes)
-        if not rows:
-            table.append([name, 0, "-", "-", false, "-", "-"])
-            continue
-        span = np.array([r[1] for r in rows])
-        hit = np.array([r[2] for r in rows])
-        err = np.array([r[3] for r in rows if r[2]])
-        big = span >= MIN_SPAN_PX
-        rate_big = f"{100 * hit[big].mean():.1f}%" if big.any() else "-"
-        table.append(
+        rows = [r for _, (rs, _) in zip(cases, outcomes) for r in rs if r[0] == name]
+        found = [r for r in rows if r[2] and r[1] >= MIN_SPAN_PX]
+        err = np.array([r[3] for r in found])
+        false = {
+            p: sum(f.count(name) for c, (_, f) in zip(cases, outcomes) if c[0] == p) for p in parts
+        }
+        summary.append(
             [
                 name,
-                len(rows),
-                rate_big,
-                f"{100 * hit.mean():.1f}%",
-                false,
+                sum(r[1] >= MIN_SPAN_PX for r in rows),
+                _rate(rows),
+                *false.values(),
                 f"{np.median(err):.2f}" if err.size else "-",
                 f"{np.percentile(err, 95):.2f}" if err.size else "-",
             ]
         )
     print_table(
-        f"accuracy over {len(cases)} frames (distance 1-5.5 m, pan +-20, tilt +-10 deg, light "
-        "x0.25-x1.5, noise 0-3)",
+        f"accuracy over {len(cases)} frames (light x0.3-x1.2, noise {NOISE}; sweeps "
+        f"{', '.join(parts)})",
         [
             "target",
-            "in view",
-            f"found, span>={MIN_SPAN_PX}px",
-            "found, all",
-            "false",
+            f"features >= {MIN_SPAN_PX} px",
+            "found %",
+            *[f"false, {p}" for p in parts],
             "centre err px median",
             "p95",
         ],
-        table,
+        summary,
     )
-    misses = [
-        (c, r)
-        for c, (rows, _) in zip(cases, outcomes)
-        for r in rows
-        if not r[2] and r[1] >= MIN_SPAN_PX
-    ]
-    by_condition: dict = {}
-    for ((_, _), d, _, _, light, _), r in misses:
-        key = (r[0], f"x{light}", f"{d:.1f} m")
-        by_condition[key] = by_condition.get(key, 0) + 1
-    if by_condition:
-        print_table(
-            "misses where the feature spans >= 12 px, by target, light and distance",
-            ["target", "light", "distance", "misses"],
-            [[*k, n] for k, n in sorted(by_condition.items())],
-        )
+    if "roll" in parts:
+        by_condition(names, cases, outcomes, "roll", 3, ROLLS, "roll (deg)")
+    if "pan" in parts:
+        by_condition(names, cases, outcomes, "pan", 4, PANS, "view angle left/right (deg)")
+        by_condition(names, cases, outcomes, "pan", 5, TILTS, "view angle below/above (deg)")
+    if "blur" in parts:
+        by_condition(names, cases, outcomes, "blur", 7, BLURS, "motion blur (px)")
     print(
-        "\naim: >= 99% found where the mark spans >= 12 px, no false detection, centre error < 1 px"
+        "\naims: >= 97% found at |roll| <= 10 deg, >= 90% at 15 deg, >= 90% with 8 px blur; centre"
+        " error median <= 0.5 px, p95 <= 1.5 px"
     )
 
 

@@ -18,7 +18,7 @@ horizontal:
       contrast: [50, 125]
       level: [-115, -55]
 vertical:
-  margin: 0.5
+  margin: 1.5
   min_lines: 3
   edges:
     - direction: falling        # wall -> frame, the top edge
@@ -28,3 +28,4 @@ vertical:
       direction: falling
       contrast: [50, 125]
       level: [-115, -55]
+anchor: [0.0, 0.0]                # the board's top-left outer corner

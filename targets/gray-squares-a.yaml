@@ -36,3 +36,4 @@ vertical:
       direction: rising
       contrast: [80, 160]
       level: [-30, -5]
+anchor: [0.493, 1.012]            # the card's centre: the middle of the bottom of the top row

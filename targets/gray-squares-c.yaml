@@ -27,3 +27,4 @@ vertical:
       direction: rising
       contrast: [90, 145]
       level: [7, 30]
+anchor: [0.483, 0.488]            # the card's centre

@@ -43,3 +43,4 @@ vertical:
       level: [-20, 15]
 geometry:
   aspect: [0.4, 1.2]
+anchor: [0.5, 0.5]                # the label's centre

@@ -41,3 +41,4 @@ vertical:
       level: [-15, 15]
 geometry:
   aspect: [0.15, 0.8]           # plugs 44 mm tall across a 160 mm plate, x1.25 in pixels
+anchor: [0.5, 0.5]                # the plate's centre

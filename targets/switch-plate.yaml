@@ -89,3 +89,4 @@ vertical:
       level: [-15, 15]
 geometry:
   aspect: [0.3, 1.1]            # toggle 36 mm tall across a 70 mm plate, x1.25 in pixels
+anchor: [0.5, 0.5]                # the plate's centre

@@ -41,3 +41,4 @@ vertical:
       direction: rising
       contrast: [60, 190]
       level: [-35, 35]
+anchor: [0.5, 0.5]                # the card's centre

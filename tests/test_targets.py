@@ -71,6 +71,11 @@ def test_minimal_file_parses_with_defaults():
     assert ident.edges[2].ratio == (0.8, 1.2) and ident.edges[2].slack == 2.0
     assert ident.edges[1].level is None and ident.edges[2].level == (-40.0, 40.0)
     assert target.vertical == ()
+    assert target.anchor == (0.5, 0.5)
+    assert target.vertical == () and parse_target({**MINIMAL, "anchor": [0, 1.25]}).anchor == (
+        0.0,
+        1.25,
+    )
 
 
 def test_alternatives_and_vertical():
@@ -158,6 +163,10 @@ def edited(path: str, value):
         ("geometry", {"size": [2, 1]}, "geometry.size: expected no such key"),
         ("horizontal", [], "horizontal: expected an identifier or a non-empty list"),
         ("name", "tab\there", "name: expected a non-empty string of printable characters"),
+        ("anchor", [0.5], "anchor: expected a point \\[fx, fy\\] of two numbers"),
+        ("anchor", [0.5, True], "anchor: expected a point"),
+        ("anchor", "middle", "anchor: expected a point"),
+        ("anchor", [0.5, 25], "anchor: expected fractions within \\[-20, 20\\]"),
     ],
 )
 def test_every_validation_error_names_the_key(tmp_path, path, value, match):
@@ -218,6 +227,7 @@ def test_schema_describes_every_key_and_forbids_others():
         "horizontal",
         "vertical",
         "geometry",
+        "anchor",
     }
     later = schema["$defs"]["later"]
     assert {"ratio", "slack", "side", "direction", "contrast", "level"} == set(later["properties"])

@@ -72,8 +72,9 @@ class Identifier:
         When true, no other edge may lie between the outermost matched edges (thesis §7.1.2,
         Fig. 7.3).
     margin : float
-        Vertical identifiers: the local area is the horizontal find's box grown on every side by
-        this fraction of its width and height.
+        Vertical identifiers: the local area is the horizontal find's box grown on every side
+        (left, right, above and below) by this fraction of its width, the span of its matched
+        edges; see ``docs/formats.md``, *The target file*.
     """
 
     edges: tuple[EdgeSpec, ...]
@@ -107,15 +108,25 @@ class Target:
     geometry: Geometry = Geometry()
     description: str = ""
     source: str = ""
+    anchor: tuple[float, float] = (0.5, 0.5)
+    """The mark's reference point (``Detection.center``) as fractions (fx, fy) of the width
+    and height of the extent, the union of the horizontal and vertical finds' boxes, from its
+    top-left corner."""
 
 
 # The format, once. Each entry: key -> (kind, required, description). Kinds: "str", "bool",
-# "int>=1", "number>=0", "range", "direction", "side", "edges", "identifiers", "geometry".
+# "int>=1", "number>=0", "range", "point", "direction", "side", "edges", "identifiers",
+# "geometry".
 IDENTIFIER_KEYS: dict[str, tuple[str, bool, str]] = {
     "step": ("int>=1", False, "scan every Nth line (default 1; the thesis used 3)"),
     "min_lines": ("int>=1", False, "lines that must carry the feature at one place"),
     "exclusive": ("bool", False, "no other edge may lie between the matched edges"),
-    "margin": ("number>=0", False, "vertical only: local area growth, fraction of the box"),
+    "margin": (
+        "number>=0",
+        False,
+        "vertical only: the local area is the horizontal find grown on every side by this "
+        "fraction of its width (default 0.5)",
+    ),
     "edges": ("edges", True, "the edge sequence; the first entry is the primary edge"),
 }
 PRIMARY_KEYS: dict[str, tuple[str, bool, str]] = {
@@ -144,6 +155,12 @@ TOP_KEYS: dict[str, tuple[str, bool, str]] = {
     "horizontal": ("identifiers", True, "identifier applied along rows; a list = alternatives"),
     "vertical": ("identifiers", False, "identifier applied to columns of the local area"),
     "geometry": ("geometry", False, "checks on the found box"),
+    "anchor": (
+        "point",
+        False,
+        "the mark's reference point: [fx, fy], fractions of the extent's width and height "
+        "from its top-left corner (default [0.5, 0.5])",
+    ),
 }
 SCHEMA = {
     "target": TOP_KEYS,
@@ -161,6 +178,8 @@ RANGE_LIMITS = {
     "ratio": (0.0, 1000.0),
     "aspect": (0.0, 1000.0),
 }
+ANCHOR_LIMIT = 20.0
+"""An anchor's fractions lie within ±ANCHOR_LIMIT (a point outside the extent is allowed)."""
 
 
 class TargetFileError(ValueError):
@@ -216,6 +235,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         aspect = reader.range(geo["aspect"], "geometry.aspect") if "aspect" in geo else None
         geometry = Geometry(aspect=aspect)
     description = reader.string(data.get("description", ""), "description")
+    anchor = reader.point(data["anchor"], "anchor") if "anchor" in data else (0.5, 0.5)
     return Target(
         name=name,
         horizontal=horizontal,
@@ -223,6 +243,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         geometry=geometry,
         description=description,
         source=source,
+        anchor=anchor,
     )
 
 
@@ -288,6 +309,12 @@ def target_schema() -> dict:
             ]
         },
         "geometry": {"$ref": "#/$defs/geometry"},
+        "point": {
+            "type": "array",
+            "items": {"type": "number", "minimum": -ANCHOR_LIMIT, "maximum": ANCHOR_LIMIT},
+            "minItems": 2,
+            "maxItems": 2,
+        },
     }
 
     def obj(keys: dict[str, tuple[str, bool, str]]) -> dict:
@@ -363,6 +390,20 @@ class _Reader:
             self.fail(key, f"a range [min, max] with min <= max, got {value!r}")
         if value[0] < low or value[1] > high:
             self.fail(key, f"a range within [{low:g}, {high:g}], got {value!r}")
+        return float(value[0]), float(value[1])
+
+    def point(self, value: Any, key: str) -> tuple[float, float]:
+        if (
+            not isinstance(value, list)
+            or len(value) != 2
+            or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                for v in value
+            )
+        ):
+            self.fail(key, f"a point [fx, fy] of two numbers, got {value!r}")
+        if any(abs(v) > ANCHOR_LIMIT for v in value):
+            self.fail(key, f"fractions within [-{ANCHOR_LIMIT:g}, {ANCHOR_LIMIT:g}], got {value!r}")
         return float(value[0]), float(value[1])
 
     def choice(self, value: Any, key: str, choices: dict[str, int]) -> int:

@@ -168,13 +168,12 @@ def local_areas(refined, candidate, which, margins, height, width):
     queries = np.empty((n, 5), np.int64)
     for q in range(n):
         box, margin = refined[candidate[q]], margins[which[q]]
-        grow_x = margin * (box[2] - box[0])
-        grow_y = margin * (box[3] - box[1])
+        grow = margin * (box[2] - box[0])
         queries[q, 0] = which[q]
-        queries[q, 1] = max(0, np.floor(box[0] - grow_x))
-        queries[q, 2] = max(0, np.floor(box[1] - grow_y))
-        queries[q, 3] = min(width, np.ceil(box[2] + grow_x) + 1)
-        queries[q, 4] = min(height, np.ceil(box[3] + grow_y) + 1)
+        queries[q, 1] = max(0, np.floor(box[0] - grow))
+        queries[q, 2] = max(0, np.floor(box[1] - grow))
+        queries[q, 3] = min(width, np.ceil(box[2] + grow) + 1)
+        queries[q, 4] = min(height, np.ceil(box[3] + grow) + 1)
     n_groups = 0
     for q in range(n):
         if q == 0 or which[q] != which[q - 1]:
@@ -200,12 +199,13 @@ def local_areas(refined, candidate, which, margins, height, width):
 def best_in_areas(ident, line, first, last, labels, queries, query_bounds, find_bounds):
     """For each query (j, x0, y0, x1, y1): identifier j's cluster with the most distinct lines
     among its finds inside x0 <= line < x1, y0 <= first, last < y1 (the smallest label on a
-    tie), as (n_lines, first line, last line, first position, last position); n_lines 0 when
+    tie), as (n_lines, first line, last line, first position, last position, the line of the
+    first position, the line of the last position; the first find's on a tie); n_lines 0 when
     there is none, as :func:`~vislandmark.recognition.vertical.best_in_areas`. The queries of
     group g are ``query_bounds[g]`` up to ``query_bounds[g + 1]``, and look only at the finds
     ``find_bounds[g]`` up to ``find_bounds[g + 1]``, whose labels lie there too."""
     n = line.shape[0]
-    out = np.zeros((queries.shape[0], 5), np.int64)
+    out = np.zeros((queries.shape[0], 7), np.int64)
     distinct = np.zeros(n, np.int64)
     last_line = np.empty(n, np.int64)
     for g in range(query_bounds.shape[0] - 1):
@@ -232,7 +232,7 @@ def best_in_areas(ident, line, first, last, labels, queries, query_bounds, find_
                     top = label
             if fa == fb or distinct[top] == 0:
                 continue
-            line0 = line1 = first0 = last1 = np.int64(-1)  # lines and positions are >= 0
+            line0 = line1 = first0 = last1 = at0 = at1 = np.int64(-1)  # all >= 0
             for a in range(fa, fb):
                 if (
                     labels[a] == top
@@ -243,13 +243,18 @@ def best_in_areas(ident, line, first, last, labels, queries, query_bounds, find_
                 ):
                     if line0 < 0:
                         line0, line1, first0, last1 = line[a], line[a], first[a], last[a]
+                        at0 = at1 = line[a]
                     line0 = min(line0, line[a])
                     line1 = max(line1, line[a])
-                    first0 = min(first0, first[a])
-                    last1 = max(last1, last[a])
+                    if first[a] < first0:
+                        first0, at0 = first[a], line[a]
+                    if last[a] > last1:
+                        last1, at1 = last[a], line[a]
             out[q, 0] = distinct[top]
             out[q, 1] = line0
             out[q, 2] = line1
             out[q, 3] = first0
             out[q, 4] = last1
+            out[q, 5] = at0
+            out[q, 6] = at1
     return out

@@ -212,15 +212,18 @@ def refine(log: np.ndarray, candidates: Candidates, *, engine: str) -> np.ndarra
     )
 
 
-def subpixel(log: np.ndarray, line: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """Edge positions along rows refined by a parabola through |G| at pos − 1, pos, pos + 1
-    (the offset clipped to ±1 px; positions within 2 px of either end stay whole)."""
+def subpixel(log: np.ndarray, line: np.ndarray, pos: np.ndarray, along: str = "rows") -> np.ndarray:
+    """Edge positions along rows (or columns, ``along="cols"``) refined by a parabola through
+    |G| at pos − 1, pos, pos + 1 (the offset clipped to ±1 px; positions within 2 px of either
+    end stay whole)."""
     width = log.shape[1]
+    length, stride = (width, 1) if along == "rows" else (log.shape[0], width)
     pos = pos.astype(np.int64)
-    ok = (pos >= 2) & (pos <= width - 3)
-    at = line.astype(np.int64) * width + np.where(ok, pos, 2)
+    ok = (pos >= 2) & (pos <= length - 3)
+    base = line.astype(np.int64) * (width if along == "rows" else 1)
+    at = base + np.where(ok, pos, 2) * stride
     flat = np.ascontiguousarray(log).ravel()
-    samples = np.stack([flat.take(at + o) for o in (-2, -1, 0, 1, 2)]).astype(np.float64)
+    samples = np.stack([flat.take(at + o * stride) for o in (-2, -1, 0, 1, 2)]).astype(np.float64)
     g_minus = np.abs(samples[2] - samples[0])
     g_zero = np.abs(samples[3] - samples[1])
     g_plus = np.abs(samples[4] - samples[2])

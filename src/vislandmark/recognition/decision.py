@@ -1,8 +1,9 @@
 """The decision (thesis §5.2, §7.1.2, Fig. 5.6 step 6): geometry checks, duplicates, order.
 
 A candidate of a target with vertical identifiers needs a vertical find; the union of both
-finds must have the target's aspect ratio; of the detections of one target whose centre lies
-in a better one's box only the better is kept; the rest are ranked, most lines first.
+finds, the extent, must have the target's aspect ratio; the detection's centre is the target's
+anchor in its extent; of the detections of one target whose horizontal find's middle lies in a
+better one's box only the better is kept; the rest are ranked, most lines first.
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ class Detection:
         (x0, y0, x1, y1), pixels: the outermost matched edges (sub-pixel) and the outer
         boundaries of the first and last lines of the horizontal find (line ∓ 0.5).
     center : (float, float)
-        (u, v), pixels: the mean midpoint of the matched lines and their mean line.
+        (u, v), pixels, sub-pixel: the mark's reference point, the target's ``anchor``
+        (fractions of the extent's width and height) placed in ``extent``.
     lines : dict
         ``{"horizontal": N, "vertical": M}``: lines that carried each identifier's feature.
     alternative : int
@@ -37,7 +39,8 @@ class Detection:
     vertical_alternative : int or None
         Which vertical identifier verified it; None for targets without one.
     extent : (float, float, float, float)
-        Union of the horizontal and vertical finds' boxes.
+        (x0, y0, x1, y1), pixels: the union of the horizontal and vertical finds' boxes (the
+        horizontal find's box for a target without vertical identifiers).
     """
 
     target: str
@@ -54,13 +57,16 @@ class Detection:
         return self.lines["horizontal"] + self.lines["vertical"]
 
     def to_json(self) -> dict:
-        """The detection as an object of the detection JSON line: target, center, box (pixels,
-        rounded to 0.01) and lines; see ``docs/formats.md``, *The detection JSON line*."""
+        """The detection as an object of the detection JSON line: target, center, box, extent
+        (pixels, rounded to 0.01), lines and alternative; see ``docs/formats.md``, *The
+        detection JSON line*."""
         return {
             "target": self.target,
             "center": [round(self.center[0], 2), round(self.center[1], 2)],
             "box": [round(v, 2) for v in self.box],
+            "extent": [round(v, 2) for v in self.extent],
             "lines": dict(self.lines),
+            "alternative": self.alternative,
         }
 
 
@@ -90,8 +96,8 @@ def decide(
     Returns
     -------
     list of Detection
-        Most lines first, then by target name and centre; no centre inside (or within a pixel
-        of) the box of a better detection of the same target.
+        Most lines first, then by target name and centre; no horizontal find whose middle lies
+        inside (or within a pixel of) the box of a better detection of the same target.
     """
     rows = refined.tolist()
     order = sorted(
@@ -103,8 +109,8 @@ def decide(
     for k in order:
         index, alternative = horizontal[candidates.ident[k]]
         target = targets[index]
-        box, center = tuple(rows[k][:4]), tuple(rows[k][4:])
-        if _inside_any(center, found_of.get(target.name, ())):
+        box = tuple(rows[k][:4])
+        if _inside_any(_middle(box), found_of.get(target.name, ())):
             continue
         v = vertical.get(k) if target.vertical else None
         if target.vertical and v is None:
@@ -118,10 +124,14 @@ def decide(
         )
         if not _fits_aspect(target, extent):
             continue
+        fx, fy = target.anchor
         detection = Detection(
             target=target.name,
             box=box,
-            center=center,
+            center=(
+                extent[0] + fx * (extent[2] - extent[0]),
+                extent[1] + fy * (extent[3] - extent[1]),
+            ),
             lines={"horizontal": candidates.n_lines[k], "vertical": v_lines},
             alternative=alternative,
             vertical_alternative=v_alt,
@@ -142,15 +152,19 @@ def _fits_aspect(target: Target, extent: tuple[float, float, float, float]) -> b
 
 
 def _ranked(found: list[Detection]) -> list[Detection]:
-    """Resolve duplicates of one target (a centre inside a better find's box) and sort."""
+    """Resolve duplicates of one target (a find's middle inside a better find's box), sort."""
     ranked = sorted(found, key=lambda d: (-d.score, d.target, d.center))
     kept: list[Detection] = []
     kept_of: dict[str, list[Detection]] = {}
     for det in ranked:
-        if not _inside_any(det.center, kept_of.get(det.target, ())):
+        if not _inside_any(_middle(det.box), kept_of.get(det.target, ())):
             kept.append(det)
             kept_of.setdefault(det.target, []).append(det)
     return kept
+
+
+def _middle(box: tuple[float, float, float, float]) -> tuple[float, float]:
+    return (box[0] + box[2]) * 0.5, (box[1] + box[3]) * 0.5
 
 
 def _inside_any(center: tuple[float, float], detections: Sequence[Detection]) -> bool:

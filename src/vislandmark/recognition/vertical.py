@@ -1,11 +1,11 @@
 """Vertical verification of candidates in their local areas (thesis §5.2, Fig. 5.6 step 5).
 
 A candidate of a target with vertical identifiers is looked for again along the columns of its
-local area, its box grown by the identifier's margin. Each vertical identifier is matched on
-the edges of the rectangle around the local areas it is looked for in, and its finds are
-clustered; a candidate's vertical find is the cluster with the most distinct lines among the
-finds inside its own area. The work grows with the number of vertical identifiers, not of
-candidates.
+local area: its box grown on every side by the identifier's margin times the box's width.
+Each vertical identifier is matched on the edges of the rectangle around the local areas it is
+looked for in, and its finds are clustered; a candidate's vertical find is the cluster with the
+most distinct lines among the finds inside its own area. The work grows with the number of
+vertical identifiers, not of candidates.
 """
 
 from __future__ import annotations
@@ -18,12 +18,13 @@ import numpy as np
 from .._engine import kernels
 from ..extraction.areas import area_edges
 from ..matching.match import IdentifierTable, Matches, match_areas
-from .clustering import ClusterParams, cluster_labels
+from .clustering import ClusterParams, cluster_labels, subpixel
 
 VerticalFind = tuple[int, int, tuple[float, float, float, float]]
 """(lines, alternative, box) of a candidate's vertical find: the distinct columns that carried
 it, which vertical identifier of the target (its index in the file), and its box
-(x0, y0, x1, y1) in pixels."""
+(x0, y0, x1, y1) in pixels: the outer boundaries of its first and last columns (column ∓ 0.5)
+and its outermost matched edges, refined to sub-pixel."""
 
 
 class LocalAreas(NamedTuple):
@@ -100,13 +101,16 @@ def vertical_evidence(
         stamp("edges_cols")
     matches, find_bounds = match_areas(edges, areas.which, table, engine=engine)
     labels = cluster_labels(matches, table.step, cluster, engine=engine)
-    spans = best_in_areas(matches, labels, areas, find_bounds, engine=engine).tolist()
+    spans = best_in_areas(matches, labels, areas, find_bounds, engine=engine)
+    ends = subpixel(log, spans[:, 5:7].ravel(), spans[:, 3:5].ravel(), "cols").reshape(-1, 2)
     best: dict[int, VerticalFind] = {}
     min_lines = table.min_lines.tolist()
-    for (k, j, alternative), (n_lines, col0, col1, row0, row1) in zip(wanted, spans):
+    for (k, j, alternative), (n_lines, col0, col1, *_), (row0, row1) in zip(
+        wanted, spans.tolist(), ends.tolist()
+    ):
         if n_lines < min_lines[j] or (k in best and n_lines <= best[k][0]):
             continue
-        best[k] = (n_lines, alternative, (col0 - 0.5, float(row0), col1 + 0.5, float(row1)))
+        best[k] = (n_lines, alternative, (col0 - 0.5, row0, col1 + 0.5, row1))
     return best
 
 
@@ -121,15 +125,16 @@ def local_areas(
 ) -> LocalAreas:
     """The local area of each candidate (a row of ``refined``, whose first four columns are
     its box) for vertical identifier ``which`` (sorted) of its target: the box grown on every
-    side by ``margins[which]`` times its size, then to whole pixels, in the image of ``shape``
-    (H, W). ``engine`` is resolved."""
+    side by ``margins[which]`` times its width (the span of its matched edges, which scales
+    with the mark's distance and not with how many lines matched), then to whole pixels, in
+    the image of ``shape`` (H, W). ``engine`` is resolved."""
     height, width = int(shape[0]), int(shape[1])
     if engine == "numba":
         return LocalAreas(
             *kernels("recognition").local_areas(refined, candidate, which, margins, height, width)
         )
     box, margin = refined[candidate, :4], margins[which]
-    grow = margin[:, None] * (box[:, 2:] - box[:, :2])
+    grow = (margin * (box[:, 2] - box[:, 0]))[:, None]
     low = np.maximum(0, np.floor(box[:, :2] - grow))
     high = np.minimum((width, height), np.ceil(box[:, 2:] + grow) + 1)
     queries = np.concatenate([which[:, None], low, high], axis=1).astype(np.int64)
@@ -163,8 +168,9 @@ def best_in_areas(
 
     Returns
     -------
-    ndarray of int64, shape (Q, 5)
-        (n_lines, first line, last line, first position, last position) per query; n_lines 0
+    ndarray of int64, shape (Q, 7)
+        (n_lines, first line, last line, first position, last position, line of the first
+        position, line of the last position; the first find's on a tie) per query; n_lines 0
         when there is none.
     """
     queries = areas.queries
@@ -179,7 +185,7 @@ def best_in_areas(
             areas.bounds,
             find_bounds,
         )
-    out = np.zeros((queries.shape[0], 5), np.int64)
+    out = np.zeros((queries.shape[0], 7), np.int64)
     n = len(matches)
     if n == 0:
         return out
@@ -192,7 +198,7 @@ def best_in_areas(
 
 def _best_in_some_areas(matches: Matches, labels: np.ndarray, queries: np.ndarray) -> np.ndarray:
     """:func:`best_in_areas` for a block of queries, all at once."""
-    out = np.zeros((queries.shape[0], 5), np.int64)
+    out = np.zeros((queries.shape[0], 7), np.int64)
     which, x0, y0, x1, y1 = (queries[:, c : c + 1] for c in range(5))
     inside = (
         (matches.ident[None, :] == which)
@@ -223,4 +229,8 @@ def _best_in_some_areas(matches: Matches, labels: np.ndarray, queries: np.ndarra
     out[rows, 2] = np.maximum.reduceat(matches.line[find], starts)
     out[rows, 3] = np.minimum.reduceat(matches.first[find], starts)
     out[rows, 4] = np.maximum.reduceat(matches.last[find], starts)
+    top_most = np.lexsort((find, matches.first[find], area))  # area, position, find order
+    bottom_most = np.lexsort((find, -matches.last[find].astype(np.int64), area))
+    out[rows, 5] = matches.line[find[top_most[starts]]]
+    out[rows, 6] = matches.line[find[bottom_most[starts]]]
     return out

@@ -56,6 +56,7 @@ def render(
     noise: float = 1.0,
     bits: int = 8,
     seed: int = 0,
+    blur_px: float = 0.0,
 ) -> Frame:
     """Render the camera's frame of a scene, with the ground truth of every mark in view.
 
@@ -73,6 +74,10 @@ def render(
         Grabber depth: uint8 0..255, or uint16 0..1023 with the response scaled ×1023/255.
     seed : int
         Seed of the noise (numpy Generator); the scene itself does not change with it.
+    blur_px : float
+        Horizontal motion blur, pixels, 0..100: the length of the smear of a point during the
+        exposure (the camera turning at ω rad/s for an exposure of t s smears ω·t·fx pixels;
+        30°/s for 1/60 s on the thesis camera is about 8 px). 0, the default, is none.
 
     Returns
     -------
@@ -87,7 +92,9 @@ def render(
        K·[R·a, R·b, R·(c − C)] from the face to the image.
     2. Surfaces are composited in painter's order: farthest first; what hangs on a wall is drawn
        just after it (clutter, then shadows, then marks).
-    3. O = EXPOSURE · illumination · (composite); with lens distortion the composite is remapped.
+    3. O = EXPOSURE · illumination · (composite); with lens distortion the composite is remapped;
+       with ``blur_px`` it is averaged along rows over a centred box ``blur_px`` long (the
+       ground truth is the mark's place at mid-exposure).
     4. Reading = response(O); blurred by a Gaussian of sigma 1.0 px along rows (5 taps) and
        0.6 px down columns (3 taps); noise added; clipped to 0..255 (or 1023) and rounded.
     """
@@ -101,6 +108,7 @@ def render(
     noise = check_number(noise, "noise", low=0.0, high=50.0)
     check_choice(bits, "bits", (8, 10))
     seed = check_int(seed, "seed", low=0)
+    blur_px = check_number(blur_px, "blur_px", low=0.0, high=100.0)
 
     cam = view.camera
     rot, origin = camera_pose(view)
@@ -113,6 +121,8 @@ def render(
         radiance = cv2.remap(
             radiance, canvas.map_x, canvas.map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
         )
+    if blur_px > 0:
+        radiance = motion_blur(radiance, blur_px)
     image = sensor(radiance, noise=noise, bits=bits, seed=seed)
     truth = [t for m in scene.marks if (t := mark_truth(m, rot, origin, cam, view)) is not None]
     return Frame(image, truth, view, bits)
@@ -133,6 +143,7 @@ def render_mark(
     wall: float | None = None,
     light: Light | None = None,
     camera: Camera | None = None,
+    blur_px: float = 0.0,
 ) -> Frame:
     """One mark on a plain wall straight ahead of the camera, for tests.
 
@@ -153,7 +164,7 @@ def render_mark(
         −80..80.
     roll : float
         The mark's in-plane rotation, degrees, counter-clockwise as seen facing it.
-    illumination, noise, bits, seed, light
+    illumination, noise, bits, seed, light, blur_px
         As :func:`render`.
     wall : float, optional
         Wall reflectance; by default the mark model's usual wall (0.22, a mid-gray factory wall;
@@ -180,7 +191,14 @@ def render_mark(
     )
     view = Viewpoint(0.0, 0.0, 0.0, 1.0, math.radians(pan), math.radians(tilt), camera)
     return render(
-        scene, view, illumination=illumination, light=light, noise=noise, bits=bits, seed=seed
+        scene,
+        view,
+        illumination=illumination,
+        light=light,
+        noise=noise,
+        bits=bits,
+        seed=seed,
+        blur_px=blur_px,
     )
 
 
@@ -480,6 +498,17 @@ def _footprint(proj: np.ndarray, at: np.ndarray) -> tuple[float, float]:
     jac = (proj[:2, :2] * p[2] - np.outer(p[:2], proj[2, :2])) / (p[2] * p[2])
     inv = np.abs(np.linalg.inv(jac))
     return float(inv[0].sum()), float(inv[1].sum())
+
+
+def motion_blur(radiance: np.ndarray, length: float) -> np.ndarray:
+    """``radiance`` averaged along rows over a centred box ``length`` pixels long (> 0): each
+    tap weighs the part of its pixel inside the box; the image's ends are repeated."""
+    half = 0.5 * length
+    reach = math.ceil(half - 0.5)
+    taps = np.arange(-reach, reach + 1, dtype=np.float64)
+    weights = np.clip(np.minimum(taps + 0.5, half) - np.maximum(taps - 0.5, -half), 0.0, None)
+    kernel = (weights / weights.sum()).astype(np.float32)[None, :]
+    return cv2.filter2D(radiance, -1, kernel, borderType=cv2.BORDER_REPLICATE)
 
 
 def sensor(brightness: np.ndarray, *, noise: float, bits: int, seed: int) -> np.ndarray:
