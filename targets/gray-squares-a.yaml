@@ -26,7 +26,7 @@ horizontal:
       contrast: [45, 110]
       level: [15, 65]
 vertical:
-  margin: 0.5
+  margin: 0.3
   min_lines: 3
   edges:
     - direction: falling        # card -> Q1, the top edge

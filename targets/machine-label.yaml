@@ -31,7 +31,7 @@ horizontal:
       contrast: [80, 165]
       level: [-5, 35]
 vertical:
-  margin: 1.0
+  margin: 0.3
   min_lines: 3
   edges:
     - direction: rising         # panel -> label, the top edge

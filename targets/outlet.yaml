@@ -29,7 +29,7 @@ horizontal:
       contrast: [40, 125]
       level: [10, 55]
 vertical:
-  margin: 0.5
+  margin: 0.15
   min_lines: 3
   edges:
     - direction: falling        # plate -> plug, its top

@@ -77,7 +77,7 @@ horizontal:
         contrast: [40, 92]
         level: [5, 50]
 vertical:
-  margin: 0.5
+  margin: 0.3
   min_lines: 3
   edges:
     - direction: falling        # plate -> toggle, its top

@@ -31,14 +31,23 @@ horizontal:
 geometry:
   aspect: [1.5, 4.5]            # bars 152 mm tall over 76 mm, x1.25 for the thesis's pixels
 vertical:
-  margin: 0.25
-  min_lines: 3
-  edges:
-    - direction: falling        # card -> bar, the top of a bar (13 mm below the card's edge)
-      contrast: [60, 190]
-    - side: right               # below: bar -> card
-      distance: [3, 600]
-      direction: rising
-      contrast: [60, 190]
-      level: [-35, 35]
+  - margin: 0.5
+    min_lines: 3
+    edges:
+      - direction: falling      # card -> bar, the top of a bar (13 mm below the card's edge)
+        contrast: [60, 190]
+      - side: right             # below: bar -> card
+        distance: [3, 600]
+        direction: rising
+        contrast: [60, 190]
+        level: [-35, 35]
+  - margin: 0.5                 # rolled beyond atan(25.4 / 152) = 9.5 degrees no column
+    min_lines: 3                # crosses both ends of a bar: the card's top edge, then a bar's
+    edges:
+      - direction: rising       # wall -> card, the card's top edge
+        contrast: [50, 130]
+      - side: right             # below: card -> bar, 13 mm further
+        distance: [2, 40]
+        direction: falling
+        contrast: [100, 190]
 anchor: [0.5, 0.5]                # the card's centre

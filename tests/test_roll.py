@@ -1,0 +1,156 @@
+"""Mirror and roll symmetry of recognition.
+
+Mirroring a frame left-right reverses every row's scan over the mark: an edge met dark to bright
+(rising) becomes bright to dark (falling), and an edge on the right of the primary one lies on
+its left. The mirrored target therefore has every horizontal edge's ``direction`` and ``side``
+swapped (its distances, ratios, contrasts and levels unchanged); the columns are unchanged, so
+its vertical identifiers are the same; its anchor (fx, fy) becomes (1 − fx, fy). On the
+mirrored frame it gives the mirrored detections, centres u -> W − 1 − u.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+import pytest
+from drawing import EXPOSURE, FX, FY, MARKS, draw, reading_of
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import vislandmark as vl
+from vislandmark import synth
+
+TARGET_MARK = {
+    "gray-squares-a": "gray-squares",
+    "gray-squares-b": "gray-squares",
+    "switch-plate": "switch-plate",
+    "outlet": "outlet",
+    "machine-label": "machine-label",
+    "wang-two-bar": "wang-two-bar",
+}
+
+
+def mirrored(target: vl.Target) -> vl.Target:
+    """The target of the left-right mirrored mark (see the module's docstring)."""
+
+    def edge(e):
+        return dataclasses.replace(
+            e, direction=-e.direction, side=None if e.side is None else -e.side
+        )
+
+    horizontal = tuple(
+        dataclasses.replace(i, edges=tuple(edge(e) for e in i.edges)) for i in target.horizontal
+    )
+    fx, fy = target.anchor
+    return dataclasses.replace(target, horizontal=horizontal, anchor=(1.0 - fx, fy))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    target=st.sampled_from(sorted(TARGET_MARK)),
+    distance=st.floats(1.5, 3.5),
+    light=st.floats(0.5, 1.2),
+    slant=st.floats(-20.0, 20.0),
+    seed=st.integers(0, 1000),
+)
+def test_a_mirrored_frame_gives_the_mirrored_detections(target, distance, light, slant, seed):
+    frame = draw(TARGET_MARK[target], distance, illumination=light, slant=slant, seed=seed)
+    width = frame.shape[1]
+    one = vl.builtin_target(target)
+    found = vl.Recognizer([one]).recognize(frame).detections
+    flipped = vl.Recognizer([mirrored(one)]).recognize(np.ascontiguousarray(frame[:, ::-1]))
+    assert len(found) == len(flipped.detections)
+    for d, m in zip(
+        sorted(found, key=lambda d: d.center), sorted(flipped.detections, key=lambda d: d.center)
+    ):
+        assert abs(m.center[0] - (width - 1 - d.center[0])) < 0.5
+        assert abs(m.center[1] - d.center[1]) < 0.5
+        assert abs(m.box[0] - (width - 1 - d.box[2])) < 1.0
+        assert m.lines["horizontal"] == pytest.approx(d.lines["horizontal"], abs=2)
+
+
+def test_mirrored_target_swaps_directions_and_sides_only():
+    one = vl.builtin_target("machine-label")
+    two = mirrored(one)
+    for a, b in zip(one.horizontal[0].edges, two.horizontal[0].edges):
+        assert b.direction == -a.direction and (a.side is None or b.side == -a.side)
+        assert (b.contrast, b.distance, b.ratio, b.level) == (
+            a.contrast,
+            a.distance,
+            a.ratio,
+            a.level,
+        )
+    assert two.vertical == one.vertical and mirrored(two) == one
+
+
+def found_count(recognizer, frames, target):
+    return sum(any(d.target == target for d in recognizer.recognize(f).detections) for f in frames)
+
+
+@pytest.fixture(scope="module")
+def recognizer():
+    return vl.Recognizer(vl.builtin_targets())
+
+
+@pytest.mark.parametrize(
+    "mark, target",
+    [("outlet", "outlet"), ("switch-plate", "switch-plate"), ("gray-squares", "gray-squares-b")],
+)
+def test_rolls_of_both_signs_are_found_alike_in_the_simulator(recognizer, mark, target):
+    for roll in (5.0, 10.0, 15.0):
+        counts = []
+        for sign in (1, -1):
+            frames = [
+                synth.render_mark(mark, d, roll=sign * roll, illumination=light, seed=i).image
+                for i, (d, light) in enumerate([(2.0, 1.0), (3.0, 0.4)])
+            ]
+            counts.append(found_count(recognizer, frames, target))
+        assert counts == [2, 2], (target, roll, counts)
+
+
+def draw_rolled(rects, distance, roll, *, light=1.0, wall=0.22, seed=0, shape=(480, 512)):
+    """A mark front-on at ``distance`` turned by ``roll`` degrees counter-clockwise (as seen
+    facing it), drawn with cv2 at 4x and averaged down, through the Table 4.1 response, the
+    camera's blur and noise; its centre at the middle of the frame."""
+    up = 4
+    h, w = shape[0] * up, shape[1] * up
+    canvas = np.full((h, w), wall, np.float32)
+    c, s = math.cos(math.radians(roll)), math.sin(math.radians(roll))
+    cu, cv = (shape[1] - 1) / 2, (shape[0] - 1) / 2
+    for (x0, y0, x1, y1), refl in rects:
+        face = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+        x = face[:, 0] * c + face[:, 1] * s  # counter-clockwise seen facing it, y down
+        y = -face[:, 0] * s + face[:, 1] * c
+        pts = np.stack(
+            [(cu + FX * x / distance + 0.5) * up - 0.5, (cv + FY * y / distance + 0.5) * up - 0.5],
+            1,
+        )
+        cv2.fillPoly(canvas, [np.round(pts * 16).astype(np.int32)], float(refl), cv2.LINE_AA, 4)
+    refl = cv2.resize(canvas, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
+    reading = reading_of(EXPOSURE * refl * light).astype(np.float32)
+    reading = cv2.GaussianBlur(reading, (5, 3), sigmaX=0.8, sigmaY=0.5)
+    reading = reading + np.random.default_rng(seed).normal(0.0, 1.0, reading.shape)
+    return np.clip(np.round(reading), 0, 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize(
+    "mark, target",
+    [("outlet", "outlet"), ("switch-plate", "switch-plate"), ("gray-squares", "gray-squares-a")],
+)
+def test_rolls_of_both_signs_are_found_alike_when_drawn(recognizer, mark, target):
+    for roll in (5.0, 10.0):
+        counts = [
+            found_count(
+                recognizer,
+                [
+                    draw_rolled(MARKS[mark], d, sign * roll, seed=i)
+                    for i, d in enumerate((2.0, 3.0))
+                ],
+                target,
+            )
+            for sign in (1, -1)
+        ]
+        assert counts == [2, 2], (target, roll, counts)
