@@ -196,6 +196,7 @@ def test_a_recognizer_loads_every_kernel_before_its_first_frame():
         "recognition.refine",
         "recognition.local_areas",
         "recognition.best_in_areas",
+        "recognition.column_ends",
     }
     loaded = {name: len(fn.signatures) for name, fn in dispatchers.items()}
     assert all(loaded.values()), loaded

@@ -160,6 +160,33 @@ def _subpixel(log, row, pos):
 
 
 @jit
+def column_ends(log, spans):
+    """The first and last positions of each vertical find of ``spans`` (rows of
+    :func:`best_in_areas`) refined to sub-pixel down their columns, as
+    :func:`~vislandmark.recognition.clustering.subpixel` along columns: (Q, 2) float64."""
+    out = np.empty((spans.shape[0], 2), np.float64)
+    height = log.shape[0]
+    for q in range(spans.shape[0]):
+        for k in range(2):
+            col, pos = spans[q, 5 + k], spans[q, 3 + k]
+            if pos < 2 or pos > height - 3:
+                out[q, k] = np.float64(pos)
+                continue
+            s0 = np.float64(log[pos - 2, col])
+            s1 = np.float64(log[pos - 1, col])
+            s2 = np.float64(log[pos, col])
+            s3 = np.float64(log[pos + 1, col])
+            s4 = np.float64(log[pos + 2, col])
+            g_minus = abs(s2 - s0)
+            g_zero = abs(s3 - s1)
+            g_plus = abs(s4 - s2)
+            curvature = g_minus - 2 * g_zero + g_plus
+            offset = 0.5 * (g_minus - g_plus) / curvature if curvature < 0 else 0.0
+            out[q, k] = pos + min(max(offset, -1.0), 1.0)
+    return out
+
+
+@jit
 def local_areas(refined, candidate, which, margins, height, width):
     """The local areas of :func:`~vislandmark.recognition.vertical.local_areas` (``which``
     sorted): the queries (j, x0, y0, x1, y1), each group's identifier and the rectangle

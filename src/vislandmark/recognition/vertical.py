@@ -102,7 +102,10 @@ def vertical_evidence(
     matches, find_bounds = match_areas(edges, areas.which, table, engine=engine)
     labels = cluster_labels(matches, table.step, cluster, engine=engine)
     spans = best_in_areas(matches, labels, areas, find_bounds, engine=engine)
-    ends = subpixel(log, spans[:, 5:7].ravel(), spans[:, 3:5].ravel(), "cols").reshape(-1, 2)
+    if engine == "numba":
+        ends = kernels("recognition").column_ends(log, spans)
+    else:
+        ends = subpixel(log, spans[:, 5:7].ravel(), spans[:, 3:5].ravel(), "cols").reshape(-1, 2)
     best: dict[int, VerticalFind] = {}
     min_lines = table.min_lines.tolist()
     for (k, j, alternative), (n_lines, col0, col1, *_), (row0, row1) in zip(
