@@ -303,3 +303,15 @@ def test_eq_5_8_is_strict_at_a_whole_pixel_bound():
     assert len(match_identifier(edges_at(57), ident)) == 0
     assert len(match_identifier(edges_at(58), ident)) == 1
     assert len(match_identifier(edges_at(60), ident)) == 0
+
+
+def test_the_local_area_grows_by_margin_times_the_finds_width_on_every_side():
+    from vislandmark.recognition.vertical import local_areas
+
+    refined = np.array([[100.0, 200.0, 140.0, 206.0, 120.0, 203.0], [2.0, 3.0, 12.0, 5.0, 7, 4]])
+    for engine in ("numpy", "numba"):
+        areas = local_areas(
+            refined, np.array([0, 1]), np.array([0, 0]), np.array([0.5]), (480, 512), engine=engine
+        )
+        # 40 px wide: 20 px on every side, whatever its 6 px height; the second clipped
+        assert areas.queries.tolist() == [[0, 80, 180, 161, 227], [0, 0, 0, 18, 11]]

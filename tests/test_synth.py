@@ -521,3 +521,25 @@ def test_mark_texture_is_the_model():
 def test_bad_arguments_are_refused_by_name(call, error, match):
     with pytest.raises(error, match=match):
         call()
+
+
+def test_motion_blur_smears_along_rows_only_and_is_off_by_default():
+    from vislandmark.synth.render import motion_blur
+
+    plain = synth.render_mark("wang-two-bar", 2.0, noise=0.0, seed=1).image
+    assert np.array_equal(
+        plain, synth.render_mark("wang-two-bar", 2.0, noise=0.0, blur_px=0.0).image
+    )
+    smeared = synth.render_mark("wang-two-bar", 2.0, noise=0.0, blur_px=8.0).image
+    row = plain.shape[0] // 2
+    steep = np.abs(np.diff(plain[row].astype(int))).max()
+    assert np.abs(np.diff(smeared[row].astype(int))).max() <= steep / 2
+    column = np.abs(np.diff(smeared[:, 256].astype(int))).max()
+    assert column > np.abs(np.diff(smeared[row].astype(int))).max()
+    spike = np.zeros((1, 31), np.float32)
+    spike[0, 15] = 1.0
+    out = motion_blur(spike, 8.0)[0]
+    assert out.sum() == pytest.approx(1.0, abs=1e-6)
+    assert np.count_nonzero(out) == 9 and out[11] == out[19] == pytest.approx(out[15] / 2)
+    with pytest.raises(ValueError, match="blur_px"):
+        synth.render_mark("outlet", 2.0, blur_px=-1.0)
