@@ -1,0 +1,535 @@
+"""Why a target is not found: how far the best candidate got, and the first criterion it failed.
+
+:func:`explain` takes a frame through the stages of :meth:`Recognizer.recognize
+<vislandmark.recognition.Recognizer.recognize>` for one target, within a box or over the whole
+frame, and stops at the first stage nothing passes:
+
+``edges``
+    no edge along the rows of the box (the threshold of §4.2.1, the contrast of §4.3);
+``matching``
+    no line carries the identifier (§5.1): per line, the edge the search stopped at and the
+    first of its criteria that failed, in the matcher's order (``distance`` or ``ratio``,
+    ``direction``, ``contrast``, ``level``; then ``exclusive`` for a whole find);
+``clustering``
+    the lines that carry it are too few at one place (``min_lines``, §5.2);
+``vertical``
+    the vertical identifier fails in the candidate's local area, for the same criteria;
+``geometry``
+    the extent's height / width is outside ``geometry.aspect`` (§7.1.2);
+``found``
+    the target is detected (inside the box, when one is given).
+
+The per-line search runs with NumPy over every line of the box at once, one identifier edge
+after the other: a diagnostic, not the per-frame path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_box, check_image
+from ..extraction.edges import Edges, extract_edges
+from ..matching.bounds import distance_window, ratio_window
+from ..matching.match import IdentifierTable, match_identifier
+from ..targets import Identifier, Target
+from .clustering import cluster_labels, clusters, refine
+from .vertical import local_areas
+
+STAGE_NAMES = ("edges", "matching", "clustering", "vertical", "geometry", "found")
+"""The stages an explanation names, in the order the recognizer takes them."""
+CRITERIA = (
+    "distance",
+    "ratio",
+    "direction",
+    "contrast",
+    "level",
+    "exclusive",
+    "min_lines",
+    "aspect",
+)
+"""The criteria an explanation names."""
+MATCHED = "matched"
+"""A line's outcome when it carries the whole identifier."""
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """Where recognition of one target stopped.
+
+    Attributes
+    ----------
+    target : str
+        The target's name.
+    stage : str
+        One of :data:`STAGE_NAMES`.
+    criterion : str or None
+        One of :data:`CRITERIA`, or None (``edges``, ``found``).
+    edge : int or None
+        Index of the identifier's edge that failed (0 the primary, as ``edges[0]`` in the
+        target file); None when the failure is not one edge's.
+    value : float or None
+        What was measured: pixels (distance), l/l1 (ratio), +1 rising / −1 falling
+        (direction), log levels (contrast, level), other edges between the matched ones
+        (exclusive), lines (min_lines), height / width (aspect).
+    allowed : (float, float) or float or None
+        The allowed range, or the least number of lines (min_lines), or the direction
+        (+1 / −1), or 0 other edges (exclusive).
+    message : str
+        One line for an operator.
+    axis : {"horizontal", "vertical"}
+        Which identifier the criterion belongs to.
+    alternative : int
+        Which identifier of the target (its index in the file).
+    lines : (int, int) or None
+        First and last line (rows, or columns for the vertical identifier) that failed this way.
+    area : (int, int, int, int) or None
+        Where it was looked for: the box (x0, y0, x1, y1, half-open), the local area for
+        ``vertical``, or None for the whole frame.
+    outcome : tuple of (int, str)
+        Each row of the box with the criterion that stopped the horizontal search there, or
+        :data:`MATCHED`.
+    """
+
+    target: str
+    stage: str
+    criterion: str | None = None
+    edge: int | None = None
+    value: float | None = None
+    allowed: tuple[float, float] | float | None = None
+    message: str = "found"
+    axis: str = "horizontal"
+    alternative: int = 0
+    lines: tuple[int, int] | None = None
+    area: tuple[int, int, int, int] | None = None
+    outcome: tuple[tuple[int, str], ...] = field(default=(), repr=False)
+
+    def to_json(self, image: str) -> dict:
+        """One image's explanation as an object: image, target, stage, criterion, edge (0 the
+        primary), value, allowed, message, axis, alternative, lines, area."""
+        allowed = list(self.allowed) if isinstance(self.allowed, tuple) else self.allowed
+        return {
+            "image": str(image),
+            "target": self.target,
+            "stage": self.stage,
+            "criterion": self.criterion,
+            "edge": self.edge,
+            "value": None if self.value is None else round(float(self.value), 3),
+            "allowed": allowed,
+            "message": self.message,
+            "axis": self.axis,
+            "alternative": self.alternative,
+            "lines": None if self.lines is None else list(self.lines),
+            "area": None if self.area is None else list(self.area),
+        }
+
+
+def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanation:
+    """Why ``target`` is (not) found in ``frame`` by ``recognizer``'s settings.
+
+    Parameters
+    ----------
+    recognizer : Recognizer
+        Its table, threshold, minimum contrast, clustering and engine are used; ``target``
+        need not be one of its targets.
+    frame : ndarray, shape (H, W)
+        Grabber readings.
+    target : Target
+        The target to explain.
+    box : (x0, y0, x1, y1), optional
+        Pixels where the mark is (half-open); the whole frame by default.
+
+    Returns
+    -------
+    Explanation
+    """
+    frame = check_image(frame, "frame")
+    if not isinstance(target, Target):
+        raise TypeError(f"The parameter `target` must be a Target, got {type(target).__name__}")
+    log = recognizer.table.apply(frame)
+    shape = (int(log.shape[0]), int(log.shape[1]))
+    area = None if box is None else check_box(box, shape, "box")
+    single = type(recognizer)(
+        [target],
+        table=recognizer.table,
+        threshold=recognizer.threshold,
+        min_contrast=recognizer.min_contrast,
+        cluster=recognizer.cluster,
+        engine=recognizer.engine,
+    )
+    for det in single.recognize(frame).detections:
+        if area is None or _inside(det.center, area):
+            return Explanation(
+                target.name,
+                "found",
+                message=f"found at ({det.center[0]:.1f}, {det.center[1]:.1f}), "
+                f"{det.lines['horizontal']}/{det.lines['vertical']} lines",
+                alternative=det.alternative,
+                area=area,
+            )
+    edges = extract_edges(log, "rows", recognizer.threshold, recognizer.min_contrast, roi=area)
+    where = "in the box" if area is not None else "in the frame"
+    if len(edges) == 0:
+        return Explanation(
+            target.name,
+            "edges",
+            message=f"no edge {where} (|G| > {recognizer.threshold}, contrast >= "
+            f"{recognizer.min_contrast:g})",
+            area=area,
+        )
+    searches = [_search(edges, ident) for ident in target.horizontal]
+    best = max(range(len(searches)), key=lambda a: searches[a].progress)
+    search = searches[best]
+    outcome = tuple(zip(search.lines.tolist(), search.criterion_names()))
+    common = {"alternative": best, "area": area, "outcome": outcome}
+    if not search.complete.any():
+        return search.explanation(target, target.horizontal[best], "matching", "lines", **common)
+    engine = recognizer.engine
+    ident = target.horizontal[best]
+    table = IdentifierTable([ident])
+    matches = match_identifier(edges, ident, engine=engine)
+    candidates = clusters(matches, table, recognizer.cluster, engine=engine)
+    if not candidates.n_lines:
+        most = _largest_cluster(matches, table, recognizer.cluster, engine)
+        return Explanation(
+            target.name,
+            "clustering",
+            "min_lines",
+            value=float(most),
+            allowed=float(ident.min_lines),
+            message=f"cluster of {most} line{'s' * (most != 1)}, needs {ident.min_lines}",
+            **common,
+        )
+    refined = refine(log, candidates, engine=engine)
+    k = int(np.argmax(candidates.n_lines))
+    v_box = tuple(refined[k, :4])
+    if target.vertical:
+        failure = None
+        for j, v_ident in enumerate(target.vertical):
+            found, why = _vertical(log, refined, k, v_ident, recognizer, target, j, common)
+            if found is not None:
+                v_box = found
+                break
+            failure = why if failure is None or why.progress > failure.progress else failure
+        else:
+            return failure.explanation
+    h_box = tuple(refined[k, :4])
+    extent = (
+        min(h_box[0], v_box[0]),
+        min(h_box[1], v_box[1]),
+        max(h_box[2], v_box[2]),
+        max(h_box[3], v_box[3]),
+    )
+    aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
+    allowed = target.geometry.aspect
+    if allowed is not None and not allowed[0] <= aspect <= allowed[1]:
+        return Explanation(
+            target.name,
+            "geometry",
+            "aspect",
+            value=aspect,
+            allowed=allowed,
+            message=f"geometry.aspect {aspect:.2f} outside [{allowed[0]:g}, {allowed[1]:g}]",
+            **common,
+        )
+    return Explanation(
+        target.name,
+        "geometry",
+        message="every stage passes, but the detection is outside the box or a better "
+        "detection of the target covers it",
+        **common,
+    )
+
+
+def _inside(center, box) -> bool:
+    return box[0] - 0.5 <= center[0] <= box[2] - 0.5 and box[1] - 0.5 <= center[1] <= box[3] - 0.5
+
+
+def _largest_cluster(matches, table, params, engine: str) -> int:
+    """Distinct lines of the largest cluster of finds."""
+    labels = cluster_labels(matches, table.step, params, engine=engine)
+    pairs = np.unique(np.stack([labels, matches.line]), axis=1)
+    return int(np.unique(pairs[0], return_counts=True)[1].max())
+
+
+@dataclass
+class _VerticalFailure:
+    explanation: Explanation
+    progress: tuple
+
+
+def _vertical(log, refined, k, ident: Identifier, recognizer, target, j, common):
+    """(vertical box, None) when ``ident`` is found in candidate k's local area, else
+    (None, why)."""
+    table = IdentifierTable([ident])
+    areas = local_areas(
+        refined,
+        np.array([k], np.int64),
+        np.array([0], np.int64),
+        table.margin,
+        log.shape,
+        engine=recognizer.engine,
+    )
+    x0, y0, x1, y1 = (int(v) for v in areas.queries[0, 1:])
+    inside = f"in the area (x {x0}–{x1 - 1}, y {y0}–{y1 - 1})"
+    base = {**common, "axis": "vertical", "alternative": j, "area": (x0, y0, x1, y1)}
+    edges = extract_edges(
+        log, "cols", recognizer.threshold, recognizer.min_contrast, roi=(x0, y0, x1, y1)
+    )
+    if len(edges) == 0:
+        why = Explanation(target.name, "vertical", message=f"vertical: no edge {inside}", **base)
+        return None, _VerticalFailure(why, (-(10**9), 0.0))
+    search = _search(edges, ident)
+    if not search.complete.any():
+        why = search.explanation(target, ident, "vertical", "columns", suffix=inside, **base)
+        return None, _VerticalFailure(why, search.progress)
+    matches = match_identifier(edges, ident, engine=recognizer.engine)
+    found = clusters(matches, table, recognizer.cluster, engine=recognizer.engine)
+    if not found.n_lines:
+        most = _largest_cluster(matches, table, recognizer.cluster, recognizer.engine)
+        why = Explanation(
+            target.name,
+            "vertical",
+            "min_lines",
+            value=float(most),
+            allowed=float(ident.min_lines),
+            message=f"vertical: cluster of {most} column{'s' * (most != 1)}, needs "
+            f"{ident.min_lines} {inside}",
+            **base,
+        )
+        return None, _VerticalFailure(why, (0, 0.0))
+    c = int(np.argmax(found.n_lines))
+    part = slice(int(found.bounds[c]), int(found.bounds[c + 1]))
+    cols, first, last = found.line[part], found.first[part], found.last[part]
+    return (cols.min() - 0.5, float(first.min()), cols.max() + 0.5, float(last.max())), None
+
+
+@dataclass
+class _Search:
+    """Per line of the edges, the nearest miss: the combination of edges that violates the
+    fewest criteria (then by least, relative to the allowed ranges), with the first criterion
+    it violates (``depth``, the edge; ``criterion``; ``value``), or :data:`MATCHED`."""
+
+    lines: np.ndarray
+    count: np.ndarray
+    score: np.ndarray
+    depth: np.ndarray
+    criterion: np.ndarray
+    value: np.ndarray
+
+    @property
+    def complete(self) -> np.ndarray:
+        return self.count == 0
+
+    @property
+    def progress(self) -> tuple:
+        if self.lines.shape[0] == 0:
+            return (-(10**9), 0.0)
+        i = self._best()
+        return (-int(self.count[i]), -float(self.score[i]))
+
+    def _best(self) -> int:
+        return int(np.lexsort((self.score, self.count))[0])
+
+    def criterion_names(self) -> list[str]:
+        names = [*_CRITERION_CODES, MATCHED]
+        return [names[c] for c in self.criterion.tolist()]
+
+    def explanation(self, target, ident, stage, kind, *, suffix="", **common) -> Explanation:
+        i = self._best()
+        depth, code = int(self.depth[i]), int(self.criterion[i])
+        criterion = _CRITERION_CODES[code]
+        same = (self.depth == depth) & (self.criterion == code) & (self.count == self.count[i])
+        lines = (int(self.lines[same].min()), int(self.lines[same].max()))
+        value = float(np.median(self.value[same]))
+        spec = ident.edges[min(depth, len(ident.edges) - 1)]
+        edge = None if criterion == "exclusive" else depth
+        allowed = {
+            "distance": spec.distance,
+            "ratio": spec.ratio,
+            "direction": float(spec.direction),
+            "contrast": spec.contrast,
+            "level": spec.level,
+            "exclusive": 0.0,
+        }[criterion]
+        span = (
+            f"{kind} {lines[0]}–{lines[1]}" if lines[0] != lines[1] else f"{kind[:-1]} {lines[0]}"
+        )
+        prefix = "vertical: " if stage == "vertical" else ""
+        name = "rising" if spec.direction > 0 else "falling"
+        if criterion == "exclusive":
+            text = f"{span}: {value:g} other edge(s) between the matched edges (exclusive)"
+        elif criterion == "direction" and depth == 0:
+            text = f"{span}: no {name} primary edge (edge 1) where the mark's edges are"
+        elif criterion == "direction":
+            text = f"{span}: edge {depth + 1} {'rising' if value > 0 else 'falling'}, needs {name}"
+        elif criterion == "contrast" and depth == 0:
+            text = (
+                f"no {name} edge with contrast in [{spec.contrast[0]:g}, {spec.contrast[1]:g}] "
+                f"({span}: edge 1 contrast {value:.1f})"
+            )
+        else:
+            unit = " px" if criterion == "distance" else ""
+            text = (
+                f"{span}: edge {depth + 1} {criterion} {value:.2f}{unit} outside "
+                f"[{allowed[0]:.2f}, {allowed[1]:.2f}]"
+            )
+        return Explanation(
+            target.name,
+            stage,
+            criterion,
+            edge=edge,
+            value=value,
+            allowed=allowed,
+            message=prefix + text + (f" {suffix}" if suffix else ""),
+            lines=lines,
+            **common,
+        )
+
+
+_CRITERION_CODES = ("distance", "ratio", "direction", "contrast", "level", "exclusive")
+_NONE = len(_CRITERION_CODES)
+BEAM = 16
+"""Partial combinations kept per line at each edge of the search."""
+
+
+def _search(edges: Edges, ident: Identifier) -> _Search:
+    """The nearest miss of the identifier on every line of ``edges`` at once, edge by edge:
+    every edge of the line is tried for every identifier edge, each criterion it violates is
+    counted, and the :data:`BEAM` best partial combinations of each line go on."""
+    count_edges = len(ident.edges)
+    pos = edges.pos.astype(np.int64)
+    contrast, level, direction = edges.contrast, edges.level, edges.direction
+    primary = ident.edges[0]
+    n = len(edges)
+    chosen = np.arange(n)[:, None]
+    d_bad = direction != primary.direction
+    c_out = _outside(contrast, primary.contrast)
+    state = _State(
+        line=edges.line.astype(np.int64),
+        chosen=chosen,
+        l1=np.zeros(n, np.int64),
+        count=d_bad.astype(np.int64) + (c_out > 0),
+        misplaced=np.zeros(n, np.int64),
+        score=d_bad + c_out / _width(primary.contrast),
+        depth=np.where(d_bad | (c_out > 0), 0, -1),
+        criterion=np.where(d_bad, 2, np.where(c_out > 0, 3, _NONE)),
+        value=np.where(d_bad, direction, contrast).astype(float),
+    ).pruned()
+    starts = np.searchsorted(edges.line, edges.line, side="left")
+    stops = np.searchsorted(edges.line, edges.line, side="right")
+    for k in range(1, count_edges):
+        spec = ident.edges[k]
+        p = state.chosen[:, 0]
+        counts = stops[p] - starts[p]
+        owner = np.repeat(np.arange(p.shape[0]), counts)
+        offsets = np.arange(owner.shape[0]) - np.repeat(np.cumsum(counts) - counts, counts)
+        cand = starts[p][owner] + offsets
+        distinct = np.all(state.chosen[owner] != cand[:, None], axis=1)
+        owner, cand = owner[distinct], cand[distinct]
+        along = (pos[cand] - pos[p[owner]]) * spec.side
+        if k == 1:
+            near, far = distance_window(spec.distance)
+            place, measured = 0, along.astype(float)
+            lo, hi = np.full(along.shape, near), np.full(along.shape, far)
+            l1 = np.abs(pos[cand] - pos[p[owner]])
+        else:
+            l1 = state.l1[owner]
+            lo, hi = ratio_window(l1, spec.ratio[0], spec.ratio[1], spec.slack)
+            place, measured = 1, along / np.maximum(l1, 1)
+        rel = level[cand] - level[p[owner]]
+        checks = [
+            (np.maximum(lo - along, 0) + np.maximum(along - hi, 0), place, measured, hi - lo),
+            ((direction[cand] != spec.direction) * 1.0, 2, direction[cand] * 1.0, 1.0),
+            (_outside(contrast[cand], spec.contrast), 3, contrast[cand], _width(spec.contrast)),
+        ]
+        if spec.level is not None:
+            checks.append((_outside(rel, spec.level), 4, rel, _width(spec.level)))
+        count = state.count[owner].copy()
+        misplaced = state.misplaced[owner] + (checks[0][0] > 0)
+        score = state.score[owner].copy()
+        depth = state.depth[owner].copy()
+        criterion = state.criterion[owner].copy()
+        value = state.value[owner].copy()
+        for out, code, measured_value, width in checks:
+            bad = out > 0
+            count += bad
+            score += out / np.maximum(width, 1.0)
+            first = bad & (depth < 0)
+            depth[first] = k
+            criterion[first] = code
+            value[first] = np.asarray(measured_value, float)[first]
+        state = _State(
+            line=state.line[owner],
+            chosen=np.concatenate([state.chosen[owner], cand[:, None]], axis=1),
+            l1=l1,
+            count=count,
+            misplaced=misplaced,
+            score=score,
+            depth=depth,
+            criterion=criterion,
+            value=value,
+        ).pruned()
+    if state.line.shape[0] and ident.exclusive:
+        first, last = pos[state.chosen].min(axis=1), pos[state.chosen].max(axis=1)
+        base = edges.key[state.chosen[:, 0]] - pos[state.chosen[:, 0]]
+        inside = np.searchsorted(edges.key, base + last, side="right")
+        inside -= np.searchsorted(edges.key, base + first, side="left")
+        bad = inside > count_edges
+        state.count += bad
+        state.score += (inside - count_edges) * 1.0
+        first_bad = bad & (state.depth < 0)
+        state.depth[first_bad] = count_edges
+        state.criterion[first_bad] = 5
+        state.value[first_bad] = (inside - count_edges)[first_bad]
+    best = state.pruned(beam=1)
+    best.depth[best.count == 0] = count_edges + 1
+    return _Search(best.line, best.count, best.score, best.depth, best.criterion, best.value)
+
+
+@dataclass
+class _State:
+    """Partial combinations of edges, one per row of ``chosen``, and their violations."""
+
+    line: np.ndarray
+    chosen: np.ndarray
+    l1: np.ndarray
+    count: np.ndarray
+    misplaced: np.ndarray
+    score: np.ndarray
+    depth: np.ndarray
+    criterion: np.ndarray
+    value: np.ndarray
+
+    def pruned(self, beam: int = BEAM) -> _State:
+        """The ``beam`` best of each line (fewest violations, then fewest edges out of place,
+        then least violation), by line."""
+        order = np.lexsort((self.score, self.misplaced, self.count, self.line))
+        lines = self.line[order]
+        rank = np.arange(lines.shape[0]) - np.searchsorted(lines, lines, side="left")
+        keep = order[rank < beam]
+        return _State(*(getattr(self, f)[keep] for f in _STATE_FIELDS))
+
+
+_STATE_FIELDS = (
+    "line",
+    "chosen",
+    "l1",
+    "count",
+    "misplaced",
+    "score",
+    "depth",
+    "criterion",
+    "value",
+)
+
+
+def _width(allowed) -> float:
+    return max(float(allowed[1]) - float(allowed[0]), 1.0)
+
+
+def _outside(values: np.ndarray, allowed) -> np.ndarray:
+    """How far each value lies outside the closed range (0 inside)."""
+    values = np.asarray(values, float)
+    return np.maximum(allowed[0] - values, 0) + np.maximum(values - allowed[1], 0)
