@@ -1,3 +1,4 @@
+import dataclasses
 from pathlib import Path
 
 import cv2
@@ -31,6 +32,13 @@ def recognizer():
     return Recognizer(builtin_targets())
 
 
+def mark_point(target, distance, slant=0.0):
+    """Where a drawn mark's reference point is, pixels: its centre, the board's top-left
+    corner for the corner target (the point each built-in target's anchor gives)."""
+    x, y = (-0.6, -0.45) if target == "blackboard-corner" else (0.0, 0.0)
+    return drawing._project(x, y, distance, slant, (255.5, 239.5))
+
+
 def sweep(target):
     near, far = RANGES[target]
     for distance in np.linspace(near, far, 5):
@@ -55,8 +63,8 @@ def test_each_builtin_target_is_found_across_distance_light_and_slant(target, re
         found = [d for d in recognizer.recognize(frame).detections if d.target == target]
         case = f"{target} at {distance} m, light x{light}, slant {slant}"
         assert len(found) == 1, case
-        truth_box, truth_center = feature_truth(target, distance, slant=slant)
-        assert np.allclose(found[0].center, truth_center, atol=2.0), case
+        truth_box, _ = feature_truth(target, distance, slant=slant)
+        assert np.allclose(found[0].center, mark_point(target, distance, slant), atol=1.5), case
         x_extent = np.array(found[0].box)[[0, 2]] - np.array(truth_box)[[0, 2]]
         y_extent = np.array(found[0].box)[[1, 3]] - np.array(truth_box)[[1, 3]]
         assert np.all(np.abs(x_extent) <= 2.0), case
@@ -171,14 +179,11 @@ def test_regions_restrict_the_scan():
 
 def test_step_three_as_the_thesis_still_finds_the_mark():
     target = builtin_target("gray-squares-a")
-    import dataclasses
-
     coarse = dataclasses.replace(
         target, horizontal=(dataclasses.replace(target.horizontal[0], step=3, min_lines=2),)
     )
     (det,) = Recognizer([coarse]).recognize(draw("gray-squares", 2.0)).detections
-    truth_box, truth_center = feature_truth("gray-squares-a", 2.0)
-    assert np.allclose(det.center, truth_center, atol=2.0)
+    assert np.allclose(det.center, mark_point("gray-squares-a", 2.0), atol=1.5)
 
 
 def test_ten_bit_frames_with_a_ten_bit_table():
@@ -202,7 +207,10 @@ def test_real_photographs_chess_run_on_the_board_and_nowhere_else(photo):
     corners = corners.reshape(-1, 2)
     square = np.median(np.linalg.norm(np.diff(corners.reshape(6, 9, 2), axis=1), axis=2))
     hull = cv2.convexHull(corners)
-    result = Recognizer([load_target(DATA / "chess-run.yaml")]).recognize(image)
+    run = load_target(DATA / "chess-run.yaml")
+    # a local area reaching one square beyond the four (its width is four squares)
+    run = dataclasses.replace(run, vertical=(dataclasses.replace(run.vertical[0], margin=0.3),))
+    result = Recognizer([run]).recognize(image)
     assert result.detections, photo.name
     for det in result.detections:
         assert cv2.pointPolygonTest(hull, det.center, True) > -square, (photo.name, det.center)

@@ -25,16 +25,27 @@ def tolerance(truth) -> float:
     return 2.0 + 0.01 * (truth.box[3] - truth.box[1])
 
 
+def points(frame, target):
+    """(feature, the mark's true reference point) of every true feature of ``target``: the
+    mark's projected centre, the board's top-left corner for the corner target."""
+    return [
+        (f, m.corners[0] if target == "blackboard-corner" else m.center)
+        for m in frame.truth
+        for f in m.features
+        if f.target == target
+    ]
+
+
 def assert_matches_truth(frame, detections, target):
-    """Every true feature of ``target`` has exactly one detection at its centre."""
-    truths = frame.find(target)
+    """Every true feature of ``target`` has exactly one detection at its mark's point."""
+    truths = points(frame, target)
     assert truths, f"{target} is not in view"
     mine = [d for d in detections if d.target == target]
     assert len(mine) == len(truths), (target, [d.center for d in mine])
-    for t in truths:
+    for t, point in truths:
         assert min(
-            np.hypot(d.center[0] - t.center[0], d.center[1] - t.center[1]) for d in mine
-        ) < tolerance(t), target
+            np.hypot(d.center[0] - point[0], d.center[1] - point[1]) for d in mine
+        ) < tolerance(t), (target, point, [d.center for d in mine])
 
 
 @pytest.mark.parametrize("scene", ["fig6.2", "appD.1"])
@@ -109,8 +120,7 @@ def test_no_detection_without_a_true_mark_in_any_scene(recognizer, scene):
     """Every detection in every scene lies on a true feature of its target."""
     frame, detections = found(recognizer, scene)
     for d in detections:
-        truths = frame.find(d.target)
+        truths = points(frame, d.target)
         assert truths and any(
-            np.hypot(d.center[0] - t.center[0], d.center[1] - t.center[1]) < tolerance(t)
-            for t in truths
+            np.hypot(d.center[0] - p[0], d.center[1] - p[1]) < tolerance(t) for t, p in truths
         ), (scene, d.target, d.center)
