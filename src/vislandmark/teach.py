@@ -22,6 +22,7 @@ for discrimination, not only for repetition:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -304,7 +305,7 @@ def teach(
         )
 
     best = max(range(len(options)), key=rank)
-    chosen = _anchored(targets[best], name, recognizer, checked)
+    chosen = _anchored(targets[best], name, recognizer, trials)
     final = Recognizer([chosen], table=table, threshold=threshold, min_contrast=min_contrast)
     return Teaching(chosen, _report(final, trials), len(options))
 
@@ -616,15 +617,25 @@ def _report(recognizer: Recognizer, frames: list[_Frame]) -> tuple[Trial, ...]:
     )
 
 
-def _anchored(target: Target, name: str, recognizer: Recognizer, examples) -> Target:
-    """The chosen target under its own name."""
-    return Target(
-        name=name,
-        horizontal=target.horizontal,
-        vertical=target.vertical,
-        geometry=target.geometry,
-        description=target.description,
-        source="",
+def _anchored(target: Target, name: str, recognizer: Recognizer, frames: list[_Frame]) -> Target:
+    """The chosen target under its own name, its anchor the mean place of the box's centre in
+    the extent of its finds on the examples, scaled and dimmed (not rolled: a turned extent is
+    larger)."""
+    fractions = []
+    for frame in frames:
+        if frame.box is None or frame.label.startswith("roll"):
+            continue
+        x0, y0, x1, y1 = frame.box
+        centre = ((x0 + x1 - 1) / 2, (y0 + y1 - 1) / 2)
+        for det in recognizer.recognize(frame.image).detections:
+            e = det.extent
+            if det.target == target.name and _inside(det.center, frame.box):
+                width, height = max(e[2] - e[0], 1e-6), max(e[3] - e[1], 1e-6)
+                fractions.append(((centre[0] - e[0]) / width, (centre[1] - e[1]) / height))
+                break
+    anchor = tuple(round(float(v), 4) for v in np.mean(fractions, axis=0)) if fractions else None
+    return dataclasses.replace(
+        target, name=name, anchor=anchor if anchor is not None else target.anchor
     )
 
 
@@ -727,6 +738,8 @@ def target_yaml(target: Target) -> str:
         lines += _identifiers_yaml(target.vertical, vertical=True)
     if target.geometry.aspect is not None:
         lines += ["geometry:", f"  aspect: {_range(target.geometry.aspect)}"]
+    if tuple(target.anchor) != (0.5, 0.5):
+        lines.append(f"anchor: {_range(target.anchor)}")
     return "\n".join(lines) + "\n"
 
 

@@ -17,7 +17,19 @@ from ..extraction.logtable import LogTable
 from ..recognition.recognizer import Recognition
 from ..sources import ImageFileError
 from ..sources import read_image as _read_image
-from . import batch, calibrate, demo, inspect, locate, recognize, targets, teach, track, watch
+from . import (
+    batch,
+    calibrate,
+    demo,
+    explain,
+    inspect,
+    locate,
+    recognize,
+    targets,
+    teach,
+    track,
+    watch,
+)
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -41,7 +53,19 @@ __all__ = [
     "recognition_json",
 ]
 
-COMMANDS = (demo, recognize, locate, track, targets, inspect, teach, calibrate, watch, batch)
+COMMANDS = (
+    demo,
+    recognize,
+    explain,
+    locate,
+    track,
+    targets,
+    inspect,
+    teach,
+    calibrate,
+    watch,
+    batch,
+)
 """The command modules, in the order ``--help`` lists them."""
 
 

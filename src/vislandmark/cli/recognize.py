@@ -47,7 +47,9 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--overlay",
         metavar="DIR",
-        help="also write each image with its detections drawn into DIR (NAME.overlay.png)",
+        help="also write each image with its detections drawn into DIR, as STEM.overlay.png; "
+        "images of one stem in different folders as FOLDER_STEM.overlay.png (two inputs that "
+        "would still share a name are refused before any is processed)",
     )
     p.set_defaults(run=run)
 
@@ -55,6 +57,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     """Recognise each image; 0 when all were read, 2 when one was not."""
     recognizer = recognizer_from(args)
+    names = overlay_names(args.images) if args.overlay else {}
     failed: list[str] = []
     with open_output(args.out) as out:
         for name, frame, result, elapsed in recognize_each(args.images, recognizer, failed):
@@ -63,14 +66,37 @@ def run(args: argparse.Namespace) -> int:
             else:
                 print(format_recognition(name, result, elapsed), file=out, flush=True)
             if args.overlay:
-                write_overlay(Path(args.overlay), name, frame, result)
+                write_overlay(Path(args.overlay) / names[name], frame, result)
     return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
-def write_overlay(folder: Path, image: str, frame: np.ndarray, result: Recognition) -> None:
-    """Write ``frame`` with ``result`` drawn as ``folder/STEM.overlay.png``."""
-    make_folder(folder, "--overlay")
-    out = folder / (Path(image).stem + ".overlay.png")
+def overlay_names(images: list[str]) -> dict[str, str]:
+    """The overlay file name of each input: ``STEM.overlay.png``, or ``FOLDER_STEM.overlay.png``
+    for stems that more than one folder has; two inputs that would still share one are
+    refused."""
+    stems: dict[str, set[str]] = {}
+    for image in images:
+        stems.setdefault(Path(image).stem, set()).add(str(Path(image).resolve().parent))
+    names: dict[str, str] = {}
+    given: dict[str, str] = {}
+    for image in images:
+        path = Path(image)
+        name = f"{path.stem}.overlay.png"
+        if len(stems[path.stem]) > 1:
+            name = f"{path.resolve().parent.name}_{name}"
+        if name in given and given[name] != image:
+            raise InputError(
+                f"--overlay: {display_name(given[name])} and {display_name(image)} would both be "
+                f"written as {display_name(name)}; rename one, or run them separately"
+            )
+        given[name] = image
+        names[image] = name
+    return names
+
+
+def write_overlay(out: Path, frame: np.ndarray, result: Recognition) -> None:
+    """Write ``frame`` with ``result`` drawn to ``out`` (its folder made if need be)."""
+    make_folder(out.parent, "--overlay")
     if not cv2.imwrite(str(out), draw_detections(frame, result)):
         raise InputError(f"{display_name(out)}: cannot be written")
 

@@ -1,4 +1,4 @@
-"""``vislandmark teach``: a target file derived from an example image of the mark."""
+"""``vislandmark teach``: a target file derived from examples of the mark."""
 
 from __future__ import annotations
 
@@ -8,10 +8,9 @@ from pathlib import Path
 
 import yaml
 
-from ..recognition.recognizer import Recognizer
 from ..sources import read_image
 from ..targets import load_target, parse_target
-from ..teach import dim_frame, scaled_frame, target_yaml, teach_target
+from ..teach import target_yaml, teach
 from ._options import (
     EXIT_OK,
     InputError,
@@ -19,34 +18,45 @@ from ._options import (
     add_recognition_options,
     display_name,
     parse_box,
+    print_error,
     table_from,
 )
 
-SCALES = (0.5, 0.75, 1.5)
-"""Scales the taught target is tried at on the example."""
-LIGHTS = (0.5, 0.3)
-"""Light factors the taught target is tried at on the example."""
+EXIT_POOR = 1
+"""The target was written, but it misses one of its own examples or fires outside the box."""
 
 
 def add_parser(sub) -> None:
     """Register the command."""
     p = sub.add_parser(
         "teach",
-        help="derive a target file from an example image of the mark",
+        help="derive a target file from example images of the mark",
         description=(
-            "Draw a box around a mark in an example image; the edge sequence that repeats across "
-            "its rows (and columns, for the vertical identifier) becomes a target: the strongest "
-            "edge is the primary one, and the distance, ratio, contrast and level allowances "
-            "come from the spread across the lines plus margins for scale and light. Prints how "
-            "the new target does on the example, and on it scaled and dimmed."
+            "Draw a box around a mark in an example image. Every run of consecutive edges that "
+            "repeats across the rows of the box is a candidate identifier; each is tried on the "
+            "example, on it scaled x0.5, x0.75 and x1.5, dimmed x0.3 and rolled +-10 degrees, "
+            "and on clutter frames of the simulator, and the one found most often with the "
+            "fewest false detections is kept (three or more edges preferred). The vertical "
+            "identifier comes from the columns of the box, and the anchor puts the detection's "
+            "centre at the box's centre. Prints the table of finds and false detections."
         ),
+        epilog=f"Exit status: 0 when the taught target finds each example inside its box and "
+        f"nowhere else in it; {EXIT_POOR} when it does not (the file is still written, and one "
+        "line on stderr says why); 2 for bad input.",
     )
-    p.add_argument("image", metavar="IMAGE", help="an image file showing the mark")
+    p.add_argument("image", metavar="IMAGE", nargs="?", help="an image file showing the mark")
     p.add_argument(
         "--box",
-        required=True,
         metavar="X0,Y0,X1,Y1",
-        help="pixels around the mark (half-open), at least 9 x 9",
+        help="pixels around the mark in IMAGE (half-open), 9 x 9 or more",
+    )
+    p.add_argument(
+        "--example",
+        action="append",
+        default=[],
+        metavar="IMAGE:X0,Y0,X1,Y1",
+        help="a further example and its box (repeatable): the allowances widen to hold it, "
+        "and it is tried as the first is",
     )
     p.add_argument("--name", required=True, help="the new target's name")
     add_out_option(p, "FILE", "write the target file here (default NAME.yaml)")
@@ -60,14 +70,35 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
+def examples_from(
+    args: argparse.Namespace, bits: int
+) -> list[tuple[str, tuple[int, int, int, int]]]:
+    """(image file, box) of IMAGE --box and of each --example."""
+    out = []
+    if args.image is not None or args.box is not None:
+        if args.image is None or args.box is None:
+            raise InputError("IMAGE and --box go together (or give --example IMAGE:X0,Y0,X1,Y1)")
+        out.append((args.image, parse_box(args.box, "--box")))
+    for text in args.example:
+        image, sep, box = text.rpartition(":")
+        if not sep or not image:
+            raise InputError(f"--example {text!r}: expected IMAGE:X0,Y0,X1,Y1")
+        out.append((image, parse_box(box, "--example")))
+    if not out:
+        raise InputError("give an example: IMAGE --box X0,Y0,X1,Y1, or --example IMAGE:X0,Y0,X1,Y1")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
-    """Teach the target, write it, and try it on the example scaled and dimmed."""
+    """Teach the target, write it, print its trials; 1 when it misses or misfires on its own
+    examples."""
     table = table_from(args)
-    frame = read_image(args.image, bits=table.bits)
-    box = parse_box(args.box, "--box")
-    taught = teach_target(
-        frame, box, args.name, table=table, threshold=args.threshold, min_contrast=args.min_contrast
+    named = examples_from(args, table.bits)
+    examples = [(read_image(image, bits=table.bits), box) for image, box in named]
+    teaching = teach(
+        examples, args.name, table=table, threshold=args.threshold, min_contrast=args.min_contrast
     )
+    taught = teaching.target
     if args.alternative:
         base = load_target(args.alternative)
         taught = dataclasses.replace(base, horizontal=base.horizontal + taught.horizontal)
@@ -80,31 +111,20 @@ def run(args: argparse.Namespace) -> int:
         out.write_text(text, encoding="utf-8")
     except OSError as exc:
         raise InputError(f"{display_name(out)}: cannot be written ({exc.strerror})") from None
+    target = teaching.target
     vertical = (
-        f"vertical of {len(taught.vertical[0].edges)} edges"
-        if taught.vertical
+        f"a vertical identifier of {len(target.vertical[0].edges)} edges"
+        if target.vertical
         else "no vertical identifier"
     )
     print(
-        f"wrote {display_name(out)}: {len(taught.horizontal)} horizontal identifier(s) of "
-        + "+".join(str(len(i.edges)) for i in taught.horizontal)
-        + f" edges, {vertical}"
+        f"wrote {display_name(out)}: a horizontal identifier of "
+        f"{len(target.horizontal[0].edges)} edges, {vertical}, anchor "
+        f"({target.anchor[0]:g}, {target.anchor[1]:g}); chosen among {teaching.candidates} "
+        "candidates"
     )
-    recognizer = Recognizer(
-        [taught], table=table, threshold=args.threshold, min_contrast=args.min_contrast
-    )
-    trials = [("the example", frame)]
-    trials += [(f"scaled x{s:g}", scaled_frame(frame, s)) for s in SCALES]
-    trials += [(f"light x{k:g}", dim_frame(frame, table, k)) for k in LIGHTS]
-    for label, image in trials:
-        dets = recognizer.recognize(image).detections
-        where = (
-            ", ".join(
-                f"({d.center[0]:.1f}, {d.center[1]:.1f}) {d.lines['horizontal']}/"
-                f"{d.lines['vertical']} lines"
-                for d in dets
-            )
-            or "not found"
-        )
-        print(f"  {label:<14} {where}")
-    return EXIT_OK
+    print(teaching.table())
+    problems = teaching.problems
+    for problem in problems:
+        print_error(f"{problem}; redraw the box round the mark, or add --example")
+    return EXIT_POOR if problems else EXIT_OK
