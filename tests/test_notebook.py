@@ -1,4 +1,5 @@
-"""The example notebook runs from top to bottom (needs the notebook extra)."""
+"""The example notebook runs from top to bottom and shows every figure it draws (needs the
+notebook extra)."""
 
 from pathlib import Path
 
@@ -26,3 +27,8 @@ def test_explore_notebook_executes():
         for o in c.get("outputs", [])
     )
     assert "pose  x" in outputs and "wang-two-bar" in outputs
+    drawing = ("plt.", "viz.plot_", "imshow")
+    for n, cell in enumerate(notebook.cells):
+        if cell.cell_type == "code" and any(d in cell.source for d in drawing):
+            kinds = {k for o in cell.get("outputs", []) for k in o.get("data", {})}
+            assert "image/png" in kinds, f"cell {n} draws a figure but shows no image"

@@ -279,12 +279,18 @@ def teach(
             f"found {len(rows[0])} edges; draw the box across the mark, or lower --threshold"
         )
     verticals = _candidates(cols, margins, min_lines=3)
-    vertical = max(verticals, key=lambda c: (c.lines * c.size**2, c.size), default=None)
+    # the vertical options: the longest well-repeated sequence, the most repeated one, and
+    # one of three edges
+    picks = [
+        max(verticals, key=lambda c: (c.lines * c.size**2, c.size), default=None),
+        max(verticals, key=lambda c: (c.lines, c.size), default=None),
+        max((c for c in verticals if c.size == 3), key=lambda c: c.lines, default=None),
+    ]
+    chosen_verticals = [v for n, v in enumerate(picks) if v is not None and v not in picks[:n]]
     options = []
     for h in horizontal:
         options.append((h, None))
-        if vertical is not None:
-            options.append((h, vertical))
+        options += [(h, v) for v in chosen_verticals]
     targets = [
         _target(f"{name}#{i}", h, v, description, checked[0][1]) for i, (h, v) in enumerate(options)
     ]
@@ -295,14 +301,9 @@ def teach(
     def rank(i: int):
         own, false, finds = scores[i]
         h, v = options[i]
-        return (
-            own,
-            -false,
-            finds + (1.5 if h.size >= 3 else 0.0),
-            h.size,
-            v is not None,
-            h.lines,
-        )
+        # three or more edges, and a vertical identifier, are each worth 1.5 frames found
+        bonus = 1.5 * (h.size >= 3) + 1.5 * (v is not None)
+        return (own, -false, finds + bonus, h.size, h.lines)
 
     best = max(range(len(options)), key=rank)
     chosen = _anchored(targets[best], name, recognizer, trials)
