@@ -30,8 +30,12 @@ def test_recognize_json_follows_the_contract(capsys, outlet_png):
     assert set(obj) == {"image", "width", "height", "detections", "elapsed_ms"}
     assert (obj["image"], obj["width"], obj["height"]) == (str(outlet_png), 512, 480)
     (det,) = obj["detections"]
-    assert set(det) == {"target", "center", "box", "lines"}
+    assert set(det) == {"target", "center", "box", "extent", "lines", "alternative"}
     assert det["target"] == "outlet" and abs(det["center"][0] - 255.5) < 2
+    x0, y0, x1, y1 = det["extent"]
+    assert x0 <= det["center"][0] <= x1 and y0 <= det["center"][1] <= y1
+    assert det["extent"][0] <= det["box"][0] and det["box"][2] <= det["extent"][2]
+    assert det["alternative"] == 0
     assert set(det["lines"]) == {"horizontal", "vertical"} and obj["elapsed_ms"] > 0
 
 

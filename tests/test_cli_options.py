@@ -156,7 +156,7 @@ def test_match_truth_pairs_a_detection_with_the_nearest_feature_of_its_target():
     assert len(pairs) == len(result.detections) > 0
     for det, feature, mark in pairs:
         assert feature is not None and feature.target == det.target and feature in mark.features
-        assert abs(feature.center[0] - det.center[0]) < 3
+        assert abs(feature.point[0] - det.center[0]) < 3
     fake = vl.recognition.Detection("no-such", (1.0, 1.0), (0, 0, 2, 2), {"horizontal": 1})
     assert match_truth([fake], frame.truth) == [(fake, None, None)]
 

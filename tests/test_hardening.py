@@ -252,7 +252,12 @@ def test_recognize_never_raises_boxes_lie_inside_and_answers_repeat(recognizer, 
     for d in first.detections:
         x0, y0, x1, y1 = d.box
         assert -0.5 <= x0 <= x1 <= width - 0.5 and -0.5 <= y0 <= y1 <= height - 0.5, d
-        assert x0 <= d.center[0] <= x1 and y0 <= d.center[1] <= y1, d
+        e0, f0, e1, f1 = d.extent
+        assert e0 <= x0 and f0 <= y0 and x1 <= e1 and y1 <= f1, d
+        assert -0.5 <= e0 <= e1 <= width - 0.5 and -0.5 <= f0 <= f1 <= height - 0.5, d
+        # the built-in anchors lie within 2 % of the extent's size of it (gray-squares-a: 1.012)
+        du, dv = 0.02 * (e1 - e0), 0.02 * (f1 - f0)
+        assert e0 - du <= d.center[0] <= e1 + du and f0 - dv <= d.center[1] <= f1 + dv, d
     again = recognizer.recognize(frame.copy())
     assert again.detections == first.detections
     assert again.dark_fraction == first.dark_fraction

@@ -207,9 +207,7 @@ def test_real_photographs_chess_run_on_the_board_and_nowhere_else(photo):
     corners = corners.reshape(-1, 2)
     square = np.median(np.linalg.norm(np.diff(corners.reshape(6, 9, 2), axis=1), axis=2))
     hull = cv2.convexHull(corners)
-    run = load_target(DATA / "chess-run.yaml")
-    # a local area reaching one square beyond the four (its width is four squares)
-    run = dataclasses.replace(run, vertical=(dataclasses.replace(run.vertical[0], margin=0.3),))
+    run = load_target(DATA / "chess-run.yaml")  # its local area reaches one square beyond
     result = Recognizer([run]).recognize(image)
     assert result.detections, photo.name
     for det in result.detections:

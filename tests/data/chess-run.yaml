@@ -28,7 +28,7 @@ horizontal:
       contrast: [40, 255]
       level: [-30, 30]
 vertical:
-  margin: 1.5
+  margin: 0.3
   min_lines: 3
   exclusive: true
   edges:

@@ -85,7 +85,8 @@ def add_parser(sub) -> None:
 def match_truth(
     detections: Sequence[Detection], truth: Sequence[MarkTruth]
 ) -> list[tuple[Detection, FeatureTruth | None, MarkTruth | None]]:
-    """Each detection with the nearest feature in view of the same target, and its mark.
+    """Each detection with the feature in view of the same target whose reported point
+    (:attr:`~vislandmark.synth.FeatureTruth.point`) is nearest, and its mark.
 
     Returns
     -------
@@ -100,7 +101,7 @@ def match_truth(
             out.append((det, None, None))
             continue
         u, v = det.center
-        f, m = min(same, key=lambda fm: math.hypot(fm[0].center[0] - u, fm[0].center[1] - v))
+        f, m = min(same, key=lambda fm: math.hypot(fm[0].point[0] - u, fm[0].point[1] - v))
         out.append((det, f, m))
     return out
 
@@ -144,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
 
     if marks.marks:
         marks.save(out / "map.yaml")
-    truth = [(f.target, f.center) for t in frame.truth for f in t.features]
+    truth = [(f.target, f.point) for t in frame.truth for f in t.features]
     row = int(round(result.detections[0].center[1])) if result.detections else height // 2
     images = {
         "frame.png": frame.image,
@@ -243,7 +244,7 @@ def _print_comparison(detections, truth, camera, marks) -> None:
                 f"{bearing:8.2f} {'-':>7}  - (no mark in view shows this target)"
             )
             continue
-        tu, tv = feature.center
+        tu, tv = feature.point
         if mapped.get(mark.id) == det.target:
             where = mark.id
         elif mark.id in mapped:

@@ -27,14 +27,6 @@ def camera_pose(view: Viewpoint) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([right, down, fwd]), np.array([view.x, view.y, view.height])
 
 
-def face_axes(facing: float, roll: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """World directions of a vertical face's x (right) and y (down) axes, rolled by ``roll``."""
-    phi, rho = math.radians(facing), math.radians(roll)
-    ex = np.array([-math.sin(phi), math.cos(phi), 0.0])
-    ey = np.array([0.0, 0.0, -1.0])
-    return math.cos(rho) * ex - math.sin(rho) * ey, math.sin(rho) * ex + math.cos(rho) * ey
-
-
 @dataclass(frozen=True, eq=False)
 class Canvas:
     """The ideal (undistorted) image the surfaces are drawn in, and the remap to the camera's."""

@@ -48,11 +48,17 @@ class Feature:
     roll : float
         Roll of the mark (degrees, counter-clockwise as seen facing it) at which the feature reads
         along image rows; a mark placed within ±20° of it shows the feature.
+    point : (x, y)
+        The point of the mark face, metres from its centre (x right, y down), that the target's
+        detections report as their ``center`` (its ``anchor``): where the mark is surveyed on
+        a map. The centre for every built-in mark but the blackboard, whose target finds its
+        top-left corner.
     """
 
     target: str
     region: Rect
     roll: float = 0.0
+    point: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -161,7 +167,7 @@ MARKS: dict[str, MarkModel] = {
         0.90,
         0.20,
         (Patch((-0.56, -0.41, 0.56, 0.41), 0.06),),
-        (Feature("blackboard-corner", (-0.60, -0.41, -0.56, 0.41)),),
+        (Feature("blackboard-corner", (-0.60, -0.41, -0.56, 0.41), point=(-0.60, -0.45)),),
         wall=0.80,
         description="black board in a 40 mm wooden frame; the target finds its corner (Fig. 6.7)",
     ),
@@ -425,3 +431,11 @@ def sample_noise(
         flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
         borderMode=cv2.BORDER_REPLICATE,
     )
+
+
+def face_axes(facing: float, roll: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """World directions of a vertical face's x (right) and y (down) axes, rolled by ``roll``."""
+    phi, rho = math.radians(facing), math.radians(roll)
+    ex = np.array([-math.sin(phi), math.cos(phi), 0.0])
+    ey = np.array([0.0, 0.0, -1.0])
+    return math.cos(rho) * ex - math.sin(rho) * ey, math.sin(rho) * ex + math.cos(rho) * ey

@@ -22,13 +22,14 @@ import numpy as np
 
 from .._validate import check_choice, check_int, check_number
 from ..pose import Camera
-from .geometry import NEAR, Canvas, camera_pose, face_axes
+from .geometry import NEAR, Canvas, camera_pose
 from .marks import (
     MARKS,
     SHADOW_GAIN,
     Grid,
     Patch,
     clutter_patches,
+    face_axes,
     mark_patches,
     noise_field,
     paint,

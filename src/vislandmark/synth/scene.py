@@ -17,7 +17,7 @@ import numpy as np
 
 from .._validate import check_choice, check_int, check_number
 from ..pose import Camera, Mark, MarkMap
-from .marks import CLUTTER_KINDS, MARKS, Feature, MarkModel
+from .marks import CLUTTER_KINDS, MARKS, Feature, MarkModel, face_axes
 
 __all__ = [
     "Clutter",
@@ -290,8 +290,10 @@ class Scene:
     def mark_map(self, name: str = "", description: str = "") -> MarkMap:
         """The localisation map of the marks some target recognises.
 
-        Each mark is mapped under the target of its first feature that shows at its roll, at its
-        centre (x, y, height, metres) and facing (radians counter-clockwise from +x). A mark none
+        Each mark is mapped under the target of its first feature that shows at its roll, at the
+        point that target's detections report (:attr:`Feature.point`: the mark's centre, or the
+        blackboard's top-left corner; x, y, height, metres) and facing (radians
+        counter-clockwise from +x). A mark none
         of whose features shows at its roll has no target that recognises it, so it is not on
         the map.
 
@@ -309,7 +311,7 @@ class Scene:
         for m in self.marks:
             feats = m.features()
             if feats:
-                marks.append(Mark(m.id, feats[0].target, *_map_position(m)))
+                marks.append(Mark(m.id, feats[0].target, *_map_position(m, feats[0])))
         return MarkMap(tuple(marks), name, description)
 
     def map_marks(self) -> list[MappedMark]:
@@ -327,7 +329,13 @@ class Scene:
         out = []
         for m in self.marks:
             feats = m.features()
-            out.append(MappedMark(m.id, feats[0].target if feats else "", *_map_position(m)))
+            out.append(
+                MappedMark(
+                    m.id,
+                    feats[0].target if feats else "",
+                    *_map_position(m, feats[0] if feats else None),
+                )
+            )
         return out
 
 
@@ -393,11 +401,15 @@ class FeatureTruth:
         Bounding box of the projected feature region's corners, pixels.
     center : (u, v)
         Projection of the region's centre, pixels.
+    point : (u, v)
+        Projection of the mark's point that the target reports as a detection's ``center``
+        (:attr:`Feature.point`; the mark's centre but for the blackboard's corner), pixels.
     """
 
     target: str
     box: tuple[float, float, float, float]
     center: tuple[float, float]
+    point: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -486,6 +498,11 @@ def _angle_diff(a: float, b: float) -> float:
     return abs((a - b + 180.0) % 360.0 - 180.0)
 
 
-def _map_position(m: MarkInstance) -> tuple[float, float, float, float]:
-    """x, y, height (metres) and facing (radians) of a mark on a map."""
-    return float(m.centre[0]), float(m.centre[1]), float(m.centre[2]), math.radians(m.facing)
+def _map_position(m: MarkInstance, feature: Feature | None) -> tuple[float, float, float, float]:
+    """x, y, height (metres) of the point of a mark that its target reports (the feature's
+    :attr:`Feature.point`, the centre without a feature) and its facing (radians)."""
+    x, y, z = np.asarray(m.centre, float)
+    if feature is not None and feature.point != (0.0, 0.0):
+        a, b = face_axes(m.facing, m.roll)
+        x, y, z = np.asarray(m.centre, float) + feature.point[0] * a + feature.point[1] * b
+    return float(x), float(y), float(z), math.radians(m.facing)

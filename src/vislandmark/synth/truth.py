@@ -8,7 +8,8 @@ import math
 import numpy as np
 
 from ..pose import Camera
-from .geometry import NEAR, face_axes, project
+from .geometry import NEAR, project
+from .marks import face_axes
 from .scene import FeatureTruth, MarkInstance, MarkTruth, Viewpoint
 
 
@@ -66,7 +67,14 @@ def mark_truth(
         fx0, fy0, fx1, fy1 = f.region
         fp = to_cam(
             np.array(
-                [[fx0, fy0], [fx1, fy0], [fx1, fy1], [fx0, fy1], [(fx0 + fx1) / 2, (fy0 + fy1) / 2]]
+                [
+                    [fx0, fy0],
+                    [fx1, fy0],
+                    [fx1, fy1],
+                    [fx0, fy1],
+                    [(fx0 + fx1) / 2, (fy0 + fy1) / 2],
+                    f.point,
+                ]
             )
         )
         fuv = project(fp, cam)
@@ -80,6 +88,7 @@ def mark_truth(
                 f.target,
                 (float(fb[0]), float(fb[1]), float(ft[0]), float(ft[1])),
                 (float(fuv[4, 0]), float(fuv[4, 1])),
+                (float(fuv[5, 0]), float(fuv[5, 1])),
             )
         )
     rel = centre - origin
