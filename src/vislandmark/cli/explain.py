@@ -37,15 +37,12 @@ def add_parser(sub) -> None:
             "nothing passes (edges, matching, clustering, vertical, geometry) and the first "
             "criterion that failed, with the measured value and the allowed range, or 'found'. "
             "Edges are numbered from 1, the primary edge, in the text, and from 0 in --json "
-            "(as the target file's edges[0])."
+            "(as the target file's edges[0]). Give exactly one --target."
         ),
         epilog="Exit status: 0 when every image was explained (found or not), 2 for bad input.",
     )
     p.add_argument("images", nargs="+", metavar="IMAGE", help="image files")
-    add_recognition_options(p, targets=False)
-    p.add_argument(
-        "--target", required=True, metavar="NAME_OR_FILE", help="a built-in target or a target file"
-    )
+    add_recognition_options(p)
     p.add_argument("--box", metavar="X0,Y0,X1,Y1", help="where the mark is, pixels (half-open)")
     add_json_option(
         p,
@@ -68,8 +65,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot and len(args.images) > 1:
         raise InputError("--plot draws one image; give one IMAGE")
     size = plot_size(args.plot_size)
-    target = resolve_target(args.target)
-    args.target = [args.target]
+    if not args.target or len(args.target) != 1:
+        raise InputError("explain takes one --target NAME_OR_FILE")
+    target = resolve_target(args.target[0])
     recognizer = recognizer_from(args)
     box = parse_box(args.box, "--box") if args.box else None
     failed = False
