@@ -103,3 +103,11 @@ def test_explain_plot_is_a_png_with_a_legend(tmp_path):
         ]
     )
     assert status == 0 and cv2.imread(str(plot)).shape[:2] == (600, 900)
+
+
+def test_the_recognizer_method_gives_the_function_s_answer():
+    frame = vl.synth.render_lab("lab").image
+    recognizer = vl.Recognizer(vl.builtin_targets())
+    outlet = vl.builtin_target("outlet")
+    assert recognizer.explain(frame, outlet) == explain(recognizer, frame, outlet)
+    assert recognizer.explain(frame, outlet).stage == "found"

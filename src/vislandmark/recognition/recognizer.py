@@ -37,6 +37,7 @@ from ..matching.match import IdentifierTable, match_identifiers
 from ..targets import Target, parse_target
 from .clustering import Candidates, ClusterParams, clusters, refine
 from .decision import Detection, decide
+from .explain import Explanation, explain
 from .vertical import vertical_evidence
 
 STAGES = ("log", "edges_rows", "matching", "clustering", "edges_cols", "vertical", "decision")
@@ -155,6 +156,14 @@ class Recognizer:
             self._vertical_of.setdefault(index, []).append((j, alternative))
         # (vertical identifier, alternative) of each horizontal identifier's target
         self._vertical_of_ident = [self._vertical_of.get(t, []) for t, _ in self._horizontal]
+
+    def explain(
+        self, frame: np.ndarray, target: Target, box: Sequence[int] | None = None
+    ) -> Explanation:
+        """Why ``target`` is (or is not) found in ``frame``: the stage its best candidate
+        reaches and the first criterion it fails, with the measured value and the allowed
+        range (:func:`vislandmark.recognition.explain.explain`)."""
+        return explain(self, frame, target, box)
 
     def recognize(
         self, frame: np.ndarray, regions: Sequence[tuple[int, int, int, int]] | None = None
