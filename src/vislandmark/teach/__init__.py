@@ -1,0 +1,35 @@
+"""Teaching a target from examples of the mark (thesis §4.1, §5.2, Fig. 5.5, Fig. 6.1).
+
+:func:`teach` derives a target from a box drawn round the mark in one or more example frames,
+choosing among candidate identifiers for finds and against false detections; see
+:mod:`.teaching` for the steps.
+
+Modules: ``teaching`` (:func:`teach`, :class:`Teaching`), ``candidates`` (candidate identifiers
+from the edges in the box), ``trials`` (the trial frames and the scoring), ``frames`` (dimmed,
+scaled, rolled and clutter frames), ``writing`` (:func:`target_yaml`).
+"""
+
+from .candidates import STEADY, TeachMargins
+from .frames import clutter_frames, dim_frame, rolled_frame, scaled_frame
+from .teaching import MIN_BOX, Teaching, teach, teach_target
+from .trials import CLUTTER_FRAMES, LIGHTS, ROLLS, SCALES, Trial
+from .writing import target_yaml
+
+__all__ = [
+    "CLUTTER_FRAMES",
+    "LIGHTS",
+    "MIN_BOX",
+    "ROLLS",
+    "SCALES",
+    "STEADY",
+    "TeachMargins",
+    "Teaching",
+    "Trial",
+    "clutter_frames",
+    "dim_frame",
+    "rolled_frame",
+    "scaled_frame",
+    "target_yaml",
+    "teach",
+    "teach_target",
+]
