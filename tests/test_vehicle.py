@@ -50,6 +50,32 @@ def test_watch_reads_a_bag_with_frame_and_header_stamp(drive, bag, capsys):
     assert "timestamp" not in lines[0] and all(o["detections"] for o in lines)
 
 
+@pytest.mark.parametrize("bag", ["raw.bag", "png"])
+def test_recognize_reads_every_frame_of_a_bag_as_watch_does(drive, bag, capsys):
+    d, root = drive
+    assert main(["recognize", str(root / bag), "--json"]) == 0
+    lines = _lines(capsys.readouterr().out)
+    assert [o["frame"] for o in lines] == list(range(len(d.stamps)))
+    assert [o["stamp"] for o in lines] == pytest.approx(d.stamps, abs=1e-6)
+    assert all(o["image"] == str(root / bag) for o in lines)
+    assert main(["watch", str(root / bag), "--json"]) == 0
+    watched = _lines(capsys.readouterr().out)
+    for seen, recognised in zip(watched, lines, strict=True):
+        assert seen["detections"] == recognised["detections"]
+    assert main(["recognize", str(root / bag)]) == 0
+    assert "[frame 0, " in capsys.readouterr().out
+
+
+def test_recognize_refuses_a_topic_without_a_bag_and_names_a_bad_bag(drive, tmp_path, capsys):
+    _, root = drive
+    cv2.imwrite(str(tmp_path / "a.png"), np.zeros((20, 20), np.uint8))
+    assert main(["recognize", str(tmp_path / "a.png"), "--topic", "/cam"]) == 2
+    assert "--topic: no input is a bag" in capsys.readouterr().err
+    assert main(["recognize", str(root / "raw.bag"), "--topic", "/odom"]) == 2
+    err = capsys.readouterr().err
+    assert "/odom" in err and len(err.splitlines()) == 1
+
+
 def test_a_topic_is_refused_for_what_is_not_a_bag(drive, tmp_path, capsys):
     _, root = drive
     cv2.imwrite(str(tmp_path / "a.png"), np.zeros((20, 20), np.uint8))

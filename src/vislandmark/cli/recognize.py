@@ -4,23 +4,29 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from ..recognition.recognizer import Recognition
+from ..recognition.recognizer import Recognition, Recognizer
+from ..sources import is_bag, open_source
 from ..viz import draw_detections
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_OK,
     InputError,
     add_json_option,
+    add_max_pixels_option,
     add_recognition_options,
     add_text_out_option,
+    add_topic_option,
     display_name,
     make_folder,
+    max_pixels_from,
     open_output,
+    print_error,
     recognize_each,
     recognizer_from,
 )
@@ -30,18 +36,27 @@ def add_parser(sub) -> None:
     """Register the command."""
     p = sub.add_parser(
         "recognize",
-        help="recognise targets in image files",
+        help="recognise targets in image files (or every frame of a ROS bag)",
         description=(
-            "Recognise targets in gray images (colour images are converted to gray). Without "
-            "--target, every built-in target is searched. Prints a table per image, or with "
-            "--json one JSON object per image on its own line (see docs/formats.md, 'The "
-            "detection JSON line'); pixel coordinates, u to the right, v down."
+            "Recognise targets in gray images (colour images are converted to gray), or in "
+            "every image message of a ROS bag (the ros extra). Without --target, every built-in "
+            "target is searched. Prints a table per image, or with --json one JSON object per "
+            "image on its own line, with 'frame' and 'stamp' (seconds) for a bag's frames (see "
+            "docs/formats.md, 'The detection JSON line'); pixel coordinates, u to the right, v "
+            "down."
         ),
         epilog="Exit status: 0 when every image was processed (with or without detections), "
         "2 for bad input; an unreadable image is reported and the others still processed.",
     )
-    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files (PNG, JPEG, ...)")
+    p.add_argument(
+        "images",
+        nargs="+",
+        metavar="IMAGE",
+        help="image files (PNG, JPEG, ...), or bags (.bag, .mcap, .db3, a ROS 2 bag folder)",
+    )
     add_recognition_options(p)
+    add_topic_option(p)
+    add_max_pixels_option(p)
     add_json_option(p, "print one JSON object per image on its own line")
     add_text_out_option(p)
     p.add_argument(
@@ -57,17 +72,54 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     """Recognise each image; 0 when all were read, 2 when one was not."""
     recognizer = recognizer_from(args)
+    max_pixels = max_pixels_from(args)
+    images = [name for name in args.images if not is_bag(name)]
+    if args.topic is not None and len(images) == len(args.images):
+        raise InputError("--topic: no input is a bag")
     names = overlay_names(args.images) if args.overlay else {}
     failed: list[str] = []
     with open_output(args.out) as out:
-        for name, frame, result, elapsed in recognize_each(args.images, recognizer, failed):
-            if args.json:
-                print(json.dumps(result.to_json(name, elapsed)), file=out, flush=True)
+        for name in args.images:
+            if is_bag(name):
+                found = _bag_frames(name, recognizer, args.topic, max_pixels, failed)
             else:
-                print(format_recognition(name, result, elapsed), file=out, flush=True)
-            if args.overlay:
-                write_overlay(Path(args.overlay) / names[name], frame, result)
+                found = (
+                    (*one, {}) for one in recognize_each([name], recognizer, failed, max_pixels)
+                )
+            for name, frame, result, elapsed, stream in found:
+                if args.json:
+                    record = {"image": name, **stream, **result.to_json(name, elapsed)}
+                    print(json.dumps(record), file=out, flush=True)
+                else:
+                    text = (
+                        f"{name} [frame {stream['frame']}, {stream['stamp']:.3f} s]"
+                        if stream
+                        else name
+                    )
+                    print(format_recognition(text, result, elapsed), file=out, flush=True)
+                if args.overlay:
+                    file = names[name]
+                    if stream:
+                        file = file.replace(".overlay.png", f"_{stream['frame']:06d}.overlay.png")
+                    write_overlay(Path(args.overlay) / file, frame, result)
     return EXIT_BAD_INPUT if failed else EXIT_OK
+
+
+def _bag_frames(name: str, recognizer: Recognizer, topic, max_pixels: int, failed: list[str]):
+    """(name, frame, result, elapsed ms, {frame, stamp}) of each image message of a bag; a bag
+    that cannot be read is reported in one line and added to ``failed``."""
+    try:
+        source = open_source(name, bits=recognizer.table.bits, topic=topic, max_pixels=max_pixels)
+        with source:
+            for captured in source:
+                start = time.perf_counter()
+                result = recognizer.recognize(captured.image)
+                elapsed = (time.perf_counter() - start) * 1000.0
+                stream = {"frame": captured.index, "stamp": round(captured.timestamp, 6)}
+                yield name, captured.image, result, elapsed, stream
+    except (OSError, ValueError, TypeError) as exc:
+        print_error(exc)
+        failed.append(name)
 
 
 def overlay_names(images: list[str]) -> dict[str, str]:
