@@ -33,6 +33,8 @@ from _common import print_table, single_thread
 
 import vislandmark as vl
 from vislandmark import synth
+from vislandmark.synth.geometry import camera_pose
+from vislandmark.synth.truth import mark_truth
 
 MARKS = [
     ("gray-squares", 0.0),
@@ -51,8 +53,6 @@ PANS = (-45.0, -30.0, -15.0, 0.0, 15.0, 30.0, 45.0)
 TILTS = (-15.0, 0.0, 15.0)
 BLURS = (0.0, 4.0, 8.0)
 PARTS = ("roll", "pan", "blur")
-CORNER_TARGETS = ("blackboard-corner",)
-"""Targets whose reference point is the mark's top-left corner rather than its centre."""
 
 
 def sweep(parts) -> list[tuple]:
@@ -80,44 +80,83 @@ def _init() -> None:
     _RECOGNIZER = vl.Recognizer(vl.builtin_targets())
 
 
-def frame_of(case) -> synth.Frame:
-    """The frame of one case: the mark ``distance`` ahead, in the middle of the frame."""
-    _, (mark, base), distance, roll, pan, tilt, light, blur = case
-    seed = zlib.crc32(repr(case).encode())
+def scene_of(case, extra_roll: bool = True) -> tuple[synth.Scene, synth.Viewpoint]:
+    """The scene and viewpoint of one case: the mark ``distance`` ahead, mid-frame.
+
+    With ``extra_roll`` False the mark keeps only its base roll (the case's roll undone).
+    """
+    _, (mark, base), distance, roll, pan, tilt, _, _ = case
     height = 1.0 + distance * math.tan(math.radians(tilt))
     facing = 180.0 + pan
+    turned = base + roll if extra_roll else base
     scene = synth.Scene(
         walls=(synth.Wall((distance, 0.0, height), facing, 20.0, 8.0, synth.MARKS[mark].wall),),
-        marks=(synth.MarkInstance(mark, (distance, 0.0, height), facing, base + roll),),
+        marks=(synth.MarkInstance(mark, (distance, 0.0, height), facing, turned),),
         floor=None,
     )
-    view = synth.Viewpoint(0.0, 0.0, 0.0, 1.0, 0.0, math.radians(tilt))
+    return scene, synth.Viewpoint(0.0, 0.0, 0.0, 1.0, 0.0, math.radians(tilt))
+
+
+def frame_of(case) -> synth.Frame:
+    """The rendered frame of one case."""
+    seed = zlib.crc32(repr(case).encode())
+    light, blur = case[6], case[7]
+    scene, view = scene_of(case)
     kwargs = {"blur_px": blur} if blur else {}
     return synth.render(scene, view, illumination=light, noise=NOISE, seed=seed, **kwargs)
 
 
-def reference(truth: synth.MarkTruth, target: str) -> tuple[float, float]:
-    """The mark's true reference point for ``target``, pixels."""
-    return truth.corners[0] if target in CORNER_TARGETS else truth.center
+def widths(case) -> dict[str, float]:
+    """Each feature's own width, pixels: its box's width with the case's roll undone.
+
+    A rolled feature's axis-aligned box is wider than the feature (w·cos θ + h·sin θ), so the
+    box would count a feature too narrow to read as wide enough, more so the more it is rolled.
+    """
+    scene, view = scene_of(case, extra_roll=False)
+    rot, origin = camera_pose(view)
+    level = mark_truth(scene.marks[0], rot, origin, view.camera, view)
+    return {} if level is None else {f.target: f.box[2] - f.box[0] for f in level.features}
+
+
+def tolerance(width: float) -> float:
+    """How far a detection's centre may lie from a feature and still find it, pixels."""
+    return 2.0 + 0.1 * width
+
+
+def on_feature(center, feature: synth.FeatureTruth, width: float) -> bool:
+    """Whether ``center`` lies on the feature: in its box (rolled: the box of its turned
+    corners) or at its true point, within :func:`tolerance`.
+
+    The anchor is a point of the axis-aligned extent: for a mark whose finds are not symmetric
+    about its true point, a roll of θ moves the anchor from that point by about the extent's
+    size times θ. That is an error of the centre (reported as such), not a miss.
+    """
+    tol = tolerance(width)
+    x0, y0, x1, y1 = feature.box
+    px, py = feature.point
+    x0, x1 = min(x0, px) - tol, max(x1, px) + tol
+    y0, y1 = min(y0, py) - tol, max(y1, py) + tol
+    return x0 <= center[0] <= x1 and y0 <= center[1] <= y1
 
 
 def evaluate(case):
-    """Outcome rows (target, span px, found, centre error) and false detections of one frame."""
+    """Outcome rows (target, width px, found, centre error) and false detections of one frame.
+
+    The width is the feature's own (:func:`widths`); a feature partly out of the frame has no
+    truth and is not counted.
+    """
     frame = frame_of(case)
     detections = _RECOGNIZER.recognize(frame.image).detections
+    own = widths(case)
     rows, false = [], []
-    truths = [(f, t) for t in frame.truth for f in t.features]
-    for feature, mark in truths:
-        span = feature.box[2] - feature.box[0]
-        point = reference(mark, feature.target)
+    truths = [(f, own.get(f.target, f.box[2] - f.box[0])) for t in frame.truth for f in t.features]
+    for feature, width in truths:
         errors = [
-            math.hypot(d.center[0] - point[0], d.center[1] - point[1])
+            math.hypot(d.center[0] - feature.point[0], d.center[1] - feature.point[1])
             for d in detections
-            if d.target == feature.target
+            if d.target == feature.target and on_feature(d.center, feature, width)
         ]
-        tol = 2.0 + 0.1 * span
-        hit = [e for e in errors if e < tol]
-        rows.append((feature.target, span, bool(hit), min(hit) if hit else np.nan))
+        rows.append((feature.target, width, bool(errors), min(errors) if errors else np.nan))
     base = case[1][1] + case[3]
     carried = {
         f.target
@@ -125,12 +164,7 @@ def evaluate(case):
         if abs(((f.roll - base) + 180) % 360 - 180) <= 20
     }
     for d in detections:
-        near = any(
-            f.target == d.target
-            and math.hypot(*np.subtract(d.center, reference(t, f.target)))
-            < 2.0 + 0.1 * (f.box[2] - f.box[0])
-            for f, t in truths
-        )
+        near = any(f.target == d.target and on_feature(d.center, f, w) for f, w in truths)
         on_mark = d.target in carried and any(
             t.box[0] <= d.center[0] <= t.box[2] and t.box[1] <= d.center[1] <= t.box[3]
             for t in frame.truth

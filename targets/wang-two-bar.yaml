@@ -42,12 +42,13 @@ vertical:
         contrast: [60, 190]
         level: [-35, 35]
   - margin: 0.5                 # rolled beyond atan(25.4 / 152) = 9.5 degrees no column
-    min_lines: 3                # crosses both ends of a bar: the card's top edge, then a bar's
-    edges:
+    min_lines: 3                # crosses both ends of a bar: the card's top and bottom edges,
+    edges:                      # which columns near its middle cross to atan(127 / 178) = 35°
       - direction: rising       # wall -> card, the card's top edge
-        contrast: [50, 130]
-      - side: right             # below: card -> bar, 13 mm further
-        distance: [2, 40]
+        contrast: [25, 130]
+      - side: right             # below: card -> wall, the card's bottom edge, 178 mm further
+        distance: [6, 900]
         direction: falling
-        contrast: [100, 190]
+        contrast: [25, 130]
+        level: [-35, 35]
 anchor: [0.5, 0.5]                # the card's centre
