@@ -29,21 +29,7 @@ def example(mark, roll, distance=3.0):
     return frame.image, (int(x0) - 3, int(y0) - 3, int(x1) + 4, int(y1) + 4)
 
 
-KNOWN = {
-    ("wang-two-bar", 0.0): "the taught identifier (falling, rising, falling at equal spacing) "
-    "also fits the outlet's plugs: teach has no other marks among its negatives",
-}
-
-
-@pytest.mark.parametrize(
-    "mark, roll",
-    [
-        pytest.param(*key, marks=pytest.mark.xfail(reason=KNOWN[key], strict=False))
-        if key in KNOWN
-        else key
-        for key in sorted(MARKS)
-    ],
-)
+@pytest.mark.parametrize("mark, roll", sorted(MARKS))
 def test_taught_target_is_found_over_distance_and_light_and_nowhere_else(mark, roll):
     image, box = example(mark, roll)
     taught = teach_target(image, box, f"taught-{mark}")

@@ -53,12 +53,17 @@ class TeachMargins:
 @dataclass(frozen=True, eq=False)
 class _Candidate:
     """A candidate identifier: its edges' directions in line order, the identifier, the lines
-    that carry it (of all examples) and its span on the first example's lines."""
+    that carry it (of all examples), its span on the first example's lines (first and last
+    edge position, first and last line, pixels) and the narrowest median gap between two of
+    its neighbouring edges there, pixels; ``run``, the first and last line of its longest run of
+    neighbouring lines there (one find is one such run)."""
 
     directions: tuple[int, ...]
     identifier: Identifier
     lines: int
     span: tuple[float, float, float, float]
+    gap: float
+    run: tuple[float, float]
 
     @property
     def size(self) -> int:
@@ -93,7 +98,12 @@ def _candidates(edges: list[Edges], margins: TeachMargins, *, min_lines: int) ->
                 continue
         lines, pos = first[0], first[1]
         span = (float(pos.min()), float(pos.max()), float(lines.min()), float(lines.max()))
-        out.append(_Candidate(directions, identifier, int(stacked[0].shape[0]), span))
+        gap = float(np.median(np.diff(pos, axis=1), axis=0).min())
+        breaks = np.flatnonzero(np.diff(lines) > 1)
+        starts, stops = np.r_[0, breaks + 1], np.r_[breaks, len(lines) - 1]
+        longest = int(np.argmax(stops - starts))
+        run = (float(lines[starts[longest]]), float(lines[stops[longest]]))
+        out.append(_Candidate(directions, identifier, int(stacked[0].shape[0]), span, gap, run))
     out.sort(key=lambda c: -c.lines * c.size)
     return out[:48]
 

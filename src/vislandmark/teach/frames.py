@@ -51,6 +51,79 @@ def scaled_frame(frame: np.ndarray, scale: float) -> np.ndarray:
     return cv2.resize(frame, size, interpolation=interpolation)
 
 
+MARK_DISTANCES = (1.5, 3.0)
+"""Distances the simulator's marks are drawn at as negatives, metres."""
+ALIKE = 0.8
+"""Correlation of log levels above which a mark of the simulator is taken to be the example's."""
+
+
+def other_mark_frames(
+    frame: np.ndarray,
+    box: tuple[int, int, int, int],
+    table: LogTable,
+    *,
+    bits: int = 8,
+) -> list[tuple[str, np.ndarray]]:
+    """Frames of the simulator's marks (:data:`vislandmark.synth.MARKS`) that a taught target
+    must not fire on: each mark alone on a wall at :data:`MARK_DISTANCES`, leaving out the
+    marks that look like the example.
+
+    A mark looks like the example when the log levels of its frame at 3 m, over its box grown
+    by 0 to 20 % of its size and resized to the example's box, correlate with the example's
+    over the box by more than :data:`ALIKE`.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W)
+        The example's readings.
+    box : (x0, y0, x1, y1)
+        Pixels around the mark in it (half-open).
+    table : LogTable
+        Reading to log level conversion.
+    bits : {8, 10}
+        Grabber depth of the frames made.
+
+    Returns
+    -------
+    list of (str, ndarray)
+        (mark name, readings), shape (480, 512).
+    """
+    x0, y0, x1, y1 = box
+    size = (x1 - x0, y1 - y0)
+    patch = table.apply(frame)[y0:y1, x0:x1].astype(np.float32)
+    out = []
+    for mark in synth.MARKS:
+        rendered = synth.render_mark(mark, 3.0, bits=bits)
+        if _alike(patch, table.apply(rendered.image), rendered.truth[0].box, size):
+            continue
+        out.append((mark, rendered.image))
+        out += [
+            (mark, synth.render_mark(mark, d, bits=bits, seed=1).image)
+            for d in MARK_DISTANCES
+            if d != 3.0
+        ]
+    return out
+
+
+def _alike(patch: np.ndarray, log: np.ndarray, box, size: tuple[int, int]) -> bool:
+    """Whether ``log`` over ``box`` (grown by 0 to 20 %) correlates with ``patch``."""
+    height, width = log.shape
+    u0, v0, u1, v1 = box
+    if patch.std() == 0:
+        return False
+    best = -1.0
+    for grow in (0.0, 0.05, 0.1, 0.15, 0.2):
+        du, dv = grow * (u1 - u0), grow * (v1 - v0)
+        a, b = max(0, int(round(u0 - du))), max(0, int(round(v0 - dv)))
+        c, d = min(width, int(round(u1 + du)) + 1), min(height, int(round(v1 + dv)) + 1)
+        if c - a < 2 or d - b < 2:
+            continue
+        region = cv2.resize(log[b:d, a:c].astype(np.float32), size, interpolation=cv2.INTER_AREA)
+        if region.std() > 0:
+            best = max(best, float(np.corrcoef(region.ravel(), patch.ravel())[0, 1]))
+    return best > ALIKE
+
+
 def rolled_frame(frame: np.ndarray, angle: float, center: tuple[float, float]) -> np.ndarray:
     """The frame turned by ``angle`` degrees counter-clockwise about ``center`` (u, v pixels),
     the border repeated."""

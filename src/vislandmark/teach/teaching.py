@@ -51,11 +51,21 @@ class Teaching:
         Its finds and false detections per kind of frame.
     candidates : int
         Candidate identifiers tried.
+    feature_px : float
+        The narrowest gap between two neighbouring edges of the horizontal identifier on the
+        first example, pixels: it shrinks in proportion to the distance, and under about 5 px
+        the contrast window of eq. 4-7 (pixels 3 and 4 beside an edge) reaches the next edge.
+    offset : (float, float)
+        Pixels from the box's centre to the middle of the vertical find's columns (x) and of
+        the horizontal find's rows (y) on the first example: under a roll by an angle a the
+        detection's centre moves by up to about ``hypot(*offset)·sin(a)``.
     """
 
     target: Target
     trials: tuple[Trial, ...]
     candidates: int
+    feature_px: float = 0.0
+    offset: tuple[float, float] = (0.0, 0.0)
 
     @property
     def problems(self) -> list[str]:
@@ -205,12 +215,27 @@ def teach(
             f"found {len(rows[0])} edges; draw the box across the mark, or lower --threshold"
         )
     verticals = _candidates(cols, margins, min_lines=3)
-    # the vertical options: the longest well-repeated sequence, the most repeated one, and
-    # one of three edges
+    x0, y0, x1, y1 = checked[0][1]
+    middle = (x0 + x1 - 1) / 2
+
+    def off_centre(v: _Candidate) -> float:
+        """Pixels from the middle of the vertical find's columns to the box's centre: under a
+        roll its extent moves by this times the sine of the angle."""
+        return abs((v.run[0] + v.run[1]) / 2 - middle)
+
+    # the vertical options: the longest well-repeated sequence, the most repeated one, one of
+    # three edges, and the one whose columns are centred on the box (both of 3 or more edges
+    # and of any)
     picks = [
         max(verticals, key=lambda c: (c.lines * c.size**2, c.size), default=None),
         max(verticals, key=lambda c: (c.lines, c.size), default=None),
         max((c for c in verticals if c.size == 3), key=lambda c: c.lines, default=None),
+        min(verticals, key=lambda c: (off_centre(c), -c.lines * c.size), default=None),
+        min(
+            (c for c in verticals if c.size >= 3),
+            key=lambda c: (off_centre(c), -c.lines * c.size),
+            default=None,
+        ),
     ]
     chosen_verticals = [v for n, v in enumerate(picks) if v is not None and v not in picks[:n]]
     options = []
@@ -223,18 +248,32 @@ def teach(
     trials = _trial_frames(checked, table, clutter)
     recognizer = Recognizer(targets, table=table, threshold=threshold, min_contrast=min_contrast)
     scores = _score(recognizer, [t.name for t in targets], trials)
+    longer = any(s.own and h.size >= 3 for s, (h, _) in zip(scores, options))
+    # a two-edge identifier is common: only when no longer one finds the examples, and only
+    # when it stays off the clutter
+    eligible = [
+        i
+        for i, (h, _) in enumerate(options)
+        if h.size >= 3 or (not longer and scores[i].clutter == 0)
+    ] or list(range(len(options)))
 
     def rank(i: int):
-        own, false, finds = scores[i]
+        s = scores[i]
         h, v = options[i]
-        # three or more edges, and a vertical identifier, are each worth 1.5 frames found
-        bonus = 1.5 * (h.size >= 3) + 1.5 * (v is not None)
-        return (own, -false, finds + bonus, h.size, h.lines)
+        # three or more edges, and a vertical identifier, are each worth 1.5 frames found;
+        # each pixel of centre error beyond one costs a frame
+        bonus = 1.5 * (h.size >= 3) + 1.5 * (v is not None) - max(0.0, s.error - 1.0)
+        return (s.own, -s.false, s.finds + bonus, h.size, h.lines)
 
-    best = max(range(len(options)), key=rank)
-    chosen = _anchored(targets[best], name, recognizer, trials)
+    best = max(eligible, key=rank)
+    chosen = _anchored(targets[best], name, scores[best])
     final = Recognizer([chosen], table=table, threshold=threshold, min_contrast=min_contrast)
-    return Teaching(chosen, _report(final, trials), len(options))
+    h, v = options[best]
+    offset = (
+        0.0 if v is None else (v.run[0] + v.run[1]) / 2 - middle,
+        (h.run[0] + h.run[1]) / 2 - (y0 + y1 - 1) / 2,
+    )
+    return Teaching(chosen, _report(final, trials), len(options), h.gap, offset)
 
 
 def _target(
@@ -250,9 +289,9 @@ def _target(
     if vertical is not None:
         fx0, fx1, fy0, fy1 = horizontal.span
         vy0, vy1, vx0, vx1 = vertical.span
-        width, height = max(fx1 - fx0, 1.0), max(fy1 - fy0 + 1, 1.0)
+        width = max(fx1 - fx0, 1.0)
         need_x = max(fx0 - vx0, vx1 - fx1, 0.0) / width
-        need_y = max(fy0 - vy0, vy1 - fy1, 0.0) / min(width, height)
+        need_y = max(fy0 - vy0, vy1 - fy1, 0.0) / width
         margin = round(max(0.5, need_x + 0.25, need_y + 0.25), 2)
         v = vertical.identifier
         verticals = (Identifier(v.edges, v.step, v.min_lines, v.exclusive, margin),)

@@ -13,7 +13,7 @@ import numpy as np
 from ..extraction.logtable import LogTable
 from ..recognition.recognizer import Recognizer
 from ..targets import Target
-from .frames import clutter_frames, dim_frame, rolled_frame, scaled_frame
+from .frames import clutter_frames, dim_frame, other_mark_frames, rolled_frame, scaled_frame
 
 SCALES = (0.5, 0.75, 1.5)
 """Scales each example is tried at (the mark from 2, 1.33 and 0.67 times its distance)."""
@@ -32,7 +32,8 @@ class Trial:
     Attributes
     ----------
     label : str
-        ``"example 1"``, ``"scaled x0.5"``, ``"light x0.3"``, ``"roll -10"``, ``"clutter"``.
+        ``"example 1"``, ``"scaled x0.5"``, ``"light x0.3"``, ``"roll -10"``, ``"clutter"``,
+        ``"mark outlet"`` (another mark of the simulator).
     frames : int
         Frames of this kind.
     found : int
@@ -64,7 +65,7 @@ class _Frame:
 
 def _trial_frames(examples, table: LogTable, clutter: int) -> list[_Frame]:
     """Each example as it is, scaled, dimmed and rolled, with its box moved along; then the
-    clutter frames."""
+    clutter frames, and the simulator's marks unlike the first example."""
     out = []
     for n, (frame, (x0, y0, x1, y1)) in enumerate(examples, start=1):
         out.append(_Frame(f"example {n}", frame, (x0, y0, x1, y1)))
@@ -77,12 +78,19 @@ def _trial_frames(examples, table: LogTable, clutter: int) -> list[_Frame]:
         centre = ((x0 + x1 - 1) / 2, (y0 + y1 - 1) / 2)
         for angle in ROLLS:
             rotation = cv2.getRotationMatrix2D(centre, angle, 1.0)
-            corners = np.array([[x0, y0, 1], [x1, y0, 1], [x1, y1, 1], [x0, y1, 1]], float)
+            # the box's outer pixel boundaries, turned
+            a, b, c, d = x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5
+            corners = np.array([[a, b, 1], [c, b, 1], [c, d, 1], [a, d, 1]], float)
             moved = corners @ rotation.T
-            box = (*moved.min(axis=0), *moved.max(axis=0))
+            box = (*(moved.min(axis=0) + 0.5), *(moved.max(axis=0) + 0.5))
             out.append(_Frame(f"roll {angle:+g}", rolled_frame(frame, angle, centre), box))
     bits = 10 if examples[0][0].dtype == np.uint16 else 8
     out += [_Frame("clutter", image, None) for image in clutter_frames(clutter, bits=bits)]
+    frame, box = examples[0]
+    out += [
+        _Frame(f"mark {mark}", image, None)
+        for mark, image in other_mark_frames(frame, box, table, bits=bits)
+    ]
     return out
 
 
@@ -91,28 +99,116 @@ def _inside(center: tuple[float, float], box) -> bool:
     return box[0] - 0.5 <= center[0] <= box[2] - 0.5 and box[1] - 0.5 <= center[1] <= box[3] - 0.5
 
 
-def _score(recognizer: Recognizer, names: list[str], frames: list[_Frame]):
-    """Per target of ``recognizer``: (found on every example frame with nothing outside its
-    box, false detections on all frames, frames found on)."""
+@dataclass(frozen=True)
+class Score:
+    """How one candidate target does on the trial frames.
+
+    Attributes
+    ----------
+    own : bool
+        Found on every example frame, with nothing outside its box.
+    finds : int
+        Frames showing the mark that it was found on, inside the (moved) box.
+    clutter : int
+        Detections on the clutter frames.
+    marks : int
+        Detections on the other marks' frames.
+    outside : int
+        Detections outside the box on frames showing the mark.
+    anchor : (float, float) or None
+        The box's centre in the extent of its finds on the level frames, fractions of the
+        extent's width and height; None when it finds no example.
+    error : float
+        Largest distance from a find's centre, with ``anchor``, to the (moved) box's centre over
+        every frame it was found on, pixels; inf without an anchor.
+    """
+
+    own: bool
+    finds: int
+    clutter: int
+    marks: int
+    outside: int
+    anchor: tuple[float, float] | None
+    error: float
+
+    @property
+    def false(self) -> int:
+        """Detections where the mark is not: outside the box, on clutter, on other marks."""
+        return self.clutter + self.marks + self.outside
+
+
+def _centre(box) -> tuple[float, float]:
+    """The centre of a half-open box, pixel coordinates."""
+    return (box[0] + box[2] - 1) / 2, (box[1] + box[3] - 1) / 2
+
+
+def _placed(anchor: tuple[float, float], extent) -> tuple[float, float]:
+    """The point at fractions ``anchor`` of ``extent``."""
+    return (
+        extent[0] + anchor[0] * (extent[2] - extent[0]),
+        extent[1] + anchor[1] * (extent[3] - extent[1]),
+    )
+
+
+def _score(recognizer: Recognizer, names: list[str], frames: list[_Frame]) -> list[Score]:
+    """Per target of ``recognizer``, in the order of ``names``: its :class:`Score`.
+
+    The anchor is measured on the level frames (the examples as they are, scaled and dimmed);
+    the centre error then checks it on every variant, the rolled ones too (a rolled extent
+    shows whether the finds sit symmetrically about the centre).
+    """
     which = {name: i for i, name in enumerate(names)}
-    own = np.ones(len(names), bool)
-    false = np.zeros(len(names), int)
-    finds = np.zeros(len(names), int)
-    for frame in frames:
-        found = np.zeros(len(names), bool)
-        wrong = np.zeros(len(names), int)
+    n = len(names)
+    own = np.ones(n, bool)
+    finds = np.zeros(n, int)
+    clutter = np.zeros(n, int)
+    marks = np.zeros(n, int)
+    outside = np.zeros(n, int)
+    # per target: (frame index, extent) of its best find inside the box on each frame
+    inside: list[dict[int, tuple]] = [{} for _ in range(n)]
+    for f, frame in enumerate(frames):
+        found = np.zeros(n, bool)
+        wrong = np.zeros(n, int)
         for det in recognizer.recognize(frame.image).detections:
             i = which[det.target]
             if frame.box is not None and _inside(det.center, frame.box):
                 found[i] = True
+                inside[i].setdefault(f, det.extent)
             else:
                 wrong[i] += 1
-        false += wrong
-        if frame.box is not None:
+        if frame.box is None:
+            (marks if frame.label.startswith("mark") else clutter)[:] += wrong
+        else:
+            outside += wrong
             finds += found
         if frame.label.startswith("example"):
             own &= found & (wrong == 0)
-    return [(bool(o), int(f), int(n)) for o, f, n in zip(own, false, finds)]
+    out = []
+    for i in range(n):
+        fractions = []
+        for f, e in inside[i].items():
+            if not frames[f].label.startswith("roll"):
+                cx, cy = _centre(frames[f].box)
+                width, height = max(e[2] - e[0], 1e-6), max(e[3] - e[1], 1e-6)
+                fractions.append(((cx - e[0]) / width, (cy - e[1]) / height))
+        anchor = tuple(float(v) for v in np.mean(fractions, axis=0)) if fractions else None
+        error = math.inf
+        if anchor is not None:
+            error = max(
+                math.dist(_placed(anchor, e), _centre(frames[f].box)) for f, e in inside[i].items()
+            )
+        out.append(
+            Score(
+                bool(own[i]),
+                int(finds[i]),
+                int(clutter[i]),
+                int(marks[i]),
+                int(outside[i]),
+                anchor,
+                error,
+            )
+        )
+    return out
 
 
 def _report(recognizer: Recognizer, frames: list[_Frame]) -> tuple[Trial, ...]:
@@ -139,23 +235,8 @@ def _report(recognizer: Recognizer, frames: list[_Frame]) -> tuple[Trial, ...]:
     )
 
 
-def _anchored(target: Target, name: str, recognizer: Recognizer, frames: list[_Frame]) -> Target:
-    """The chosen target under its own name, its anchor the mean place of the box's centre in
-    the extent of its finds on the examples, scaled and dimmed (not rolled: a turned extent is
-    larger)."""
-    fractions = []
-    for frame in frames:
-        if frame.box is None or frame.label.startswith("roll"):
-            continue
-        x0, y0, x1, y1 = frame.box
-        centre = ((x0 + x1 - 1) / 2, (y0 + y1 - 1) / 2)
-        for det in recognizer.recognize(frame.image).detections:
-            e = det.extent
-            if det.target == target.name and _inside(det.center, frame.box):
-                width, height = max(e[2] - e[0], 1e-6), max(e[3] - e[1], 1e-6)
-                fractions.append(((centre[0] - e[0]) / width, (centre[1] - e[1]) / height))
-                break
-    anchor = tuple(round(float(v), 4) for v in np.mean(fractions, axis=0)) if fractions else None
-    return dataclasses.replace(
-        target, name=name, anchor=anchor if anchor is not None else target.anchor
-    )
+def _anchored(target: Target, name: str, score: Score) -> Target:
+    """The chosen target under its own name, its anchor the one its score measured (rounded to
+    1e-4)."""
+    anchor = target.anchor if score.anchor is None else tuple(round(v, 4) for v in score.anchor)
+    return dataclasses.replace(target, name=name, anchor=anchor)
