@@ -10,7 +10,8 @@ with every built-in target, in three sweeps (light x0.3/x0.6/x1.2, sensor noise 
 - ``blur``: horizontal motion blur of 0, 4 and 8 pixels (8 px: a vehicle turning at 30°/s with a
   1/60 s exposure, the thesis camera spanning 512 px across 30.8°), at 2-4 m.
 
-Per target it prints the found rate where the target's feature spans at least 12 pixels across,
+Per target it prints the found rate where the target's feature spans at least 12 pixels across
+(its own width, the roll undone), a find being a detection whose centre lies on the feature,
 by roll, by view angle and by blur; the false detections (a detection of a target at no true
 feature of it, and not on a mark that carries it but partly out of view); and the error of the
 detection's centre against the mark's true reference point (the projected centre of the mark;
