@@ -86,11 +86,12 @@ class Teaching:
 
     def table(self) -> str:
         """The trials as a table: frames, finds, false detections, centre error (pixels)."""
-        rows = [f"  {'frames':<14} {'n':>3} {'found':>6} {'false':>6} {'centre error':>13}"]
+        w = max([14, *(len(t.label) for t in self.trials)])
+        rows = [f"  {'frames':<{w}} {'n':>3} {'found':>6} {'false':>6} {'centre error':>13}"]
         for t in self.trials:
             found = f"{t.found}/{t.frames}" if t.expected else "-"
             error = f"{t.error:.2f} px" if t.error is not None else "-"
-            rows.append(f"  {t.label:<14} {t.frames:>3} {found:>6} {t.false:>6} {error:>13}")
+            rows.append(f"  {t.label:<{w}} {t.frames:>3} {found:>6} {t.false:>6} {error:>13}")
         return "\n".join(rows)
 
 
