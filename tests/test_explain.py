@@ -111,3 +111,24 @@ def test_the_recognizer_method_gives_the_function_s_answer():
     outlet = vl.builtin_target("outlet")
     assert recognizer.explain(frame, outlet) == explain(recognizer, frame, outlet)
     assert recognizer.explain(frame, outlet).stage == "found"
+
+
+def test_a_box_whose_rows_hold_one_edge_each_is_explained_not_raised():
+    import numpy as np
+
+    frame = np.full((60, 80), 40, np.uint8)
+    frame[:, 40:] = 220  # one rising edge on every row
+    target = vl.builtin_target("wang-two-bar")  # three edges along a row
+    why = vl.Recognizer([target]).explain(frame, target)
+    assert why.stage == "matching" and why.message
+    assert why.to_json("f.png")["stage"] == "matching"
+
+
+def test_frames_shorter_than_five_rows_refine_their_ends_whole_on_both_engines():
+    import numpy as np
+
+    from vislandmark.recognition.clustering import subpixel
+
+    log = np.tile(np.array([10, 10, 200, 200], np.uint8), (4, 1)).T  # 4 rows, 4 columns
+    ends = subpixel(log, np.array([0, 1]), np.array([1, 2]), along="cols")
+    assert ends.tolist() == [1.0, 2.0]

@@ -219,6 +219,8 @@ def subpixel(log: np.ndarray, line: np.ndarray, pos: np.ndarray, along: str = "r
     width = log.shape[1]
     length, stride = (width, 1) if along == "rows" else (log.shape[0], width)
     pos = pos.astype(np.int64)
+    if length < 5:
+        return pos.astype(np.float64)
     ok = (pos >= 2) & (pos <= length - 3)
     base = line.astype(np.int64) * (width if along == "rows" else 1)
     at = base + np.where(ok, pos, 2) * stride

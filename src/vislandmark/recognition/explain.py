@@ -337,6 +337,11 @@ class _Search:
         return [names[c] for c in self.criterion.tolist()]
 
     def explanation(self, target, ident, stage, kind, *, suffix="", **common) -> Explanation:
+        prefix = "vertical: " if stage == "vertical" else ""
+        if self.lines.size == 0:
+            text = f"no {kind[:-1]} holds the {len(ident.edges)} edges of the identifier"
+            message = prefix + text + (f" {suffix}" if suffix else "")
+            return Explanation(target.name, stage, message=message, **common)
         i = self._best()
         depth, code = int(self.depth[i]), int(self.criterion[i])
         criterion = _CRITERION_CODES[code]
@@ -356,7 +361,6 @@ class _Search:
         span = (
             f"{kind} {lines[0]}–{lines[1]}" if lines[0] != lines[1] else f"{kind[:-1]} {lines[0]}"
         )
-        prefix = "vertical: " if stage == "vertical" else ""
         name = "rising" if spec.direction > 0 else "falling"
         if criterion == "exclusive":
             text = f"{span}: {value:g} other edge(s) between the matched edges (exclusive)"
