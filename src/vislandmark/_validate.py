@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 MAX_PIXELS = 64_000_000
-"""Largest frame accepted (pixels): 8000 x 8000. Larger arrays are refused before any work."""
+"""Largest frame accepted, pixels (64 megapixels, 8000 x 8000): larger arrays are refused before
+any work, and image files or bag messages that declare more, before they are decoded."""
 
 CONTRAST_WINDOW = 9
 """Pixels a line needs for one edge measurement: the edge and 4 on each side (eq. 4-7)."""

@@ -23,6 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .._validate import MAX_PIXELS
 from ..extraction.logtable import to_gray
 from .frames import CapturedFrame, CaptureFactory, Source, SourceError
 
@@ -31,8 +32,6 @@ IMAGE_SUFFIXES = frozenset(
 )
 """File name endings a folder source reads as images (case-insensitive)."""
 
-MAX_PIXELS = 64_000_000
-"""Default largest image an image file or a bag message may declare, pixels (64 megapixels)."""
 
 
 class ImageFileError(ValueError):
