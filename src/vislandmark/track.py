@@ -13,10 +13,14 @@ keeps one :class:`~vislandmark.pose.PoseFilter` over the drive (thesis App. A an
 4. When three or more detections are seen and the filter refuses most, or associates none,
    :func:`~vislandmark.pose.resect` (from the frame alone) re-anchors it.
 
-Motion noise adapts to the odometry: the squared normalised innovations (NIS, expected 1) are
+The filter learns the odometry's heading drift (radians per metre driven, the error of a
+wheel-diameter difference): with odometry it carries the drift as a fourth state, starting at
+zero with a standard deviation of :data:`BIAS_STD` (5°/m), and the innovations' *mean* moves it,
+so that a steady drift is taken off the odometry's turns instead of lagging behind them. Motion
+noise also adapts to the odometry: the squared normalised innovations (NIS, expected 1) are
 averaged over the last frames, and the filter's ``slip``, ``turn_slip`` and ``drift`` are scaled
-by a factor that grows while the average NIS is above 1 and shrinks while it is below, so badly
-calibrated odometry (a scale or heading bias) widens the filter instead of letting it lag.
+by a factor that grows while the average NIS is above 1 and shrinks while it is below, so
+odometry worse than the defaults widens the filter instead of letting it lag.
 
 :func:`write_track` writes the records as a bag: ``geometry_msgs/PoseWithCovarianceStamped`` on
 ``/vislandmark/pose`` and one ``visualization_msgs/ImageMarker`` per detection on
@@ -59,6 +63,12 @@ TURN_SLIP = 0.02
 
 DRIFT = math.radians(1.0)
 """Base heading noise per distance, rad / sqrt(m)."""
+
+BIAS_STD = math.radians(5.0)
+"""Prior standard deviation of the odometry's heading drift, rad / m: the filter learns it."""
+
+BIAS_WALK = math.radians(0.5)
+"""How far the odometry's heading drift may wander, rad / m per sqrt(m) driven."""
 
 STILL_NOISE = (0.1, 0.1, 0.05)
 """Without odometry: the random walk of a vehicle that may move, in x, y (m / sqrt(s)) and
@@ -173,20 +183,6 @@ class _Motion:
         return float(dx * math.cos(mid) + dy * math.sin(mid)), float(dturn)
 
 
-def _inflated(filt: PoseFilter, extra: np.ndarray) -> PoseFilter:
-    """A filter like ``filt`` with ``extra`` (3 x 3) added to its covariance."""
-    p = filt.pose
-    out = PoseFilter(
-        Pose(p.x, p.y, p.heading, p.covariance + extra),
-        slip=filt.slip,
-        turn_slip=filt.turn_slip,
-        drift=filt.drift,
-        gate=filt.gate,
-    )
-    out.accepted, out.refused = filt.accepted, filt.refused
-    return out
-
-
 def _frames_of(frames, topic: str | None, max_pixels: int) -> Iterable[CapturedFrame]:
     if isinstance(frames, (str, os.PathLike)):
         return open_source(frames, topic=topic, max_pixels=max_pixels)
@@ -208,6 +204,8 @@ def track(
     turn_slip: float = TURN_SLIP,
     drift: float = DRIFT,
     start_marks: int = 4,
+    bias_std: float = BIAS_STD,
+    bias_walk: float = BIAS_WALK,
     topic: str | None = None,
     max_pixels: int = MAX_PIXELS,
     on_note: Callable[[str], None] | None = None,
@@ -240,6 +238,10 @@ def track(
         Scale the motion noise by the innovations (see the module's notes).
     slip, turn_slip, drift : float, keyword only
         Base motion noise of :class:`~vislandmark.pose.PoseFilter`.
+    bias_std, bias_walk : float, keyword only
+        The odometry's heading drift, learnt by the filter: its prior standard deviation
+        (rad / m) and how far it may wander (rad / m per sqrt(m) driven); ``bias_std=0``
+        leaves it out. Without odometry there is no drift to learn.
     start_marks : int, keyword only
         Marks a resection from one frame alone needs to start or re-anchor the track, >= 3.
         Three bearings fit any pose exactly, so a false detection among three goes unseen;
@@ -282,6 +284,18 @@ def track(
     motion = _Motion(odometry) if odometry is not None else None
     base = np.array([slip, turn_slip, drift], dtype=float)
     factor, nis = ADAPT_RANGE[0], 1.0
+
+    def new_filter(pose: Pose) -> PoseFilter:
+        return PoseFilter(
+            pose,
+            slip=slip,
+            turn_slip=turn_slip,
+            drift=drift,
+            gate=gate,
+            bias_std=bias_std if motion is not None else 0.0,
+            bias_walk=bias_walk,
+        )
+
     filt: PoseFilter | None = None
     last_stamp = None
     source = _frames_of(frames, topic, max_pixels)
@@ -311,19 +325,19 @@ def track(
         reasons = [""] * n
         method = "none"
         if filt is None and prior is not None:
-            filt = PoseFilter(prior, slip=slip, turn_slip=turn_slip, drift=drift, gate=gate)
+            filt = new_filter(prior)
             method = "start"
         elif filt is not None:
             if motion is not None:
                 filt.predict(*motion.between(last_stamp, frame.timestamp))
             else:
                 dt = abs(frame.timestamp - last_stamp)
-                filt = _inflated(filt, np.diag(np.square(STILL_NOISE)) * dt)
+                filt.inflate(np.diag(np.square(STILL_NOISE)) * dt)
         last_stamp = frame.timestamp
         if filt is None:
             loc = locate(detections, camera, mark_map, sigma=sigma, gate=gate)
             if loc.pose is not None and loc.method == "resect" and loc.pose.dof >= start_marks - 3:
-                filt = PoseFilter(loc.pose, slip=slip, turn_slip=turn_slip, drift=drift, gate=gate)
+                filt = new_filter(loc.pose)
                 method = "start"
                 marks = [m.id if s == "used" else None for m, s in zip(loc.marks, loc.status)]
                 reasons = list(loc.reasons)
@@ -370,9 +384,7 @@ def track(
             )
             if anchored is not None:
                 pose, ids = anchored
-                filt = PoseFilter(
-                    pose, slip=filt.slip, turn_slip=filt.turn_slip, drift=filt.drift, gate=gate
-                )
+                filt.reset(pose)
                 marks = list(ids)
                 reasons = [r if ids[i] is None else "" for i, r in enumerate(reasons)]
                 method = "resect"

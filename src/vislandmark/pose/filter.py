@@ -54,16 +54,21 @@ class PoseFilter:
 
     Motion model (:meth:`predict`), with the increments (d, dtheta) applied at the mid heading:
 
-        x += d cos(heading + dtheta / 2),  y += d sin(heading + dtheta / 2),  heading += dtheta
+        x += d cos(heading + dtheta' / 2),  y += d sin(heading + dtheta' / 2),
+        heading += dtheta',  dtheta' = dtheta - b |d|
 
     and the increments' noise variances proportional to the distance and turn:
 
         var(d) = slip^2 |d|,   var(dtheta) = turn_slip^2 |dtheta| + drift^2 |d|
 
-    so the errors accumulate as a random walk, independent of how often predict is called.
-    Systematic errors (a wheel-scale error, a steady heading drift) are not in the model: choose
-    the parameters generously enough to cover them between two sightings. A filter that is too
-    confident refuses good bearings at the gate and then loses the pose.
+    so the random errors accumulate as a random walk, independent of how often predict is
+    called. ``b`` is the odometry's heading drift, radians per metre driven in either direction
+    (a wheel-diameter difference turns the vehicle's idea of its heading steadily one way). With
+    ``bias_std`` > 0 it is a fourth state, learnt from the bearings: it starts at ``bias`` with
+    that standard deviation and wanders by ``bias_walk`` per square root of a metre. With
+    ``bias_std`` = 0 it stays at ``bias`` (0 by default: the plain three-state filter), and the
+    parameters must then be generous enough to cover a steady drift between two sightings. A
+    filter that is too confident refuses good bearings at the gate and then loses the pose.
 
     Parameters
     ----------
@@ -74,10 +79,17 @@ class PoseFilter:
     turn_slip : float
         Turn error after turning 1 rad, rad / sqrt(rad).
     drift : float
-        Heading error after 1 m of travel, rad / sqrt(m).
+        Random heading error after 1 m of travel, rad / sqrt(m).
     gate : float
         Mahalanobis gate on the squared normalised innovation (chi-square, 1 degree of freedom;
         9.0 is 3 sigma, 6.63 is 1 %).
+    bias : float
+        Starting estimate of the odometry's heading drift, rad / m (positive: the odometry
+        reports more counter-clockwise turn than there was).
+    bias_std : float
+        Its starting standard deviation, rad / m; 0 keeps it fixed.
+    bias_walk : float
+        How far the drift may wander, rad / m per sqrt(m) driven (used when ``bias_std`` > 0).
     """
 
     def __init__(
@@ -88,6 +100,9 @@ class PoseFilter:
         turn_slip: float = 0.02,
         drift: float = 0.01,
         gate: float = DEFAULT_GATE,
+        bias: float = 0.0,
+        bias_std: float = 0.0,
+        bias_walk: float = 0.0,
     ) -> None:
         if not isinstance(initial, Pose):
             raise TypeError(f"The parameter `initial` must be a Pose, got {initial!r}")
@@ -95,8 +110,14 @@ class PoseFilter:
         self.turn_slip = check_number(turn_slip, "turn_slip", low=0.0)
         self.drift = check_number(drift, "drift", low=0.0)
         self.gate = check_number(gate, "gate", low=0.0)
-        self._x = initial.vector.copy()
-        self._p = np.array(initial.covariance, dtype=float)
+        bias = check_number(bias, "bias")
+        bias_std = check_number(bias_std, "bias_std", low=0.0)
+        self.bias_walk = check_number(bias_walk, "bias_walk", low=0.0)
+        self._learn = bias_std > 0
+        self._x = np.append(initial.vector, bias)
+        self._p = np.zeros((4, 4))
+        self._p[:3, :3] = np.array(initial.covariance, dtype=float)
+        self._p[3, 3] = bias_std**2
         self.accepted = 0
         self.refused = 0
         self.last: Innovation | None = None
@@ -104,20 +125,58 @@ class PoseFilter:
     @property
     def pose(self) -> Pose:
         """The current estimate."""
-        return Pose(self._x[0], self._x[1], self._x[2], self._p.copy())
+        return Pose(self._x[0], self._x[1], self._x[2], self._p[:3, :3].copy())
+
+    @property
+    def bias(self) -> float:
+        """The odometry's heading drift in use, rad / m."""
+        return float(self._x[3])
+
+    @property
+    def bias_std(self) -> float:
+        """Its standard deviation, rad / m (0 when it is not learnt)."""
+        return math.sqrt(max(float(self._p[3, 3]), 0.0))
+
+    def reset(self, pose: Pose) -> None:
+        """Replace the pose and its covariance, keeping the heading drift learnt so far (its
+        correlation with the old pose is dropped)."""
+        if not isinstance(pose, Pose):
+            raise TypeError(f"The parameter `pose` must be a Pose, got {pose!r}")
+        self._x[:3] = pose.vector
+        self._p[:3, :] = 0.0
+        self._p[:, :3] = 0.0
+        self._p[:3, :3] = np.array(pose.covariance, dtype=float)
+
+    def inflate(self, extra) -> None:
+        """Add ``extra`` (3 x 3: x, y in metres, heading in radians) to the pose's covariance."""
+        extra = np.asarray(extra, dtype=float)
+        if extra.shape != (3, 3) or not np.all(np.isfinite(extra)):
+            raise ValueError(f"The parameter `extra` must be a finite 3 x 3 array, got {extra!r}")
+        self._p[:3, :3] += extra
 
     def predict(self, d_forward: float, d_turn: float) -> None:
         """Apply one odometry increment: d_forward metres along the heading, d_turn radians CCW."""
         d = check_number(d_forward, "d_forward")
         dt = check_number(d_turn, "d_turn")
-        mid = self._x[2] + dt / 2
+        ad = abs(d)
+        turn = dt - self._x[3] * ad
+        mid = self._x[2] + turn / 2
         c, s = math.cos(mid), math.sin(mid)
-        f = np.array([[1.0, 0.0, -d * s], [0.0, 1.0, d * c], [0.0, 0.0, 1.0]])
-        g = np.array([[c, -d * s / 2], [s, d * c / 2], [0.0, 1.0]])
-        q = np.diag([self.slip**2 * abs(d), self.turn_slip**2 * abs(dt) + self.drift**2 * abs(d)])
-        self._x = self._x + np.array([d * c, d * s, dt])
+        f = np.array(
+            [
+                [1.0, 0.0, -d * s, d * s * ad / 2],
+                [0.0, 1.0, d * c, -d * c * ad / 2],
+                [0.0, 0.0, 1.0, -ad],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
+        g = np.array([[c, -d * s / 2], [s, d * c / 2], [0.0, 1.0], [0.0, 0.0]])
+        q = np.diag([self.slip**2 * ad, self.turn_slip**2 * abs(dt) + self.drift**2 * ad])
+        self._x = self._x + np.array([d * c, d * s, turn, 0.0])
         self._x[2] = _wrap(self._x[2])
         self._p = f @ self._p @ f.T + g @ q @ g.T
+        if self._learn:
+            self._p[3, 3] += self.bias_walk**2 * ad
 
     def update(self, bearing: float, mark_xy, sigma: float = DEFAULT_SIGMA) -> bool:
         """Fuse one bearing to a mark at ``mark_xy`` (metres); False if the gate refused it.
@@ -130,8 +189,8 @@ class PoseFilter:
         bearing = check_number(bearing, "bearing")
         sigma = _check_sigma(sigma)
         mark = _marks_array([mark_xy], "mark_xy", count=1)
-        jac, predicted = _jacobian(self._x, mark)
-        h = jac[0]
+        jac, predicted = _jacobian(self._x[:3], mark)
+        h = np.append(jac[0], 0.0)
         nu = float(_wrap(bearing - predicted[0]))
         var = float(h @ self._p @ h + sigma**2)
         m2 = nu * nu / var
@@ -143,7 +202,7 @@ class PoseFilter:
         k = self._p @ h / var
         self._x = self._x + k * nu
         self._x[2] = _wrap(self._x[2])
-        a = np.eye(3) - np.outer(k, h)
+        a = np.eye(4) - np.outer(k, h)
         self._p = a @ self._p @ a.T + sigma**2 * np.outer(k, k)
         self.accepted += 1
         return True

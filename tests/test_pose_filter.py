@@ -1,0 +1,93 @@
+"""PoseFilter: the heading-drift state, its defaults, reset and inflate."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vislandmark.pose import Pose, PoseFilter
+
+MARKS = np.array([[6.0, -1.0], [6.5, 0.2], [6.0, 1.2]])
+SIGMA = math.radians(0.2)
+
+
+def _shuttle(filt, drift_per_m, *, seconds=40.0, rate=15.0, sigma=SIGMA, seed=0):
+    """Drive back and forth along x (1 m legs at 0.4 m/s, odometry 3 % long, its heading
+    drifting ``drift_per_m`` rad/m), one bearing a second to one mark in turn: the heading
+    errors after each step, rad."""
+    rng = np.random.default_rng(seed)
+    truth = np.array([0.0, 0.0, 0.0])
+    errors = []
+    for k in range(int(seconds * rate)):
+        t = k / rate
+        v = 0.4 * (1 if int(t / 2.5) % 2 == 0 else -1)
+        d, turn = v / rate, 0.004 * math.sin(t)
+        mid = truth[2] + turn / 2
+        truth = truth + [d * math.cos(mid), d * math.sin(mid), turn]
+        filt.predict(d * 1.03, turn + drift_per_m * abs(d))
+        errors.append(abs(filt.pose.heading - truth[2]))
+        if k % int(rate):
+            continue
+        mark = MARKS[(k // int(rate)) % len(MARKS)]
+        bearing = math.atan2(mark[1] - truth[1], mark[0] - truth[0]) - truth[2]
+        filt.update(bearing + rng.normal(0, sigma), mark, sigma)
+    return np.array(errors)
+
+
+def _start():
+    return Pose(0.0, 0.0, 0.0, np.diag([0.02**2, 0.02**2, math.radians(1.0) ** 2]))
+
+
+def test_without_a_bias_state_the_filter_is_the_three_state_one():
+    filt = PoseFilter(Pose(0.0, 0.0, 0.0, np.zeros((3, 3))), slip=0.02, drift=0.01)
+    filt.predict(1.0, 0.2)
+    c, s = math.cos(0.1), math.sin(0.1)
+    g = np.array([[c, -s / 2], [s, c / 2], [0.0, 1.0]])
+    want = g @ np.diag([0.02**2, 0.02**2 * 0.2 + 0.01**2]) @ g.T
+    np.testing.assert_allclose(filt.pose.vector, [c, s, 0.2])
+    np.testing.assert_allclose(filt.pose.covariance, want)
+    assert filt.bias == 0.0 and filt.bias_std == 0.0
+    # a fixed, known drift is taken off the turn
+    fixed = PoseFilter(Pose(0.0, 0.0, 0.0, np.zeros((3, 3))), bias=0.05)
+    fixed.predict(-2.0, 0.1)
+    assert fixed.pose.heading == pytest.approx(0.0)
+    assert fixed.bias == 0.05 and fixed.bias_std == 0.0
+
+
+@pytest.mark.parametrize("drift_deg", [2.0, 4.0])
+def test_a_steady_heading_drift_is_learnt(drift_deg):
+    drift = math.radians(drift_deg)
+    plain = _shuttle(PoseFilter(_start(), drift=math.radians(1.0)), drift)
+    learnt = PoseFilter(_start(), drift=math.radians(1.0), bias_std=math.radians(5.0))
+    errors = _shuttle(learnt, drift)
+    assert learnt.bias == pytest.approx(drift, abs=max(3 * learnt.bias_std, math.radians(0.3)))
+    assert learnt.bias_std < math.radians(0.5)
+    late = slice(len(errors) // 2, None)
+    assert np.percentile(errors[late], 95) < 0.5 * np.percentile(plain[late], 95)
+    assert math.degrees(np.percentile(errors[late], 95)) < 0.3
+
+
+def test_without_drift_the_bias_state_costs_nothing():
+    plain = _shuttle(PoseFilter(_start()), 0.0)
+    learnt = PoseFilter(_start(), bias_std=math.radians(5.0))
+    errors = _shuttle(learnt, 0.0)
+    assert abs(learnt.bias) < math.radians(0.5)
+    assert np.percentile(errors, 95) < 1.2 * np.percentile(plain, 95) + math.radians(0.02)
+
+
+def test_reset_keeps_the_learnt_drift_and_inflate_widens_the_pose():
+    filt = PoseFilter(_start(), bias_std=math.radians(5.0))
+    _shuttle(filt, math.radians(3.0), seconds=20.0)
+    bias, bias_std = filt.bias, filt.bias_std
+    new = Pose(1.0, 2.0, 0.5, np.diag([0.01, 0.01, 0.001]))
+    filt.reset(new)
+    assert filt.pose == new
+    assert filt.bias == bias and filt.bias_std == bias_std
+    filt.inflate(np.diag([0.01, 0.02, 0.0]))
+    np.testing.assert_allclose(np.diag(filt.pose.covariance), [0.02, 0.03, 0.001])
+    with pytest.raises(ValueError, match="`extra` must be a finite 3 x 3"):
+        filt.inflate(np.eye(4))
+    with pytest.raises(TypeError, match="`pose` must be a Pose"):
+        filt.reset((1.0, 2.0, 0.5))
+    with pytest.raises(ValueError, match="bias_std"):
+        PoseFilter(_start(), bias_std=-1.0)
