@@ -11,7 +11,7 @@ MARKS = np.array([[6.0, -1.0], [6.5, 0.2], [6.0, 1.2]])
 SIGMA = math.radians(0.2)
 
 
-def _shuttle(filt, drift_per_m, *, seconds=40.0, rate=15.0, sigma=SIGMA, seed=0):
+def _shuttle(filt, drift_per_m, *, seconds=40.0, rate=15.0, sigma=SIGMA, seed=0, marks=MARKS):
     """Drive back and forth along x (1 m legs at 0.4 m/s, odometry 3 % long, its heading
     drifting ``drift_per_m`` rad/m), one bearing a second to one mark in turn: the heading
     errors after each step, rad."""
@@ -28,7 +28,7 @@ def _shuttle(filt, drift_per_m, *, seconds=40.0, rate=15.0, sigma=SIGMA, seed=0)
         errors.append(abs(filt.pose.heading - truth[2]))
         if k % int(rate):
             continue
-        mark = MARKS[(k // int(rate)) % len(MARKS)]
+        mark = marks[(k // int(rate)) % len(marks)]
         bearing = math.atan2(mark[1] - truth[1], mark[0] - truth[0]) - truth[2]
         filt.update(bearing + rng.normal(0, sigma), mark, sigma)
     return np.array(errors)
@@ -91,3 +91,14 @@ def test_reset_keeps_the_learnt_drift_and_inflate_widens_the_pose():
         filt.reset((1.0, 2.0, 0.5))
     with pytest.raises(ValueError, match="bias_std"):
         PoseFilter(_start(), bias_std=-1.0)
+
+
+def test_a_distance_scale_error_is_learnt():
+    learnt = PoseFilter(_start(), bias_std=math.radians(5.0), scale_std=0.05)
+    beside = np.array([[0.5, 2.0], [6.0, 0.0], [1.0, -2.0]])  # ranges change as it drives
+    _shuttle(learnt, math.radians(3.0), seconds=60.0, marks=beside)
+    assert learnt.scale == pytest.approx(1 / 1.03 - 1, abs=max(3 * learnt.scale_std, 0.005))
+    assert learnt.scale_std < 0.01
+    fixed = PoseFilter(Pose(0.0, 0.0, 0.0, np.zeros((3, 3))), scale=-0.5)
+    fixed.predict(2.0, 0.0)
+    assert fixed.pose.x == pytest.approx(1.0) and fixed.scale_std == 0.0

@@ -70,6 +70,9 @@ BIAS_STD = math.radians(5.0)
 BIAS_WALK = math.radians(0.5)
 """How far the odometry's heading drift may wander, rad / m per sqrt(m) driven."""
 
+SCALE_STD = 0.05
+"""Prior standard deviation of the odometry's distance scale error, fraction: learnt too."""
+
 STILL_NOISE = (0.1, 0.1, 0.05)
 """Without odometry: the random walk of a vehicle that may move, in x, y (m / sqrt(s)) and
 heading (rad / sqrt(s))."""
@@ -206,6 +209,7 @@ def track(
     start_marks: int = 4,
     bias_std: float = BIAS_STD,
     bias_walk: float = BIAS_WALK,
+    scale_std: float = SCALE_STD,
     topic: str | None = None,
     max_pixels: int = MAX_PIXELS,
     on_note: Callable[[str], None] | None = None,
@@ -294,6 +298,7 @@ def track(
             gate=gate,
             bias_std=bias_std if motion is not None else 0.0,
             bias_walk=bias_walk,
+            scale_std=scale_std if motion is not None else 0.0,
         )
 
     filt: PoseFilter | None = None

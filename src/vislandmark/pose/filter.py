@@ -54,8 +54,8 @@ class PoseFilter:
 
     Motion model (:meth:`predict`), with the increments (d, dtheta) applied at the mid heading:
 
-        x += d cos(heading + dtheta' / 2),  y += d sin(heading + dtheta' / 2),
-        heading += dtheta',  dtheta' = dtheta - b |d|
+        x += d' cos(heading + dtheta' / 2),  y += d' sin(heading + dtheta' / 2),
+        heading += dtheta',  dtheta' = dtheta - b |d|,  d' = (1 + c) d
 
     and the increments' noise variances proportional to the distance and turn:
 
@@ -69,6 +69,8 @@ class PoseFilter:
     ``bias_std`` = 0 it stays at ``bias`` (0 by default: the plain three-state filter), and the
     parameters must then be generous enough to cover a steady drift between two sightings. A
     filter that is too confident refuses good bearings at the gate and then loses the pose.
+    ``c`` is the correction of the odometry's distance scale (-0.03 for odometry that reads 3 %
+    long): in the same way a fifth state when ``scale_std`` > 0, else fixed at ``scale``.
 
     Parameters
     ----------
@@ -90,6 +92,12 @@ class PoseFilter:
         Its starting standard deviation, rad / m; 0 keeps it fixed.
     bias_walk : float
         How far the drift may wander, rad / m per sqrt(m) driven (used when ``bias_std`` > 0).
+    scale : float
+        Starting estimate of the distance correction ``c``, fraction.
+    scale_std : float
+        Its starting standard deviation, fraction; 0 keeps it fixed.
+    scale_walk : float
+        How far it may wander, fraction per sqrt(m) driven (used when ``scale_std`` > 0).
     """
 
     def __init__(
@@ -103,6 +111,9 @@ class PoseFilter:
         bias: float = 0.0,
         bias_std: float = 0.0,
         bias_walk: float = 0.0,
+        scale: float = 0.0,
+        scale_std: float = 0.0,
+        scale_walk: float = 0.0,
     ) -> None:
         if not isinstance(initial, Pose):
             raise TypeError(f"The parameter `initial` must be a Pose, got {initial!r}")
@@ -113,11 +124,16 @@ class PoseFilter:
         bias = check_number(bias, "bias")
         bias_std = check_number(bias_std, "bias_std", low=0.0)
         self.bias_walk = check_number(bias_walk, "bias_walk", low=0.0)
-        self._learn = bias_std > 0
-        self._x = np.append(initial.vector, bias)
-        self._p = np.zeros((4, 4))
+        scale = check_number(scale, "scale", low=-0.5, high=0.5)
+        scale_std = check_number(scale_std, "scale_std", low=0.0)
+        self.scale_walk = check_number(scale_walk, "scale_walk", low=0.0)
+        self._walk = np.array([self.bias_walk**2 * (bias_std > 0), 0.0])
+        self._walk[1] = self.scale_walk**2 * (scale_std > 0)
+        self._x = np.concatenate([initial.vector, [bias, scale]])
+        self._p = np.zeros((5, 5))
         self._p[:3, :3] = np.array(initial.covariance, dtype=float)
         self._p[3, 3] = bias_std**2
+        self._p[4, 4] = scale_std**2
         self.accepted = 0
         self.refused = 0
         self.last: Innovation | None = None
@@ -137,9 +153,19 @@ class PoseFilter:
         """Its standard deviation, rad / m (0 when it is not learnt)."""
         return math.sqrt(max(float(self._p[3, 3]), 0.0))
 
+    @property
+    def scale(self) -> float:
+        """The correction of the odometry's distance scale in use, fraction."""
+        return float(self._x[4])
+
+    @property
+    def scale_std(self) -> float:
+        """Its standard deviation, fraction (0 when it is not learnt)."""
+        return math.sqrt(max(float(self._p[4, 4]), 0.0))
+
     def reset(self, pose: Pose) -> None:
-        """Replace the pose and its covariance, keeping the heading drift learnt so far (its
-        correlation with the old pose is dropped)."""
+        """Replace the pose and its covariance, keeping the heading drift and scale learnt so
+        far (their correlation with the old pose is dropped)."""
         if not isinstance(pose, Pose):
             raise TypeError(f"The parameter `pose` must be a Pose, got {pose!r}")
         self._x[:3] = pose.vector
@@ -159,24 +185,21 @@ class PoseFilter:
         d = check_number(d_forward, "d_forward")
         dt = check_number(d_turn, "d_turn")
         ad = abs(d)
+        k = 1.0 + self._x[4]
+        dd = k * d
         turn = dt - self._x[3] * ad
         mid = self._x[2] + turn / 2
         c, s = math.cos(mid), math.sin(mid)
-        f = np.array(
-            [
-                [1.0, 0.0, -d * s, d * s * ad / 2],
-                [0.0, 1.0, d * c, -d * c * ad / 2],
-                [0.0, 0.0, 1.0, -ad],
-                [0.0, 0.0, 0.0, 1.0],
-            ]
-        )
-        g = np.array([[c, -d * s / 2], [s, d * c / 2], [0.0, 1.0], [0.0, 0.0]])
+        f = np.eye(5)
+        f[0, 2:] = [-dd * s, dd * s * ad / 2, d * c]
+        f[1, 2:] = [dd * c, -dd * c * ad / 2, d * s]
+        f[2, 3] = -ad
+        g = np.array([[k * c, -dd * s / 2], [k * s, dd * c / 2], [0.0, 1.0], [0, 0], [0, 0]])
         q = np.diag([self.slip**2 * ad, self.turn_slip**2 * abs(dt) + self.drift**2 * ad])
-        self._x = self._x + np.array([d * c, d * s, turn, 0.0])
+        self._x = self._x + np.array([dd * c, dd * s, turn, 0.0, 0.0])
         self._x[2] = _wrap(self._x[2])
         self._p = f @ self._p @ f.T + g @ q @ g.T
-        if self._learn:
-            self._p[3, 3] += self.bias_walk**2 * ad
+        self._p[3:, 3:] += np.diag(self._walk * ad)
 
     def update(self, bearing: float, mark_xy, sigma: float = DEFAULT_SIGMA) -> bool:
         """Fuse one bearing to a mark at ``mark_xy`` (metres); False if the gate refused it.
@@ -190,7 +213,7 @@ class PoseFilter:
         sigma = _check_sigma(sigma)
         mark = _marks_array([mark_xy], "mark_xy", count=1)
         jac, predicted = _jacobian(self._x[:3], mark)
-        h = np.append(jac[0], 0.0)
+        h = np.concatenate([jac[0], [0.0, 0.0]])
         nu = float(_wrap(bearing - predicted[0]))
         var = float(h @ self._p @ h + sigma**2)
         m2 = nu * nu / var
@@ -202,7 +225,7 @@ class PoseFilter:
         k = self._p @ h / var
         self._x = self._x + k * nu
         self._x[2] = _wrap(self._x[2])
-        a = np.eye(4) - np.outer(k, h)
+        a = np.eye(5) - np.outer(k, h)
         self._p = a @ self._p @ a.T + sigma**2 * np.outer(k, k)
         self.accepted += 1
         return True
