@@ -1,5 +1,6 @@
 """track on a simulated drive written as a bag: poses against the truth, records, output bag."""
 
+import dataclasses
 import json
 import math
 
@@ -9,9 +10,11 @@ import pytest
 pytest.importorskip("rosbags")
 
 from vislandmark.pose import Camera, Pose  # noqa: E402
+from vislandmark.recognition import Recognizer  # noqa: E402
 from vislandmark.sources import CapturedFrame  # noqa: E402
-from vislandmark.sources.bags import read_odometry  # noqa: E402
+from vislandmark.sources.bags import BagSource, read_odometry  # noqa: E402
 from vislandmark.synth.drive import simulate_drive, write_bag  # noqa: E402
+from vislandmark.targets import builtin_targets  # noqa: E402
 from vislandmark.track import POSE_TOPIC, track, write_track  # noqa: E402
 
 
@@ -47,7 +50,7 @@ def test_every_frame_has_a_pose_close_to_the_truth(drive_bag, records):
     assert all(why for r in records[:start] for why in r.reasons)
     e, eh = _errors(drive, records[start:], start)
     assert np.median(e) < 0.03 and np.percentile(e, 95) < 0.08
-    assert np.median(eh) < 0.5
+    assert np.median(eh) < 0.3 and np.percentile(eh, 95) < 0.5
     dead = np.hypot(*(drive.dead_reckoning()[:, :2] - drive.truth[:, :2]).T)
     assert dead.max() > 3 * np.percentile(e, 95)
     assert [r.frame for r in records] == list(range(len(drive)))
@@ -72,8 +75,6 @@ def test_without_odometry_a_prior_starts_the_track(drive_bag):
     drive, path = drive_bag
     x, y, h = drive.truth[0]
     prior = Pose(x + 0.1, y - 0.1, h + 0.02, np.diag([0.04, 0.04, 0.01]))
-    from vislandmark.sources.bags import BagSource
-
     frames = [f for f, _ in zip(BagSource(path), range(30))]
     recs = list(track(frames, drive.mark_map(), camera=drive.camera, prior=prior))
     assert recs[0].method == "start" and all(r.pose is not None for r in recs)
@@ -139,3 +140,56 @@ def test_write_track_reads_back(tmp_path, drive_bag, records, name):
     assert stamp == pytest.approx(r.stamp, abs=1e-6)
     assert len(marks) == sum(len(r.detections) for r in records)
     assert {m.ns for m in marks} <= {"used", "unused"}
+
+
+class _Perturbed:
+    """The drive's recognizer, its detections' centres moved by N(0, px) pixels sideways, and
+    from frame ``single`` on, one detection kept of each frame's."""
+
+    def __init__(self, mark_map, px, single=None, seed=0):
+        wanted = {m.target for m in mark_map.marks}
+        self.recognizer = Recognizer([t for t in builtin_targets() if t.name in wanted])
+        self.rng, self.px, self.single, self.frame = np.random.default_rng(seed), px, single, 0
+
+    def recognize(self, image):
+        out = self.recognizer.recognize(image)
+        dets = [
+            dataclasses.replace(d, center=(d.center[0] + self.rng.normal(0, self.px), d.center[1]))
+            for d in out.detections
+        ]
+        if self.single is not None and self.frame >= self.single:
+            dets = dets[:1]
+        self.frame += 1
+        return dataclasses.replace(out, detections=tuple(dets))
+
+
+@pytest.mark.parametrize(
+    "px, focal, single",
+    [(1.6, 1.0, None), (0.0, 1.01, None), (0.0, 1.0, 60)],
+    ids=["bearing noise 0.1 deg", "focal length 1 % off", "one mark a frame"],
+)
+def test_the_defaults_hold_with_real_looking_bearings(drive_bag, px, focal, single):
+    """0.1° of bearing noise (1.6 px), a 1 % focal-length error, or one mark a frame from
+    frame 60 on: once the filter has settled (the second half), still within the aims."""
+    drive, path = drive_bag
+    c = drive.camera
+    camera = Camera(c.width, c.height, c.fx * focal, c.fy * focal, c.cx, c.cy)
+    recognizer = _Perturbed(drive.mark_map(), px, single)
+    recs = list(
+        track(
+            BagSource(path),
+            drive.mark_map(),
+            camera=camera,
+            recognizer=recognizer,
+            odometry=read_odometry(path),
+        )
+    )
+    half = len(recs) // 2
+    assert all(r.pose is not None for r in recs[half:])
+    if single is not None:
+        assert all(len(r.used) <= 1 for r in recs[single:]) and sum(
+            len(r.used) == 1 for r in recs[single:]
+        ) > 0.8 * (len(recs) - single)
+    e, eh = _errors(drive, recs[half:], half)
+    assert np.median(e) < 0.03 and np.percentile(e, 95) < 0.08
+    assert np.percentile(eh, 95) < 0.5
