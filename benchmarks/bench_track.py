@@ -3,7 +3,9 @@
 The drive (:func:`vislandmark.synth.drive.simulate_drive`, 25 frames/s, about 24 m) is rendered
 once and written as an MCAP bag; ``track`` then reads it back (decoding every frame) on one
 core. The error table sweeps the odometry's heading drift (0-4°/m) and scale error (0-3 %),
-with the dead-reckoning error of odometry alone for comparison.
+with the dead-reckoning error of odometry alone for comparison; the second table holds the
+drift at 3°/m and the scale at 3 % and makes the bearings look real: sideways noise on the
+detections' centres (0.1-0.3°, 1.6-4.9 pixels) or a focal length 1 % off.
 
     python benchmarks/bench_track.py [--duration 60] [--fps 25] [--out DIR]
 """
@@ -11,6 +13,7 @@ with the dead-reckoning error of odometry alone for comparison.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import tempfile
@@ -18,9 +21,30 @@ import time
 
 import numpy as np
 
+from vislandmark.pose import Camera
+from vislandmark.recognition import Recognizer
+from vislandmark.sources import CapturedFrame
 from vislandmark.sources.bags import BagSource, read_odometry
 from vislandmark.synth.drive import simulate_drive, write_bag
+from vislandmark.targets import builtin_targets
 from vislandmark.track import track
+
+
+class Perturbed:
+    """A recognizer whose detections' centres move sideways by N(0, px) pixels."""
+
+    def __init__(self, mark_map, px: float, seed: int = 0) -> None:
+        wanted = {m.target for m in mark_map.marks}
+        self.recognizer = Recognizer([t for t in builtin_targets() if t.name in wanted])
+        self.rng, self.px = np.random.default_rng(seed), px
+
+    def recognize(self, image):
+        out = self.recognizer.recognize(image)
+        moved = tuple(
+            dataclasses.replace(d, center=(d.center[0] + self.rng.normal(0, self.px), d.center[1]))
+            for d in out.detections
+        )
+        return dataclasses.replace(out, detections=moved)
 
 
 def errors(drive, records):
@@ -80,11 +104,38 @@ def main() -> None:
             f"{np.median(dh):16.3f}  {np.percentile(dh, 95):13.3f}  {start:11d}",
             flush=True,
         )
+    print(
+        "\nat 3°/m and 3 %, real-looking bearings:\n"
+        "bearings               median cm  p95 cm  heading median °  heading p95 °  start frame"
+    )
+    px_per_deg = base.camera.fx * math.pi / 180
+    c = base.camera
+    for name, px, focal in (
+        ("noise 0.1°", 0.1 * px_per_deg, 1.0),
+        ("noise 0.2°", 0.2 * px_per_deg, 1.0),
+        ("noise 0.3°", 0.3 * px_per_deg, 1.0),
+        ("focal length +1 %", 0.0, 1.01),
+        ("focal length -1 %", 0.0, 0.99),
+    ):
+        camera = Camera(c.width, c.height, c.fx * focal, c.fy * focal, c.cx, c.cy)
+        recs = list(
+            track(
+                _frames(base, images),
+                base.mark_map(),
+                camera=camera,
+                odometry=base.odometry,
+                recognizer=Perturbed(base.mark_map(), px),
+            )
+        )
+        e, dh, start = errors(base, recs)
+        print(
+            f"{name:<21}  {np.median(e) * 100:9.2f}  {np.percentile(e, 95) * 100:6.2f}  "
+            f"{np.median(dh):16.3f}  {np.percentile(dh, 95):13.3f}  {start:11d}",
+            flush=True,
+        )
 
 
 def _frames(drive, images):
-    from vislandmark.sources import CapturedFrame
-
     return (
         CapturedFrame(i, float(s), img, "sim")
         for i, (s, img) in enumerate(zip(drive.stamps, images))

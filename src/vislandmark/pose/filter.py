@@ -1,4 +1,5 @@
-"""Odometry fusion: an extended Kalman filter over the pose, one bearing at a time (§7.2).
+"""Odometry fusion: an extended Kalman filter over the pose, one bearing at a time (§7.2), that
+can also learn the odometry's heading drift and distance scale.
 
 It keeps the pose through frames that see only one or two marks, the case the thesis leaves to
 further work (App. A, last paragraph, and §7.2); the measurement model is that of
