@@ -102,3 +102,48 @@ def test_a_distance_scale_error_is_learnt():
     fixed = PoseFilter(Pose(0.0, 0.0, 0.0, np.zeros((3, 3))), scale=-0.5)
     fixed.predict(2.0, 0.0)
     assert fixed.pose.x == pytest.approx(1.0) and fixed.scale_std == 0.0
+
+
+def _frame_bearings(truth, marks, noise):
+    return np.arctan2(marks[:, 1] - truth[1], marks[:, 0] - truth[0]) - truth[2] + noise
+
+
+def test_update_many_is_one_update_for_one_bearing_and_refuses_the_odd_one_out():
+    start = Pose(0.0, 0.0, 0.0, np.diag([0.01**2, 0.01**2, math.radians(0.5) ** 2]))
+    truth = np.array([0.01, -0.005, math.radians(0.3)])
+    b = _frame_bearings(truth, MARKS, 0.0)
+    one, many = PoseFilter(start), PoseFilter(start)
+    one.update(b[0], MARKS[0], SIGMA)
+    records = many.update_many(b[:1], MARKS[:1], SIGMA)
+    np.testing.assert_allclose(many.pose.vector, one.pose.vector, atol=1e-6)
+    np.testing.assert_allclose(many.pose.covariance, one.pose.covariance, rtol=1e-2, atol=1e-8)
+    assert records[0] == one.last and many.last == records[0]
+    odd = PoseFilter(start)
+    records = odd.update_many(b + [0.0, math.radians(3.0), 0.0], MARKS, SIGMA)
+    assert [r.accepted for r in records] == [True, False, True]
+    assert odd.accepted == 2 and odd.refused == 1
+    assert abs(odd.pose.heading - truth[2]) < abs(start.heading - truth[2]) / 2
+    with pytest.raises(ValueError, match="marks_xy"):
+        odd.update_many(b, MARKS[:2], SIGMA)
+
+
+def test_update_many_from_a_wide_start_lands_where_the_bearings_agree():
+    """From a wide start, the joint iterated step finds the maximum a posteriori pose: a
+    lower cost (bearing residuals and distance from the prior) than bearing after bearing."""
+    wide = Pose(0.3, -0.3, math.radians(6.0), np.diag([0.5**2, 0.5**2, math.radians(10.0) ** 2]))
+    marks = np.array([[6.0, -1.0], [6.5, 0.2], [6.0, 1.2], [3.0, 2.5]])
+    b = _frame_bearings(np.zeros(3), marks, 0.0)
+    joint, sequential = PoseFilter(wide), PoseFilter(wide)
+    joint.update_many(b, marks, SIGMA)
+    for bearing, mark in zip(b, marks):
+        sequential.update(bearing, mark, SIGMA)
+
+    def cost(filt):
+        v = filt.pose.vector
+        res = b - _frame_bearings(v, marks, 0.0)
+        d = v - wide.vector
+        return np.sum((res / SIGMA) ** 2) + d @ np.linalg.solve(wide.covariance, d), res
+
+    (c_joint, res), (c_sequential, _) = cost(joint), cost(sequential)
+    assert c_joint < 0.7 * c_sequential
+    assert np.all(np.abs(res) < math.radians(0.1))

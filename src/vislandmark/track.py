@@ -8,8 +8,9 @@ keeps one :class:`~vislandmark.pose.PoseFilter` over the drive (thesis App. A an
 2. Between frames the filter is predicted by the odometry's increment (interpolated at the
    frames' stamps); without odometry it stands still and its covariance grows with time.
 3. Each frame's detections are associated with the map from the predicted pose
-   (:func:`~vislandmark.pose.associate`) and each bearing is one gated update: one or two marks
-   are enough to carry the pose.
+   (:func:`~vislandmark.pose.associate`), each bearing is gated, and the frame's bearings take
+   one joint, iterated update (:meth:`~vislandmark.pose.PoseFilter.update_many`): one or two
+   marks are enough to carry the pose.
 4. When three or more detections are seen and the filter refuses most, or associates none,
    :func:`~vislandmark.pose.resect` (from the frame alone) re-anchors it.
 
@@ -371,16 +372,22 @@ def track(
         accepted = []
         if method != "start":
             method = "predict"
-        for a in chosen:
-            ok = filt.update(a.bearing, a.mark.xy, sigma)
-            innovations.append(filt.last.mahalanobis2)
-            if ok:
+        records = (
+            filt.update_many([a.bearing for a in chosen], [a.mark.xy for a in chosen], sigma)
+            if chosen
+            else []
+        )
+        for a, record in zip(chosen, records):
+            innovations.append(record.mahalanobis2)
+            if record.accepted:
                 accepted.append(a)
                 marks[a.index] = a.mark.id
-            else:
+            elif record.mahalanobis2 > gate:
                 reasons[a.index] = (
-                    f"refused by the gate ({math.sqrt(filt.last.mahalanobis2):.1f} sigma)"
+                    f"refused by the gate ({math.sqrt(record.mahalanobis2):.1f} sigma)"
                 )
+            else:
+                reasons[a.index] = "refused: it disagrees with the frame's other bearings"
         if accepted and method == "predict":
             method = "update"
         if n >= 3 and (not chosen or 2 * len(accepted) < len(chosen)):

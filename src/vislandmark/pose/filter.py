@@ -24,6 +24,9 @@ from .geometry import (
     _wrap,
 )
 
+ITERATIONS = 5
+"""Most relinearisations of :meth:`PoseFilter.update_many`'s joint step."""
+
 
 @dataclass(frozen=True)
 class Innovation:
@@ -230,3 +233,76 @@ class PoseFilter:
         self._p = a @ self._p @ a.T + sigma**2 * np.outer(k, k)
         self.accepted += 1
         return True
+
+    def update_many(self, bearings, marks_xy, sigma: float = DEFAULT_SIGMA) -> list[Innovation]:
+        """Fuse one frame's bearings together: one iterated Kalman step for all of them.
+
+        Each bearing is first gated alone against the predicted pose, as in :meth:`update`;
+        the accepted ones then take one joint step, relinearised (Gauss-Newton, at most
+        :data:`ITERATIONS` times) about the new estimate, so that a first sighting from a
+        wide covariance lands where the bearings agree rather than where the first one
+        pulls. A bearing whose residual after the step is beyond the gate (in units of
+        ``sigma``) is refused and the step is taken again without it.
+
+        Parameters
+        ----------
+        bearings : array_like, shape (N,)
+            Radians.
+        marks_xy : array_like, shape (N, 2)
+            The marks, metres.
+        sigma : float
+            Bearing noise, radians.
+
+        Returns
+        -------
+        list of Innovation
+            One per bearing, against the predicted pose; :attr:`last` is the last one.
+        """
+        sigma = _check_sigma(sigma)
+        z = np.atleast_1d(np.asarray(bearings, dtype=float))
+        if z.ndim != 1 or not np.all(np.isfinite(z)):
+            raise ValueError(f"The parameter `bearings` must be finite numbers, got {bearings!r}")
+        marks = _marks_array(marks_xy, "marks_xy", count=len(z))
+        x0, p0 = self._x.copy(), self._p
+        h0, predicted = self._jacobian(x0, marks)
+        nu = _wrap(z - predicted)
+        var = np.einsum("ij,jk,ik->i", h0, p0, h0) + sigma**2
+        m2 = nu * nu / var
+        ok = m2 <= self.gate
+        while ok.any():
+            x, gain, h = self._joint_step(x0, p0, z[ok], marks[ok], sigma)
+            residual = np.abs(_wrap(z[ok] - self._jacobian(x, marks[ok])[1])) / sigma
+            worst = int(np.argmax(residual))
+            if residual[worst] ** 2 <= self.gate:
+                a = np.eye(5) - gain @ h
+                self._x = x
+                self._x[2] = _wrap(self._x[2])
+                self._p = a @ p0 @ a.T + sigma**2 * gain @ gain.T
+                break
+            ok[np.flatnonzero(ok)[worst]] = False
+        out = [
+            Innovation(float(n), float(v), float(m), bool(k)) for n, v, m, k in zip(nu, var, m2, ok)
+        ]
+        self.accepted += int(ok.sum())
+        self.refused += int(len(ok) - ok.sum())
+        self.last = out[-1] if out else self.last
+        return out
+
+    @staticmethod
+    def _jacobian(x, marks):
+        jac, predicted = _jacobian(x[:3], marks)
+        return np.hstack([jac, np.zeros((len(marks), 2))]), predicted
+
+    def _joint_step(self, x0, p0, z, marks, sigma):
+        """The iterated joint step from (x0, p0): (state, gain, Jacobian at the state)."""
+        x = x0.copy()
+        r = sigma**2 * np.eye(len(z))
+        for _ in range(ITERATIONS):
+            h, predicted = self._jacobian(x, marks)
+            gain = p0 @ h.T @ np.linalg.inv(h @ p0 @ h.T + r)
+            step = x0 + gain @ (_wrap(z - predicted) - h @ (x0 - x))
+            done = np.max(np.abs(step[:3] - x[:3])) < 1e-9
+            x = step
+            if done:
+                break
+        return x, gain, h
