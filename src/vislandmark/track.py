@@ -14,10 +14,11 @@ keeps one :class:`~vislandmark.pose.PoseFilter` over the drive (thesis App. A an
 4. When three or more detections are seen and the filter refuses most, or associates none,
    :func:`~vislandmark.pose.resect` (from the frame alone) re-anchors it.
 
-The filter learns the odometry's heading drift (radians per metre driven, the error of a
-wheel-diameter difference): with odometry it carries the drift as a fourth state, starting at
-zero with a standard deviation of :data:`BIAS_STD` (5°/m), and the innovations' *mean* moves it,
-so that a steady drift is taken off the odometry's turns instead of lagging behind them. Motion
+The filter learns the odometry's errors: with odometry it carries its heading drift (radians
+per metre driven, the error of a wheel-diameter difference; prior :data:`BIAS_STD`, 5°/m) and
+its distance scale (prior :data:`SCALE_STD`, 5 %) as states, which the innovations' *mean*
+moves, so that a steady drift or a wrong wheel size is taken off the odometry instead of the
+pose lagging behind it; a re-anchoring resection replaces the pose and keeps them. Motion
 noise also adapts to the odometry: the squared normalised innovations (NIS, expected 1) are
 averaged over the last frames, and the filter's ``slip``, ``turn_slip`` and ``drift`` are scaled
 by a factor that grows while the average NIS is above 1 and shrinks while it is below, so
@@ -247,6 +248,9 @@ def track(
         The odometry's heading drift, learnt by the filter: its prior standard deviation
         (rad / m) and how far it may wander (rad / m per sqrt(m) driven); ``bias_std=0``
         leaves it out. Without odometry there is no drift to learn.
+    scale_std : float, keyword only
+        The odometry's distance scale error, learnt likewise: its prior standard deviation,
+        fraction; 0 leaves it out.
     start_marks : int, keyword only
         Marks a resection from one frame alone needs to start or re-anchor the track, >= 3.
         Three bearings fit any pose exactly, so a false detection among three goes unseen;

@@ -30,7 +30,7 @@ ITERATIONS = 5
 
 @dataclass(frozen=True)
 class Innovation:
-    """The record of one :meth:`PoseFilter.update`.
+    """The record of one bearing of :meth:`PoseFilter.update` or :meth:`~PoseFilter.update_many`.
 
     Attributes
     ----------
