@@ -610,3 +610,21 @@ def test_matching_grows_its_room_when_the_finds_outnumber_it():
         columns,
         "matches along the columns",
     )
+
+
+@needs_numba
+@pytest.mark.parametrize("roll", [-15.0, -6.5, 0.0, 9.0, 15.0])
+def test_rolled_marks_give_the_same_slopes_and_centres_on_both_engines(roll):
+    """The finds' slopes (the roll) and the anchors placed with them, to the bit."""
+    for mark, distance in (("gray-squares", 2.5), ("blackboard", 4.0), ("outlet", 1.5)):
+        frame = synth.render_mark(mark, distance, roll=roll, illumination=0.7, seed=3).image
+        one = numpy_stages(vl.Recognizer(vl.builtin_targets(), engine="numpy"), frame)
+        check_refine(one)
+        if roll != 0.0:
+            assert np.count_nonzero(one.refined[:, 6]) > 0, mark
+        numpy_result, numba_result = both_engines(
+            lambda engine, frame=frame: vl.Recognizer(
+                vl.builtin_targets(), engine=engine
+            ).recognize(frame)
+        )
+        assert numpy_result.detections and numpy_result.detections == numba_result.detections

@@ -156,3 +156,50 @@ def test_rolls_of_both_signs_are_found_alike_when_drawn(recognizer, mark, target
             for sign in (1, -1)
         ]
         assert counts == [2, 2], (target, roll, counts)
+
+
+ROLL_REACH = {
+    "gray-squares-a": (-12.0, 0.0),
+    "gray-squares-b": (-12.0, 12.0),
+    "machine-label": (-15.0, 15.0),
+    "outlet": (-10.0, 10.0),
+    "switch-plate": (-15.0, 15.0),
+    "wang-two-bar": (-15.0, 15.0),
+}
+"""Target -> the rolls (deg, counter-clockwise as seen) over which its centre holds to 1.5 px
+on a drawn mark. The gray squares' top row (``gray-squares-a``) rolled clockwise matches on a
+band of rows that is not the one crossing both its sides, nor symmetric about its middle, and
+its centre is off by up to 3.5 px; the outlet's vertical find, one plug, is whole columns
+wide, which beyond 10° moves its centre by up to 1.5 px."""
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    target=st.sampled_from(sorted(ROLL_REACH)),
+    where=st.floats(0.0, 1.0),
+    distance=st.floats(2.0, 3.0),
+    light=st.floats(0.6, 1.2),
+    seed=st.integers(0, 1000),
+)
+def test_a_rolled_mark_is_centred_on_its_true_point_and_mirrors(
+    target, where, distance, light, seed
+):
+    """Drawn with cv2, the mark's centre at (255.5, 239.5); the mirrored frame, the mark
+    rolled the other way, gives the mirrored centre to the mirrored target."""
+    low, high = ROLL_REACH[target]
+    roll = low + where * (high - low)
+    frame = draw_rolled(MARKS[TARGET_MARK[target]], distance, roll, light=light, seed=seed)
+    point = ((frame.shape[1] - 1) / 2, (frame.shape[0] - 1) / 2)
+    one = vl.builtin_target(target)
+    found = vl.Recognizer([one]).recognize(frame).detections
+    assert found, (target, roll)
+    d = min(found, key=lambda d: math.dist(d.center, point))
+    assert math.dist(d.center, point) < 1.5, (target, roll, d.center)
+    flipped = vl.Recognizer([mirrored(one)]).recognize(np.ascontiguousarray(frame[:, ::-1]))
+    assert flipped.detections, (target, roll)
+    mirror = (frame.shape[1] - 1 - point[0], point[1])
+    m = min(flipped.detections, key=lambda d: math.dist(d.center, mirror))
+    # the error mirrored: (ex, ey) at +roll is (-ex, ey) at -roll, to what the edge pick keeps
+    # (the first pixel of each run of gradient pixels along the scan)
+    assert abs((m.center[0] - mirror[0]) + (d.center[0] - point[0])) < 1.5, (m.center, d.center)
+    assert abs((m.center[1] - mirror[1]) - (d.center[1] - point[1])) < 1.5, (m.center, d.center)

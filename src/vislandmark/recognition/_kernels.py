@@ -113,15 +113,16 @@ def _group_clusters(labels, line, ident, min_lines):
 
 @jit
 def refine(log, line, first, last, bounds):
-    """Sub-pixel boxes and centres of clusters along rows, as
-    :func:`~vislandmark.recognition.clustering.refine`: (x0, y0, x1, y1, u, v) per cluster,
-    the finds of cluster c being ``bounds[c]`` up to ``bounds[c + 1]``."""
+    """Sub-pixel boxes, centres and slopes of clusters along rows, as
+    :func:`~vislandmark.recognition.clustering.refine`: (x0, y0, x1, y1, u, v, slope) per
+    cluster, the finds of cluster c being ``bounds[c]`` up to ``bounds[c + 1]``."""
     n_clusters = bounds.shape[0] - 1
-    out = np.empty((n_clusters, 6), np.float64)
+    out = np.empty((n_clusters, 7), np.float64)
     for c in range(n_clusters):
         x0, x1 = np.inf, -np.inf
-        y0 = y1 = line[bounds[c]]
-        u, v = 0.0, 0.0
+        top = line[bounds[c]]
+        y0 = y1 = top
+        sum_m, v, sum_y, sum_yy, sum_ym = 0.0, 0.0, 0.0, 0.0, 0.0
         for a in range(bounds[c], bounds[c + 1]):
             row = line[a]
             left = _subpixel(log, row, first[a])
@@ -130,15 +131,22 @@ def refine(log, line, first, last, bounds):
             x1 = max(x1, right)
             y0 = min(y0, row)
             y1 = max(y1, row)
-            u += (left + right) * 0.5
+            middle = (left + right) * 0.5
+            down = np.float64(row - top)
+            sum_m += middle
             v += np.float64(row)
-        count = bounds[c + 1] - bounds[c]
+            sum_y += down
+            sum_yy += down * down
+            sum_ym += down * middle
+        count = np.float64(bounds[c + 1] - bounds[c])
+        spread = count * sum_yy - sum_y * sum_y
         out[c, 0] = x0
         out[c, 1] = y0 - 0.5
         out[c, 2] = x1
         out[c, 3] = y1 + 0.5
-        out[c, 4] = u / count
+        out[c, 4] = sum_m / count
         out[c, 5] = v / count
+        out[c, 6] = (count * sum_ym - sum_y * sum_m) / spread if spread > 0 else 0.0
     return out
 
 

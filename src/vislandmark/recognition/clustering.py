@@ -179,34 +179,48 @@ def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def refine(log: np.ndarray, candidates: Candidates, *, engine: str) -> np.ndarray:
-    """Sub-pixel boxes and centres of candidates found along rows: (N, 6) rows of
-    (x0, y0, x1, y1, u, v), pixels.
+    """Sub-pixel boxes, centres and slopes of candidates found along rows: (N, 7) rows of
+    (x0, y0, x1, y1, u, v, slope), pixels.
 
     The box spans the outermost matched edges, refined to sub-pixel (:func:`subpixel`), and
     the outer boundaries of the first and last lines (line ∓ 0.5); the centre is the mean
-    midpoint of the matched lines and their mean line. ``engine`` is resolved.
+    midpoint of the matched lines and their mean line. The slope is how far the midpoint
+    moves along the line per line down (least squares over the matched lines, 0 when they
+    are all one line): the tangent of the mark's roll, positive when its top leans left.
+    ``engine`` is resolved.
     """
     line, bounds = candidates.line, candidates.bounds
     if engine == "numba":
         return kernels("recognition").refine(log, line, candidates.first, candidates.last, bounds)
     if bounds.shape[0] == 1:
-        return np.empty((0, 6))
+        return np.empty((0, 7))
     refined = subpixel(
         log, np.concatenate([line, line]), np.concatenate([candidates.first, candidates.last])
     )
     first, last = refined[: line.shape[0]], refined[line.shape[0] :]
     starts, counts = bounds[:-1], np.diff(bounds)
-    cluster = np.repeat(np.arange(counts.shape[0]), counts)
+    n = counts.shape[0]
+    cluster = np.repeat(np.arange(n), counts)
+    middle = (first + last) * 0.5
+    # lines from the cluster's first find, so that the sums stay small; np.bincount sums in
+    # order, as the compiled kernel does (np.add.reduceat sums pairwise), for the same bits
+    down = (line - np.repeat(line[starts], counts)).astype(np.float64)
+    sum_y = np.bincount(cluster, down, n)
+    sum_m = np.bincount(cluster, middle, n)
+    sum_yy = np.bincount(cluster, down * down, n)
+    sum_ym = np.bincount(cluster, down * middle, n)
+    spread = counts * sum_yy - sum_y * sum_y
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.where(spread > 0, (counts * sum_ym - sum_y * sum_m) / spread, 0.0)
     return np.stack(
         [
             np.minimum.reduceat(first, starts),
             np.minimum.reduceat(line, starts) - 0.5,
             np.maximum.reduceat(last, starts),
             np.maximum.reduceat(line, starts) + 0.5,
-            # np.bincount sums in order, as the compiled kernel does (np.add.reduceat sums
-            # pairwise), so that both engines give the same bits
-            np.bincount(cluster, (first + last) * 0.5, counts.shape[0]) / counts,
-            np.bincount(cluster, line.astype(np.float64), counts.shape[0]) / counts,
+            sum_m / counts,
+            np.bincount(cluster, line.astype(np.float64), n) / counts,
+            slope,
         ],
         axis=1,
     )

@@ -2,12 +2,14 @@
 
 A candidate of a target with vertical identifiers needs a vertical find; the union of both
 finds, the extent, must have the target's aspect ratio; the detection's centre is the target's
-anchor in its extent; of the detections of one target whose horizontal find's middle lies in a
-better one's box only the better is kept; the rest are ranked, most lines first.
+anchor in its extent, turned with the mark's roll (read from the slope of the horizontal
+find); of the detections of one target whose horizontal find's middle lies in a better one's
+box only the better is kept; the rest are ranked, most lines first.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,6 +18,10 @@ import numpy as np
 from ..targets import Target
 from .clustering import Candidates
 from .vertical import VerticalFind
+
+THESIS_PIXEL_ASPECT = (240 / math.tan(math.radians(11.65))) / (256 / math.tan(math.radians(15.4)))
+"""fy / fx of the thesis's camera (512 x 480 pixels over 30.8° x 23.3°): the width of its
+pixels over their height, about 1.252."""
 
 
 @dataclass(frozen=True)
@@ -31,7 +37,8 @@ class Detection:
         boundaries of the first and last lines of the horizontal find (line ∓ 0.5).
     center : (float, float)
         (u, v), pixels, sub-pixel: the mark's reference point, the target's ``anchor``
-        (fractions of the extent's width and height) placed in ``extent``.
+        (fractions of the extent's width and height) placed in ``extent``; on a rolled
+        mark, in the extent the level mark would have, turned with it.
     lines : dict
         ``{"horizontal": N, "vertical": M}``: lines that carried each identifier's feature.
     alternative : int
@@ -76,6 +83,8 @@ def decide(
     vertical: dict[int, VerticalFind],
     targets: Sequence[Target],
     horizontal: Sequence[tuple[int, int]],
+    *,
+    pixel_aspect: float = THESIS_PIXEL_ASPECT,
 ) -> list[Detection]:
     """The detections of one frame, best first.
 
@@ -92,6 +101,9 @@ def decide(
         The recognizer's targets.
     horizontal : sequence of (int, int)
         (target, alternative) of each horizontal identifier (a candidate's ``ident``).
+    pixel_aspect : float
+        The camera's pixels' width over their height (fy / fx): how a roll of the mark
+        shows in the image (the anchor of a rolled mark, :func:`_anchored`).
 
     Returns
     -------
@@ -124,13 +136,11 @@ def decide(
         )
         if not _fits_aspect(target, extent):
             continue
-        fx, fy = target.anchor
         detection = Detection(
             target=target.name,
             box=box,
-            center=(
-                extent[0] + fx * (extent[2] - extent[0]),
-                extent[1] + fy * (extent[3] - extent[1]),
+            center=_anchored(
+                target.anchor, extent, rows[k][6], box, None if v is None else v_box, pixel_aspect
             ),
             lines={"horizontal": candidates.n_lines[k], "vertical": v_lines},
             alternative=alternative,
@@ -140,6 +150,59 @@ def decide(
         found.append(detection)
         found_of.setdefault(target.name, []).append(detection)
     return _ranked(found)
+
+
+_STEEPEST = math.tan(math.radians(30.0))
+
+
+def _anchored(
+    anchor: tuple[float, float],
+    extent: tuple[float, float, float, float],
+    slope: float,
+    box: tuple[float, float, float, float],
+    v_box: tuple[float, float, float, float] | None,
+    aspect: float,
+) -> tuple[float, float]:
+    """The target's anchor on a mark rolled in its plane, pixels.
+
+    The roll θ follows from the horizontal find's ``slope`` (pixels along the row per row
+    down) and the pixels' ``aspect`` (width over height): tan θ = aspect · slope. Each find
+    is a band of lines crossing a rolled rectangle of the mark: the horizontal find's rows
+    cross its two sides, the vertical find's columns its top and bottom. Their boxes give
+    the rectangles' sizes and centres as the level mark would show them; the anchor is
+    placed in their union there and turned back with the mark (``v_box`` None: the
+    horizontal find alone). A level find (slope 0) gives the anchor in the axis-aligned
+    ``extent``, to the bit, and so does one steeper than 30°: far beyond the rolls a band of
+    lines carries, such a slope comes from perspective or clutter, not from a roll.
+    """
+    fx, fy = anchor
+    tan = aspect * slope
+    if slope == 0.0 or abs(tan) > _STEEPEST:
+        return (
+            extent[0] + fx * (extent[2] - extent[0]),
+            extent[1] + fy * (extent[3] - extent[1]),
+        )
+    cos = 1.0 / math.sqrt(1.0 + tan * tan)
+    sin = tan * cos
+    m, s = abs(slope), abs(sin)
+    # the rows cross both sides over h·cos − w·|sin|·aspect rows, each w / cos long
+    width, height = box[2] - box[0], box[3] - box[1]
+    w_h = max(width - m * height, 0.0) * cos
+    h_h = (height + w_h * s * aspect) / cos
+    u, v = (box[0] + box[2]) * 0.5, (box[1] + box[3]) * 0.5
+    px = py = w_v = h_v = 0.0
+    if v_box is not None:
+        # the columns cross top and bottom over w·cos − h·|sin| / aspect columns, h / cos long
+        width, height = v_box[2] - v_box[0], v_box[3] - v_box[1]
+        h_v = max(height - aspect * aspect * m * width, 0.0) * cos
+        w_v = (width + h_v * s / aspect) / cos
+        du, dv = (v_box[0] + v_box[2]) * 0.5 - u, (v_box[1] + v_box[3]) * 0.5 - v
+        # the level offset of the vertical find from the horizontal one (the roll undone)
+        px, py = cos * du - sin / aspect * dv, aspect * sin * du + cos * dv
+    x0, x1 = min(-w_h * 0.5, px - w_v * 0.5), max(w_h * 0.5, px + w_v * 0.5)
+    y0, y1 = min(-h_h * 0.5, py - h_v * 0.5), max(h_h * 0.5, py + h_v * 0.5)
+    qx, qy = x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)
+    return u + cos * qx + sin / aspect * qy, v - aspect * sin * qx + cos * qy
 
 
 def _fits_aspect(target: Target, extent: tuple[float, float, float, float]) -> bool:

@@ -36,7 +36,7 @@ from ..extraction.logtable import LogTable
 from ..matching.match import IdentifierTable, match_identifiers
 from ..targets import Target, parse_target
 from .clustering import Candidates, ClusterParams, clusters, refine
-from .decision import Detection, decide
+from .decision import THESIS_PIXEL_ASPECT, Detection, decide
 from .explain import Explanation, explain
 from .vertical import vertical_evidence
 
@@ -99,6 +99,10 @@ class Recognizer:
         Smallest ΔB an edge needs to be kept, log levels.
     cluster : ClusterParams
         Grouping of per-line finds.
+    pixel_aspect : float
+        The camera's pixels' width over their height, fy / fx (> 0): how a mark rolled in
+        its plane shows in the frame, for the anchor of a rolled mark. The thesis's camera's
+        by default (about 1.252: its digitised pixels are not square); 1.0 for square pixels.
     engine : {"auto", "numpy", "numba"}
         Who runs the sparse stages: compiled kernels (the ``fast`` extra), NumPy, or the
         kernels when Numba is installed. The detections are the same.
@@ -119,6 +123,7 @@ class Recognizer:
         min_contrast: float = 20,
         *,
         cluster: ClusterParams | None = None,
+        pixel_aspect: float = THESIS_PIXEL_ASPECT,
         engine: str = "auto",
     ) -> None:
         targets = list(targets)
@@ -135,6 +140,7 @@ class Recognizer:
         self.threshold = check_int(threshold, "threshold", low=0, high=254)
         self.min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
         self.cluster = cluster if cluster is not None else ClusterParams()
+        self.pixel_aspect = check_number(pixel_aspect, "pixel_aspect", low=0.1, high=10)
         self.engine = resolve_engine(engine)
         warm_up(self.engine, _load_kernels)
         self._horizontal = [
@@ -227,7 +233,14 @@ class Recognizer:
             stamp=clock.stamp,
         )
         clock.stamp("vertical")
-        detections = decide(candidates, refined, vertical, self.targets, self._horizontal)
+        detections = decide(
+            candidates,
+            refined,
+            vertical,
+            self.targets,
+            self._horizontal,
+            pixel_aspect=self.pixel_aspect,
+        )
         clock.stamp("decision")
         return Recognition(detections, shape, dark, clock.timings())
 
