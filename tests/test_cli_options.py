@@ -233,3 +233,15 @@ def test_a_file_name_with_control_characters_is_printed_escaped(tmp_path, outlet
     status = main(["recognize", str(evil), "--json"])
     out = capsys.readouterr().out
     assert status == 0 and "\x1b" not in out and json.loads(out)["image"] == str(evil)
+
+
+def test_a_camera_file_gives_the_recognizer_its_pixels_aspect(tmp_path):
+    import argparse
+
+    from vislandmark.cli._options import recognizer_from
+    from vislandmark.recognition.decision import THESIS_PIXEL_ASPECT
+
+    args = argparse.Namespace(target=None, table=None, threshold=40, min_contrast=20)
+    assert recognizer_from(args).pixel_aspect == THESIS_PIXEL_ASPECT
+    square = vl.Camera(512, 480, 900.0, 900.0, 255.5, 239.5)
+    assert recognizer_from(args, square).pixel_aspect == 1.0

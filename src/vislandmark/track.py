@@ -287,7 +287,7 @@ def track(
     if recognizer is None:
         wanted = {m.target for m in mark_map.marks}
         targets = [t for t in builtin_targets() if t.name in wanted] or builtin_targets()
-        recognizer = Recognizer(targets)
+        recognizer = Recognizer(targets, pixel_aspect=camera.fy / camera.fx)
     if isinstance(odometry, (str, os.PathLike)):
         odometry = read_odometry(odometry)
     motion = _Motion(odometry) if odometry is not None else None

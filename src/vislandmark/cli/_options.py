@@ -152,13 +152,18 @@ def targets_from(args: argparse.Namespace) -> list[Target]:
     return targets
 
 
-def recognizer_from(args: argparse.Namespace) -> Recognizer:
-    """The Recognizer the recognition options describe."""
+def recognizer_from(
+    args: argparse.Namespace, camera: Camera | None = None, targets: list | None = None
+) -> Recognizer:
+    """The Recognizer the recognition options describe (``targets``: instead of --target's);
+    with a ``camera``, for its pixels' aspect (fy / fx, which turns a rolled mark's anchor)."""
+    options = {} if camera is None else {"pixel_aspect": camera.fy / camera.fx}
     return Recognizer(
-        targets_from(args),
+        targets if targets is not None else targets_from(args),
         table=table_from(args),
         threshold=args.threshold,
         min_contrast=args.min_contrast,
+        **options,
     )
 
 

@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     prior = prior_from(args)
     sigma = sigma_from(args)
     max_pixels = max_pixels_from(args)
-    recognizer = recognizer_from(args)
+    recognizer = recognizer_from(args, camera)
     failed: list[str] = []
     said: set = set()
     with open_output(args.out) as out:

@@ -12,7 +12,6 @@ from pathlib import Path
 
 from .._progress import ProgressBar
 from ..pose import MarkMap
-from ..recognition.recognizer import Recognizer
 from ..sources import is_bag, open_source, read_odometry
 from ..targets import builtin_targets
 from ..track import track, write_track
@@ -35,8 +34,8 @@ from ._options import (
     print_error,
     print_warning,
     prior_from,
+    recognizer_from,
     sigma_from,
-    table_from,
     targets_from,
 )
 
@@ -147,9 +146,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         wanted = {m.target for m in mark_map.marks}
         targets = [t for t in builtin_targets() if t.name in wanted] or builtin_targets()
-    recognizer = Recognizer(
-        targets, table=table_from(args), threshold=args.threshold, min_contrast=args.min_contrast
-    )
+    recognizer = recognizer_from(args, camera, targets)
     odometry = _odometry(args)
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
     if out_path is not None and os.path.exists(out_path):
