@@ -112,43 +112,50 @@ def decide(
         inside (or within a pixel of) the box of a better detection of the same target.
     """
     rows = refined.tolist()
-    order = sorted(
-        range(len(candidates.ident)),
-        key=lambda k: (candidates.ident[k], -candidates.n_lines[k]),
-    )
+    ident, n_lines = candidates.ident, candidates.n_lines
+    order = sorted(range(len(ident)), key=lambda k: (ident[k], -n_lines[k]))
     found: list[Detection] = []
-    found_of: dict[str, list[Detection]] = {}
+    boxes_of: dict[str, list[tuple[float, float, float, float]]] = {}
     for k in order:
-        index, alternative = horizontal[candidates.ident[k]]
+        index, alternative = horizontal[ident[k]]
         target = targets[index]
-        box = tuple(rows[k][:4])
-        if _inside_any(_middle(box), found_of.get(target.name, ())):
+        row = rows[k]
+        box = (row[0], row[1], row[2], row[3])
+        name = target.name
+        better = boxes_of.get(name)
+        if better is not None and _inside_any(
+            (box[0] + box[2]) * 0.5, (box[1] + box[3]) * 0.5, better
+        ):
             continue
-        v = vertical.get(k) if target.vertical else None
-        if target.vertical and v is None:
-            continue
-        v_lines, v_alt, v_box = v if v is not None else (0, None, box)
-        extent = (
-            min(box[0], v_box[0]),
-            min(box[1], v_box[1]),
-            max(box[2], v_box[2]),
-            max(box[3], v_box[3]),
-        )
+        if target.vertical:
+            v = vertical.get(k)
+            if v is None:
+                continue
+            v_lines, v_alt, v_box = v
+            extent = (
+                min(box[0], v_box[0]),
+                min(box[1], v_box[1]),
+                max(box[2], v_box[2]),
+                max(box[3], v_box[3]),
+            )
+        else:
+            v_lines, v_alt, v_box, extent = 0, None, None, box
         if not _fits_aspect(target, extent):
             continue
         detection = Detection(
-            target=target.name,
-            box=box,
-            center=_anchored(
-                target.anchor, extent, rows[k][6], box, None if v is None else v_box, pixel_aspect
-            ),
-            lines={"horizontal": candidates.n_lines[k], "vertical": v_lines},
-            alternative=alternative,
-            vertical_alternative=v_alt,
-            extent=extent,
+            name,
+            box,
+            _anchored(target.anchor, extent, row[6], box, v_box, pixel_aspect),
+            {"horizontal": n_lines[k], "vertical": v_lines},
+            alternative,
+            v_alt,
+            extent,
         )
         found.append(detection)
-        found_of.setdefault(target.name, []).append(detection)
+        if better is None:
+            boxes_of[name] = [box]
+        else:
+            better.append(box)
     return _ranked(found)
 
 
@@ -218,21 +225,23 @@ def _ranked(found: list[Detection]) -> list[Detection]:
     """Resolve duplicates of one target (a find's middle inside a better find's box), sort."""
     ranked = sorted(found, key=lambda d: (-d.score, d.target, d.center))
     kept: list[Detection] = []
-    kept_of: dict[str, list[Detection]] = {}
+    boxes_of: dict[str, list[tuple[float, float, float, float]]] = {}
     for det in ranked:
-        if not _inside_any(_middle(det.box), kept_of.get(det.target, ())):
-            kept.append(det)
-            kept_of.setdefault(det.target, []).append(det)
+        box = det.box
+        better = boxes_of.get(det.target)
+        if better is None:
+            boxes_of[det.target] = [box]
+        elif _inside_any((box[0] + box[2]) * 0.5, (box[1] + box[3]) * 0.5, better):
+            continue
+        else:
+            better.append(box)
+        kept.append(det)
     return kept
 
 
-def _middle(box: tuple[float, float, float, float]) -> tuple[float, float]:
-    return (box[0] + box[2]) * 0.5, (box[1] + box[3]) * 0.5
-
-
-def _inside_any(center: tuple[float, float], detections: Sequence[Detection]) -> bool:
-    """Whether a centre lies in (or within a pixel of) the box of one of the detections."""
-    u, v = center
-    return any(
-        d.box[0] - 1 <= u <= d.box[2] + 1 and d.box[1] - 1 <= v <= d.box[3] + 1 for d in detections
-    )
+def _inside_any(u: float, v: float, boxes: Sequence[tuple[float, float, float, float]]) -> bool:
+    """Whether the point (u, v) lies in (or within a pixel of) one of the boxes."""
+    for x0, y0, x1, y1 in boxes:
+        if x0 - 1 <= u <= x1 + 1 and y0 - 1 <= v <= y1 + 1:
+            return True
+    return False
