@@ -67,9 +67,11 @@ def test_a_mirrored_frame_gives_the_mirrored_detections(target, distance, light,
         sorted(found, key=lambda d: d.center), sorted(flipped.detections, key=lambda d: d.center)
     ):
         # the edge pick keeps one pixel of each run of gradient pixels, the first along the
-        # scan; the sub-pixel parabola takes most, not all, of that back
+        # scan; the sub-pixel parabola takes most, not all, of that back; on a slanted mark the
+        # rows that carry the find may differ by one, and the roll-aware anchor turns part of
+        # the across-scan difference into v
         assert abs(m.center[0] - (width - 1 - d.center[0])) < 1.0
-        assert abs(m.center[1] - d.center[1]) < 0.5
+        assert abs(m.center[1] - d.center[1]) <= 1.0
         assert abs(m.box[0] - (width - 1 - d.box[2])) < 1.0
         assert m.lines["horizontal"] == pytest.approx(d.lines["horizontal"], abs=2)
 
