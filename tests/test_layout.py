@@ -120,3 +120,12 @@ def test_the_command_lines_old_helpers_warn_and_still_work(tmp_path):
     result = vl.Recognizer(vl.builtin_targets()).recognize(image)
     with pytest.warns(DeprecationWarning, match="Recognition.to_json"):
         assert cli.recognition_json("f.png", result, 1.0) == result.to_json("f.png", 1.0)
+
+
+def test_no_module_is_over_700_lines():
+    long = {
+        str(p.relative_to(PACKAGE)): n
+        for p in PACKAGE.rglob("*.py")
+        if (n := len(p.read_text().splitlines())) > 700
+    }
+    assert not long, long
