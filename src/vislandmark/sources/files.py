@@ -33,7 +33,6 @@ IMAGE_SUFFIXES = frozenset(
 """File name endings a folder source reads as images (case-insensitive)."""
 
 
-
 class ImageFileError(ValueError):
     """An image file that cannot be used.
 
