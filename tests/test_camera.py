@@ -254,3 +254,14 @@ def test_load_errors_file(tmp_path):
     path.write_text("- 1\n- 2\n")
     with pytest.raises(ValueError, match="list.yaml: expected a mapping"):
         Camera.load(path)
+
+
+def test_a_camera_file_that_cannot_be_written_is_one_line_naming_it(tmp_path):
+    import pytest
+
+    from vislandmark.pose import Camera
+
+    with pytest.raises(ValueError, match=r"no-such-folder/cam.yaml: cannot be written \("):
+        Camera.thesis().save(tmp_path / "no-such-folder" / "cam.yaml")
+    with pytest.raises(ValueError, match="cannot be written"):
+        Camera.thesis().save(tmp_path)

@@ -213,6 +213,11 @@ class Camera:
         See ``docs/formats.md``, *The camera file*. Pan and tilt are written in degrees (so they
         come back to within a rounding of the conversion, ~1e-16 rad); every other number exactly
         as stored.
+
+        Raises
+        ------
+        ValueError
+            The file cannot be written; the message names it and says why.
         """
         data: dict = {}
         if self.name:
@@ -232,7 +237,10 @@ class Camera:
         )
         if self.rms is not None:
             data["rms"] = self.rms
-        Path(path).write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        try:
+            Path(path).write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot be written ({exc.strerror or exc})") from None
 
     def scaled(self, width: int, height: int) -> Camera:
         """The same camera at another resolution of its whole sensor (the same aspect ratio).
