@@ -51,10 +51,8 @@ def errors(drive, records):
     """Position error (m) and heading error (degrees) of the frames with a pose, and the start."""
     start = next(i for i, r in enumerate(records) if r.pose is not None)
     est = np.array([[r.pose.x, r.pose.y, r.pose.heading] for r in records[start:]])
-    truth = drive.truth[start : start + len(est)]
-    e = np.hypot(*(est[:, :2] - truth[:, :2]).T)
-    dh = np.degrees(np.abs((est[:, 2] - truth[:, 2] + math.pi) % (2 * math.pi) - math.pi))
-    return e, dh, start
+    e, dh = drive.pose_errors(est, range(start, start + len(est)))
+    return e, np.degrees(dh), start
 
 
 def main() -> None:

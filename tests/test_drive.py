@@ -95,3 +95,12 @@ def test_write_bag_holds_frames_odometry_and_truth(tmp_path, fmt, name):
     q = truth[2].pose.orientation
     assert truth[2].pose.position.x == pytest.approx(drive.truth[2, 0])
     assert 2 * math.atan2(q.z, q.w) == pytest.approx(drive.truth[2, 2])
+
+
+def test_pose_errors_measure_distance_and_the_wrapped_heading_against_the_truth():
+    d = simulate_drive(1.0, 5.0, seed=1)
+    truth = d.truth[[0, 2]]
+    poses = truth + np.array([[0.03, -0.04, 2 * np.pi - 0.01], [0.0, 0.0, -0.02]])
+    position, heading = d.pose_errors(poses, [0, 2])
+    assert position == pytest.approx([0.05, 0.0])
+    assert heading == pytest.approx([0.01, 0.02])

@@ -198,8 +198,7 @@ def run_drive(args: argparse.Namespace, sigma: float) -> int:
         return EXIT_OK
     first = posed[0]
     est = np.array([[records[i].pose.x, records[i].pose.y, records[i].pose.heading] for i in posed])
-    table = [("track", est, drive.truth[posed])]
-    table.append(("odometry alone", drive.dead_reckoning()[posed], drive.truth[posed]))
+    table = [("track", est), ("odometry alone", drive.dead_reckoning()[posed])]
     print(
         f"frames with a pose: {len(posed)} of {len(records)} (from frame {first}, "
         f"{records[first].stamp - records[0].stamp:.2f} s); errors against the truth:"
@@ -208,9 +207,9 @@ def run_drive(args: argparse.Namespace, sigma: float) -> int:
         f"  {'':<16} {'median cm':>9} {'p95 cm':>7} {'max cm':>7} {'heading median °':>16} "
         f"{'heading p95 °':>13}"
     )
-    for name, e, t in table:
-        d = np.hypot(*(e[:, :2] - t[:, :2]).T) * 100
-        h = np.degrees(np.abs((e[:, 2] - t[:, 2] + math.pi) % (2 * math.pi) - math.pi))
+    for name, poses in table:
+        d, h = drive.pose_errors(poses, posed)
+        d, h = d * 100, np.degrees(h)
         print(
             f"  {name:<16} {np.median(d):9.2f} {np.percentile(d, 95):7.2f} {d.max():7.2f} "
             f"{np.median(h):16.3f} {np.percentile(h, 95):13.3f}"

@@ -27,7 +27,14 @@ from ._stats import chi2_quantile
 from .association import Association, MarkPrediction, associate, pan_to_view, predict_marks
 from .camera import Camera
 from .filter import Innovation, PoseFilter
-from .geometry import DEFAULT_GATE, DEFAULT_SIGMA, DegenerateGeometry, InconsistentBearings, Pose
+from .geometry import (
+    DEFAULT_GATE,
+    DEFAULT_SIGMA,
+    DegenerateGeometry,
+    InconsistentBearings,
+    Pose,
+    wrap_angle,
+)
 from .locate import MAX_ASSIGNMENTS, Location, locate
 from .marks import Mark, MarkMap
 from .solvers import (
@@ -42,6 +49,7 @@ from .solvers import (
 )
 
 __all__ = [
+    "wrap_angle",
     "COT_LIMIT",
     "DEFAULT_ALPHA",
     "DEFAULT_GATE",

@@ -23,7 +23,7 @@ from .geometry import (
     _check_sigma,
     _jacobian,
     _marks_array,
-    _wrap,
+    wrap_angle,
 )
 from .marks import Mark, MarkMap
 
@@ -124,9 +124,9 @@ def associate(
         xy = np.array([m.xy for m in marks])
         jac, predicted = _jacobian(pose.vector, xy)
         var = np.einsum("ij,jk,ik->i", jac, pose.covariance, jac) + sigma**2
-        off_axis = np.abs(_wrap(predicted - camera.pan))
+        off_axis = np.abs(wrap_angle(predicted - camera.pan))
         visible = off_axis <= half_fov + 3 * np.sqrt(var)
-        m2 = _wrap(bearing - predicted) ** 2 / var
+        m2 = wrap_angle(bearing - predicted) ** 2 / var
         inside = np.flatnonzero(visible & (m2 <= gate))
         ids = tuple(marks[k].id for k in inside)
         if len(inside) == 1:
@@ -316,7 +316,7 @@ def _polar(bearing: float, rng: float, z: float) -> np.ndarray:
 def _search_region(camera, bearing, db, rng, dr, z, h, known, margin):
     """Bounding box of the projections of bearing +- db at range rng +- dr (rows if known)."""
     rel = camera.pan + np.clip(
-        _wrap(np.array([bearing - db, bearing, bearing + db]) - camera.pan),
+        wrap_angle(np.array([bearing - db, bearing, bearing + db]) - camera.pan),
         -math.radians(89),
         math.radians(89),
     )

@@ -21,7 +21,7 @@ from .geometry import (
     _check_sigma,
     _jacobian,
     _marks_array,
-    _wrap,
+    wrap_angle,
 )
 
 ITERATIONS = 5
@@ -201,7 +201,7 @@ class PoseFilter:
         g = np.array([[k * c, -dd * s / 2], [k * s, dd * c / 2], [0.0, 1.0], [0, 0], [0, 0]])
         q = np.diag([self.slip**2 * ad, self.turn_slip**2 * abs(dt) + self.drift**2 * ad])
         self._x = self._x + np.array([dd * c, dd * s, turn, 0.0, 0.0])
-        self._x[2] = _wrap(self._x[2])
+        self._x[2] = wrap_angle(self._x[2])
         self._p = f @ self._p @ f.T + g @ q @ g.T
         self._p[3:, 3:] += np.diag(self._walk * ad)
 
@@ -218,7 +218,7 @@ class PoseFilter:
         mark = _marks_array([mark_xy], "mark_xy", count=1)
         jac, predicted = _jacobian(self._x[:3], mark)
         h = np.concatenate([jac[0], [0.0, 0.0]])
-        nu = float(_wrap(bearing - predicted[0]))
+        nu = float(wrap_angle(bearing - predicted[0]))
         var = float(h @ self._p @ h + sigma**2)
         m2 = nu * nu / var
         ok = m2 <= self.gate
@@ -228,7 +228,7 @@ class PoseFilter:
             return False
         k = self._p @ h / var
         self._x = self._x + k * nu
-        self._x[2] = _wrap(self._x[2])
+        self._x[2] = wrap_angle(self._x[2])
         a = np.eye(5) - np.outer(k, h)
         self._p = a @ self._p @ a.T + sigma**2 * np.outer(k, k)
         self.accepted += 1
@@ -265,18 +265,18 @@ class PoseFilter:
         marks = _marks_array(marks_xy, "marks_xy", count=len(z))
         x0, p0 = self._x.copy(), self._p
         h0, predicted = self._jacobian(x0, marks)
-        nu = _wrap(z - predicted)
+        nu = wrap_angle(z - predicted)
         var = np.einsum("ij,jk,ik->i", h0, p0, h0) + sigma**2
         m2 = nu * nu / var
         ok = m2 <= self.gate
         while ok.any():
             x, gain, h = self._joint_step(x0, p0, z[ok], marks[ok], sigma)
-            residual = np.abs(_wrap(z[ok] - self._jacobian(x, marks[ok])[1])) / sigma
+            residual = np.abs(wrap_angle(z[ok] - self._jacobian(x, marks[ok])[1])) / sigma
             worst = int(np.argmax(residual))
             if residual[worst] ** 2 <= self.gate:
                 a = np.eye(5) - gain @ h
                 self._x = x
-                self._x[2] = _wrap(self._x[2])
+                self._x[2] = wrap_angle(self._x[2])
                 self._p = a @ p0 @ a.T + sigma**2 * gain @ gain.T
                 break
             ok[np.flatnonzero(ok)[worst]] = False
@@ -300,7 +300,7 @@ class PoseFilter:
         for _ in range(ITERATIONS):
             h, predicted = self._jacobian(x, marks)
             gain = p0 @ h.T @ np.linalg.inv(h @ p0 @ h.T + r)
-            step = x0 + gain @ (_wrap(z - predicted) - h @ (x0 - x))
+            step = x0 + gain @ (wrap_angle(z - predicted) - h @ (x0 - x))
             done = np.max(np.abs(step[:3] - x[:3])) < 1e-9
             x = step
             if done:

@@ -93,7 +93,7 @@ class Pose:
     def __post_init__(self) -> None:
         object.__setattr__(self, "x", check_number(self.x, "x"))
         object.__setattr__(self, "y", check_number(self.y, "y"))
-        object.__setattr__(self, "heading", _wrap(check_number(self.heading, "heading")))
+        object.__setattr__(self, "heading", wrap_angle(check_number(self.heading, "heading")))
         cov = np.array(self.covariance, dtype=float)
         if cov.shape != (3, 3):
             raise ValueError(f"The parameter `covariance` must have shape (3, 3), got {cov.shape}")
@@ -119,7 +119,7 @@ class Pose:
     def bearing_to(self, xy) -> np.ndarray:
         """Bearings from this pose to floor points (..., 2), radians, vehicle frame, wrapped."""
         xy = np.asarray(xy, dtype=float)
-        return _wrap(np.arctan2(xy[..., 1] - self.y, xy[..., 0] - self.x) - self.heading)
+        return wrap_angle(np.arctan2(xy[..., 1] - self.y, xy[..., 0] - self.x) - self.heading)
 
 
 def _jacobian(params, xy) -> tuple[np.ndarray, np.ndarray]:
@@ -133,11 +133,11 @@ def _jacobian(params, xy) -> tuple[np.ndarray, np.ndarray]:
     jac[:, 0] = dy / r2
     jac[:, 1] = -dx / r2
     jac[:, 2] = -1.0
-    return jac, _wrap(np.arctan2(dy, dx) - params[2])
+    return jac, wrap_angle(np.arctan2(dy, dx) - params[2])
 
 
-def _wrap(angle):
-    """Wrap angles to [-pi, pi)."""
+def wrap_angle(angle):
+    """Angles (radians, a number or an array) wrapped to [-pi, pi)."""
     return (
         (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
         if np.ndim(angle)

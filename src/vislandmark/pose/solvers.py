@@ -27,7 +27,7 @@ from .geometry import (
     _check_sigma,
     _jacobian,
     _marks_array,
-    _wrap,
+    wrap_angle,
 )
 
 DEFAULT_ALPHA = 1e-3
@@ -96,7 +96,7 @@ def triangulate3(bearings, marks, *, sigma: float = DEFAULT_SIGMA) -> Pose:
     sigma = _check_sigma(sigma)
     x, y = _total(b, xy)
     heading = _heading_from(b, xy, x, y)
-    residual = np.abs(_wrap(b - (np.arctan2(xy[:, 1] - y, xy[:, 0] - x) - heading)))
+    residual = np.abs(wrap_angle(b - (np.arctan2(xy[:, 1] - y, xy[:, 0] - x) - heading)))
     if residual.max() > 1e-6:
         raise DegenerateGeometry(
             "no pose reproduces these bearings to these marks (a residual of "
@@ -304,7 +304,7 @@ def resect_distance(
     if abs(q) > 1 + 1e-12:
         raise InconsistentBearings(
             f"no pose is {distance:.3g} m from mark {index} and sees the two marks "
-            f"{math.degrees(abs(_wrap(phi))):.3g}° apart ({sep:.3g} m between them)"
+            f"{math.degrees(abs(wrap_angle(phi))):.3g}° apart ({sep:.3g} m between them)"
         )
     q = max(-1.0, min(1.0, q))
     candidates = []
@@ -312,7 +312,7 @@ def resect_distance(
         pos = xy[index] - distance * np.array([math.cos(psi), math.sin(psi)])
         ahead = np.dot(xy[other] - pos, [math.cos(psi + phi), math.sin(psi + phi)])
         if ahead > 1e-12 * sep:
-            params = np.array([pos[0], pos[1], _wrap(psi - b[index])])
+            params = np.array([pos[0], pos[1], wrap_angle(psi - b[index])])
             if all(np.linalg.norm(params[:2] - c[:2]) > 1e-9 * sep for c in candidates):
                 candidates.append(params)
     if not candidates:
@@ -412,7 +412,7 @@ def _closed_form_start(b, xy, dist, sigma) -> np.ndarray:
         dx, dy = xy[:, 0] - x, xy[:, 1] - y
         if len(b) == 3:
             return params
-        score = float(np.median(np.abs(_wrap(b - np.arctan2(dy, dx) + params[2]))))
+        score = float(np.median(np.abs(wrap_angle(b - np.arctan2(dy, dx) + params[2]))))
         if score < 2 * sigma:
             return params
         if score < best_score:
@@ -434,12 +434,12 @@ def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
             raise DegenerateGeometry("the normal equations are singular") from None
         if math.hypot(step[0], step[1]) < 1e-9 * scale and abs(step[2]) < 1e-9:
             params = params + step
-            params[2] = _wrap(params[2])
+            params[2] = wrap_angle(params[2])
             break
         t = 1.0
         while True:
             trial = params + t * step
-            trial[2] = _wrap(trial[2])
+            trial[2] = wrap_angle(trial[2])
             r_new, j_new = _whitened(trial, b, xy, sigma, dist)
             new_cost = float(r_new @ r_new)
             if new_cost <= cost or t < 0.1:
@@ -454,7 +454,7 @@ def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
 def _whitened(params, b, xy, sigma, dist):
     """Residuals (measured minus predicted) and the Jacobian of the prediction, over sigma."""
     jac, predicted = _jacobian(params, xy)
-    r = _wrap(b - predicted) / sigma
+    r = wrap_angle(b - predicted) / sigma
     j = jac / sigma
     if dist is not None:
         k, d, ds = dist
@@ -559,4 +559,4 @@ def _prior_vector(prior) -> np.ndarray | None:
 
 def _pose_distance(params: np.ndarray, start: np.ndarray) -> float:
     """Distance between two poses: metres of position plus radians of heading."""
-    return float(np.hypot(*(params[:2] - start[:2])) + abs(_wrap(params[2] - start[2])))
+    return float(np.hypot(*(params[:2] - start[:2])) + abs(wrap_angle(params[2] - start[2])))

@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from .._validate import check_choice, check_int, check_number
+from ..pose import wrap_angle
 from ..sources.bags import BagWriter, Odometry
 from .lab import lab_scene
 from .render import render
@@ -103,6 +104,28 @@ class Drive:
         for i in range(len(self)):
             yield self.image(i)
 
+    def pose_errors(self, poses: np.ndarray, frames) -> tuple[np.ndarray, np.ndarray]:
+        """Errors of estimated poses against the truth at their frames.
+
+        Parameters
+        ----------
+        poses : ndarray, shape (K, 3)
+            x, y (metres) and heading (radians) per estimate.
+        frames : sequence of int
+            The frame of each estimate.
+
+        Returns
+        -------
+        position : ndarray, shape (K,)
+            Distance from the true position, metres.
+        heading : ndarray, shape (K,)
+            Absolute heading difference, radians, wrapped to [0, pi].
+        """
+        poses = np.asarray(poses, float).reshape(-1, 3)
+        truth = self.truth[np.asarray(frames, np.int64)]
+        position = np.hypot(*(poses[:, :2] - truth[:, :2]).T)
+        return position, np.abs(wrap_angle(poses[:, 2] - truth[:, 2]))
+
     def dead_reckoning(self) -> np.ndarray:
         """The odometry carried from the first true pose, at the frame stamps, (N, 3) map frame:
         where the vehicle would think it is with odometry alone."""
@@ -116,7 +139,7 @@ class Drive:
             [
                 np.interp(self.stamps, self.odometry.stamp, world[:, 0]),
                 np.interp(self.stamps, self.odometry.stamp, world[:, 1]),
-                _wrap(heading),
+                wrap_angle(heading),
             ]
         )
 
@@ -219,7 +242,7 @@ def simulate_drive(
     t_odom = np.arange(0.0, duration + 1.0 / odom_rate, 1.0 / odom_rate)
     oxy, oheading, forward = shuttle_path(t_odom)
     step = np.hypot(*np.diff(oxy, axis=0).T) * np.where(forward[1:], 1.0, -1.0)
-    turn = _wrap(np.diff(oheading))
+    turn = wrap_angle(np.diff(oheading))
     rng = np.random.default_rng(seed)
     d = (1 + scale_error) * step + rng.normal(size=step.size) * slip * np.sqrt(np.abs(step))
     dturn = (
@@ -232,7 +255,7 @@ def simulate_drive(
     mid = theta[:-1] + dturn / 2
     ox = np.concatenate([[0.0], np.cumsum(d * np.cos(mid))])
     oy = np.concatenate([[0.0], np.cumsum(d * np.sin(mid))])
-    odometry = Odometry(START_STAMP + t_odom, ox, oy, _wrap(theta))
+    odometry = Odometry(START_STAMP + t_odom, ox, oy, wrap_angle(theta))
     params = dict(
         duration=duration,
         fps=fps,
@@ -355,7 +378,3 @@ def _odometry_msg(bag, types, odo: Odometry, i: int):
             covariance=np.zeros(36),
         ),
     )
-
-
-def _wrap(angle):
-    return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
