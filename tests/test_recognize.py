@@ -321,3 +321,18 @@ def test_the_local_area_grows_by_margin_times_the_finds_width_on_every_side():
         )
         # 40 px wide: 20 px on every side, whatever its 6 px height; the second clipped
         assert areas.queries.tolist() == [[0, 80, 180, 161, 227], [0, 0, 0, 18, 11]]
+
+
+def test_a_stream_frame_s_json_carries_frame_and_stamp_after_the_image():
+    import vislandmark as vl
+
+    frame = vl.synth.render_lab("lab").image
+    result = vl.Recognizer(vl.builtin_targets()).recognize(frame)
+    plain = result.to_json("a.png", 1.25)
+    stream = result.to_json("a.bag", 1.25, frame=3, stamp=12.3456789)
+    assert list(stream)[:3] == ["image", "frame", "stamp"]
+    assert (stream["frame"], stream["stamp"]) == (3, 12.345679)
+    assert {k: v for k, v in stream.items() if k not in ("image", "frame", "stamp")} == {
+        k: v for k, v in plain.items() if k != "image"
+    }
+    assert list(plain) == ["image", "width", "height", "detections", "elapsed_ms"]

@@ -355,10 +355,7 @@ def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixe
                 tick = time.perf_counter()
                 result = recognizer.recognize(frame.image)
                 elapsed = (time.perf_counter() - tick) * 1000.0
-                obj = result.to_json(name, elapsed)
-                line = {"image": obj.pop("image"), "frame": frame.index}
-                line["stamp"] = round(frame.timestamp, 6)
-                line.update(obj)
+                line = result.to_json(name, elapsed, frame=frame.index, stamp=frame.timestamp)
                 out.write(json.dumps(line) + "\n")
                 out.flush()
                 tally.written += 1

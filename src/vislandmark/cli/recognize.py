@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
                 )
             for name, frame, result, elapsed, stream in found:
                 if args.json:
-                    record = {"image": name, **stream, **result.to_json(name, elapsed)}
+                    record = result.to_json(name, elapsed, **stream)
                     print(json.dumps(record), file=out, flush=True)
                 else:
                     text = (
@@ -115,7 +115,7 @@ def _bag_frames(name: str, recognizer: Recognizer, topic, max_pixels: int, faile
                 start = time.perf_counter()
                 result = recognizer.recognize(captured.image)
                 elapsed = (time.perf_counter() - start) * 1000.0
-                stream = {"frame": captured.index, "stamp": round(captured.timestamp, 6)}
+                stream = {"frame": captured.index, "stamp": captured.timestamp}
                 yield name, captured.image, result, elapsed, stream
     except (OSError, ValueError, TypeError) as exc:
         print_error(exc)

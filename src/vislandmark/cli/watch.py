@@ -112,8 +112,9 @@ def run(args: argparse.Namespace) -> int:
 
         def on_result(frame, result, elapsed_ms) -> None:
             if args.json:
-                record = {"frame": frame.index, "stamp": round(frame.timestamp, 6)}
-                record.update(result.to_json(frame.name, elapsed_ms))
+                record = result.to_json(
+                    frame.name, elapsed_ms, frame=frame.index, stamp=frame.timestamp
+                )
                 print(json.dumps(record), file=out, flush=True)
             elif result.detections:
                 found = ", ".join(

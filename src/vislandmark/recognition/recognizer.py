@@ -69,18 +69,27 @@ class Recognition:
     dark_fraction: float
     timings: dict[str, float] = field(default_factory=dict)
 
-    def to_json(self, image: str, elapsed_ms: float) -> dict:
+    def to_json(
+        self, image: str, elapsed_ms: float, *, frame: int | None = None, stamp: float | None = None
+    ) -> dict:
         """The detection JSON line of one image, as an object: image, width, height, detections
         (:meth:`Detection.to_json`) and ``elapsed_ms``, the time it took in milliseconds
-        (rounded to 0.001); see ``docs/formats.md``, *The detection JSON line*."""
+        (rounded to 0.001); see ``docs/formats.md``, *The detection JSON line*. A stream's
+        frame also carries ``frame`` (its index) and ``stamp`` (seconds, rounded to 1 µs),
+        after ``image``."""
         height, width = self.shape
-        return {
-            "image": str(image),
-            "width": width,
-            "height": height,
-            "detections": [d.to_json() for d in self.detections],
-            "elapsed_ms": round(elapsed_ms, 3),
-        }
+        out: dict = {"image": str(image)}
+        if frame is not None:
+            out["frame"] = int(frame)
+        if stamp is not None:
+            out["stamp"] = round(float(stamp), 6)
+        out.update(
+            width=width,
+            height=height,
+            detections=[d.to_json() for d in self.detections],
+            elapsed_ms=round(elapsed_ms, 3),
+        )
+        return out
 
 
 class Recognizer:
