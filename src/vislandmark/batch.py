@@ -254,22 +254,14 @@ def run_batch(
         _drop_error_lines(output, retry)
     skipped = len(names) - len(todo)
 
-    callback = progress if callable(progress) else None
-    bar = ProgressBar(
-        len(names),
-        label=output.name,
-        enabled=None if progress is None else (bool(progress) and callback is None),
-        stream=stream,
-    )
+    bar, report = _progress(len(names), output, progress, stream)
     tally = _Tally()
     interrupted = False
     start = time.perf_counter()
     mode = "a" if resume and output.exists() else "w"
 
     def on_line() -> None:
-        bar.update(skipped + tally.written)
-        if callback is not None:
-            callback(skipped + tally.written, len(names))
+        report(skipped + tally.written)
 
     used = 1 if dask is None else workers
     try:
@@ -295,18 +287,8 @@ def run_batch(
         ) from None
     finally:
         bar.close()
-    return BatchSummary(
-        output=str(output),
-        images=len(names),
-        skipped=skipped,
-        processed=tally.written,
-        errors=tuple(tally.errors),
-        detections=tally.detections,
-        elapsed_s=time.perf_counter() - start,
-        repaired=repaired,
-        interrupted=interrupted,
-        retried=len(retry),
-        workers=used,
+    return tally.summary(
+        output, len(names), skipped, start, repaired, interrupted, len(retry), workers=used
     )
 
 
@@ -335,14 +317,7 @@ def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixe
     retry = {k for k in failed if k.startswith(name + "#")}
     if retry:
         _drop_error_lines(output, retry)
-    total = source.total or 0
-    callback = progress if callable(progress) else None
-    bar = ProgressBar(
-        total,
-        label=output.name,
-        enabled=None if progress is None else (bool(progress) and callback is None),
-        stream=stream,
-    )
+    bar, report = _progress(source.total or 0, output, progress, stream)
     tally, skipped, interrupted = _Tally(), 0, False
     start = time.perf_counter()
     mode = "a" if resume and output.exists() else "w"
@@ -358,12 +333,8 @@ def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixe
                 line = result.to_json(name, elapsed, frame=frame.index, stamp=frame.timestamp)
                 out.write(json.dumps(line) + "\n")
                 out.flush()
-                tally.written += 1
-                for d in result.detections:
-                    tally.detections[d.target] = tally.detections.get(d.target, 0) + 1
-                bar.update(skipped + tally.written)
-                if callback is not None:
-                    callback(skipped + tally.written, total)
+                tally.add(f"{name}#{frame.index}", [d.target for d in result.detections], None)
+                report(skipped + tally.written)
             for d in source.dropped:
                 message = f"{name}: frame {d.index}: {d.reason}"
                 if f"{name}#{d.index}" not in done:
@@ -376,18 +347,26 @@ def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixe
     finally:
         bar.close()
     frames = skipped + tally.written
-    return BatchSummary(
-        output=str(output),
-        images=frames,
-        skipped=skipped,
-        processed=tally.written,
-        errors=tuple(tally.errors),
-        detections=tally.detections,
-        elapsed_s=time.perf_counter() - start,
-        repaired=repaired,
-        interrupted=interrupted,
-        retried=len(retry),
+    return tally.summary(output, frames, skipped, start, repaired, interrupted, len(retry))
+
+
+def _progress(total: int, output: Path, progress, stream) -> tuple[ProgressBar, Callable]:
+    """The bar of a run (see :func:`run_batch`'s ``progress``) and the function that reports
+    how many inputs are done to it and to a ``progress`` callable."""
+    callback = progress if callable(progress) else None
+    bar = ProgressBar(
+        total,
+        label=output.name,
+        enabled=None if progress is None else (bool(progress) and callback is None),
+        stream=stream,
     )
+
+    def report(done: int) -> None:
+        bar.update(done)
+        if callback is not None:
+            callback(done, total)
+
+    return bar, report
 
 
 def scan_output(path: str | os.PathLike) -> tuple[set[str], int]:
@@ -457,6 +436,33 @@ class _Tally:
     errors: list[tuple[str, str]] = field(default_factory=list)
     detections: dict[str, int] = field(default_factory=dict)
 
+    def add(self, key: str, targets, error: str | None) -> None:
+        """Count one written line: its detections' targets, or its error."""
+        self.written += 1
+        if error is None:
+            for t in targets:
+                self.detections[t] = self.detections.get(t, 0) + 1
+        else:
+            self.errors.append((key, error))
+
+    def summary(
+        self, output, images, skipped, start, repaired, interrupted, retried, **extra
+    ) -> BatchSummary:
+        """The run's summary; ``start`` is its ``time.perf_counter()`` at the start."""
+        return BatchSummary(
+            output=str(output),
+            images=images,
+            skipped=skipped,
+            processed=self.written,
+            errors=tuple(self.errors),
+            detections=self.detections,
+            elapsed_s=time.perf_counter() - start,
+            repaired=repaired,
+            interrupted=interrupted,
+            retried=retried,
+            **extra,
+        )
+
 
 def _write_in_order(todo, submit, out, window: int, tally: _Tally, on_line) -> None:
     """Keep ``window`` images in flight; write each line when every earlier one is written."""
@@ -472,12 +478,7 @@ def _write_in_order(todo, submit, out, window: int, tally: _Tally, on_line) -> N
             line, targets, error = future.result()
             out.write(line + "\n")
             out.flush()
-            tally.written += 1
-            if error is None:
-                for t in targets:
-                    tally.detections[t] = tally.detections.get(t, 0) + 1
-            else:
-                tally.errors.append((name, error))
+            tally.add(name, targets, error)
             name = next(queue, None)
             if name is not None:
                 pending.append((name, submit(name)))
