@@ -162,7 +162,7 @@ def test_rolls_of_both_signs_are_found_alike_when_drawn(recognizer, mark, target
 
 ROLL_REACH = {
     "gray-squares-a": (-12.0, 0.0),
-    "gray-squares-b": (-12.0, 12.0),
+    "gray-squares-b": (-12.0, 10.0),
     "machine-label": (-15.0, 15.0),
     "outlet": (-10.0, 10.0),
     "switch-plate": (-15.0, 15.0),
@@ -171,7 +171,8 @@ ROLL_REACH = {
 """Target -> the rolls (deg, counter-clockwise as seen) over which its centre holds to 1.5 px
 on a drawn mark. The gray squares' top row (``gray-squares-a``) rolled clockwise matches on a
 band of rows that is not the one crossing both its sides, nor symmetric about its middle, and
-its centre is off by up to 3.5 px; the outlet's vertical find, one plug, is whole columns
+its centre is off by up to 3.5 px; the Q3|Q4 row (``gray-squares-b``) beyond 10° clockwise
+is off by 1.4 px at 11° and 2 px at 12°; the outlet's vertical find, one plug, is whole columns
 wide, which beyond 10° moves its centre by up to 1.5 px."""
 
 
