@@ -60,6 +60,24 @@ def check_image(image, name: str = "image", *, dtypes=(np.uint8, np.uint16)) -> 
     return image
 
 
+def check_type(value, name: str, types, *, optional: bool = False):
+    """Return ``value`` after checking it is an instance of ``types`` (a class or a tuple).
+
+    With ``optional``, None is accepted too. The message names the parameter, the classes
+    allowed and the value found: ``The parameter `camera` must be a Camera, got 3``.
+    """
+    if optional and value is None:
+        return value
+    if not isinstance(value, types):
+        kinds = types if isinstance(types, tuple) else (types,)
+        allowed = " or ".join(k.__name__ for k in kinds) + (" or None" if optional else "")
+        shown = repr(value)
+        if len(shown) > 80:
+            shown = f"a {type(value).__name__}"
+        raise TypeError(f"The parameter `{name}` must be a {allowed}, got {shown}")
+    return value
+
+
 def check_choice(value, name: str, choices) -> None:
     """Raise ``ValueError`` unless ``value`` is one of ``choices``."""
     if value not in choices:
