@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -265,3 +266,25 @@ def test_a_camera_file_that_cannot_be_written_is_one_line_naming_it(tmp_path):
         Camera.thesis().save(tmp_path / "no-such-folder" / "cam.yaml")
     with pytest.raises(ValueError, match="cannot be written"):
         Camera.thesis().save(tmp_path)
+
+
+def test_mount_height_round_trips_and_refuses_a_bad_value(tmp_path):
+    cam = dataclasses.replace(Camera.thesis(), mount_height=0.95)
+    cam.save(tmp_path / "c.yaml")
+    assert Camera.load(tmp_path / "c.yaml").mount_height == 0.95
+    assert cam.scaled(1024, 960).mount_height == 0.95
+    (tmp_path / "bad.yaml").write_text(
+        (tmp_path / "c.yaml").read_text().replace("mount_height: 0.95", "mount_height: -1")
+    )
+    with pytest.raises(ValueError, match=r"bad.yaml: key `mount_height` must be zero or positive"):
+        Camera.load(tmp_path / "bad.yaml")
+
+
+@pytest.mark.parametrize("tilt_deg", [-7.0, 0.0, 5.0])
+def test_elevation_of_a_projected_point_is_its_angle_above_the_camera(tilt_deg):
+    cam = dataclasses.replace(Camera.thesis(), tilt=math.radians(tilt_deg), mount_height=1.0)
+    # points 2.5-4 m ahead, left and right, 0.3 m below to 0.4 m above the optical centre
+    pts = np.array([[2.5, 0.3, 1.4], [4.0, -0.5, 0.7], [3.0, 0.0, 1.0]])
+    uv = cam.project(pts, height=1.0)
+    want = np.arctan2(pts[:, 2] - 1.0, np.hypot(pts[:, 0], pts[:, 1]))
+    np.testing.assert_allclose(cam.elevations(uv[:, 0], uv[:, 1]), want, atol=1e-9)

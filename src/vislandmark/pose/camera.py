@@ -56,6 +56,7 @@ _FILE_KEYS = (
     "pan",
     "tilt",
     "rms",
+    "mount_height",
 )
 
 
@@ -84,6 +85,10 @@ class Camera:
         Free text from an intrinsics file.
     rms : float or None, keyword only
         The calibration's reprojection error, pixels, when known.
+    mount_height : float or None, keyword only
+        Height of the optical centre above the floor, metres, when known. With it and a mapped
+        mark's ``height``, a detection's row gives the mark's elevation angle, a second
+        measurement beside the bearing (see :meth:`elevations`).
 
     Raises
     ------
@@ -109,6 +114,7 @@ class Camera:
     name: str = field(default="", kw_only=True)
     description: str = field(default="", kw_only=True)
     rms: float | None = field(default=None, kw_only=True)
+    mount_height: float | None = field(default=None, kw_only=True)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -132,6 +138,8 @@ class Camera:
             )
         if self.rms is not None:
             set_(self, "rms", check_number(self.rms, "rms", low=0.0))
+        if self.mount_height is not None:
+            set_(self, "mount_height", check_number(self.mount_height, "mount_height", low=0.0))
 
     @classmethod
     def thesis(cls, *, pan: float = 0.0, tilt: float = 0.0) -> Camera:
@@ -161,7 +169,8 @@ class Camera:
 
         Keys: ``width``, ``height`` (pixels, integers), ``fx``, ``fy``, ``cx``, ``cy`` (pixels),
         ``distortion`` (a list of 4, 5, 8, 12 or 14 OpenCV coefficients, or empty / null);
-        optional ``pan``, ``tilt`` (degrees), ``rms`` (pixels), ``name``, ``description``.
+        optional ``pan``, ``tilt`` (degrees), ``rms`` (pixels), ``mount_height`` (metres),
+        ``name``, ``description``.
 
         Raises
         ------
@@ -198,6 +207,8 @@ class Camera:
             kwargs["tilt"] = math.radians(tilt)
         if data.get("rms") is not None:
             kwargs["rms"] = _file_number(path, data, "rms", nonnegative=True)
+        if data.get("mount_height") is not None:
+            kwargs["mount_height"] = _file_number(path, data, "mount_height", nonnegative=True)
         for key in ("name", "description"):
             value = data.get(key)
             if value is None:
@@ -237,6 +248,8 @@ class Camera:
         )
         if self.rms is not None:
             data["rms"] = self.rms
+        if self.mount_height is not None:
+            data["mount_height"] = self.mount_height
         try:
             Path(path).write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
         except OSError as exc:
@@ -275,6 +288,7 @@ class Camera:
             name=self.name,
             description=self.description,
             rms=None if self.rms is None else self.rms * s,
+            mount_height=self.mount_height,
         )
 
     def for_frame(self, width: int, height: int, *, source: str = "the camera") -> Camera:
@@ -367,6 +381,27 @@ class Camera:
             )
         xn, yn = self._normalised(u, v)
         return self.pan + np.arctan2(-xn, math.cos(self.tilt) + yn * math.sin(self.tilt))
+
+    def elevations(self, u, v) -> np.ndarray:
+        """Vertical angles of the rays through pixels, radians, upward positive.
+
+        The ray's angle above the floor's plane in the vehicle frame (tilt and distortion
+        included, :meth:`rays`): asin of its up component. A mark of height z seen at
+        horizontal range rho from a camera at ``mount_height`` h has the elevation
+        atan2(z - h, rho).
+
+        Parameters
+        ----------
+        u, v : array_like of float
+            Pixel coordinates, same shape.
+
+        Returns
+        -------
+        ndarray of float
+            Radians, the shape of ``u``.
+        """
+        rays = self.rays(u, v)
+        return np.arcsin(np.clip(rays[..., 2], -1.0, 1.0))
 
     def rays(self, u, v) -> np.ndarray:
         """Unit direction vectors of the rays through pixels, vehicle frame (x fwd, y left, z up).
