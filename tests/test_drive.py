@@ -104,3 +104,62 @@ def test_pose_errors_measure_distance_and_the_wrapped_heading_against_the_truth(
     position, heading = d.pose_errors(poses, [0, 2])
     assert position == pytest.approx([0.05, 0.0])
     assert heading == pytest.approx([0.01, 0.02])
+
+
+def _in_view(drive, frame):
+    """Ids of the mapped marks whose centre projects into frame ``frame`` (geometry alone)."""
+    from vislandmark.pose.motion import relative
+
+    x, y, h = drive.truth[frame]
+    out = []
+    for m in drive.mark_map().marks:
+        rel = relative([x, y, h], [m.x, m.y, 0.0])
+        u, v = drive.camera.project([rel[0], rel[1], m.height], height=drive.camera_height)
+        if m.faces(x, y) and 0 <= u < drive.camera.width and 0 <= v < drive.camera.height:
+            out.append(m.id)
+    return out
+
+
+def test_the_coded_aisle_tells_every_pair_of_neighbours_apart_and_the_equal_one_does_not():
+    from vislandmark.synth.aisle import aisle_scene
+
+    coded = [m.centre[2] for m in aisle_scene(14, heights="coded").marks]
+    pairs = list(zip(coded, coded[1:]))
+    assert len(set(pairs)) == len(pairs) == 13
+    assert max(coded) - min(coded) == pytest.approx(0.24)
+    equal = {m.centre[2] for m in aisle_scene(14).marks}
+    assert equal == {1.1}
+
+
+def test_the_aisle_drive_sees_two_or_three_marks_and_its_gap_none_over_a_metre():
+    from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
+
+    drive = aisle_drive(aisle_scene(14, gap_after=4, gap=1.0), AislePath(end=9.0), fps=10)
+    seen = [_in_view(drive, i) for i in range(len(drive))]
+    counts = np.array([len(s) for s in seen])
+    assert np.median(counts[counts > 0]) >= 2 and counts.max() <= 3
+    blind = drive.truth[counts == 0, 0]
+    step = np.abs(np.diff(drive.truth[:, 0])).max()
+    assert blind.max() - blind.min() >= 1.0 - 2 * step
+    assert all(m.facing == pytest.approx(math.radians(270.0)) for m in drive.mark_map().marks)
+
+
+def test_the_distractor_is_in_the_scene_but_not_on_the_map():
+    from vislandmark.synth.aisle import aisle_drive, aisle_scene
+
+    drive = aisle_drive(aisle_scene(8, distractor=3))
+    ids = {m.id for m in drive.mark_map().marks}
+    assert "X1" not in ids and {"W1", "Q0", "Q7"} <= ids
+    assert any(m.id == "X1" for m in drive.scene.marks)
+    assert {m.target for m in drive.mark_map().marks} == {"gray-squares-a", "wang-two-bar"}
+
+
+def test_an_aisle_drive_reverses_with_its_heading_kept():
+    from vislandmark.pose.motion import increments
+    from vislandmark.synth.aisle import AislePath, aisle_drive
+
+    drive = aisle_drive(path=AislePath(end=4.0, back=2.0, forward_s=8.0, reverse_s=6.0), fps=10)
+    d, _ = increments(drive.odometry_truth)
+    assert d.min() < -0.005 and d.max() > 0.005
+    assert np.abs(drive.truth[:, 2]).max() < math.radians(10.0)
+    assert drive.truth[-1, 0] == pytest.approx(2.0, abs=0.05)

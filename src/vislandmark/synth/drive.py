@@ -1,9 +1,11 @@
-"""A simulated drive through the lab scene: frames, true poses and drifting odometry, as a bag.
+"""Simulated drives: frames, true poses and drifting odometry, as a bag.
 
-The vehicle shuttles towards the room's north-east corner, where the lab scene's five marks hang,
-and back: forward along one gentle S-curve from 4.3 m to 2.3 m from the corner, then in reverse
-along its mirror image, each leg with a smooth start and stop. Its heading follows the path, so
-the marks drift across the narrow view and out of it: most frames see one to five marks.
+:func:`drive_along` drives any scene along any path; :func:`simulate_drive` is the lab drive.
+There the vehicle shuttles towards the room's north-east corner, where the lab scene's five marks
+hang, and back: forward along one gentle S-curve from 4.3 m to 2.3 m from the corner, then in
+reverse along its mirror image, each leg with a smooth start and stop. Its heading follows the
+path, so the marks drift across the narrow view and out of it: most frames see one to five marks.
+:mod:`vislandmark.synth.aisle` drives along a wall of repeated marks.
 
 Odometry is integrated from the true motion with the errors of a badly calibrated vehicle:
 
@@ -16,6 +18,7 @@ samples, starting at (0, 0, 0) in its own frame.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -23,8 +26,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .._validate import check_choice, check_int, check_number
-from ..pose import wrap_angle
+from .._validate import check_choice, check_int, check_number, check_type
+from ..pose import Camera, wrap_angle
+from ..pose.motion import increments, integrate
 from ..sources.bags import BagWriter, Odometry
 from .lab import lab_scene
 from .render import render
@@ -64,11 +68,16 @@ class Drive:
         Odometry samples in the odometry's frame (from (0, 0, 0)), at ``odom_rate``.
     odometry_truth : ndarray, shape (M, 3)
         True pose at each odometry sample.
-    camera_height : float
-        Metres.
+    camera : Camera
+        The camera the frames are rendered with: intrinsics, pan and tilt on the vehicle, and
+        ``mount_height`` (metres).
     noise : float
         Sensor noise of the frames, reading levels.
     seed : int
+    params : dict
+        The odometry's error parameters and the path's, as given.
+    unmapped : tuple of str
+        Ids of the scene's marks that :meth:`mark_map` leaves out (distractors).
     """
 
     scene: Scene
@@ -76,28 +85,41 @@ class Drive:
     truth: np.ndarray
     odometry: Odometry
     odometry_truth: np.ndarray
-    camera_height: float = 1.0
+    camera: Camera = field(
+        default_factory=lambda: dataclasses.replace(Camera.thesis(), mount_height=1.0)
+    )
     noise: float = 1.0
     seed: int = 0
     params: dict = field(default_factory=dict)
+    unmapped: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.stamps)
 
     @property
-    def camera(self):
-        """The camera the frames are rendered with."""
-        return Viewpoint().camera
+    def camera_height(self) -> float:
+        """Height of the camera's optical centre above the floor, metres."""
+        return float(self.camera.mount_height)
 
     def mark_map(self):
-        """The map of the scene's marks (:meth:`Scene.mark_map`)."""
-        return self.scene.mark_map("lab", "the marks of the simulated drive")
+        """The map of the scene's marks (:meth:`Scene.mark_map`), without :attr:`unmapped`."""
+        full = self.scene.mark_map(
+            self.scene.name, f"the marks of the simulated drive {self.scene.name!r}"
+        )
+        if not self.unmapped:
+            return full
+        return dataclasses.replace(
+            full, marks=tuple(m for m in full.marks if m.id not in self.unmapped)
+        )
+
+    def view(self, i: int) -> Viewpoint:
+        """Where frame ``i`` is taken from."""
+        x, y, h = self.truth[i]
+        return Viewpoint(float(x), float(y), float(h), self.camera_height, camera=self.camera)
 
     def image(self, i: int) -> np.ndarray:
         """Frame ``i``, rendered: uint8, (480, 512)."""
-        x, y, h = self.truth[i]
-        view = Viewpoint(float(x), float(y), float(h), self.camera_height)
-        return render(self.scene, view, noise=self.noise, seed=self.seed + i).image
+        return render(self.scene, self.view(i), noise=self.noise, seed=self.seed + i).image
 
     def images(self) -> Iterator[np.ndarray]:
         """Every frame in order, rendered as needed."""
@@ -198,7 +220,7 @@ def simulate_drive(
     noise: float = 1.0,
     seed: int = 0,
 ) -> Drive:
-    """A drive along :func:`shuttle_path` with frames at ``fps`` and drifting odometry.
+    """A drive along :func:`shuttle_path` through the lab scene, with drifting odometry.
 
     Parameters
     ----------
@@ -227,6 +249,75 @@ def simulate_drive(
     -------
     Drive
     """
+    return drive_along(
+        lab_scene("lab")[0],
+        shuttle_path,
+        duration,
+        fps,
+        scale_error=scale_error,
+        heading_drift=heading_drift,
+        slip=slip,
+        turn_noise=turn_noise,
+        drift_noise=drift_noise,
+        odom_rate=odom_rate,
+        noise=noise,
+        seed=seed,
+    )
+
+
+def drive_along(
+    scene: Scene,
+    path,
+    duration: float,
+    fps: float,
+    *,
+    camera: Camera | None = None,
+    scale_error: float = 0.03,
+    heading_drift: float = math.radians(3.0),
+    slip: float = 0.005,
+    turn_noise: float = 0.005,
+    drift_noise: float = 0.002,
+    odom_rate: float = 50.0,
+    noise: float = 1.0,
+    seed: int = 0,
+    unmapped: tuple[str, ...] = (),
+    path_params: dict | None = None,
+) -> Drive:
+    """A drive through ``scene`` along ``path``, with frames at ``fps`` and drifting odometry.
+
+    Odometry is integrated (:func:`vislandmark.pose.motion.integrate`) from the true motion
+    with the errors of a badly calibrated vehicle:
+
+        d_odom     = (1 + scale_error) d + N(0, slip^2 |d|)
+        dturn_odom = dturn + heading_drift |d| + N(0, turn_noise^2 |dturn| + drift_noise^2 |d|)
+
+    for each increment d (metres, signed, negative in reverse) and dturn (radians) between
+    odometry samples, starting at (0, 0, 0) in its own frame.
+
+    Parameters
+    ----------
+    scene : Scene
+    path : callable
+        ``path(t) -> (xy (N, 2), heading (N,), forward (N,) bool)`` for times t in seconds
+        from the start, as :func:`shuttle_path`.
+    duration : float
+        Seconds, 0.1..3600.
+    fps : float
+        Frames per second, 1..120.
+    camera : Camera, keyword only
+        The camera on the vehicle, with its pan, tilt and ``mount_height``; default the
+        thesis camera at 1 m, looking ahead.
+    scale_error, heading_drift, slip, turn_noise, drift_noise, odom_rate, noise, seed
+        As for :func:`simulate_drive`.
+    unmapped : tuple of str, keyword only
+        Ids of marks to leave off :meth:`Drive.mark_map`.
+    path_params : dict, keyword only
+        What the path was built with, kept in :attr:`Drive.params`.
+
+    Returns
+    -------
+    Drive
+    """
     duration = check_number(duration, "duration", low=0.1, high=3600.0)
     fps = check_number(fps, "fps", low=1.0, high=120.0)
     odom_rate = check_number(odom_rate, "odom_rate", low=1.0, high=1000.0)
@@ -235,14 +326,19 @@ def simulate_drive(
     scale_error = check_number(scale_error, "scale_error", low=-0.5, high=0.5)
     heading_drift = check_number(heading_drift, "heading_drift")
     seed = check_int(seed, "seed", low=0)
-    scene = lab_scene("lab")[0]
+    check_type(scene, "scene", Scene)
+    if camera is None:
+        camera = dataclasses.replace(Camera.thesis(), mount_height=1.0)
+    check_type(camera, "camera", Camera)
+    if camera.mount_height is None:
+        raise ValueError("The parameter `camera` must have a mount_height (metres) to render from")
     t_frames = np.arange(0.0, duration, 1.0 / fps)
-    xy, heading, _ = shuttle_path(t_frames)
+    xy, heading, _ = path(t_frames)
     truth = np.column_stack([xy, heading])
     t_odom = np.arange(0.0, duration + 1.0 / odom_rate, 1.0 / odom_rate)
-    oxy, oheading, forward = shuttle_path(t_odom)
-    step = np.hypot(*np.diff(oxy, axis=0).T) * np.where(forward[1:], 1.0, -1.0)
-    turn = wrap_angle(np.diff(oheading))
+    oxy, oheading, forward = path(t_odom)
+    true_poses = np.column_stack([oxy, oheading])
+    step, turn = increments(true_poses, forward)
     rng = np.random.default_rng(seed)
     d = (1 + scale_error) * step + rng.normal(size=step.size) * slip * np.sqrt(np.abs(step))
     dturn = (
@@ -251,11 +347,8 @@ def simulate_drive(
         + rng.normal(size=turn.size)
         * np.sqrt(turn_noise**2 * np.abs(turn) + drift_noise**2 * np.abs(step))
     )
-    theta = np.concatenate([[0.0], np.cumsum(dturn)])
-    mid = theta[:-1] + dturn / 2
-    ox = np.concatenate([[0.0], np.cumsum(d * np.cos(mid))])
-    oy = np.concatenate([[0.0], np.cumsum(d * np.sin(mid))])
-    odometry = Odometry(START_STAMP + t_odom, ox, oy, wrap_angle(theta))
+    odo = integrate((0.0, 0.0, 0.0), d, dturn)
+    odometry = Odometry(START_STAMP + t_odom, odo[:, 0], odo[:, 1], wrap_angle(odo[:, 2]))
     params = dict(
         duration=duration,
         fps=fps,
@@ -264,16 +357,19 @@ def simulate_drive(
         slip=slip,
         turn_noise=turn_noise,
         drift_noise=drift_noise,
+        **(path_params or {}),
     )
     return Drive(
         scene,
         START_STAMP + t_frames,
         truth,
         odometry,
-        np.column_stack([oxy, oheading]),
+        true_poses,
+        camera=camera,
         noise=noise,
         seed=seed,
         params=params,
+        unmapped=tuple(unmapped),
     )
 
 
