@@ -31,6 +31,12 @@ from vislandmark.pose import (
 Detection = namedtuple("Detection", "target center")
 
 
+def seen_at(target, bearing, camera=None):
+    """A detection of ``target`` at ``bearing`` (radians) on the centre row of ``camera``."""
+    camera = Camera.thesis() if camera is None else camera
+    return Detection(target, (camera.cx - camera.fx * math.tan(bearing), camera.cy))
+
+
 def wrap(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
@@ -408,14 +414,18 @@ def test_ambiguous_association_is_refused():
     )
     bearing = math.atan2(0.15, 4.0)
     loose = Pose(0.0, 0.0, 0.0, np.diag([0.3**2, 0.3**2, math.radians(5) ** 2]))
-    (a,) = associate([("plate", bearing)], mark_map, loose, camera)
+    (a,) = associate([seen_at("plate", bearing)], camera, mark_map, loose)
     assert a.mark is None and "ambiguous" in a.reason and set(a.candidates) == {"p1", "p2"}
     tight = Pose(0.0, 0.0, 0.0, np.diag([0.01**2, 0.01**2, math.radians(0.2) ** 2]))
     a, b, c = associate(
-        [("plate", bearing), ("outlet", math.atan2(1.0, 4.0)), ("switch", 0.0)],
+        [
+            seen_at("plate", bearing),
+            seen_at("outlet", math.atan2(1.0, 4.0)),
+            seen_at("switch", 0.0),
+        ],
+        camera,
         mark_map,
         tight,
-        camera,
     )
     assert a.mark.id == "p1" and a.reason == ""
     assert b.mark.id == "o1"
@@ -426,9 +436,9 @@ def test_association_gate_and_double_claims():
     camera = Camera.thesis()
     mark_map = MarkMap([Mark("p1", "plate", 4.0, 0.0)])
     tight = Pose(0.0, 0.0, 0.0, np.diag([0.01**2, 0.01**2, math.radians(0.2) ** 2]))
-    (a,) = associate([("plate", math.radians(8))], mark_map, tight, camera)
+    (a,) = associate([seen_at("plate", math.radians(8))], camera, mark_map, tight)
     assert a.mark is None and "within the gate" in a.reason
-    a, b = associate([("plate", 0.0), ("plate", 0.001)], mark_map, tight, camera)
+    a, b = associate([seen_at("plate", 0.0), seen_at("plate", 0.001)], camera, mark_map, tight)
     assert a.mark is None and b.mark is None and "p1" in a.reason
 
 
@@ -436,8 +446,8 @@ def test_association_respects_facing():
     camera = Camera.thesis()
     mark_map = MarkMap([Mark("back", "plate", 4.0, 0.0, facing=0.0)])  # faces away
     pose = Pose(0.0, 0.0, 0.0, np.eye(3) * 1e-4)
-    (a,) = associate([("plate", 0.0)], mark_map, pose, camera)
-    assert a.mark is None and "faces" in a.reason
+    (a,) = associate([seen_at("plate", 0.0)], camera, mark_map, pose)
+    assert a.mark is None and "predicted in view" in a.reason
 
 
 # ------------------------------------------------------------------------------ prediction
@@ -454,7 +464,7 @@ def test_predict_marks_regions_contain_the_marks():
         ]
     )
     pose = Pose(0.1, -0.1, 0.05, np.diag([0.05**2, 0.05**2, math.radians(1) ** 2]))
-    preds = predict_marks(pose, mark_map, camera, camera_height=0.8)
+    preds = predict_marks(camera, mark_map, pose, camera_height=0.8)
     a, b, c, d = preds
     # Mark a: known height, so rows are predicted; the true pixel is inside the region.
     local = _vehicle_frame(pose, mark_map.get("a"))
@@ -469,7 +479,7 @@ def test_predict_marks_regions_contain_the_marks():
     assert abs(a.bearing - math.atan2(local[1], local[0])) < 1e-12
     # More uncertainty, wider region.
     loose = dataclasses.replace(pose, covariance=pose.covariance * 16)
-    wide = predict_marks(loose, mark_map, camera, camera_height=0.8)[0].region
+    wide = predict_marks(camera, mark_map, loose, camera_height=0.8)[0].region
     assert wide[2] - wide[0] > x1 - x0
 
 
@@ -477,12 +487,12 @@ def test_pan_to_view_centres_the_mark():
     camera = Camera.thesis(tilt=math.radians(4))
     pose = Pose(1.0, 2.0, 0.3, np.eye(3) * 1e-6)
     mark = Mark("d", "plate", 3.0, 5.0, 1.5)
-    pan = pan_to_view(pose, mark, camera)
+    pan = pan_to_view(camera, mark, pose)
     turned = dataclasses.replace(camera, pan=pan)
     local = _vehicle_frame(pose, mark)
     u, _ = turned.project([[*local, 1.5]], height=0.5)[0]
     assert u == pytest.approx(turned.cx, abs=1e-9)
-    assert predict_marks(pose, MarkMap([mark]), turned)[0].in_view
+    assert predict_marks(turned, MarkMap([mark]), pose)[0].in_view
 
 
 def _vehicle_frame(pose, mark):
@@ -550,8 +560,17 @@ def test_locate_three_repeated_marks_without_prior_is_ambiguous():
         for k, a in enumerate(np.radians([0, 120, 240]))
     ]
     loc = locate(detections_for(WIDE, (0.0, 0.0, 0.0), marks), WIDE, MarkMap(marks))
-    assert loc.pose is None and loc.method == "none"
-    assert "ambiguous" in loc.reasons[0]
+    assert loc.pose is None and loc.method == "ambiguous"
+    assert "ambiguous" in loc.reasons[0] and "ambiguous" in loc.message
+    # every pose listed sees the three bearings exactly (the marks permuted); the truth, its
+    # turns by 120 and 240 degrees, and the three from beyond the triangle (no facing given)
+    xy = np.array([m.xy for m in marks])
+    seen = sorted(loc.bearings)
+    for p in loc.hypotheses:
+        assert np.allclose(sorted(wrap(true_bearings((p.x, p.y, p.heading), xy))), seen)
+    assert min(pose_error(p, (0.0, 0.0, 0.0))[0] for p in loc.hypotheses) < 1e-6
+    assert len(loc.hypotheses) == 6
+    assert sum(loc.probabilities) == pytest.approx(1.0)
 
 
 def test_locate_with_prior_one_or_two_marks_updates_the_prior():
@@ -575,12 +594,14 @@ def test_locate_with_prior_resects_and_reports_outliers():
     dets = detections_for(WIDE, truth, marks)
     loc = locate(dets, WIDE, mark_map, prior=prior, sigma=math.radians(0.1))
     assert loc.method == "resect" and loc.used == (0, 1, 2, 3, 4)
-    assert pose_error(loc.pose, truth)[0] < 1e-6
+    # the prior is weighed, not only started from: the error is within the posterior's own
+    # spread and a fraction of the prior's
+    assert pose_error(loc.pose, truth)[0] < min(2 * loc.pose.position_std, 0.2 * 0.036)
     # A false detection far from every mark's predicted bearing is left out.
     extra = Detection("plate", (WIDE.cx - 300 * math.tan(math.radians(45)), 200.0))
     loc = locate([*dets, extra], WIDE, mark_map, prior=prior, sigma=math.radians(0.1))
     assert loc.unassociated == (5,) and "gate" in loc.reasons[5]
-    assert pose_error(loc.pose, truth)[0] < 1e-6
+    assert pose_error(loc.pose, truth)[0] < 2 * loc.pose.position_std
 
 
 def test_locate_nothing():

@@ -41,14 +41,28 @@ def _errors(drive, records, first=0):
     return e, np.degrees(np.abs(dh))
 
 
+def _nees(drive, records):
+    """Squared Mahalanobis distance of each claimed pose's error under its own covariance."""
+    out = []
+    for r in records:
+        e = r.pose.vector - drive.truth[r.frame]
+        e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi
+        out.append(float(e @ np.linalg.solve(r.pose.covariance, e)))
+    return np.array(out)
+
+
 def test_every_frame_has_a_pose_close_to_the_truth(drive_bag, records):
     drive, _ = drive_bag
     assert len(records) == len(drive)
     start = next(i for i, r in enumerate(records) if r.pose is not None)
     assert records[start].method == "start" and start < len(records) // 2
-    assert all(r.pose is not None for r in records[start:])
+    assert all(r.pose is not None and r.state == "tracking" for r in records[start:])
     assert all(why for r in records[:start] for why in r.reasons)
-    e, eh = _errors(drive, records[start:], start)
+    # every claimed pose holds its covariance (chi-square, 3 dof: 7.81 is its 95 % point)
+    nees = _nees(drive, records[start:])
+    assert np.mean(nees <= 7.81) >= 0.95 and nees.max() < 16.3
+    settled = start + 22  # 1.5 s after the start
+    e, eh = _errors(drive, records[settled:], settled)
     assert np.median(e) < 0.03 and np.percentile(e, 95) < 0.08
     assert np.median(eh) < 0.3 and np.percentile(eh, 95) < 0.5
     dead = np.hypot(*(drive.dead_reckoning()[:, :2] - drive.truth[:, :2]).T)
@@ -62,11 +76,21 @@ def test_the_json_record_carries_the_locate_pose_object(records):
     rec = next(r for r in records if r.used)
     assert records[0].to_json()["pose"] is None
     out = json.loads(json.dumps(rec.to_json()))
-    assert set(out) == {"stamp", "frame", "method", "pose", "marks", "unused"}
+    assert set(out) == {
+        "stamp",
+        "frame",
+        "state",
+        "method",
+        "pose",
+        "hypotheses",
+        "candidates",
+        "marks",
+        "unused",
+    }
     assert set(out["pose"]) == {"x", "y", "heading_deg", "std"}
     assert set(out["pose"]["std"]) == {"x", "y", "heading_deg"}
     assert out["pose"]["heading_deg"] == pytest.approx(math.degrees(rec.pose.heading), abs=1e-3)
-    assert [m["id"] for m in out["marks"]] == [m for m in rec.marks if m is not None]
+    assert [m["id"] for m in out["marks"]] == [m.id for m in rec.marks if m is not None]
     assert all(u["reason"] for r in records for u in r.to_json()["unused"])
     assert {"target", "center", "bearing_deg"} <= set(out["marks"][0])
 
@@ -80,6 +104,7 @@ def test_without_odometry_a_prior_starts_the_track(drive_bag):
     assert recs[0].method == "start" and all(r.pose is not None for r in recs)
     e, _ = _errors(drive, recs)
     assert e[0] < math.hypot(0.1, 0.1)
+    assert np.mean(_nees(drive, recs) <= 7.81) >= 0.95
 
 
 def test_a_camera_of_another_aspect_is_refused_and_one_of_the_same_is_rescaled(drive_bag):
@@ -170,10 +195,15 @@ class _Perturbed:
 )
 def test_the_defaults_hold_with_real_looking_bearings(drive_bag, px, focal, single):
     """0.1° of bearing noise (1.6 px), a 1 % focal-length error, or one mark a frame from
-    frame 60 on: once the filter has settled (the second half), still within the aims."""
+    frame 60 on: every claimed pose holds its covariance, and once the filter has settled
+    (the second half) the position is within the aims. The heading's p95 is held to 1°: the
+    pose starts from the first two marks (frame 3) and the marks hang in one corner, so its
+    heading is told from its sideways position only slowly."""
     drive, path = drive_bag
     c = drive.camera
-    camera = Camera(c.width, c.height, c.fx * focal, c.fy * focal, c.cx, c.cy)
+    camera = Camera(
+        c.width, c.height, c.fx * focal, c.fy * focal, c.cx, c.cy, mount_height=c.mount_height
+    )
     recognizer = _Perturbed(drive.mark_map(), px, single)
     recs = list(
         track(
@@ -192,4 +222,6 @@ def test_the_defaults_hold_with_real_looking_bearings(drive_bag, px, focal, sing
         ) > 0.8 * (len(recs) - single)
     e, eh = _errors(drive, recs[half:], half)
     assert np.median(e) < 0.03 and np.percentile(e, 95) < 0.08
-    assert np.percentile(eh, 95) < 0.5
+    assert np.percentile(eh, 95) < 1.0
+    claimed = [r for r in recs if r.pose is not None]
+    assert np.mean(_nees(drive, claimed) <= 7.81) >= 0.95

@@ -1,28 +1,11 @@
-"""A pose for every frame of a recorded drive: recognition, association, resection and odometry.
+"""A pose for every frame of a recorded drive: recognition, then the tracker.
 
-:func:`track` runs each frame through the recognizer, turns the detections into bearings, and
-keeps one :class:`~vislandmark.pose.PoseFilter` over the drive (thesis App. A and §7.2):
-
-1. Before the filter has started, a frame whose ``start_marks`` (four) marks
-   :func:`~vislandmark.pose.locate` resolves without a prior starts it (or ``prior`` does).
-2. Between frames the filter is predicted by the odometry's increment (interpolated at the
-   frames' stamps); without odometry it stands still and its covariance grows with time.
-3. Each frame's detections are associated with the map from the predicted pose
-   (:func:`~vislandmark.pose.associate`), each bearing is gated, and the frame's bearings take
-   one joint, iterated update (:meth:`~vislandmark.pose.PoseFilter.update_many`): one or two
-   marks are enough to carry the pose.
-4. When three or more detections are seen and the filter refuses most, or associates none,
-   :func:`~vislandmark.pose.resect` (from the frame alone) re-anchors it.
-
-The filter learns the odometry's errors: with odometry it carries its heading drift (radians
-per metre driven, the error of a wheel-diameter difference; prior :data:`BIAS_STD`, 5°/m) and
-its distance scale (prior :data:`SCALE_STD`, 5 %) as states, which the innovations' *mean*
-moves, so that a steady drift or a wrong wheel size is taken off the odometry instead of the
-pose lagging behind it; a re-anchoring resection replaces the pose and keeps them. Motion
-noise also adapts to the odometry: the squared normalised innovations (NIS, expected 1) are
-averaged over the last frames, and the filter's ``slip``, ``turn_slip`` and ``drift`` are scaled
-by a factor that grows while the average NIS is above 1 and shrinks while it is below, so
-odometry worse than the defaults widens the filter instead of letting it lag.
+:func:`track` runs each frame through the recognizer and hands its detections to one
+:class:`~vislandmark.pose.Tracker` (thesis App. A and §7.2): the odometry moves its pose
+hypotheses between frames, each frame's detections are associated with the map jointly, and a
+pose is claimed only while one hypothesis holds nearly all the weight (see
+:mod:`vislandmark.pose.tracker`). Where repeated marks leave several poses possible, the record
+says ``"ambiguous"`` and lists them.
 
 :func:`write_track` writes the records as a bag: ``geometry_msgs/PoseWithCovarianceStamped`` on
 ``/vislandmark/pose`` and one ``visualization_msgs/ImageMarker`` per detection on
@@ -33,57 +16,39 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import warnings
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from ._validate import check_type
 from .pose import (
     DEFAULT_GATE,
     DEFAULT_SIGMA,
+    AssociationModel,
     Camera,
-    DegenerateGeometry,
-    InconsistentBearings,
     MarkMap,
     Pose,
-    PoseFilter,
-    associate,
-    locate,
-    resect,
+    Tracker,
+    TrackRecord,
 )
+from .pose.tracker import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP
 from .recognition import Recognizer
-from .sources import MAX_PIXELS, CapturedFrame, open_source
+from .sources import MAX_PIXELS, CapturedFrame, SourceError, open_source
 from .sources.bags import BagWriter, Odometry, read_odometry
 from .targets import builtin_targets
 
-SLIP = 0.02
-"""Base forward-distance noise of the filter, m / sqrt(m)."""
-
-TURN_SLIP = 0.02
-"""Base turn noise, rad / sqrt(rad)."""
-
-DRIFT = math.radians(1.0)
-"""Base heading noise per distance, rad / sqrt(m)."""
-
-BIAS_STD = math.radians(5.0)
-"""Prior standard deviation of the odometry's heading drift, rad / m: the filter learns it."""
-
-BIAS_WALK = math.radians(0.5)
-"""How far the odometry's heading drift may wander, rad / m per sqrt(m) driven."""
-
-SCALE_STD = 0.05
-"""Prior standard deviation of the odometry's distance scale error, fraction: learnt too."""
-
-STILL_NOISE = (0.1, 0.1, 0.05)
-"""Without odometry: the random walk of a vehicle that may move, in x, y (m / sqrt(s)) and
-heading (rad / sqrt(s))."""
-
-ADAPT_RANGE = (1.0, 400.0)
-"""Bounds of the motion-noise factor (on the variances)."""
-
-ADAPT_RATE = 0.15
-"""How fast the factor follows the average NIS, per frame with a bearing."""
+__all__ = [
+    "DETECTIONS_TOPIC",
+    "POSE_TOPIC",
+    "TrackRecord",
+    "map_recognizer",
+    "map_targets",
+    "track",
+    "write_track",
+]
 
 POSE_TOPIC = "/vislandmark/pose"
 """Topic of :func:`write_track`'s poses."""
@@ -92,100 +57,31 @@ DETECTIONS_TOPIC = "/vislandmark/detections"
 """Topic of :func:`write_track`'s detections."""
 
 
-@dataclass(frozen=True)
-class TrackRecord:
-    """The outcome of one frame of :func:`track`.
+def map_targets(mark_map: MarkMap, targets=None) -> list:
+    """The targets a map's marks use, from ``targets`` (default the built-in ones).
 
-    Attributes
-    ----------
-    frame : int
-        The frame's index in its source.
-    stamp : float
-        Its stamp, seconds.
-    pose : Pose or None
-        None only before the filter has started.
-    method : str
-        ``"start"`` (the filter started here), ``"resect"`` (re-anchored by resection),
-        ``"update"`` (predicted and updated by bearings), ``"predict"`` (no bearing used) or
-        ``"none"`` (not started).
-    detections : tuple
-        The recognizer's detections, best first.
-    bearings : tuple of float
-        Each detection's bearing, radians.
-    marks : tuple of (str or None)
-        The map id each detection was used as, or None.
-    reasons : tuple of str
-        Per detection: empty when used, otherwise why not.
+    Raises
+    ------
+    ValueError
+        A mark's target is none of ``targets``; the message names the mark, its target and
+        the known targets.
     """
-
-    frame: int
-    stamp: float
-    pose: Pose | None
-    method: str
-    detections: tuple
-    bearings: tuple[float, ...]
-    marks: tuple[str | None, ...]
-    reasons: tuple[str, ...]
-
-    @property
-    def used(self) -> tuple[int, ...]:
-        """Indexes of the detections the pose used."""
-        return tuple(i for i, m in enumerate(self.marks) if m is not None)
-
-    def to_json(self) -> dict:
-        """``{"stamp", "frame", "method", "pose", "marks", "unused"}``; ``pose`` is the object
-        ``vislandmark locate --json`` prints (metres, degrees), or null."""
-        detail = [
-            {
-                "target": d.target,
-                "center": [round(float(c), 2) for c in d.center],
-                "bearing_deg": round(math.degrees(b), 3),
-            }
-            for d, b in zip(self.detections, self.bearings)
-        ]
-        return {
-            "stamp": round(self.stamp, 6),
-            "frame": self.frame,
-            "method": self.method,
-            "pose": pose_json(self.pose),
-            "marks": [{"id": m, **detail[i]} for i, m in enumerate(self.marks) if m is not None],
-            "unused": [
-                {**detail[i], "reason": r}
-                for i, r in enumerate(self.reasons)
-                if self.marks[i] is None
-            ],
-        }
+    known = list(builtin_targets() if targets is None else targets)
+    names = {t.name for t in known}
+    for m in mark_map.marks:
+        if m.target not in names:
+            raise ValueError(
+                f"map mark {m.id!r} uses target {m.target!r}, which no target defines (known: "
+                f"{', '.join(sorted(names))}); give its target file with --target"
+            )
+    wanted = {m.target for m in mark_map.marks}
+    return [t for t in known if t.name in wanted]
 
 
-def pose_json(pose: Pose | None) -> dict | None:
-    """A pose as JSON: x, y (metres, 4 decimals), heading_deg (3), std of the three."""
-    if pose is None:
-        return None
-    sx, sy, sh = pose.std
-    return {
-        "x": round(pose.x, 4),
-        "y": round(pose.y, 4),
-        "heading_deg": round(math.degrees(pose.heading), 3),
-        "std": {"x": round(sx, 4), "y": round(sy, 4), "heading_deg": round(math.degrees(sh), 3)},
-    }
-
-
-class _Motion:
-    """Odometry increments between two stamps, in the vehicle frame."""
-
-    def __init__(self, odometry: Odometry) -> None:
-        self.t = np.asarray(odometry.stamp, dtype=float)
-        self.x = np.asarray(odometry.x, dtype=float)
-        self.y = np.asarray(odometry.y, dtype=float)
-        self.h = np.unwrap(np.asarray(odometry.heading, dtype=float))
-
-    def between(self, t0: float, t1: float) -> tuple[float, float]:
-        """(d_forward metres, d_turn radians) from t0 to t1 (clamped to the odometry's span)."""
-        ts = np.array([t0, t1])
-        x, y, h = (np.interp(ts, self.t, v) for v in (self.x, self.y, self.h))
-        dx, dy, dturn = x[1] - x[0], y[1] - y[0], h[1] - h[0]
-        mid = h[0] + dturn / 2
-        return float(dx * math.cos(mid) + dy * math.sin(mid)), float(dturn)
+def map_recognizer(mark_map: MarkMap, camera: Camera, targets=None) -> Recognizer:
+    """The recognizer of the targets a map's marks use (:func:`map_targets`), for the pixels'
+    aspect of ``camera``."""
+    return Recognizer(map_targets(mark_map, targets), pixel_aspect=camera.fy / camera.fx)
 
 
 def _frames_of(frames, topic: str | None, max_pixels: int) -> Iterable[CapturedFrame]:
@@ -204,14 +100,15 @@ def track(
     prior: Pose | None = None,
     sigma: float = DEFAULT_SIGMA,
     gate: float = DEFAULT_GATE,
+    model: AssociationModel | None = None,
     adaptive: bool = True,
     slip: float = SLIP,
     turn_slip: float = TURN_SLIP,
     drift: float = DRIFT,
-    start_marks: int = 4,
     bias_std: float = BIAS_STD,
     bias_walk: float = BIAS_WALK,
     scale_std: float = SCALE_STD,
+    confidence: float = 0.99,
     topic: str | None = None,
     max_pixels: int = MAX_PIXELS,
     on_note: Callable[[str], None] | None = None,
@@ -228,33 +125,30 @@ def track(
     camera : Camera, keyword only
         Default :meth:`Camera.thesis`. Frames of its size are used as they are; of another
         size with the same aspect ratio, through :meth:`Camera.scaled` (said once through
-        ``on_note``); of another aspect ratio, refused.
+        ``on_note``); of another aspect ratio, refused. With its ``mount_height``, the marks'
+        heights tell them apart and carry range.
     recognizer : Recognizer, keyword only
-        Default: the built-in targets the map uses.
+        Default :func:`map_recognizer`: the built-in targets the map uses.
     odometry : Odometry, str or path, keyword only
         Odometry poses (:func:`~vislandmark.sources.bags.read_odometry`, or a file it reads).
     prior : Pose, keyword only
-        Start pose and covariance; without it the filter starts at the first frame that
-        resolves three marks.
+        Start pose and covariance; without it the tracker starts from the data.
     sigma : float, keyword only
         Bearing noise, radians (:data:`~vislandmark.pose.DEFAULT_SIGMA`).
     gate : float, keyword only
-        Association and update gate, chi-square 1 dof.
+        Association gate, chi-square for one degree of freedom.
+    model : AssociationModel, keyword only
+        Every association parameter at once; overrides ``sigma`` and ``gate``.
     adaptive : bool, keyword only
-        Scale the motion noise by the innovations (see the module's notes).
+        Scale the motion noise by the innovations.
     slip, turn_slip, drift : float, keyword only
-        Base motion noise of :class:`~vislandmark.pose.PoseFilter`.
-    bias_std, bias_walk : float, keyword only
-        The odometry's heading drift, learnt by the filter: its prior standard deviation
-        (rad / m) and how far it may wander (rad / m per sqrt(m) driven); ``bias_std=0``
-        leaves it out. Without odometry there is no drift to learn.
-    scale_std : float, keyword only
-        The odometry's distance scale error, learnt likewise: its prior standard deviation,
-        fraction; 0 leaves it out.
-    start_marks : int, keyword only
-        Marks a resection from one frame alone needs to start or re-anchor the track, >= 3.
-        Three bearings fit any pose exactly, so a false detection among three goes unseen;
-        with four the residual test can catch it.
+        Base motion noise of the filters.
+    bias_std, bias_walk, scale_std : float, keyword only
+        The odometry's heading drift (rad / m; its wander, rad / m per sqrt(m)) and distance
+        scale error (fraction) learnt by the filters; 0 leaves one out. Without odometry there
+        is nothing to learn.
+    confidence : float, keyword only
+        The probability one hypothesis must hold for its pose to be claimed.
     topic : str, keyword only
         The image topic when ``frames`` names a bag.
     max_pixels : int, keyword only
@@ -268,180 +162,58 @@ def track(
     Yields
     ------
     TrackRecord
-        Once the filter has started, every record has a pose.
+        ``pose`` is None while no pose is claimed (``state`` says why).
 
     Raises
     ------
     ValueError
-        A frame whose aspect ratio is not the camera's.
+        A frame whose aspect ratio is not the camera's; a map target the recognizer does not
+        look for.
     """
-    if not isinstance(mark_map, MarkMap):
-        raise TypeError(f"The parameter `mark_map` must be a MarkMap, got {mark_map!r}")
-    camera = Camera.thesis() if camera is None else camera
-    if not isinstance(camera, Camera):
-        raise TypeError(f"The parameter `camera` must be a Camera, got {camera!r}")
-    if prior is not None and not isinstance(prior, Pose):
-        raise TypeError(f"The parameter `prior` must be a Pose, got {prior!r}")
-    if isinstance(start_marks, bool) or not isinstance(start_marks, int) or start_marks < 3:
-        raise ValueError(f"The parameter `start_marks` must be an int >= 3, got {start_marks!r}")
+    check_type(mark_map, "mark_map", MarkMap)
+    camera = Camera.thesis() if camera is None else check_type(camera, "camera", Camera)
+    check_type(prior, "prior", Pose, optional=True)
     if recognizer is None:
-        wanted = {m.target for m in mark_map.marks}
-        targets = [t for t in builtin_targets() if t.name in wanted] or builtin_targets()
-        recognizer = Recognizer(targets, pixel_aspect=camera.fy / camera.fx)
+        recognizer = map_recognizer(mark_map, camera)
+    names = getattr(recognizer, "targets", None)
+    recognized = [t.name for t in names] if names is not None else None
     if isinstance(odometry, (str, os.PathLike)):
         odometry = read_odometry(odometry)
-    motion = _Motion(odometry) if odometry is not None else None
-    base = np.array([slip, turn_slip, drift], dtype=float)
-    factor, nis = ADAPT_RANGE[0], 1.0
-
-    def new_filter(pose: Pose) -> PoseFilter:
-        return PoseFilter(
-            pose,
-            slip=slip,
-            turn_slip=turn_slip,
-            drift=drift,
-            gate=gate,
-            bias_std=bias_std if motion is not None else 0.0,
-            bias_walk=bias_walk,
-            scale_std=scale_std if motion is not None else 0.0,
-        )
-
-    filt: PoseFilter | None = None
-    last_stamp = None
+    model = AssociationModel(sigma=sigma, gate=gate) if model is None else model
+    tracker = Tracker(
+        mark_map,
+        camera,
+        odometry=odometry,
+        prior=prior,
+        model=model,
+        recognized=recognized,
+        slip=slip,
+        turn_slip=turn_slip,
+        drift=drift,
+        bias_std=bias_std,
+        bias_walk=bias_walk,
+        scale_std=scale_std,
+        adaptive=adaptive,
+        confidence=confidence,
+    )
     source = _frames_of(frames, topic, max_pixels)
     given, fitted = camera, camera
     what = camera_name or f"the camera ({camera.name or 'unnamed'})"
     note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=3))
     for frame in source:
         image = frame.image
-        if image.shape != (camera.height, camera.width):
+        if image.shape != (fitted.height, fitted.width):
             height, width = image.shape
-            camera = given.for_frame(width, height, source=what)
-            if camera is not fitted and camera is not given:
+            scaled = given.for_frame(width, height, source=what)
+            if scaled is not given:
                 note(
                     f"{what} is calibrated for {given.width}x{given.height} pixels; frame "
                     f"{frame.index} is {width}x{height}, the same aspect ratio: using it "
                     f"scaled by {width / given.width:g}"
                 )
-            fitted = camera
-        detections = tuple(recognizer.recognize(image).detections)
-        if detections:
-            uv = np.array([d.center for d in detections], dtype=float)
-            bearings = camera.bearings(uv[:, 0], uv[:, 1])
-        else:
-            bearings = np.zeros(0)
-        n = len(detections)
-        marks: list[str | None] = [None] * n
-        reasons = [""] * n
-        method = "none"
-        if filt is None and prior is not None:
-            filt = new_filter(prior)
-            method = "start"
-        elif filt is not None:
-            if motion is not None:
-                filt.predict(*motion.between(last_stamp, frame.timestamp))
-            else:
-                dt = abs(frame.timestamp - last_stamp)
-                filt.inflate(np.diag(np.square(STILL_NOISE)) * dt)
-        last_stamp = frame.timestamp
-        if filt is None:
-            loc = locate(detections, camera, mark_map, sigma=sigma, gate=gate)
-            if loc.pose is not None and loc.method == "resect" and loc.pose.dof >= start_marks - 3:
-                filt = new_filter(loc.pose)
-                method = "start"
-                marks = [m.id if s == "used" else None for m, s in zip(loc.marks, loc.status)]
-                reasons = list(loc.reasons)
-            else:
-                why = "the track has not started: " + (
-                    loc.message or f"{len(loc.used)} marks resolved, {start_marks} are needed"
-                )
-                reasons = [r or why for r in loc.reasons]
-            yield TrackRecord(
-                frame.index,
-                frame.timestamp,
-                None if filt is None else filt.pose,
-                method,
-                detections,
-                tuple(bearings.tolist()),
-                tuple(marks),
-                tuple(reasons),
-            )
-            continue
-        pairs = [(d.target, float(b)) for d, b in zip(detections, bearings)]
-        found = associate(pairs, mark_map, filt.pose, camera, sigma=sigma, gate=gate)
-        chosen = [a for a in found if a.mark is not None]
-        for a in found:
-            reasons[a.index] = a.reason
-        innovations = []
-        accepted = []
-        if method != "start":
-            method = "predict"
-        records = (
-            filt.update_many([a.bearing for a in chosen], [a.mark.xy for a in chosen], sigma)
-            if chosen
-            else []
-        )
-        for a, record in zip(chosen, records):
-            innovations.append(record.mahalanobis2)
-            if record.accepted:
-                accepted.append(a)
-                marks[a.index] = a.mark.id
-            elif record.mahalanobis2 > gate:
-                reasons[a.index] = (
-                    f"refused by the gate ({math.sqrt(record.mahalanobis2):.1f} sigma)"
-                )
-            else:
-                reasons[a.index] = "refused: it disagrees with the frame's other bearings"
-        if accepted and method == "predict":
-            method = "update"
-        if n >= 3 and (not chosen or 2 * len(accepted) < len(chosen)):
-            anchored = _reanchor(
-                detections, bearings, chosen, camera, mark_map, sigma, gate, start_marks
-            )
-            if anchored is not None:
-                pose, ids = anchored
-                filt.reset(pose)
-                marks = list(ids)
-                reasons = [r if ids[i] is None else "" for i, r in enumerate(reasons)]
-                method = "resect"
-        if adaptive and innovations:
-            nis = 0.7 * nis + 0.3 * float(np.mean(innovations))
-            factor *= math.exp(ADAPT_RATE * math.log(max(nis, 1e-3)))
-            factor = min(max(factor, ADAPT_RANGE[0]), ADAPT_RANGE[1])
-            filt.slip, filt.turn_slip, filt.drift = (base * math.sqrt(factor)).tolist()
-        yield TrackRecord(
-            frame.index,
-            frame.timestamp,
-            filt.pose,
-            method,
-            detections,
-            tuple(bearings.tolist()),
-            tuple(marks),
-            tuple(reasons),
-        )
-
-
-def _reanchor(detections, bearings, chosen, camera, mark_map, sigma, gate, start_marks):
-    """A resection from this frame alone: (pose, map id per detection), or None."""
-    if len(chosen) >= start_marks:
-        try:
-            pose = resect(
-                bearings[[a.index for a in chosen]],
-                np.array([a.mark.xy for a in chosen]),
-                sigma,
-            )
-        except (DegenerateGeometry, InconsistentBearings):
-            pose = None
-        if pose is not None:
-            ids: list[str | None] = [None] * len(detections)
-            for k, a in enumerate(chosen):
-                if k not in pose.rejected:
-                    ids[a.index] = a.mark.id
-            return pose, ids
-    loc = locate(detections, camera, mark_map, sigma=sigma, gate=gate)
-    if loc.pose is None or loc.method != "resect" or loc.pose.dof < start_marks - 3:
-        return None
-    return loc.pose, [m.id if s == "used" else None for m, s in zip(loc.marks, loc.status)]
+            fitted = scaled
+        detections = recognizer.recognize(image).detections
+        yield tracker.step(detections, frame.timestamp, frame=frame.index, camera=fitted)
 
 
 def write_track(
@@ -465,14 +237,34 @@ def write_track(
     ----------
     records : iterable of TrackRecord
     path : str or path
-        A new bag (:class:`~vislandmark.sources.bags.BagWriter`; ``.bag``: ROS 1).
+        What to create, new: ``NAME.bag`` a ROS 1 bag file; ``NAME.mcap`` one MCAP file (ROS 2
+        messages, as ``ros2 bag play NAME.mcap`` and Foxglove read it); any other name a ROS 2
+        bag folder (:class:`~vislandmark.sources.bags.BagWriter`: MCAP storage, or sqlite3
+        with ``format="rosbag2"``).
     format : {"mcap", "rosbag2", "rosbag1"} or None
+        None: from the name.
 
     Returns
     -------
     int
         Poses written.
     """
+    path = Path(path)
+    if path.suffix.lower() == ".mcap" and format in (None, "mcap"):
+        if path.exists():
+            raise SourceError(str(path), "already exists: a bag is written only as new")
+        folder = path.with_name(path.name + ".partial")
+        try:
+            count = _write_track(records, folder, "mcap", frame_id, camera_frame)
+            (inner,) = folder.glob("*.mcap")
+            inner.replace(path)
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+        return count
+    return _write_track(records, path, format, frame_id, camera_frame)
+
+
+def _write_track(records, path, format, frame_id, camera_frame) -> int:
     count = 0
     with BagWriter(path, format) as bag:
         t = {

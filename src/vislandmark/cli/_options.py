@@ -307,24 +307,40 @@ def camera_for_frame(
     return fitted
 
 
-PRIOR_COVARIANCE = np.diag([0.25, 0.25, np.radians(10.0) ** 2])
-"""Covariance given to a --prior: (0.5 m)² in x and y, (10°)² in heading, radians²."""
+PRIOR_STD = (0.5, 10.0)
+"""Standard deviations given to a --prior without its own: 0.5 m in x and y, 10° in heading."""
+
+PRIOR_COVARIANCE = np.diag([PRIOR_STD[0] ** 2, PRIOR_STD[0] ** 2, np.radians(PRIOR_STD[1]) ** 2])
+"""Covariance of a --prior without its own stds: metres², metres², radians²."""
 
 
 def add_prior_option(p: argparse.ArgumentParser, help: str) -> None:
-    """--prior X,Y,HEADING: a pose estimate, metres and degrees."""
-    p.add_argument("--prior", metavar="X,Y,HEADING", help=help)
+    """--prior X,Y,HEADING[,STD_XY,STD_HEADING]: a pose estimate, metres and degrees."""
+    p.add_argument(
+        "--prior",
+        metavar="X,Y,HEADING[,STD_XY,STD_HEADING]",
+        help=f"{help}; metres, metres, degrees, and optionally its standard deviations in "
+        f"metres (x and y) and degrees (default {PRIOR_STD[0]:g} m, {PRIOR_STD[1]:g}°)",
+    )
 
 
 def prior_from(args: argparse.Namespace) -> Pose | None:
-    """The --prior pose (covariance :data:`PRIOR_COVARIANCE`), or None."""
+    """The --prior pose with its covariance (:data:`PRIOR_COVARIANCE` without stds), or None."""
     if not args.prior:
         return None
+    expected = "expected X,Y,HEADING or X,Y,HEADING,STD_XY,STD_HEADING (m, m, degrees, m, degrees)"
     try:
-        x, y, heading = parse_numbers(args.prior, "--prior", 3)
+        values = parse_numbers(args.prior, "--prior")
     except InputError:
-        raise InputError(f"--prior {args.prior!r}: expected X,Y,HEADING (m, m, degrees)") from None
-    return Pose(x, y, float(np.radians(heading)), PRIOR_COVARIANCE)
+        raise InputError(f"--prior {args.prior!r}: {expected}") from None
+    if len(values) not in (3, 5):
+        raise InputError(f"--prior {args.prior!r}: {expected}")
+    x, y, heading = values[:3]
+    std_xy, std_heading = values[3:] if len(values) == 5 else PRIOR_STD
+    if not (std_xy > 0 and std_heading > 0):
+        raise InputError(f"--prior {args.prior!r}: the standard deviations must be positive")
+    cov = np.diag([std_xy**2, std_xy**2, np.radians(std_heading) ** 2])
+    return Pose(x, y, float(np.radians(heading)), cov)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -9,7 +9,6 @@ import numpy as np
 
 from ..pose import Location, MarkMap, locate
 from ..recognition.recognizer import Recognition
-from ..track import pose_json
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_OK,
@@ -98,7 +97,7 @@ def location_json(image: str, result: Recognition, location: Location) -> dict:
     """One image's pose (metres, degrees) and the use made of each detection, as JSON."""
     out: dict = {
         "image": str(image),
-        "pose": pose_json(location.pose),
+        "pose": None if location.pose is None else location.pose.to_json(),
         "method": location.method,
         "message": location.message,
     }

@@ -14,7 +14,7 @@ from .._progress import ProgressBar
 from ..pose import MarkMap
 from ..sources import is_bag, open_source, read_odometry
 from ..targets import builtin_targets
-from ..track import track, write_track
+from ..track import map_targets, track, write_track
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -46,19 +46,25 @@ def add_parser(sub) -> None:
         "track",
         help="a pose for every frame of a recorded drive (ROS bag, video, folder), with odometry",
         description=(
-            "Recognise the marks in every frame of a recording, associate them with the map "
-            "and keep one pose filter over the drive: it starts at the first frame that "
-            "resolves four marks (or at --prior), moves with the odometry between frames "
-            "(nav_msgs/Odometry from the bag, or --odom-csv), and is updated by every bearing, "
-            "so that frames with one or two marks keep a pose; three or more re-anchor it by "
-            "resection when the filter refuses them. Prints one line per frame (metres, "
-            "degrees), or with --json one JSON object per frame: stamp (seconds), frame "
-            "(index), method, pose (as locate --json prints it), marks (the detections used, "
-            "with their map id) and unused (the others, with the reason). -o writes the poses "
-            "and detections as a bag that rviz2 or Foxglove replay beside the camera topic."
+            "Recognise the marks in every frame of a recording and follow the vehicle's pose "
+            "with the map: each frame's detections are associated with the marks jointly, pose "
+            "hypotheses move with the odometry between frames (nav_msgs/Odometry from the "
+            "bag, or --odom-csv) and are updated by every bearing (and elevation, with a "
+            "camera file's mount_height and the marks' heights), so that frames with one or "
+            "two marks keep a pose. Without --prior the track starts from the frames "
+            "themselves. Where repeated marks leave several poses possible, no pose is "
+            "claimed: the frame says 'ambiguous' and how many poses fit, until the data tells "
+            "them apart. Prints one line per frame (metres, degrees), or with --json one JSON "
+            "object per frame (docs/formats.md, 'The track JSON line'): stamp (seconds), "
+            "frame (index), state, method, pose (as locate --json prints it, or null), "
+            "hypotheses (how many poses fit), candidates (their poses and probabilities when "
+            "no pose is claimed), marks (the detections used, with their map id) and unused "
+            "(the others, with the reason). -o writes the poses and detections as a bag that "
+            "rviz2 or Foxglove replay beside the camera topic."
         ),
-        epilog="Exit status: 0 when every frame was read, 2 for bad input or unreadable "
-        "frames, 130 when stopped by Ctrl-C.",
+        epilog="The summary line counts the frames with a pose, the ambiguous ones and those "
+        "without (before the start, or lost). Exit status: 0 when every frame was read, 2 for "
+        "bad input or unreadable frames, 130 when stopped by Ctrl-C.",
     )
     p.add_argument(
         "source",
@@ -85,9 +91,7 @@ def add_parser(sub) -> None:
         help="odometry as CSV: header stamp,x,y,heading (seconds, metres, metres, degrees)",
     )
     add_camera_option(p)
-    add_prior_option(
-        p, "start pose: metres, metres, degrees (default: the first frame with four marks)"
-    )
+    add_prior_option(p, "start pose (default: found from the frames)")
     add_sigma_option(p)
     add_recognition_options(p)
     add_max_pixels_option(p)
@@ -96,10 +100,11 @@ def add_parser(sub) -> None:
         "-o",
         "--out",
         metavar="BAG",
-        help="also write the track as a new bag: NAME.bag a ROS 1 file; NAME.db3 a ROS 2 "
-        "bag folder NAME with sqlite3 storage; any other NAME (run.mcap) a ROS 2 bag folder "
-        "of that name with MCAP storage; with geometry_msgs/PoseWithCovarianceStamped on "
-        "/vislandmark/pose and visualization_msgs/ImageMarker on /vislandmark/detections",
+        help="also write the track as a new bag: NAME.bag a ROS 1 file; NAME.mcap one MCAP "
+        "file; NAME.db3 a ROS 2 bag folder NAME with sqlite3 storage; any other NAME a ROS 2 "
+        "bag folder of that name with MCAP storage; with geometry_msgs/"
+        "PoseWithCovarianceStamped on /vislandmark/pose and visualization_msgs/ImageMarker "
+        "on /vislandmark/detections",
     )
     add_progress_option(p)
     p.set_defaults(run=run)
@@ -109,11 +114,14 @@ def _odometry(args: argparse.Namespace):
     """The odometry the options name, or None (with a line saying the track runs without)."""
     if args.odom_csv:
         return read_odometry(args.odom_csv)
+    if args.odom_topic == "none":
+        return None
     if not is_bag(args.source):
         if args.odom_topic:
-            raise InputError(f"--odom-topic {args.odom_topic}: {args.source} is not a bag")
-        return None
-    if args.odom_topic == "none":
+            raise InputError(
+                f"--odom-topic {args.odom_topic}: {display_name(args.source)} is not a bag "
+                "(give --odom-csv, or --odom-topic none)"
+            )
         return None
     try:
         return read_odometry(args.source, args.odom_topic)
@@ -125,7 +133,8 @@ def _odometry(args: argparse.Namespace):
 
 
 def _out_format(path: str) -> tuple[str, str | None]:
-    """(bag path, format) for -o: ``.bag`` ROS 1, ``.db3`` a sqlite3 folder, else MCAP."""
+    """(bag path, format) for -o: ``.bag`` ROS 1, ``.db3`` a sqlite3 folder, ``.mcap`` one
+    MCAP file, else an MCAP bag folder."""
     p = Path(path)
     if p.suffix.lower() == ".bag":
         return path, "rosbag1"
@@ -141,11 +150,11 @@ def run(args: argparse.Namespace) -> int:
     prior = prior_from(args)
     sigma = sigma_from(args)
     max_pixels = max_pixels_from(args)
-    if args.target:
-        targets = targets_from(args)
-    else:
-        wanted = {m.target for m in mark_map.marks}
-        targets = [t for t in builtin_targets() if t.name in wanted] or builtin_targets()
+    known = targets_from(args) if args.target else builtin_targets()
+    try:
+        targets = map_targets(mark_map, known)
+    except ValueError as exc:
+        raise InputError(f"--map {display_name(args.map)}: {exc}") from None
     recognizer = recognizer_from(args, camera, targets)
     odometry = _odometry(args)
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
@@ -160,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
         enabled=args.progress,
         stream=sys.stderr,
     )
-    counts = {"frames": 0, "posed": 0}
+    counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()
     camera_name = f"--camera {display_name(args.camera)}" if args.camera else None
 
@@ -178,6 +187,7 @@ def run(args: argparse.Namespace) -> int:
         ):
             counts["frames"] += 1
             counts["posed"] += rec.pose is not None
+            counts["ambiguous"] += rec.state == "ambiguous"
             if args.json:
                 print(json.dumps(rec.to_json()), flush=True)
             else:
@@ -199,9 +209,11 @@ def run(args: argparse.Namespace) -> int:
         source.close()
     elapsed = time.perf_counter() - start
     rate = counts["frames"] / elapsed if elapsed > 0 else 0.0
+    without = counts["frames"] - counts["posed"] - counts["ambiguous"]
     summary = (
         f"{display_name(args.source)}: {counts['frames']} frames, {counts['posed']} with a pose, "
-        f"in {elapsed:.2f} s ({rate:.0f} frames/s)"
+        f"{counts['ambiguous']} ambiguous, {without} without, in {elapsed:.2f} s "
+        f"({rate:.0f} frames/s)"
     )
     if out_path is not None:
         summary += f"; wrote {display_name(out_path)}"
@@ -220,13 +232,20 @@ def run(args: argparse.Namespace) -> int:
 
 def format_record(rec) -> str:
     """One frame's pose as a line: stamp (s), method, x, y (m), heading (degrees), marks."""
-    head = f"frame {rec.frame} ({rec.stamp:.3f} s) {rec.method:<7}"
+    head = f"frame {rec.frame} ({rec.stamp:.3f} s) {rec.method:<9}"
+    if rec.pose is None and rec.state == "ambiguous":
+        best = rec.hypotheses[0]
+        return (
+            f"{head} no pose: {len(rec.hypotheses)} poses fit; the likeliest "
+            f"(p {rec.probabilities[0]:.2f}) x {best.x:.3f} m, y {best.y:.3f} m, heading "
+            f"{math.degrees(best.heading):.2f}°"
+        )
     if rec.pose is None:
-        why = next((r for r in rec.reasons if r), "no detections")
+        why = next((r for r in rec.reasons if r), f"{rec.state}, no detections")
         return f"{head} no pose: {why}"
     p = rec.pose
     sx, sy, sh = p.std
-    used = ", ".join(m for m in rec.marks if m is not None) or "-"
+    used = ", ".join(m.id for m in rec.marks if m is not None) or "-"
     unused = len(rec.detections) - len(rec.used)
     return (
         f"{head} x {p.x:.3f} ± {sx:.3f} m, y {p.y:.3f} ± {sy:.3f} m, heading "

@@ -24,7 +24,7 @@ The modules, in the order a bearing flows through them:
 """
 
 from ._stats import chi2_quantile
-from .association import Association, MarkPrediction, associate, pan_to_view, predict_marks
+from .association import Association, AssociationModel, associate
 from .camera import Camera
 from .filter import Innovation, PoseFilter
 from .geometry import (
@@ -35,8 +35,9 @@ from .geometry import (
     Pose,
     wrap_angle,
 )
-from .locate import MAX_ASSIGNMENTS, Location, locate
+from .locate import Location, locate
 from .marks import Mark, MarkMap
+from .prediction import MarkPrediction, pan_to_view, predict_marks
 from .solvers import (
     COT_LIMIT,
     DEFAULT_ALPHA,
@@ -47,6 +48,7 @@ from .solvers import (
     resect_distance,
     triangulate3,
 )
+from .tracker import STATES, Tracker, TrackRecord
 
 __all__ = [
     "wrap_angle",
@@ -54,10 +56,10 @@ __all__ = [
     "DEFAULT_ALPHA",
     "DEFAULT_GATE",
     "DEFAULT_SIGMA",
-    "MAX_ASSIGNMENTS",
     "MAX_START_TRIPLES",
     "MIN_RELATIVE_D",
     "Association",
+    "AssociationModel",
     "Camera",
     "DegenerateGeometry",
     "InconsistentBearings",
@@ -67,6 +69,9 @@ __all__ = [
     "MarkMap",
     "MarkPrediction",
     "Pose",
+    "STATES",
+    "TrackRecord",
+    "Tracker",
     "PoseFilter",
     "associate",
     "chi2_quantile",

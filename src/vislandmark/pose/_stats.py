@@ -34,7 +34,7 @@ def chi2_quantile(p: float, dof: int) -> float:
     lo, hi = 0.0, dof + 50.0 + 20.0 * math.sqrt(dof)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if _chi2_cdf(mid, dof) < p:
+        if chi2_cdf(mid, dof) < p:
             lo = mid
         else:
             hi = mid
@@ -43,8 +43,8 @@ def chi2_quantile(p: float, dof: int) -> float:
     return 0.5 * (lo + hi)
 
 
-def _chi2_cdf(x: float, dof: int) -> float:
-    """P(dof / 2, x / 2): the chi-square distribution function at x."""
+def chi2_cdf(x: float, dof: int) -> float:
+    """P(dof / 2, x / 2): the chi-square distribution function at x (dof >= 1)."""
     a, z = dof / 2.0, x / 2.0
     if z <= 0:
         return 0.0

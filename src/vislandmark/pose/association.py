@@ -1,31 +1,188 @@
-"""Which mapped mark each detection is, and where each mark should appear next (thesis §7.2).
+"""Which mapped mark each detection is: joint compatibility over the whole frame (JCBB).
 
-From a pose estimate and its covariance: :func:`associate` pairs (target, bearing) detections
-with the marks of their target, gated by the Mahalanobis distance; :func:`predict_marks` gives
-each mark's predicted bearing, pixel and search region; :func:`pan_to_view` the camera pan that
-centres a mark.
+All of a frame's detections are associated together against the marks a pose estimate
+predicts in view (Neira & Tardós 2001, joint compatibility branch and bound): the pose's error
+is shared by every pairing, so two neighbours that each fit alone do not both fit a single
+pose. A hypothesis pairs each detection with one mark of its target or with none, uses each
+mark once, keeps the bearings' left-to-right order, and uses at most one of the detections
+that are one object (:class:`~vislandmark.pose.sightings.Sightings`). Hypotheses are scored by
+their likelihood against "every detection false": each pairing earns its detection
+probability and its joint Gaussian density over the false-detection density, and each mark
+that should have been seen but was not costs ``log(1 - detection_probability)``. The search
+keeps every jointly compatible hypothesis within one pairing of the largest, so that the caller
+can tell a clear winner from an honest ambiguity.
+
+:func:`associate` is the one-frame entry; :func:`joint_hypotheses` the one the tracker uses.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import check_int, check_number
+from .._validate import check_number, check_type
+from ._stats import chi2_cdf, chi2_quantile
 from .camera import Camera
-from .geometry import (
-    DEFAULT_GATE,
-    DEFAULT_SIGMA,
-    Pose,
-    _check_sigma,
-    _jacobian,
-    _marks_array,
-    wrap_angle,
-)
+from .candidates import FrameCandidates, frame_candidates
+from .geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
+from .index import MarkIndex
+from .jcbb import FrameLists, Hypothesis, Search
 from .marks import Mark, MarkMap
+from .sightings import Sightings
+
+
+@dataclass(frozen=True)
+class AssociationModel:
+    """The measurement and clutter model of association, with its defaults.
+
+    Parameters
+    ----------
+    sigma : float
+        Bearing noise, radians (:data:`~vislandmark.pose.DEFAULT_SIGMA`).
+    sigma_elevation : float or None
+        Elevation noise, radians; None: ``sigma``.
+    gate : float
+        The gate as a chi-square value for one degree of freedom (9.0: 3 sigma); for k
+        measurements the quantile of the same probability with k degrees of freedom is used,
+        alone and jointly.
+    max_range : float
+        Marks farther than this from the pose (metres) are not considered.
+    visible_range : float
+        Marks within this range (metres), facing the vehicle and inside the image by
+        ``edge_margin``, are detected with ``detection_probability``: missing one costs
+        ``log(1 - detection_probability)``. Beyond, the chance falls linearly to zero at
+        ``max_range``; in the image's border strip it is halved.
+    detection_probability : float
+        Chance that a mark well in view is detected, in (0, 1).
+    false_rate : float
+        Expected false detections of one target in a frame, > 0.
+    edge_margin : float
+        Fraction of the image's width and height inside its border where a mark counts as
+        visible.
+    max_nodes : int
+        Most search nodes for one frame; beyond, the search stops and says so.
+    """
+
+    sigma: float = DEFAULT_SIGMA
+    sigma_elevation: float | None = None
+    gate: float = DEFAULT_GATE
+    max_range: float = 8.0
+    visible_range: float = 4.5
+    detection_probability: float = 0.7
+    false_rate: float = 0.05
+    edge_margin: float = 0.08
+    max_nodes: int = 4000
+    probability: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        sigma = check_number(self.sigma, "sigma")
+        if sigma <= 0:
+            raise ValueError(f"The parameter `sigma` must be positive (radians), got {sigma}")
+        se = (
+            sigma
+            if self.sigma_elevation is None
+            else check_number(self.sigma_elevation, "sigma_elevation")
+        )
+        if se <= 0:
+            raise ValueError(f"The parameter `sigma_elevation` must be positive, got {se}")
+        object.__setattr__(self, "sigma", sigma)
+        object.__setattr__(self, "sigma_elevation", se)
+        gate = check_number(self.gate, "gate", low=0.5, high=100.0)
+        object.__setattr__(self, "gate", gate)
+        object.__setattr__(self, "probability", min(chi2_cdf(gate, 1), 1 - 1e-12))
+        check_number(self.max_range, "max_range", low=0.1)
+        check_number(self.visible_range, "visible_range", low=0.0)
+        check_number(self.detection_probability, "detection_probability", low=1e-3, high=0.999)
+        check_number(self.false_rate, "false_rate", low=1e-6)
+        check_number(self.edge_margin, "edge_margin", low=0.0, high=0.45)
+
+    def quantile(self, dof: int) -> float:
+        """The gate for ``dof`` measurements (chi-square quantile of :attr:`probability`)."""
+        return chi2_quantile(self.probability, dof)
+
+
+@dataclass(frozen=True)
+class JointResult:
+    """The associations of one frame from one pose hypothesis, best first.
+
+    Attributes
+    ----------
+    hypotheses : tuple of Hypothesis
+        Jointly compatible associations within one pairing of the largest, best score first;
+        the empty association is always among them when nothing better exists.
+    frame : FrameCandidates
+        The frame's candidates, for the reasons.
+    h : int
+        Which hypothesis of ``frame`` this is.
+    truncated : bool
+        The search stopped at :attr:`AssociationModel.max_nodes`.
+    """
+
+    hypotheses: tuple[Hypothesis, ...]
+    frame: FrameCandidates
+    h: int
+    truncated: bool
+
+    @property
+    def best(self) -> Hypothesis:
+        """The best-scoring hypothesis."""
+        return self.hypotheses[0]
+
+
+def joint_hypotheses(
+    sightings: Sightings,
+    index: MarkIndex,
+    means,
+    covs,
+    camera: Camera,
+    model: AssociationModel,
+    recognized: frozenset | None = None,
+    *,
+    slack: int = 1,
+    keep: int = 16,
+) -> list[JointResult]:
+    """Every jointly compatible association of a frame within ``slack`` pairings of the
+    largest, scored, best first (at most ``keep``), for each pose hypothesis.
+
+    Parameters
+    ----------
+    sightings : Sightings
+    index : MarkIndex
+    means : array_like, shape (H, 3) or (3,)
+        The hypotheses' poses: x, y (metres), heading (radians).
+    covs : array_like, shape (H, 3, 3) or (3, 3)
+        Their covariances.
+    camera : Camera
+    model : AssociationModel
+    recognized : frozenset of str, optional
+        The targets the recognizer looks for (only their marks count as missed).
+    slack : int, keyword only
+        Hypotheses with this many pairings fewer than the largest are kept too.
+    keep : int, keyword only
+        Most associations returned per hypothesis.
+
+    Returns
+    -------
+    list of JointResult
+        One per hypothesis, in their order.
+    """
+    means = np.asarray(means, dtype=float).reshape(-1, 3)
+    covs = np.asarray(covs, dtype=float).reshape(-1, 3, 3)
+    frame = frame_candidates(sightings, index, means, covs, camera, model, recognized)
+    lists = FrameLists(frame, sightings, camera, model, covs)
+    out = []
+    for h in range(len(means)):
+        search = Search(lists, h, slack)
+        search.run()
+        leaves = sorted(search.leaves, key=lambda x: -x.score)[:keep]
+        out.append(JointResult(tuple(leaves), frame, h, search.truncated))
+    return out
+
+
+AMBIGUITY = math.log(100.0)
+"""A hypothesis within this of the best score (a likelihood ratio of 100) is an alternative."""
 
 
 @dataclass(frozen=True)
@@ -43,9 +200,9 @@ class Association:
     mark : Mark or None
         The mark, or None when unassociated.
     mahalanobis2 : float
-        Squared normalised bearing difference to ``mark`` (NaN without one).
+        Squared normalised innovation of this pairing alone (NaN without a mark).
     candidates : tuple of str
-        Ids of every mark of this target inside the gate.
+        Ids of every mark of this target that fits this detection alone.
     reason : str
         Empty when associated; otherwise why not.
     """
@@ -60,291 +217,141 @@ class Association:
 
 
 def associate(
-    bearings_by_target,
-    mark_map: MarkMap,
-    pose: Pose,
+    detections,
     camera: Camera,
+    mark_map: MarkMap | MarkIndex,
+    pose: Pose,
     *,
     sigma: float = DEFAULT_SIGMA,
     gate: float = DEFAULT_GATE,
+    model: AssociationModel | None = None,
 ) -> tuple[Association, ...]:
-    """Associate detections (target, bearing) with mapped marks, from a pose estimate.
+    """Associate one frame's detections with mapped marks jointly, from a pose estimate.
 
-    For each detection, the candidates are the marks of its target that face the vehicle and lie
-    within the camera's horizontal field of view (widened by 3 sigma); each gets the predicted
-    bearing h from ``pose`` and the variance S = H P H^T + sigma^2, P the pose covariance. A mark
-    fits when wrap(beta - h)^2 / S <= gate. Exactly one fitting mark: associated. None: left
-    unassociated. Two or more: ambiguous, left unassociated rather than guessed. Two detections
-    fitting only the same mark are both left unassociated.
+    The hypotheses of :func:`joint_hypotheses` are ranked; a detection is associated with its
+    mark in the best one unless another hypothesis within :data:`AMBIGUITY` of its score pairs
+    it otherwise (then it is ambiguous, and left unassociated rather than guessed).
 
     Parameters
     ----------
-    bearings_by_target : sequence of (str, float)
-        (target name, bearing in radians) per detection.
-    mark_map : MarkMap
+    detections : sequence
+        Objects with ``.target`` (str) and ``.center`` ((u, v) pixels), such as the
+        recognizer's ``Detection``.
+    camera : Camera
+    mark_map : MarkMap or MarkIndex
     pose : Pose
         The estimate and its covariance.
-    camera : Camera
-        For the field of view and the pan.
     sigma : float, keyword only
         Bearing noise, radians.
     gate : float, keyword only
-        Squared Mahalanobis gate, chi-square with 1 degree of freedom.
+        Chi-square gate for one degree of freedom (see :class:`AssociationModel`).
+    model : AssociationModel, keyword only
+        Every parameter at once; overrides ``sigma`` and ``gate``.
 
     Returns
     -------
     tuple of Association
         One per detection, in input order.
     """
-    _check_types(mark_map, pose, camera)
-    sigma = _check_sigma(sigma)
-    gate = check_number(gate, "gate", low=0.0)
-    half_fov = camera.fov[0] / 2
-    out: list[Association] = []
-    for i, item in enumerate(bearings_by_target):
-        try:
-            target, bearing = item
-        except (TypeError, ValueError):
-            raise TypeError(
-                f"The parameter `bearings_by_target[{i}]` must be a (target, bearing) pair, "
-                f"got {item!r}"
-            ) from None
-        if not isinstance(target, str):
-            raise TypeError(f"The parameter `bearings_by_target[{i}]` target must be a string")
-        bearing = check_number(bearing, f"bearings_by_target[{i}]")
-        marks = [m for m in mark_map.of_target(target) if m.faces(pose.x, pose.y)]
-        if not marks:
-            reason = (
-                f"target {target!r} is not on the map"
-                if not mark_map.of_target(target)
-                else f"no mark of target {target!r} faces the vehicle"
-            )
-            out.append(Association(i, target, bearing, None, math.nan, (), reason))
-            continue
-        xy = np.array([m.xy for m in marks])
-        jac, predicted = _jacobian(pose.vector, xy)
-        var = np.einsum("ij,jk,ik->i", jac, pose.covariance, jac) + sigma**2
-        off_axis = np.abs(wrap_angle(predicted - camera.pan))
-        visible = off_axis <= half_fov + 3 * np.sqrt(var)
-        m2 = wrap_angle(bearing - predicted) ** 2 / var
-        inside = np.flatnonzero(visible & (m2 <= gate))
-        ids = tuple(marks[k].id for k in inside)
-        if len(inside) == 1:
-            k = int(inside[0])
-            out.append(Association(i, target, bearing, marks[k], float(m2[k]), ids, ""))
-        elif len(inside) == 0:
-            k = int(np.argmin(m2))
-            out.append(
-                Association(
-                    i,
-                    target,
-                    bearing,
-                    None,
-                    math.nan,
-                    ids,
-                    f"no mark of target {target!r} within the gate (nearest {marks[k].id!r} at "
-                    f"{math.sqrt(m2[k]):.1f} sigma)",
-                )
-            )
-        else:
-            out.append(
-                Association(
-                    i,
-                    target,
-                    bearing,
-                    None,
-                    math.nan,
-                    ids,
-                    f"ambiguous: marks {', '.join(repr(s) for s in ids)} all fit",
-                )
-            )
-    claimed: dict[str, list[int]] = {}
-    for a in out:
-        if a.mark is not None:
-            claimed.setdefault(a.mark.id, []).append(a.index)
-    for mark_id, indexes in claimed.items():
-        if len(indexes) > 1:
-            for i in indexes:
-                a = out[i]
-                out[i] = Association(
-                    a.index,
-                    a.target,
-                    a.bearing,
-                    None,
-                    math.nan,
-                    a.candidates,
-                    f"detections {indexes} all fit mark {mark_id!r}",
-                )
-    return tuple(out)
-
-
-@dataclass(frozen=True)
-class MarkPrediction:
-    """Where a mapped mark should appear in the next frame.
-
-    Attributes
-    ----------
-    mark : Mark
-    bearing : float
-        Predicted bearing, radians, vehicle frame.
-    bearing_std : float
-        Its standard deviation from the pose covariance and the bearing noise, radians.
-    u : float
-        Predicted column, pixels (NaN when behind the camera).
-    v : float
-        Predicted row, pixels, when the mark's and the camera's heights are known; else NaN.
-    in_view : bool
-        Whether the predicted pixel is on the image and the mark faces the vehicle.
-    region : (int, int, int, int) or None
-        Search region (x0, y0, x1, y1), half-open, clipped to the image: the columns of
-        bearing +- n_sigma * bearing_std plus a margin; the rows of range +- n_sigma * range_std
-        at the mark's height when known, else the whole image height. None when it misses the
-        image or the mark does not face the vehicle.
-    """
-
-    mark: Mark
-    bearing: float
-    bearing_std: float
-    u: float
-    v: float
-    in_view: bool
-    region: tuple[int, int, int, int] | None
-
-
-def predict_marks(
-    pose: Pose,
-    mark_map: MarkMap,
-    camera: Camera,
-    *,
-    camera_height: float | None = None,
-    sigma: float = DEFAULT_SIGMA,
-    n_sigma: float = 3.0,
-    margin: int = 8,
-) -> tuple[MarkPrediction, ...]:
-    """Predict each mark's bearing, pixel and search region from a pose estimate.
-
-    Parameters
-    ----------
-    pose : Pose
-        The estimate; its covariance sizes the regions.
-    mark_map : MarkMap
-    camera : Camera
-        Intrinsics, pan and tilt.
-    camera_height : float, keyword only
-        Height of the camera's optical centre above the floor, metres. With it and a mark's
-        ``height``, rows are predicted too; otherwise the mark is taken level with the camera for
-        its column, and its region spans the whole image height.
-    sigma : float, keyword only
-        Bearing noise, radians.
-    n_sigma : float, keyword only
-        Half-width of the region in standard deviations.
-    margin : int, keyword only
-        Pixels added on every side (the mark's own extent).
-
-    Returns
-    -------
-    tuple of MarkPrediction
-        One per mark, in map order.
-    """
-    _check_types(mark_map, pose, camera)
-    sigma = _check_sigma(sigma)
-    n_sigma = check_number(n_sigma, "n_sigma", low=0.0)
-    margin = check_int(margin, "margin", low=0)
-    if camera_height is not None:
-        camera_height = check_number(camera_height, "camera_height")
-    xy = mark_map.xy
-    if len(xy) == 0:
-        return ()
-    jac, bearing = _jacobian(pose.vector, xy)
-    var = np.einsum("ij,jk,ik->i", jac, pose.covariance, jac) + sigma**2
-    b_std = np.sqrt(var)
-    delta = xy - pose.vector[:2]
-    rng = np.hypot(delta[:, 0], delta[:, 1])
-    rjac = np.column_stack([-delta[:, 0] / rng, -delta[:, 1] / rng, np.zeros(len(rng))])
-    r_std = np.sqrt(np.einsum("ij,jk,ik->i", rjac, pose.covariance, rjac))
+    check_type(camera, "camera", Camera)
+    check_type(pose, "pose", Pose)
+    index = (
+        mark_map
+        if isinstance(mark_map, MarkIndex)
+        else MarkIndex(check_type(mark_map, "mark_map", (MarkMap, MarkIndex)))
+    )
+    model = AssociationModel(sigma=sigma, gate=gate) if model is None else model
+    sightings = Sightings.from_detections(detections, camera)
+    (result,) = joint_hypotheses(sightings, index, pose.vector, pose.covariance, camera, model)
+    chosen, reasons = settle(result, sightings, index)
+    frame = result.frame
     out = []
-    for k, mark in enumerate(mark_map.marks):
-        known = camera_height is not None and mark.height is not None
-        z, h = (mark.height, camera_height) if known else (0.0, 0.0)
-        centre = camera.project(_polar(bearing[k], rng[k], z), height=h)
-        u, v = float(centre[0]), float(centre[1]) if known else math.nan
-        faces = mark.faces(pose.x, pose.y)
-        on_image = bool(np.isfinite(u)) and -0.5 <= u < camera.width - 0.5
-        if known:
-            on_image = on_image and -0.5 <= v < camera.height - 0.5
-        region = None
-        if faces:
-            region = _search_region(
-                camera,
-                bearing[k],
-                n_sigma * b_std[k],
-                rng[k],
-                n_sigma * r_std[k],
-                z,
-                h,
-                known,
-                margin,
-            )
+    for i, target in enumerate(sightings.targets):
+        k = chosen.get(i)
+        fits = tuple(index.ids[m] for m in frame.fits(0, i))
+        d2 = math.nan
+        if k is not None:
+            mine = (frame.pair_i == i) & (frame.marks[frame.pair_k] == k)
+            d2 = float(frame.d2[mine][0])
         out.append(
-            MarkPrediction(
-                mark, float(bearing[k]), float(b_std[k]), u, v, faces and on_image, region
+            Association(
+                i,
+                target,
+                float(sightings.bearing[i]),
+                None if k is None else index.marks[k],
+                d2,
+                fits,
+                reasons[i],
             )
         )
     return tuple(out)
 
 
-def pan_to_view(pose: Pose, mark: Mark | Sequence[float], camera: Camera) -> float:
-    """The camera pan (radians, CCW positive) that brings a mark to the image's centre column.
+def settle(result: JointResult, sightings: Sightings, index: MarkIndex):
+    """The pairings every plausible hypothesis agrees on, and why each other detection is
+    unpaired.
 
-    The mark's bearing from ``pose``, wrapped to [-pi, pi): with that pan the mark lies in the
-    camera's vertical plane, so it projects to u = cx whatever the tilt. Turn the camera with
-    ``dataclasses.replace(camera, pan=pan_to_view(...))``.
+    Returns
+    -------
+    chosen : dict
+        Mark index per detection paired alike by every hypothesis within :data:`AMBIGUITY`
+        of the best.
+    reasons : list of str
+        Per detection: empty when paired, else why not.
     """
-    if not isinstance(pose, Pose):
-        raise TypeError(f"The parameter `pose` must be a Pose, got {pose!r}")
-    if not isinstance(camera, Camera):
-        raise TypeError(f"The parameter `camera` must be a Camera, got {camera!r}")
-    xy = _marks_array([mark], "mark", count=1)[0]
-    return float(pose.bearing_to(xy))
+    best = result.best
+    rivals = [h for h in result.hypotheses if h.score >= best.score - AMBIGUITY]
+    chosen = {}
+    reasons = unpaired_reasons(best, result, sightings, index)
+    for i, k in best.marks.items():
+        others = {h.marks.get(i) for h in rivals}
+        if others == {k}:
+            chosen[i] = k
+            continue
+        ids = sorted(index.ids[m] for m in others if m is not None)
+        owners = sorted({d for h in rivals for d, m in h.pairs if m == k})
+        if len(owners) > 1 and len(others - {None}) <= 1:
+            reasons[i] = f"detections {owners} all fit mark {index.ids[k]!r}"
+        else:
+            reasons[i] = f"ambiguous: marks {', '.join(repr(s) for s in ids)} all fit"
+    for i in range(len(sightings)):
+        if i in chosen or i in best.marks:
+            continue
+        others = sorted({index.ids[h.marks[i]] for h in rivals if i in h.marks})
+        if others:
+            reasons[i] = f"ambiguous: marks {', '.join(repr(s) for s in others)} all fit"
+    return chosen, reasons
 
 
-def _polar(bearing: float, rng: float, z: float) -> np.ndarray:
-    """The vehicle-frame point at this bearing (radians), range and height (metres)."""
-    return np.array([rng * math.cos(bearing), rng * math.sin(bearing), z])
-
-
-def _search_region(camera, bearing, db, rng, dr, z, h, known, margin):
-    """Bounding box of the projections of bearing +- db at range rng +- dr (rows if known)."""
-    rel = camera.pan + np.clip(
-        wrap_angle(np.array([bearing - db, bearing, bearing + db]) - camera.pan),
-        -math.radians(89),
-        math.radians(89),
-    )
-    ranges = np.array([max(rng - dr, 0.1 * rng), rng, rng + dr]) if known else np.array([rng])
-    bb, rr = np.meshgrid(rel, ranges)
-    pts = np.stack([rr * np.cos(bb), rr * np.sin(bb), np.full(bb.shape, z)], axis=-1)
-    uv = camera.project(pts.reshape(-1, 3), height=h)
-    good = np.all(np.isfinite(uv), axis=1)
-    if not np.any(good):
-        return None
-    uv = uv[good]
-    x0 = max(0, int(math.floor(uv[:, 0].min())) - margin)
-    x1 = min(camera.width, int(math.ceil(uv[:, 0].max())) + margin + 1)
-    if known:
-        y0 = max(0, int(math.floor(uv[:, 1].min())) - margin)
-        y1 = min(camera.height, int(math.ceil(uv[:, 1].max())) + margin + 1)
-    else:
-        y0, y1 = 0, camera.height
-    if x0 >= x1 or y0 >= y1:
-        return None
-    return (x0, y0, x1, y1)
-
-
-def _check_types(mark_map, pose, camera) -> None:
-    """Refuse arguments of the wrong type, naming the parameter."""
-    if not isinstance(mark_map, MarkMap):
-        raise TypeError(f"The parameter `mark_map` must be a MarkMap, got {mark_map!r}")
-    if not isinstance(pose, Pose):
-        raise TypeError(f"The parameter `pose` must be a Pose, got {pose!r}")
-    if not isinstance(camera, Camera):
-        raise TypeError(f"The parameter `camera` must be a Camera, got {camera!r}")
+def unpaired_reasons(
+    hypothesis: Hypothesis, result: JointResult, sightings: Sightings, index: MarkIndex
+) -> list[str]:
+    """Why each detection the hypothesis leaves unpaired is unpaired (empty when paired)."""
+    paired = hypothesis.marks
+    frame, h = result.frame, result.h
+    out = []
+    for i, target in enumerate(sightings.targets):
+        if i in paired:
+            out.append("")
+            continue
+        code = index.target_code(target)
+        if code < 0:
+            out.append(f"target {target!r} is not on the map")
+            continue
+        same = [d for d in paired if sightings.conflicts[i, d]]
+        if same:
+            out.append(f"one object with detection {same[0]}, which is used")
+            continue
+        if frame.fits(h, i):
+            out.append("refused: it does not fit one pose with the frame's other detections")
+            continue
+        near = frame.nearest(h, i)
+        if near is None:
+            out.append(f"no mark of target {target!r} is predicted in view")
+        else:
+            k, d2 = near
+            out.append(
+                f"no mark of target {target!r} within the gate (nearest {index.ids[k]!r} at "
+                f"{math.sqrt(d2):.1f} sigma)"
+            )
+    return out

@@ -1,4 +1,4 @@
-"""Odometry fusion: an extended Kalman filter over the pose, one bearing at a time (§7.2), that
+"""Odometry fusion: an extended Kalman filter over the pose and a frame's sightings (§7.2), that
 can also learn the odometry's heading drift and distance scale.
 
 It keeps the pose through frames that see only one or two marks, the case the thesis leaves to
@@ -14,18 +14,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import check_number
+from ._stats import chi2_cdf, chi2_quantile
 from .geometry import (
     DEFAULT_GATE,
     DEFAULT_SIGMA,
     Pose,
     _check_sigma,
-    _jacobian,
     _marks_array,
+    predict_sightings,
     wrap_angle,
 )
+from .motion import step, step_jacobians
 
 ITERATIONS = 5
 """Most relinearisations of :meth:`PoseFilter.update_many`'s joint step."""
+
+CONVERGED = 1e-3
+"""The joint step is relinearised until it moves the pose by less than this many standard
+deviations (of the predicted pose)."""
+
+LEARN_STD = 0.15
+"""Position standard deviation (root of the trace, metres) under which the sightings teach
+the filter the odometry's drift and scale."""
 
 
 @dataclass(frozen=True)
@@ -184,24 +194,46 @@ class PoseFilter:
             raise ValueError(f"The parameter `extra` must be a finite 3 x 3 array, got {extra!r}")
         self._p[:3, :3] += extra
 
+    def copy(self) -> PoseFilter:
+        """An independent filter in the same state (for hypotheses that split)."""
+        twin = object.__new__(PoseFilter)
+        twin.__dict__.update(self.__dict__)
+        twin._x = self._x.copy()
+        twin._p = self._p.copy()
+        twin._walk = self._walk.copy()
+        return twin
+
+    @property
+    def mean(self) -> np.ndarray:
+        """(x, y, heading) of the estimate, a copy."""
+        return self._x[:3].copy()
+
+    @property
+    def pose_covariance(self) -> np.ndarray:
+        """The 3 x 3 covariance of (x, y, heading), a copy."""
+        return self._p[:3, :3].copy()
+
     def predict(self, d_forward: float, d_turn: float) -> None:
-        """Apply one odometry increment: d_forward metres along the heading, d_turn radians CCW."""
+        """Apply one odometry increment: d_forward metres along the heading, d_turn radians CCW.
+
+        The increment is corrected by the learnt scale and drift, d' = (1 + c) d and
+        dtheta' = dtheta - b |d|, and applied by :func:`vislandmark.pose.motion.step`.
+        """
         d = check_number(d_forward, "d_forward")
         dt = check_number(d_turn, "d_turn")
         ad = abs(d)
         k = 1.0 + self._x[4]
         dd = k * d
         turn = dt - self._x[3] * ad
-        mid = self._x[2] + turn / 2
-        c, s = math.cos(mid), math.sin(mid)
+        f3, g3 = step_jacobians(self._x, dd, turn)
         f = np.eye(5)
-        f[0, 2:] = [-dd * s, dd * s * ad / 2, d * c]
-        f[1, 2:] = [dd * c, -dd * c * ad / 2, d * s]
-        f[2, 3] = -ad
-        g = np.array([[k * c, -dd * s / 2], [k * s, dd * c / 2], [0.0, 1.0], [0, 0], [0, 0]])
+        f[:3, :3] = f3
+        f[:3, 3] = -ad * g3[:, 1]
+        f[:3, 4] = d * g3[:, 0]
+        g = np.zeros((5, 2))
+        g[:3] = g3 @ np.diag([k, 1.0])
         q = np.diag([self.slip**2 * ad, self.turn_slip**2 * abs(dt) + self.drift**2 * ad])
-        self._x = self._x + np.array([dd * c, dd * s, turn, 0.0, 0.0])
-        self._x[2] = wrap_angle(self._x[2])
+        self._x[:3] = step(self._x[:3], dd, turn)
         self._p = f @ self._p @ f.T + g @ q @ g.T
         self._p[3:, 3:] += np.diag(self._walk * ad)
 
@@ -214,35 +246,70 @@ class PoseFilter:
         and :attr:`refused`.
         """
         bearing = check_number(bearing, "bearing")
-        sigma = _check_sigma(sigma)
         mark = _marks_array([mark_xy], "mark_xy", count=1)
-        jac, predicted = _jacobian(self._x[:3], mark)
-        h = np.concatenate([jac[0], [0.0, 0.0]])
-        nu = float(wrap_angle(bearing - predicted[0]))
-        var = float(h @ self._p @ h + sigma**2)
-        m2 = nu * nu / var
-        ok = m2 <= self.gate
-        self.last = Innovation(nu, var, m2, ok)
-        if not ok:
-            self.refused += 1
-            return False
-        k = self._p @ h / var
-        self._x = self._x + k * nu
+        return self.update_many([bearing], mark, sigma, iterate=False)[0].accepted
+
+    def update_information(self, info) -> None:
+        """One Kalman step from a frame's sightings summed in information form.
+
+        ``info`` holds b = sum H' R^-1 nu and M = sum H' R^-1 H over the sightings,
+        linearised at the current pose (3 values, then M's lower triangle: 00, 10, 11, 20,
+        21, 22), as :class:`~vislandmark.pose.jcbb.Hypothesis` carries them. With A the
+        pose's columns of P and G = (I + M P_pose)^-1, the gain's product with the
+        innovations is A G b and with the Jacobian A G M (push-through identity), so no
+        measurement-sized matrix is formed. The drift and scale are learnt or only
+        considered as in :meth:`update_many`.
+        """
+        b = np.asarray(info[:3], dtype=float)
+        m = np.empty((3, 3))
+        m[0, 0], m[1, 0], m[1, 1], m[2, 0], m[2, 1], m[2, 2] = info[3:9]
+        m[0, 1], m[0, 2], m[1, 2] = m[1, 0], m[2, 0], m[2, 1]
+        p = self._p
+        a = p[:, :3]
+        g = np.linalg.inv(np.eye(3) + m @ p[:3, :3])
+        ag = a @ g
+        learning = math.sqrt(max(p[0, 0] + p[1, 1], 0.0)) < LEARN_STD
+        if learning:
+            self._x = self._x + ag @ b
+            self._p = p - ag @ m @ a.T
+        else:
+            agd = ag.copy()
+            agd[3:] = 0.0
+            kh = np.zeros((5, 5))
+            kh[:, :3] = agd @ m
+            i_kh = np.eye(5) - kh
+            self._x = self._x + agd @ b
+            self._p = i_kh @ p @ i_kh.T + agd @ m @ agd.T
+        self._p = 0.5 * (self._p + self._p.T)
         self._x[2] = wrap_angle(self._x[2])
-        a = np.eye(5) - np.outer(k, h)
-        self._p = a @ self._p @ a.T + sigma**2 * np.outer(k, k)
-        self.accepted += 1
-        return True
 
-    def update_many(self, bearings, marks_xy, sigma: float = DEFAULT_SIGMA) -> list[Innovation]:
-        """Fuse one frame's bearings together: one iterated Kalman step for all of them.
+    def update_many(
+        self,
+        bearings,
+        marks_xy,
+        sigma: float = DEFAULT_SIGMA,
+        *,
+        elevations=None,
+        heights=None,
+        camera_height: float | None = None,
+        sigma_elevation: float | None = None,
+        marks_cov=None,
+        height_std=None,
+        gated: bool = True,
+        iterate: bool = True,
+    ) -> list[Innovation]:
+        """Fuse one frame's sightings together: one iterated Kalman step for all of them.
 
-        Each bearing is first gated alone against the predicted pose, as in :meth:`update`;
-        the accepted ones then take one joint step, relinearised (Gauss-Newton, at most
-        :data:`ITERATIONS` times) about the new estimate, so that a first sighting from a
-        wide covariance lands where the bearings agree rather than where the first one
-        pulls. A bearing whose residual after the step is beyond the gate (in units of
-        ``sigma``) is refused and the step is taken again without it.
+        Each mark gives its bearing and, when its height, the camera's mount height and the
+        elevation are known, its elevation (:func:`~vislandmark.pose.geometry.
+        predict_sightings`); a mark's own position covariance and height uncertainty widen
+        its measurement noise. With ``gated``, each mark is first gated alone against the
+        predicted pose, as in :meth:`update`; the accepted ones then take one joint step,
+        relinearised (Gauss-Newton, at most :data:`ITERATIONS` times) about the new estimate,
+        so that a first sighting from a wide covariance lands where the sightings agree
+        rather than where the first one pulls. A mark whose residual after the step is beyond
+        the gate is refused and the step is taken again without it. Without ``gated`` (the
+        association has already tested the sightings jointly) every mark is used.
 
         Parameters
         ----------
@@ -252,57 +319,189 @@ class PoseFilter:
             The marks, metres.
         sigma : float
             Bearing noise, radians.
+        elevations : array_like, shape (N,), keyword only
+            Radians above the camera's horizontal plane; NaN where not measured.
+        heights : array_like, shape (N,), keyword only
+            The marks' heights, metres; NaN where unknown.
+        camera_height : float, keyword only
+            The camera's mount height, metres.
+        sigma_elevation : float, keyword only
+            Elevation noise, radians; default ``sigma``.
+        marks_cov : array_like, shape (N, 2, 2), keyword only
+            The marks' position covariances, metres^2.
+        height_std : array_like, shape (N,), keyword only
+            The marks' height standard deviations, metres.
+        gated : bool, keyword only
+        iterate : bool, keyword only
+            Relinearise (the default); False takes one Kalman step.
 
         Returns
         -------
         list of Innovation
-            One per bearing, against the predicted pose; :attr:`last` is the last one.
+            With ``gated``, one per mark (its bearing's innovation against the predicted pose;
+            the squared distance of bearing and elevation together), :attr:`last` the last
+            one; without, empty.
         """
         sigma = _check_sigma(sigma)
-        z = np.atleast_1d(np.asarray(bearings, dtype=float))
-        if z.ndim != 1 or not np.all(np.isfinite(z)):
+        se = sigma if sigma_elevation is None else _check_sigma(sigma_elevation)
+        z_b = np.atleast_1d(np.asarray(bearings, dtype=float))
+        if z_b.ndim != 1 or not np.all(np.isfinite(z_b)):
             raise ValueError(f"The parameter `bearings` must be finite numbers, got {bearings!r}")
-        marks = _marks_array(marks_xy, "marks_xy", count=len(z))
+        n = len(z_b)
+        marks = _marks_array(marks_xy, "marks_xy", count=n)
+        z_e = _column(elevations, n, "elevations")
+        heights = _column(heights, n, "heights")
+        cov_m = np.zeros((n, 2, 2)) if marks_cov is None else np.asarray(marks_cov, float)
+        std_z = np.zeros(n) if height_std is None else np.asarray(height_std, float)
+        use_e = np.isfinite(z_e) & np.isfinite(heights) & (camera_height is not None)
+        model = _Sightings(z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z)
         x0, p0 = self._x.copy(), self._p
-        h0, predicted = self._jacobian(x0, marks)
-        nu = wrap_angle(z - predicted)
-        var = np.einsum("ij,jk,ik->i", h0, p0, h0) + sigma**2
-        m2 = nu * nu / var
-        ok = m2 <= self.gate
+        if not gated:
+            x, gain, h, r = self._joint_step(x0, p0, model, model.all, iterate)
+            self._commit(x, gain, h, r, p0)
+            self.accepted += n
+            return []
+        pred, h0, r0 = model.at(x0)
+        nu0 = model.residual(pred)
+        s0 = h0 @ p0[:3, :3] @ h0.T + r0
+        m2 = model.per_mark(nu0, s0)
+        ok = m2 <= np.where(model.dims == 1, self.gate, self._gate2)
         while ok.any():
-            x, gain, h = self._joint_step(x0, p0, z[ok], marks[ok], sigma)
-            residual = np.abs(wrap_angle(z[ok] - self._jacobian(x, marks[ok])[1])) / sigma
-            worst = int(np.argmax(residual))
+            rows = model.rows(ok)
+            x, gain, h, r = self._joint_step(x0, p0, model, rows, iterate)
+            residual = model.normalised(model.residual(model.at(x, rows)[0], rows), rows)
+            worst = int(np.argmax(residual)) if len(residual) else 0
             if residual[worst] ** 2 <= self.gate:
-                a = np.eye(5) - gain @ h
-                self._x = x
-                self._x[2] = wrap_angle(self._x[2])
-                self._p = a @ p0 @ a.T + sigma**2 * gain @ gain.T
+                self._commit(x, gain, h, r, p0)
                 break
-            ok[np.flatnonzero(ok)[worst]] = False
+            ok[model.mark_of(rows)[worst]] = False
         out = [
-            Innovation(float(n), float(v), float(m), bool(k)) for n, v, m, k in zip(nu, var, m2, ok)
+            Innovation(
+                float(nu0[model.first[j]]),
+                float(s0[model.first[j], model.first[j]]),
+                float(m2[j]),
+                bool(ok[j]),
+            )
+            for j in range(n)
         ]
         self.accepted += int(ok.sum())
-        self.refused += int(len(ok) - ok.sum())
+        self.refused += int(n - ok.sum())
         self.last = out[-1] if out else self.last
         return out
 
-    @staticmethod
-    def _jacobian(x, marks):
-        jac, predicted = _jacobian(x[:3], marks)
-        return np.hstack([jac, np.zeros((len(marks), 2))]), predicted
+    def _commit(self, x, gain, h, r, p0) -> None:
+        """Take the state of a joint step, with the Joseph-form covariance."""
+        a = np.eye(5) - gain @ h
+        self._x = x
+        self._x[2] = wrap_angle(self._x[2])
+        self._p = a @ p0 @ a.T + gain @ r @ gain.T
 
-    def _joint_step(self, x0, p0, z, marks, sigma):
-        """The iterated joint step from (x0, p0): (state, gain, Jacobian at the state)."""
+    @property
+    def _gate2(self) -> float:
+        """The gate for a bearing and an elevation together: the same probability, 2 dof."""
+        return chi2_quantile(min(chi2_cdf(self.gate, 1), 1 - 1e-12), 2)
+
+    def _joint_step(self, x0, p0, model, rows, iterate):
+        """The iterated joint step from (x0, p0) on the measurement ``rows``: (state, gain,
+        Jacobian at the state, measurement covariance).
+
+        While the position is known to worse than :data:`LEARN_STD`, the odometry's drift and
+        scale are considered, not estimated (Schmidt): their uncertainty widens the pose's,
+        but the sightings do not move them, since an error of the pose would be mistaken
+        for one of the odometry's."""
+        learning = math.sqrt(max(p0[0, 0] + p0[1, 1], 0.0)) < LEARN_STD
+        scale = np.sqrt(np.maximum(np.diag(p0)[:3], 1e-18))
         x = x0.copy()
-        r = sigma**2 * np.eye(len(z))
-        for _ in range(ITERATIONS):
-            h, predicted = self._jacobian(x, marks)
-            gain = p0 @ h.T @ np.linalg.inv(h @ p0 @ h.T + r)
-            step = x0 + gain @ (wrap_angle(z - predicted) - h @ (x0 - x))
-            done = np.max(np.abs(step[:3] - x[:3])) < 1e-9
-            x = step
+        for _ in range(ITERATIONS if iterate else 1):
+            pred, h3, r = model.at(x, rows)
+            h = np.zeros((len(rows), 5))
+            h[:, :3] = h3
+            ph = p0 @ h.T
+            gain = np.linalg.solve(h @ ph + r, ph.T).T
+            if not learning:
+                gain[3:] = 0.0
+            step_ = x0 + gain @ (model.residual(pred, rows) - h3 @ (x0[:3] - x[:3]))
+            done = np.max(np.abs(step_[:3] - x[:3]) / scale) < CONVERGED
+            x = step_
             if done:
                 break
-        return x, gain, h
+        return x, gain, h, r
+
+
+class _Sightings:
+    """The stacked measurements of :meth:`PoseFilter.update_many`: each mark's bearing row,
+    then its elevation row where it has one."""
+
+    def __init__(self, z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z):
+        self.marks, self.heights, self.use_e = marks, heights, use_e
+        self.camera_height = camera_height
+        self.sigma, self.se, self.cov_m, self.std_z = sigma, se, cov_m, std_z
+        n = len(z_b)
+        self.dims = np.where(use_e, 2, 1)
+        self.first = np.concatenate([[0], np.cumsum(self.dims)[:-1]]).astype(int)
+        self.owner = np.repeat(np.arange(n), self.dims)
+        self.is_e = np.zeros(len(self.owner), dtype=bool)
+        self.is_e[self.first[use_e] + 1] = True
+        self.z = np.where(self.is_e, np.nan, 0.0)
+        self.z[~self.is_e] = z_b
+        self.z[self.is_e] = z_e[use_e]
+        self.all = np.arange(len(self.owner))
+        self._z = np.where(use_e, heights, np.nan)
+        self._any_e = bool(use_e.any())
+        self._has_cov = bool(np.any(cov_m))
+
+    def rows(self, ok) -> np.ndarray:
+        return np.flatnonzero(ok[self.owner])
+
+    def mark_of(self, rows) -> np.ndarray:
+        """The mark of each bearing row among ``rows``, in order."""
+        return self.owner[rows][~self.is_e[rows]]
+
+    def at(self, x, rows=None):
+        """(prediction, Jacobian (m, 3), covariance (m, m)) of ``rows`` (all) at state x."""
+        rows = self.all if rows is None else rows
+        b, e, hb, he, dz, _ = predict_sightings(
+            x[:3], self.marks, self._z, self.camera_height if self._any_e else None
+        )
+        owners = self.owner[rows]
+        is_e = self.is_e[rows]
+        pred = np.where(is_e, e[owners] if self._any_e else 0.0, b[owners])
+        h = np.where(is_e[:, None], he[owners], hb[owners])
+        jm = -h[:, :2]
+        noise = np.where(is_e, self.se**2 + (dz[owners] * self.std_z[owners]) ** 2, self.sigma**2)
+        if self._has_cov:
+            same = owners[:, None] == owners[None, :]
+            r = same * np.einsum("ia,iab,jb->ij", jm, self.cov_m[owners], jm)
+            r.flat[:: len(rows) + 1] += noise
+        else:
+            r = np.diag(noise)
+        return pred, h, r
+
+    def residual(self, pred, rows=None) -> np.ndarray:
+        rows = self.all if rows is None else rows
+        res = self.z[rows] - pred
+        bearing = ~self.is_e[rows]
+        res[bearing] = wrap_angle(res[bearing])
+        return res
+
+    def per_mark(self, nu, s) -> np.ndarray:
+        """Squared Mahalanobis distance of each mark's rows alone."""
+        out = np.empty(len(self.dims))
+        for j, (f, k) in enumerate(zip(self.first, self.dims)):
+            sl = slice(f, f + k)
+            out[j] = nu[sl] @ np.linalg.solve(s[sl, sl], nu[sl])
+        return out
+
+    def normalised(self, res, rows) -> np.ndarray:
+        """Each bearing's residual over sigma (the rows of bearings among ``rows``)."""
+        return np.abs(res[~self.is_e[rows]]) / self.sigma
+
+
+def _column(values, n: int, name: str) -> np.ndarray:
+    """An optional per-mark column as a float array of ``n`` (NaN when absent)."""
+    if values is None:
+        return np.full(n, np.nan)
+    out = np.asarray(values, dtype=float).reshape(-1)
+    if len(out) != n:
+        raise ValueError(f"The parameter `{name}` must hold {n} values, got {len(out)}")
+    return out

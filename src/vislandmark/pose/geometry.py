@@ -1,4 +1,4 @@
-"""The bearing measurement model: the pose, the bearing it predicts, and its noise.
+"""The measurement model: the pose, the bearing and elevation it predicts, and their noise.
 
 Frames and units
 ----------------
@@ -14,6 +14,12 @@ Every solver, the filter and the association use one measurement model,
 
 for a mark at (x_i, y_i) seen from the pose (x, y, heading). It is eqs. A-2 to A-4 of the thesis
 written in one form for every mark (the thesis measures angles from the y axis and mixes signs).
+When the camera's mount height h and a mark's height z_i are known, the mark's row in the image
+gives a second measurement, its elevation above the camera's horizontal plane,
+
+    eps_i = atan2(z_i - h, rho_i),   rho_i = |(x_i - x, y_i - y)|
+
+which carries the mark's range (:func:`predict_sightings`).
 """
 
 from __future__ import annotations
@@ -116,6 +122,21 @@ class Pose:
         """(x, y, heading) as an array."""
         return np.array([self.x, self.y, self.heading])
 
+    def to_json(self) -> dict:
+        """The pose as JSON: ``x``, ``y`` (metres, 4 decimals), ``heading_deg`` (3), and
+        ``std`` of the three (see ``docs/formats.md``, *The track JSON line*)."""
+        sx, sy, sh = self.std
+        return {
+            "x": round(self.x, 4),
+            "y": round(self.y, 4),
+            "heading_deg": round(math.degrees(self.heading), 3),
+            "std": {
+                "x": round(sx, 4),
+                "y": round(sy, 4),
+                "heading_deg": round(math.degrees(sh), 3),
+            },
+        }
+
     def bearing_to(self, xy) -> np.ndarray:
         """Bearings from this pose to floor points (..., 2), radians, vehicle frame, wrapped."""
         xy = np.asarray(xy, dtype=float)
@@ -134,6 +155,71 @@ def _jacobian(params, xy) -> tuple[np.ndarray, np.ndarray]:
     jac[:, 1] = -dx / r2
     jac[:, 2] = -1.0
     return jac, wrap_angle(np.arctan2(dy, dx) - params[2])
+
+
+def predict_sightings(params, xy, z, camera_height) -> tuple[np.ndarray, ...]:
+    """The bearings and elevations a pose predicts to marks, and their Jacobians.
+
+    For a mark at (x_m, y_m) of height z_m and a camera whose optical centre is ``h`` above the
+    floor, at horizontal range rho:
+
+        beta = atan2(y_m - y, x_m - x) - heading,   eps = atan2(z_m - h, rho)
+
+    Parameters
+    ----------
+    params : array_like, shape (3,) or (H, 3)
+        The pose (x, y metres, heading radians), or H of them: every output then has a
+        leading axis of H.
+    xy : ndarray, shape (K, 2)
+        The marks' positions, metres.
+    z : ndarray, shape (K,)
+        Their heights, metres; NaN where unknown.
+    camera_height : float or None
+        The camera's mount height, metres; None: no elevations.
+
+    Returns
+    -------
+    bearing : ndarray, shape (K,)
+        Radians, wrapped.
+    elevation : ndarray, shape (K,)
+        Radians; NaN where the height or the mount height is unknown.
+    h_bearing, h_elevation : ndarray, shape (K, 3)
+        d(bearing) and d(elevation) / d(x, y, heading); the elevation's rows are zero where it
+        is NaN. A mark's own position enters with the opposite sign of the first two columns.
+    d_height : ndarray, shape (K,)
+        d(elevation) / d(z_m) (zero where the elevation is NaN).
+    rho : ndarray, shape (K,)
+        Horizontal ranges, metres.
+    """
+    params = np.asarray(params, dtype=float)
+    x, y, heading = params[..., 0, None], params[..., 1, None], params[..., 2, None]
+    dx = xy[:, 0] - x
+    dy = xy[:, 1] - y
+    r2 = dx * dx + dy * dy
+    if not r2.all():
+        raise DegenerateGeometry("the vehicle stands on a mark: its bearing is undefined")
+    rho = np.sqrt(r2)
+    h_b = np.stack([dy / r2, -dx / r2, np.full(r2.shape, -1.0)], axis=-1)
+    bearing = (np.arctan2(dy, dx) - heading + math.pi) % (2 * math.pi) - math.pi
+    if camera_height is None:
+        nan = np.full(r2.shape, np.nan)
+        return bearing, nan, h_b, np.zeros(h_b.shape), np.zeros(r2.shape), rho
+    dz = z - camera_height
+    elevation = np.arctan2(dz, rho)
+    q = r2 + dz * dz
+    g = dz / (rho * q)
+    d_height = rho / q
+    known = np.isfinite(dz)
+    if not known.all():
+        g = np.where(known, g, 0.0)
+        d_height = np.where(known, d_height, 0.0)
+    h_e = np.stack([g * dx, g * dy, np.zeros(r2.shape)], axis=-1)
+    return bearing, elevation, h_b, h_e, d_height, rho
+
+
+def projected_variance(jac, cov) -> np.ndarray:
+    """diag(J P J^T): the variance each row of ``jac`` (K, n) carries from ``cov`` (n, n)."""
+    return np.einsum("ij,jk,ik->i", jac, cov, jac)
 
 
 def wrap_angle(angle):

@@ -45,6 +45,15 @@ def step(poses, d, dturn) -> np.ndarray:
     return out
 
 
+def step_jacobians(pose, d: float, dturn: float) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of :func:`step` at one pose: by the pose (3 x 3) and by (d, dturn) (3 x 2)."""
+    mid = float(pose[2]) + dturn / 2
+    c, s = math.cos(mid), math.sin(mid)
+    f = np.array([[1.0, 0.0, -d * s], [0.0, 1.0, d * c], [0.0, 0.0, 1.0]])
+    g = np.array([[c, -d * s / 2], [s, d * c / 2], [0.0, 1.0]])
+    return f, g
+
+
 def integrate(start, d, dturn) -> np.ndarray:
     """The poses reached from ``start`` by a sequence of increments, in order.
 

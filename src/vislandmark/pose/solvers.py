@@ -487,24 +487,59 @@ def _inverse_information(info: np.ndarray) -> np.ndarray:
 
 
 def _total(b: np.ndarray, xy: np.ndarray) -> tuple[float, float]:
-    """ToTal's position (Pierlot & Van Droogenbroeck 2014, Algorithm 1)."""
-    (x1, y1), (x2, y2), (x3, y3) = xy.tolist()
-    a1, a2, a3 = b.tolist()
+    """ToTal's position (Pierlot & Van Droogenbroeck 2014, Algorithm 1) for one triple."""
+    x, y, ok = total_many(b[None, :], xy[None, :, :])
+    if not ok[0]:
+        raise DegenerateGeometry(
+            "singular geometry: the vehicle is on the circle through the three marks (or on the "
+            "line through collinear marks); ToTal's determinant D vanishes"
+        )
+    return float(x[0]), float(y[0])
+
+
+def total_many(b: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ToTal for many triples at once: positions and which triples are not singular.
+
+    Parameters
+    ----------
+    b : ndarray, shape (T, 3)
+        Bearings to each triple's marks, radians.
+    xy : ndarray, shape (T, 3, 2)
+        The marks, metres.
+
+    Returns
+    -------
+    x, y : ndarray, shape (T,)
+        Positions, metres (NaN where singular).
+    ok : ndarray of bool, shape (T,)
+        False where D vanishes relative to the circle centres (:data:`MIN_RELATIVE_D`).
+    """
+    x1, y1 = xy[:, 0, 0], xy[:, 0, 1]
+    x2, y2 = xy[:, 1, 0], xy[:, 1, 1]
+    x3, y3 = xy[:, 2, 0], xy[:, 2, 1]
     x1p, y1p, x3p, y3p = x1 - x2, y1 - y2, x3 - x2, y3 - y2
-    t12, t23, t31 = _cot(a2 - a1), _cot(a3 - a2), _cot(a1 - a3)
+    t12 = _cot_many(b[:, 1] - b[:, 0])
+    t23 = _cot_many(b[:, 2] - b[:, 1])
+    t31 = _cot_many(b[:, 0] - b[:, 2])
     x12, y12 = x1p + t12 * y1p, y1p - t12 * x1p
     x23, y23 = x3p - t23 * y3p, y3p + t23 * x3p
     x31, y31 = (x3p + x1p) + t31 * (y3p - y1p), (y3p + y1p) - t31 * (x3p - x1p)
     k31 = x1p * x3p + y1p * y3p + t31 * (x1p * y3p - x3p * y1p)
     d = (x12 - x23) * (y23 - y31) - (y12 - y23) * (x23 - x31)
     # On the singular circle the three centres coincide, so D is compared with their size.
-    size2 = max(x12 * x12 + y12 * y12, x23 * x23 + y23 * y23, x31 * x31 + y31 * y31)
-    if not abs(d) > MIN_RELATIVE_D * size2:
-        raise DegenerateGeometry(
-            "singular geometry: the vehicle is on the circle through the three marks (or on the "
-            "line through collinear marks); ToTal's determinant D vanishes"
-        )
-    return x2 + k31 * (y12 - y23) / d, y2 + k31 * (x23 - x12) / d
+    size2 = np.maximum.reduce([x12 * x12 + y12 * y12, x23 * x23 + y23 * y23, x31 * x31 + y31 * y31])
+    ok = np.abs(d) > MIN_RELATIVE_D * size2
+    safe = np.where(ok, d, 1.0)
+    x = np.where(ok, x2 + k31 * (y12 - y23) / safe, np.nan)
+    y = np.where(ok, y2 + k31 * (x23 - x12) / safe, np.nan)
+    return x, y, ok
+
+
+def _cot_many(angle: np.ndarray) -> np.ndarray:
+    """cot of angles, bounded by :data:`COT_LIMIT`."""
+    s = np.sin(angle)
+    s = np.where(np.abs(s) < 1.0 / COT_LIMIT, np.copysign(1.0 / COT_LIMIT, s), s)
+    return np.cos(angle) / s
 
 
 def _cot(angle: float) -> float:

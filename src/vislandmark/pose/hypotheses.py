@@ -1,0 +1,429 @@
+"""Poses to start or relocalise from: hypothesise from a few sightings, verify against the rest.
+
+Without a pose estimate, the marks a frame shows could be any marks of their targets. Rather
+than trying every assignment, small sets of sightings propose poses in closed form, and each
+proposal is verified by associating the whole frame from it (:func:`joint_hypotheses`):
+
+- three detections and three marks of their targets that can be in view together: ToTal's
+  closed form (:func:`~vislandmark.pose.solvers.total_many`), for every such triple at once;
+- two detections with elevations, when the camera's mount height and the marks' heights are
+  known: each elevation gives its mark's range, so the two marks' positions relative to the
+  vehicle are known, and their pair on the map (at the same separation) gives the pose;
+- two marks followed across frames (:class:`~vislandmark.pose.tracks.Tracks`), whose positions
+  relative to the vehicle come from the odometry's baseline: the same registration.
+
+Pairs and triples of marks come from the map's index (marks within :data:`AssociationModel.
+visible_range` of each other), so the cost grows with the marks near each other, not with
+permutations of the map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .association import AssociationModel
+from .camera import Camera
+from .candidates import detection_chance
+from .geometry import wrap_angle
+from .index import MarkIndex
+from .sightings import Sightings
+from .solvers import total_many
+
+MAX_PROPOSALS = 400
+"""Most proposals one frame verifies; beyond, the frame is too ambiguous to start from."""
+
+PROPOSAL_STD = (0.4, math.radians(5.0))
+"""Position (metres) and heading (radians) uncertainty a proposal is verified with."""
+
+BIRTH_STD = (2.0, math.radians(20.0))
+"""Position (metres) and heading (radians) uncertainty a verified proposal is refined from: wide,
+so that the pose born rests on the frame's sightings rather than on the proposal made of
+some of them."""
+
+MIN_RANGE = 0.3
+"""Ranges below this (metres) are refused in proposals."""
+
+SCREEN_MARGIN = math.log(1e3)
+"""Proposals screened this far below the best are not verified."""
+
+LOG_2PI = math.log(2 * math.pi)
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """A pose proposed by a few sightings.
+
+    Attributes
+    ----------
+    pose : ndarray, shape (3,)
+        x, y (metres), heading (radians).
+    source : str
+        ``"triple"``, ``"elevations"`` or ``"tracks"``.
+    """
+
+    pose: np.ndarray
+    source: str
+
+
+@dataclass(frozen=True)
+class Verified:
+    """A proposal that the whole frame supports.
+
+    Attributes
+    ----------
+    pose : ndarray, shape (3,)
+        The proposal.
+    pairs : tuple of (int, int)
+        (detection, mark index) of its likeliest association.
+    score : float
+        Its screened score (:func:`screen`).
+    """
+
+    pose: np.ndarray
+    pairs: tuple[tuple[int, int], ...]
+    score: float
+
+
+def propose(
+    sightings: Sightings,
+    index: MarkIndex,
+    camera: Camera,
+    model: AssociationModel,
+    *,
+    relative: dict | None = None,
+) -> list[Proposal]:
+    """Poses proposed by the frame's triples, elevation pairs and followed marks.
+
+    Parameters
+    ----------
+    sightings : Sightings
+    index : MarkIndex
+    camera : Camera
+    model : AssociationModel
+    relative : dict, keyword only
+        Detection index -> (position (2,) in the vehicle frame, metres; covariance (2, 2)) of
+        marks whose range the odometry's baseline gave.
+
+    Returns
+    -------
+    list of Proposal
+    """
+    out: list[Proposal] = []
+    on_map = [i for i, t in enumerate(sightings.targets) if index.target_code(t) >= 0]
+    if len(on_map) >= 3:
+        out += _triples(sightings, index, on_map, model)
+    if camera.mount_height is not None and len(on_map) >= 2:
+        out += _elevation_pairs(sightings, index, on_map, camera.mount_height, model)
+    if relative:
+        out += _relative_pairs(sightings, index, relative, model)
+    return out
+
+
+def verify(
+    proposals: list[Proposal],
+    sightings: Sightings,
+    index: MarkIndex,
+    camera: Camera,
+    model: AssociationModel,
+    recognized: frozenset | None = None,
+    *,
+    min_pairs: int = 2,
+    limit: int = 16,
+) -> list[Verified]:
+    """The proposals the whole frame supports, one per distinct association, best first.
+
+    Proposals at one pose (within 5 cm and 1°) count once; all are scored together by
+    :func:`screen`, each detection paired with its likeliest mark; the ``limit`` best within
+    :data:`SCREEN_MARGIN` of the best that pair at least ``min_pairs`` detections (one mark
+    per detection, one detection per mark, one of each object) are kept.
+    """
+    if not proposals:
+        return []
+    poses = np.array([p.pose for p in proposals])
+    key = np.column_stack([np.round(poses[:, :2] / 0.05), np.round(np.degrees(poses[:, 2]))])
+    _, first = np.unique(key, axis=0, return_index=True)
+    poses = poses[np.sort(first)]
+    scores, marks, gains = screen(poses, sightings, index, camera, model, recognized)
+    order = np.argsort(-scores)
+    order = order[scores[order] >= scores[order[0]] - SCREEN_MARGIN]
+    best: dict[tuple, Verified] = {}
+    for k in order:
+        pairs = _greedy_pairs(marks[k], gains[k], sightings.conflicts)
+        if len(pairs) < min_pairs or pairs in best:
+            continue
+        best[pairs] = Verified(poses[k], pairs, float(scores[k]))
+        if len(best) == limit:
+            break
+    return sorted(best.values(), key=lambda v: -v.score)
+
+
+def _greedy_pairs(marks, gains, conflicts) -> tuple[tuple[int, int], ...]:
+    """Each detection's likeliest mark, best gain first, skipping a mark already taken and a
+    detection that is one object with one already paired."""
+    chosen: list[tuple[int, int]] = []
+    for i in np.argsort(-gains):
+        if gains[i] <= 0 or marks[i] < 0:
+            break
+        if any(m == marks[i] or conflicts[i, d] for d, m in chosen):
+            continue
+        chosen.append((int(i), int(marks[i])))
+    return tuple(sorted(chosen))
+
+
+def screen(
+    poses: np.ndarray,
+    sightings: Sightings,
+    index: MarkIndex,
+    camera: Camera,
+    model: AssociationModel,
+    recognized: frozenset | None = None,
+) -> np.ndarray:
+    """A quick score of many poses at once: the association's score with each detection
+    paired alone with its likeliest mark (or none), for :func:`verify` to choose from.
+
+    Parameters
+    ----------
+    poses : ndarray, shape (P, 3)
+
+    Returns
+    -------
+    scores : ndarray, shape (P,)
+        Log-likelihoods against every detection false (see
+        :mod:`~vislandmark.pose.association`), pairings taken independently.
+    marks : ndarray of int, shape (P, N)
+        Each detection's likeliest mark (index into the :class:`MarkIndex`), -1 for none.
+    gains : ndarray, shape (P, N)
+        What pairing it with that mark adds to the score (at most 0 where it is better
+        unpaired).
+    """
+    recognized = frozenset(sightings.targets) if recognized is None else recognized
+    out = np.zeros(len(poses))
+    n = len(sightings)
+    marks = np.full((len(poses), n), -1, dtype=np.int64)
+    gains = np.zeros((len(poses), n))
+    codes = index.codes_of(sightings.targets)
+    std, hstd = PROPOSAL_STD
+    hfov, vfov = camera.fov
+    log_false = np.array(
+        [math.log(model.false_rate / hfov), math.log(model.false_rate / (hfov * vfov))]
+    )
+    cells = np.floor(poses[:, :2] / model.max_range).astype(np.int64)
+    for cell in np.unique(cells, axis=0):
+        group = np.flatnonzero((cells == cell).all(axis=1))
+        centre = (cell + 0.5) * model.max_range
+        near = index.near(centre[0], centre[1], model.max_range * 1.75)
+        if len(near) == 0:
+            continue
+        p = poses[group]
+        dx = index.xy[near, 0][None, :] - p[:, 0, None]
+        dy = index.xy[near, 1][None, :] - p[:, 1, None]
+        rho = np.maximum(np.hypot(dx, dy), 1e-6)
+        b = wrap_angle(np.arctan2(dy, dx) - p[:, 2, None])
+        if camera.mount_height is not None:
+            dz = index.z[near][None, :] - camera.mount_height
+            e = np.arctan2(dz, rho)
+        else:
+            dz = np.full(rho.shape, np.nan)
+            e = np.full(rho.shape, np.nan)
+        facing = (index.facing[near, 0] * -dx + index.facing[near, 1] * -dy > 0) | (
+            ~index.facing[near].any(axis=1)
+        )
+        pd = detection_chance(camera, index, near, b, e, rho, model, recognized) * facing
+        score = np.log1p(-pd).sum(axis=1)
+        var_b = model.sigma**2 + (std / rho) ** 2 + hstd**2
+        var_e = model.sigma_elevation**2 + (std * np.nan_to_num(dz) / rho**2) ** 2
+        for i, code in enumerate(codes):
+            if code < 0:
+                continue
+            same = (index.target[near] == code)[None, :] & (pd > 0)
+            nu_b = wrap_angle(sightings.bearing[i] - b)
+            d2 = nu_b**2 / var_b
+            logdet = np.log(var_b)
+            dim = np.zeros(rho.shape, dtype=np.int64)
+            if np.isfinite(sightings.elevation[i]):
+                known = np.isfinite(e)
+                nu_e = np.where(known, sightings.elevation[i] - np.nan_to_num(e), 0.0)
+                d2 = d2 + np.where(known, nu_e**2 / var_e, 0.0)
+                logdet = logdet + np.where(known, np.log(var_e), 0.0)
+                dim = known.astype(np.int64)
+            gain = (
+                np.log(np.maximum(pd, 0.05))
+                - np.log1p(-pd)
+                - log_false[dim]
+                - 0.5 * (d2 + logdet + (dim + 1) * LOG_2PI)
+            )
+            gain = np.where(same, gain, -np.inf)
+            k = np.argmax(gain, axis=1)
+            top = gain[np.arange(len(group)), k]
+            score += np.maximum(top, 0.0)
+            marks[group, i] = np.where(np.isfinite(top), near[k], -1)
+            gains[group, i] = np.where(np.isfinite(top), top, 0.0)
+        out[group] = score
+    return out, marks, gains
+
+
+def _triples(sightings, index, on_map, model) -> list[Proposal]:
+    """ToTal on every triple of detections (left to right) and of marks in view together."""
+    b = sightings.bearing
+    dets = sorted(on_map, key=lambda i: -b[i])
+    pairs = index.pairs_within(model.visible_range)
+    if len(pairs) == 0:
+        return []
+    out = []
+    for ii in range(len(dets)):
+        for jj in range(ii + 1, len(dets)):
+            for kk in range(jj + 1, len(dets)):
+                i, j, k = dets[ii], dets[jj], dets[kk]
+                if (
+                    sightings.conflicts[i, j]
+                    or sightings.conflicts[j, k]
+                    or sightings.conflicts[i, k]
+                ):
+                    continue
+                triples = _mark_triples(
+                    index, pairs, sightings.targets, (i, j, k), model.visible_range
+                )
+                if len(triples) == 0:
+                    continue
+                bb = np.broadcast_to(b[[i, j, k]], (len(triples), 3))
+                x, y, ok = total_many(bb, index.xy[triples])
+                if not ok.any():
+                    continue
+                triples, x, y, bb = triples[ok], x[ok], y[ok], bb[ok]
+                world = np.arctan2(
+                    index.xy[triples, 1] - y[:, None], index.xy[triples, 0] - x[:, None]
+                )
+                heading = np.angle(np.sum(np.exp(1j * (world - bb)), axis=1))
+                residual = np.abs(wrap_angle(world - heading[:, None] - bb)).max(axis=1)
+                rho = np.hypot(index.xy[triples, 0] - x[:, None], index.xy[triples, 1] - y[:, None])
+                keep = (residual < 1e-6) & (rho.max(axis=1) <= model.max_range)
+                keep &= rho.min(axis=1) >= MIN_RANGE
+                keep &= _faces(index, triples, x, y)
+                out += [
+                    Proposal(np.array([x[t], y[t], heading[t]]), "triple")
+                    for t in np.flatnonzero(keep)
+                ]
+    return out
+
+
+def _mark_triples(index, pairs, targets, dets, radius) -> np.ndarray:
+    """Mark triples (a, b, c), shape (T, 3), of the detections' targets, pairwise within
+    ``radius`` metres (``pairs``: every pair within it, sorted by its first mark)."""
+    codes = [index.target_code(targets[d]) for d in dets]
+    t0, t1 = index.target[pairs[:, 0]], index.target[pairs[:, 1]]
+    first = pairs[(t0 == codes[0]) & (t1 == codes[1])]
+    third = pairs[(t0 == codes[0]) & (t1 == codes[2])]
+    if len(first) == 0 or len(third) == 0:
+        return np.zeros((0, 3), np.int64)
+    starts = np.searchsorted(third[:, 0], first[:, 0], "left")
+    counts = np.searchsorted(third[:, 0], first[:, 0], "right") - starts
+    rep = np.repeat(np.arange(len(first)), counts)
+    offsets = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    tri = np.column_stack([first[rep, 0], first[rep, 1], third[starts[rep] + offsets, 1]])
+    tri = tri[tri[:, 1] != tri[:, 2]]
+    d_bc = index.xy[tri[:, 1]] - index.xy[tri[:, 2]]
+    return tri[np.einsum("ij,ij->i", d_bc, d_bc) <= radius * radius]
+
+
+def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[Proposal]:
+    """Registration of two detections whose elevations give their marks' ranges."""
+    pairs = index.pairs_within(model.visible_range)
+    if len(pairs) == 0:
+        return []
+    z = index.z
+    b, e = sightings.bearing, sightings.elevation
+    out = []
+    for ii, i in enumerate(on_map):
+        for j in on_map[ii + 1 :]:
+            if sightings.conflicts[i, j] or not (np.isfinite(e[i]) and np.isfinite(e[j])):
+                continue
+            ci = index.target_code(sightings.targets[i])
+            cj = index.target_code(sightings.targets[j])
+            sel = pairs[(index.target[pairs[:, 0]] == ci) & (index.target[pairs[:, 1]] == cj)]
+            sel = sel[np.isfinite(z[sel[:, 0]]) & np.isfinite(z[sel[:, 1]])]
+            if len(sel) == 0:
+                continue
+            rho_a = _range_from_elevation(z[sel[:, 0]] - camera_height, e[i], model)
+            rho_b = _range_from_elevation(z[sel[:, 1]] - camera_height, e[j], model)
+            good = np.isfinite(rho_a) & np.isfinite(rho_b)
+            if not good.any():
+                continue
+            sel, rho_a, rho_b = sel[good], rho_a[good], rho_b[good]
+            ra = rho_a[:, None] * np.array([math.cos(b[i]), math.sin(b[i])])
+            rb = rho_b[:, None] * np.array([math.cos(b[j]), math.sin(b[j])])
+            sa = rho_a**2 * model.sigma_elevation / np.abs(z[sel[:, 0]] - camera_height)
+            sb = rho_b**2 * model.sigma_elevation / np.abs(z[sel[:, 1]] - camera_height)
+            poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
+            keep = sep_err <= 3 * np.hypot(sa, sb) + 0.05
+            keep &= _faces(index, sel, poses[:, 0], poses[:, 1])
+            out += [Proposal(poses[t], "elevations") for t in np.flatnonzero(keep)]
+    return out
+
+
+def _relative_pairs(sightings, index, relative, model) -> list[Proposal]:
+    """Registration of two followed marks whose positions the odometry's baseline gave."""
+    pairs = index.pairs_within(model.visible_range)
+    dets = [i for i in relative if index.target_code(sightings.targets[i]) >= 0]
+    out = []
+    for ii, i in enumerate(dets):
+        for j in dets[ii + 1 :]:
+            if sightings.conflicts[i, j]:
+                continue
+            ci = index.target_code(sightings.targets[i])
+            cj = index.target_code(sightings.targets[j])
+            sel = pairs[(index.target[pairs[:, 0]] == ci) & (index.target[pairs[:, 1]] == cj)]
+            if len(sel) == 0:
+                continue
+            (ra, ca), (rb, cb) = relative[i], relative[j]
+            n = len(sel)
+            poses, sep_err = _register(
+                np.broadcast_to(ra, (n, 2)),
+                np.broadcast_to(rb, (n, 2)),
+                index.xy[sel[:, 0]],
+                index.xy[sel[:, 1]],
+            )
+            d = rb - ra
+            u = d / max(float(np.hypot(*d)), 1e-9)
+            sep_std = math.sqrt(max(float(u @ (ca + cb) @ u), 0.0))
+            keep = sep_err <= 3 * sep_std + 0.05
+            keep &= _faces(index, sel, poses[:, 0], poses[:, 1])
+            out += [Proposal(poses[t], "tracks") for t in np.flatnonzero(keep)]
+    return out
+
+
+def _faces(index, marks, x, y) -> np.ndarray:
+    """Whether every mark of each row of ``marks`` (R, k) faces the point (x[r], y[r])."""
+    dx = np.asarray(x)[:, None] - index.xy[marks, 0]
+    dy = np.asarray(y)[:, None] - index.xy[marks, 1]
+    f = index.facing[marks]
+    unknown = (f[..., 0] == 0) & (f[..., 1] == 0)
+    return (unknown | (f[..., 0] * dx + f[..., 1] * dy > 0)).all(axis=1)
+
+
+def _range_from_elevation(dz: np.ndarray, elevation: float, model) -> np.ndarray:
+    """Horizontal ranges rho = dz / tan(eps), metres; NaN where the elevation carries no range
+    (its sign disagrees, or the range's error would exceed half of it)."""
+    t = math.tan(elevation)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho = dz / t
+    err = rho**2 * model.sigma_elevation / np.maximum(np.abs(dz), 1e-9)
+    bad = ~(rho >= MIN_RANGE) | (rho > model.max_range) | (err > 0.5 * rho)
+    return np.where(bad, np.nan, rho)
+
+
+def _register(ra, rb, a, b) -> tuple[np.ndarray, np.ndarray]:
+    """Poses that put vehicle-frame points ``ra``, ``rb`` (K, 2) on map points ``a``, ``b``:
+    (poses (K, 3), the difference of the two separations, metres)."""
+    d_rel = rb - ra
+    d_map = b - a
+    heading = np.arctan2(d_map[:, 1], d_map[:, 0]) - np.arctan2(d_rel[:, 1], d_rel[:, 0])
+    c, s = np.cos(heading), np.sin(heading)
+    mid_rel = (ra + rb) / 2
+    mid_map = (a + b) / 2
+    x = mid_map[:, 0] - (c * mid_rel[:, 0] - s * mid_rel[:, 1])
+    y = mid_map[:, 1] - (s * mid_rel[:, 0] + c * mid_rel[:, 1])
+    err = np.abs(np.hypot(*d_rel.T) - np.hypot(*d_map.T))
+    return np.column_stack([x, y, wrap_angle(heading)]), err
