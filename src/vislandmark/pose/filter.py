@@ -29,6 +29,9 @@ from .motion import step, step_jacobians
 ITERATIONS = 5
 """Most relinearisations of :meth:`PoseFilter.update_many`'s joint step."""
 
+HALVINGS = 8
+"""Most halvings of one relinearised step that does not lower the cost."""
+
 CONVERGED = 1e-3
 """The joint step is relinearised until it moves the pose by less than this many standard
 deviations (of the predicted pose)."""
@@ -411,9 +414,18 @@ class PoseFilter:
         for one of the odometry's."""
         learning = math.sqrt(max(p0[0, 0] + p0[1, 1], 0.0)) < LEARN_STD
         scale = np.sqrt(np.maximum(np.diag(p0)[:3], 1e-18))
+        info = np.linalg.inv(p0[:3, :3])
+
+        def cost(x, pred, r):
+            d = x[:3] - x0[:3]
+            d[2] = wrap_angle(d[2])
+            res = model.residual(pred, rows)
+            return float(d @ info @ d + res @ np.linalg.solve(r, res))
+
         x = x0.copy()
+        pred, h3, r = model.at(x, rows)
+        current = cost(x, pred, r)
         for _ in range(ITERATIONS if iterate else 1):
-            pred, h3, r = model.at(x, rows)
             h = np.zeros((len(rows), 5))
             h[:, :3] = h3
             ph = p0 @ h.T
@@ -421,10 +433,28 @@ class PoseFilter:
             if not learning:
                 gain[3:] = 0.0
             step_ = x0 + gain @ (model.residual(pred, rows) - h3 @ (x0[:3] - x[:3]))
+            if not iterate:
+                x = step_
+                break
+            # Gauss-Newton on the MAP cost, its step halved until the cost falls.
+            for _ in range(HALVINGS):
+                trial_pred, trial_h, trial_r = model.at(step_, rows)
+                trial = cost(step_, trial_pred, trial_r)
+                if trial <= current:
+                    break
+                step_ = x + 0.5 * (step_ - x)
+            else:
+                break
             done = np.max(np.abs(step_[:3] - x[:3]) / scale) < CONVERGED
-            x = step_
+            x, pred, h3, r, current = step_, trial_pred, trial_h, trial_r, trial
             if done:
                 break
+        h = np.zeros((len(rows), 5))
+        h[:, :3] = h3
+        ph = p0 @ h.T
+        gain = np.linalg.solve(h @ ph + r, ph.T).T
+        if not learning:
+            gain[3:] = 0.0
         return x, gain, h, r
 
 

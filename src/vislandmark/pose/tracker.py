@@ -39,9 +39,8 @@ from .association import AssociationModel, joint_hypotheses, unpaired_reasons
 from .camera import Camera
 from .filter import PoseFilter
 from .geometry import Pose, wrap_angle
-from .hypotheses import BIRTH_STD, MAX_PROPOSALS, propose, verify
+from .hypotheses import MAX_PROPOSALS, TooAmbiguous, propose, refine, verify
 from .index import MarkIndex
-from .jcbb import Hypothesis
 from .marks import Mark, MarkMap
 from .motion import OdometryTrack
 from .sightings import Sightings
@@ -300,6 +299,7 @@ class Tracker:
         self._claimed = False
         self._unexplained = 0
         self._overflow = False
+        self._complete = prior is not None
         self._frame = 0
         self.state = "starting"
 
@@ -340,8 +340,12 @@ class Tracker:
         if not self._hyps and self.prior is not None and self._frame == 0:
             self._hyps = [_Hypothesis(self._new_filter(self.prior), 0.0, index, True)]
         results = self._associate(sightings, camera)
-        if self.state == "lost" or not any(h.confirmed for h in self._hyps):
+        if self.state == "lost" or not self._complete or not any(h.confirmed for h in self._hyps):
             self._seek(sightings, camera, index)
+        elif self._unexplained_in(sightings):
+            best = self._hyps[0]
+            assoc = results.get(id(best), (None, None))[1]
+            self._seek(sightings, camera, index, assoc.score if assoc is not None else -math.inf)
         if self._overflow:
             self._overflow = False
             self._hyps = []
@@ -474,29 +478,66 @@ class Tracker:
             h.weight -= total
         return out
 
-    def _seek(self, sightings, camera, index: int) -> None:
+    def _seek(self, sightings, camera, index: int, explained: float | None = None) -> None:
         """Propose poses from the frame (and the marks followed), verify them, and add the
-        births to the hypotheses."""
+        births to the hypotheses.
+
+        The hypotheses must never lack a pose the frame allows, or the likeliest of the rest
+        would be claimed. A seek is incomplete when the frame allows more poses than can be
+        followed, when one of its associations within :data:`SPLIT` of the best is too loose
+        to follow (:func:`refine`), or when one of two pairings only, less one of them (that
+        detection false), is as likely (one mark does not fix a pose): no pose is then
+        claimed until a seek is complete. While a confirmed hypothesis explains the frame
+        (``explained``, its association's score) within :data:`SPLIT` of the best proposal,
+        a seek made for a detection it leaves unpaired does not make the hypotheses
+        incomplete.
+        """
         on_map = sum(self.index.target_code(t) >= 0 for t in sightings.targets)
         if on_map < 2:
             return
         relative = self.tracks.relative(sightings)
         proposals = propose(sightings, self.index, camera, self.model, relative=relative)
-        if not proposals or len(proposals) > MAX_PROPOSALS:
+        try:
+            if len(proposals) > MAX_PROPOSALS:
+                raise TooAmbiguous(f"more than {MAX_PROPOSALS} proposals")
+            found = verify(
+                proposals,
+                sightings,
+                self.index,
+                camera,
+                self.model,
+                self.recognized,
+                limit=self.max_hypotheses,
+            )
+        except TooAmbiguous:
+            self._complete = explained is not None and self._complete
             return
-        found = verify(proposals, sightings, self.index, camera, self.model, self.recognized)
         if not found:
             return
-        base = self._hyps[0].weight - RELOCALISE if self.state == "lost" else 0.0
         top = found[0].score
-        cov = np.diag([BIRTH_STD[0] ** 2, BIRTH_STD[0] ** 2, BIRTH_STD[1] ** 2])
+        if explained is not None and explained >= top - SPLIT:
+            return
+        base = self._hyps[0].weight - RELOCALISE if explained is not None else 0.0
+        births, complete = [], True
         for v in found:
-            h = _Hypothesis(self._new_filter(Pose(*v.pose, cov)), 0.0, index, False)
-            dof = sum(1 + bool(np.isfinite(sightings.elevation[d])) for d, _ in v.pairs)
-            self._update(h, Hypothesis(v.pairs, 0.0, dof, v.score), sightings, camera)
-            h.weight = base + v.score - top
-            self._hyps.append(h)
-        self._hyps = self._prune(self._hyps)
+            if v.score < top - SPLIT:
+                break
+            if len(v.pairs) <= 2 and v.score - v.weakest >= top - SPLIT:
+                complete = False
+            poses, status = refine(
+                v.pose, v.pairs, sightings, self.index, camera, self.model, relative
+            )
+            if status == "loose":
+                complete = False
+            for pose, offset in poses:
+                h = _Hypothesis(self._new_filter(pose), base + v.score - top + offset, index, False)
+                h.pairs = v.pairs
+                births.append(h)
+        if len(births) > self.max_hypotheses:
+            births, complete = [], False
+        self._complete = complete
+        if births:
+            self._hyps = self._prune(self._hyps + births)
 
     def _record(self, index, stamp, detections, sightings, camera, results) -> TrackRecord:
         """Decide what is claimed and say why for every detection."""
@@ -539,7 +580,12 @@ class Tracker:
         if not best.confirmed and index - best.born >= self.confirm_frames:
             best.confirmed = True
         self._watch(best, sightings)
-        claim = probs[0] >= self.confidence and best.confirmed and self.state != "lost"
+        claim = (
+            probs[0] >= self.confidence
+            and best.confirmed
+            and self._complete
+            and self.state != "lost"
+        )
         marks: list[Mark | None] = [None] * n
         if result is not None and assoc is not None:
             reasons = unpaired_reasons(assoc, result, sightings, self.index)
@@ -587,6 +633,19 @@ class Tracker:
             bearings,
             (None,) * n,
             tuple(reasons),
+        )
+
+    def _unexplained_in(self, sightings) -> bool:
+        """Whether the best hypothesis leaves a detection of a mapped target unpaired (and not
+        one object with a paired one) in a frame of two or more such detections: another
+        pose may explain it, so proposals are sought."""
+        best = self._hyps[0]
+        on_map = [i for i, t in enumerate(sightings.targets) if self.index.target_code(t) >= 0]
+        if len(on_map) < 2:
+            return False
+        paired = {d for d, _ in best.pairs}
+        return any(
+            i not in paired and not any(sightings.conflicts[i, d] for d in paired) for i in on_map
         )
 
     def _watch(self, best: _Hypothesis, sightings) -> None:

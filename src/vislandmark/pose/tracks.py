@@ -31,6 +31,10 @@ FOLLOW_GATE = math.radians(2.0)
 continues a followed mark, radians: it holds one frame's parallax (3 cm of travel seen from
 1 m is 1.7°)."""
 
+ODOMETRY_ERROR = 0.05
+"""Relative error of the odometry over a followed mark's window (a fraction of the distance
+driven): the baseline's error, which scales the triangulated position's by range/baseline."""
+
 MAX_GAP = 5
 """Frames a followed mark may go unseen before it is dropped."""
 
@@ -167,9 +171,13 @@ class Tracks:
             c, s = math.cos(self.local[2]), math.sin(self.local[2])
             rot = np.array([[c, s], [-s, c]])
             rel = rot @ (m - self.local[:2])
-            if not 0 < math.hypot(*rel) <= self.model.max_range:
+            rng = math.hypot(*rel)
+            if not 0 < rng <= self.model.max_range:
                 continue
-            out[i] = (rel, rot @ cov @ rot.T)
+            origins = np.array(t.poses)[:, :2]
+            travelled = float(np.sum(np.hypot(*np.diff(origins, axis=0).T)))
+            odometry = (ODOMETRY_ERROR * travelled) ** 2 * (1 + (rng / max(travelled, 1e-3)) ** 2)
+            out[i] = (rel, rot @ cov @ rot.T + odometry * np.eye(2))
         return out
 
 

@@ -30,9 +30,11 @@ from .._validate import check_choice, check_int, check_number, check_type
 from ..pose import Camera, wrap_angle
 from ..pose.motion import increments, integrate
 from ..sources.bags import BagWriter, Odometry
+from .geometry import camera_pose
 from .lab import lab_scene
 from .render import render
 from .scene import Scene, Viewpoint
+from .truth import mark_truth
 
 CORNER = (7.6, 5.6)
 """The point the shuttle heads for, metres: the middle of the lab scene's marks."""
@@ -51,6 +53,27 @@ TRUTH_TOPIC = "/truth"
 
 START_STAMP = 1_700_000_000.0
 """Stamp of the first frame, seconds (a plausible wall-clock time)."""
+
+
+@dataclass(frozen=True)
+class TruthDetection:
+    """A detection as a perfect recognizer would report it (:meth:`Drive.truth_detections`).
+
+    Attributes
+    ----------
+    target : str
+    center : (float, float)
+        Pixels (u, v).
+    box : (float, float, float, float)
+        The feature's box, pixels.
+    mark : str
+        The id of the scene's mark it is.
+    """
+
+    target: str
+    center: tuple[float, float]
+    box: tuple[float, float, float, float]
+    mark: str
 
 
 @dataclass(frozen=True)
@@ -116,6 +139,25 @@ class Drive:
         """Where frame ``i`` is taken from."""
         x, y, h = self.truth[i]
         return Viewpoint(float(x), float(y), float(h), self.camera_height, camera=self.camera)
+
+    def truth_detections(self, i: int) -> list[TruthDetection]:
+        """What a perfect recognizer reports in frame ``i``, without rendering it.
+
+        One detection per feature of a mapped mark wholly in view, of the mark's target, at
+        the projection of the point its target reports (:attr:`FeatureTruth.point`), with the
+        feature's box. Marks off the map (:attr:`unmapped`) are included: a distractor is
+        seen as its own target.
+        """
+        view = self.view(i)
+        rot, origin = camera_pose(view)
+        out = []
+        for m in self.scene.marks:
+            t = mark_truth(m, rot, origin, self.camera, view)
+            if t is None:
+                continue
+            for f in t.features:
+                out.append(TruthDetection(f.target, f.point, f.box, m.id))
+        return out
 
     def image(self, i: int) -> np.ndarray:
         """Frame ``i``, rendered: uint8, (480, 512)."""
