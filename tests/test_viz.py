@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from vislandmark.recognition.decision import Detection
 from vislandmark.recognition.recognizer import Recognition
@@ -55,6 +56,7 @@ def test_truth_crosses_are_visible_on_white_and_black():
 
 
 def test_viz_leaves_the_backend_of_a_loaded_pyplot_alone(tmp_path):
+    pytest.importorskip("matplotlib")
     code = (
         "import matplotlib\n"
         "matplotlib.use('svg')\n"
