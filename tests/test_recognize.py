@@ -8,6 +8,7 @@ import pytest
 from drawing import MARKS, draw, feature_truth
 
 import vislandmark as vl
+from vislandmark._engine import available
 from vislandmark.recognition import Recognizer
 from vislandmark.targets import builtin_target, builtin_targets, load_target, parse_target
 
@@ -311,16 +312,19 @@ def test_eq_5_8_is_strict_at_a_whole_pixel_bound():
     assert len(match_identifier(edges_at(60), ident)) == 0
 
 
-def test_the_local_area_grows_by_margin_times_the_finds_width_on_every_side():
+@pytest.mark.parametrize(
+    "engine",
+    ["numpy", pytest.param("numba", marks=pytest.mark.skipif(not available(), reason="no Numba"))],
+)
+def test_the_local_area_grows_by_margin_times_the_finds_width_on_every_side(engine):
     from vislandmark.recognition.vertical import local_areas
 
     refined = np.array([[100.0, 200.0, 140.0, 206.0, 120.0, 203.0], [2.0, 3.0, 12.0, 5.0, 7, 4]])
-    for engine in ("numpy", "numba"):
-        areas = local_areas(
-            refined, np.array([0, 1]), np.array([0, 0]), np.array([0.5]), (480, 512), engine=engine
-        )
-        # 40 px wide: 20 px on every side, whatever its 6 px height; the second clipped
-        assert areas.queries.tolist() == [[0, 80, 180, 161, 227], [0, 0, 0, 18, 11]]
+    areas = local_areas(
+        refined, np.array([0, 1]), np.array([0, 0]), np.array([0.5]), (480, 512), engine=engine
+    )
+    # 40 px wide: 20 px on every side, whatever its 6 px height; the second clipped
+    assert areas.queries.tolist() == [[0, 80, 180, 161, 227], [0, 0, 0, 18, 11]]
 
 
 def test_a_stream_frame_s_json_carries_frame_and_stamp_after_the_image():
