@@ -404,11 +404,25 @@ def test_a_malformed_file_is_refused_naming_the_file_and_the_problem(tmp_path, k
     assert time.perf_counter() - start < 2.0
 
 
-@pytest.mark.parametrize("kind", sorted(LOADERS))
-def test_the_good_files_load(tmp_path, kind):
-    path = tmp_path / f"{kind}.yaml"
-    path.write_text(_good_text(kind))
-    LOADERS[kind][0](path)
+def test_the_good_files_load_with_what_they_say(tmp_path, appendix_c):
+    def written(kind):
+        path = tmp_path / f"{kind}.yaml"
+        path.write_text(_good_text(kind))
+        return LOADERS[kind][0](path)
+
+    target = written("target")
+    assert target.name == "outlet" and target.source.endswith("target.yaml")
+    primary, *rest = target.horizontal[0].edges
+    assert (primary.direction, primary.contrast) == (-1, (100.0, 190.0))
+    assert [e.ratio for e in rest] == [None, (3.1, 4.8), (4.0, 6.0)]
+    table = written("table")
+    assert table.bits == 8 and table.name == "pulnix-tm450-matrox"
+    assert all(int(table.values[r]) == c for r, c in appendix_c.items())
+    camera = written("camera")
+    assert (camera.width, camera.height, camera.fx, camera.fy) == (512, 480, 930, 1160)
+    assert (camera.cx, camera.cy, camera.distortion) == (255.5, 239.5, None)
+    (mark,) = written("map").marks
+    assert (mark.id, mark.target, mark.x, mark.y) == ("a", "outlet", 1.0, 2.0)
 
 
 @pytest.mark.parametrize("kind", sorted(LOADERS))
