@@ -29,7 +29,8 @@ import numpy as np
 
 import vislandmark as vl
 from vislandmark import synth
-from vislandmark.sources import open_source, watch
+from vislandmark.apps import watch
+from vislandmark.sources import open_source
 from vislandmark.teach import dim_frame
 
 SCENES = ("lab", "fig6.2", "outlet-3.5m", "switch-3.9m", "machine-1.5m", "clutter")

@@ -9,7 +9,7 @@ several runs:
 * ``recognize``: :meth:`Recognizer.recognize` on frames already in memory, every built-in target;
 * ``watch``: :func:`~vislandmark.sources.watch`, decoding and recognising every frame (and every
   3rd frame);
-* ``batch``: :func:`~vislandmark.batch.run_batch` over the PNG folder on 1 and 2 processes,
+* ``batch``: :func:`~vislandmark.apps.run_batch` over the PNG folder on 1 and 2 processes,
   PNG decoding and the JSON file included; the pool's start-up (spawned processes importing
   OpenCV and building the recognizer) is timed apart, and the rate after it printed.
 
@@ -29,8 +29,8 @@ import cv2
 
 import vislandmark as vl
 from vislandmark import synth
-from vislandmark.batch import RecognizerSpec, run_batch
-from vislandmark.sources import open_source, watch
+from vislandmark.apps import RecognizerSpec, run_batch, watch
+from vislandmark.sources import open_source
 
 SCENES = ("lab", "fig6.2", "outlet-3.5m", "switch-3.9m", "machine-1.5m", "clutter")
 

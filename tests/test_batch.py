@@ -7,7 +7,7 @@ import pytest
 import vislandmark as vl
 import vislandmark.cli
 from vislandmark import synth
-from vislandmark.batch import (
+from vislandmark.apps import (
     RESULT_KEYS,
     RecognizerSpec,
     recognize_file,

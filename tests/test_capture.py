@@ -8,6 +8,7 @@ import pytest
 import vislandmark as vl
 import vislandmark.cli
 from vislandmark import synth
+from vislandmark.apps import watch
 from vislandmark.sources import (
     CapturedFrame,
     DeviceSource,
@@ -23,8 +24,6 @@ from vislandmark.sources import (
     natural_key,
     open_source,
     read_image,
-    read_image_file,
-    watch,
 )
 
 SCENES = ("lab", "fig6.2", "outlet-3.5m", "switch-3.9m", "machine-1.5m", "clutter")
@@ -181,14 +180,6 @@ def test_read_image_depths(tmp_path):
         read_image(tmp_path / "c.png", bits=10)
     with pytest.raises(ValueError, match="`bits` must be 8, 10 or None"):
         read_image(tmp_path / "c.png", bits=12)
-
-
-def test_read_image_file_is_read_image_with_a_warning_and_a_source_error(tmp_path):
-    cv2.imwrite(str(tmp_path / "ten.png"), np.full((4, 4), 700, np.uint16))
-    with pytest.warns(DeprecationWarning, match="vislandmark.sources.read_image"):
-        assert int(read_image_file(tmp_path / "ten.png", bits=10).max()) == 700
-    with pytest.warns(DeprecationWarning), pytest.raises(SourceError, match="uint16 image where"):
-        read_image_file(tmp_path / "ten.png")
 
 
 def test_natural_key():
@@ -499,9 +490,8 @@ def test_watch_command_truncated_video_exits_2_after_the_summary(tmp_path, video
     assert "dropped frame" in out and "could not be read" in err.splitlines()[-1]
 
 
-def test_sources_exports_every_name_of_its_all():
-    assert {"read_image", "ImageFileError", "ProgressBar", "open_source", "watch"} <= set(
-        vl.sources.__all__
-    )
+def test_sources_exports_every_name_of_its_all_and_the_apps_the_watch_loop():
+    assert {"read_image", "ImageFileError", "ProgressBar", "open_source"} <= set(vl.sources.__all__)
     for name in vl.sources.__all__:
         assert getattr(vl.sources, name) is not None, name
+    assert "watch" not in vl.sources.__all__ and "watch" in vl.apps.__all__

@@ -561,8 +561,6 @@ def test_bad_image_files_are_refused_naming_the_file(image_files, name, message)
         with pytest.raises(capture.ImageFileError, match=message) as info:
             capture.read_image(path, bits=bits)
         assert str(info.value).startswith(f"{path}: ") and info.value.path == str(path)
-    with pytest.warns(DeprecationWarning), pytest.raises(capture.SourceError, match=message):
-        capture.read_image_file(path)
 
 
 def test_a_good_image_file_reads_back(image_files, lab):
@@ -580,7 +578,7 @@ def test_a_device_index_out_of_range_is_refused_before_opening_it():
 def test_a_batch_whose_worker_dies_ends_with_one_message(image_files, tmp_path, monkeypatch):
     from concurrent.futures.process import BrokenProcessPool
 
-    from vislandmark import batch
+    from vislandmark.apps import batch
 
     def die(*args, **kwargs):
         raise BrokenProcessPool("killed")

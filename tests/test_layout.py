@@ -1,4 +1,4 @@
-"""The package's layout: old import paths still work and warn; no stage imports one above it."""
+"""The package's layout: every module in a tier, imports only downward, none sideways."""
 
 import ast
 import importlib
@@ -9,76 +9,55 @@ from pathlib import Path
 import pytest
 
 import vislandmark as vl
-from vislandmark import _compat
 
 PACKAGE = Path(vl.__file__).parent
 
-
-@pytest.mark.parametrize("old, new", sorted(_compat.MOVED_MODULES.items()))
-def test_an_old_module_path_imports_with_a_warning_naming_the_new_one(old, new):
-    code = (
-        "import warnings, importlib\n"
-        "warnings.simplefilter('error')\n"
-        f"try:\n    importlib.import_module({old!r})\n"
-        "except DeprecationWarning as e:\n    print(e)\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert new in out.stdout and old in out.stdout
-
-
-def test_an_old_module_path_gives_the_same_objects():
-    with pytest.warns(DeprecationWarning, match="vislandmark.pose"):
-        old = importlib.import_module("vislandmark.localize")
-    assert old.MarkMap is vl.MarkMap and old.chi2_quantile is vl.pose.chi2_quantile
-    with pytest.raises(AttributeError):
-        old.no_such_name  # noqa: B018
-
-
-@pytest.mark.parametrize("name, module", sorted(_compat.MOVED_NAMES.items()))
-def test_a_name_dropped_from_all_is_still_reachable_with_a_warning(name, module):
-    with pytest.warns(DeprecationWarning, match=f"{module}.{name}"):
-        obj = getattr(vl, name)
-    assert obj is getattr(importlib.import_module(module), name)
-    assert name not in vl.__all__
-
-
-def test_every_name_in_all_is_there_and_unknown_names_raise():
-    for name in vl.__all__:
-        assert hasattr(vl, name), name
-    with pytest.raises(AttributeError, match="no_such_name"):
-        vl.no_such_name  # noqa: B018
-
-
-LAYERS = [
-    {
-        "_validate",
-        "_yamlfile",
-        "_resources",
-        "_pchip",
-        "_engine",
-        "_compat",
-        "_progress",
-    },
+TIERS = [
+    {"_validate", "_yamlfile", "_resources", "_pchip", "_engine", "_progress", "_gray"},
     {"targets"},
     {"extraction"},
     {"matching"},
     {"recognition"},
     {"pose"},
-    {"sources", "batch", "calibration", "teach", "viz", "synth", "track"},
+    {"sources"},
+    {"synth"},
+    {"calibration", "teach", "viz"},
+    {"apps", "batch"},
     {"cli"},
 ]
+"""The tiers from the bottom up: a module imports from its own package, the helpers' tier
+(each helper only those of its tier it needs), or a lower tier; never from a higher tier, nor
+from another package of its own tier."""
+
+TOP_LEVEL_AS = {"track": "apps", "batch": "apps"}
+"""Top-level modules that count as a package of a tier: the tracker of a recording is an
+application, and ``batch`` gives the names of ``apps.batch`` at their former path."""
+
+ALLOWED = {
+    ("synth/drive", "sources"),
+    ("sources/__init__", "apps"),
+}
+"""Imports that break the rules, each named: (module, package it imports). The simulated
+drive writes its bag with the sources' writer; the sources' package resolves the watch loop's
+names on first use."""
+
+FORBIDDEN = {("synth", "sources")}
+"""Packages that may not import one another although their tiers allow it: the simulator makes
+frames, the sources read them."""
 
 
-def _layer(top: str) -> int:
-    for i, names in enumerate(LAYERS):
+def _tier(top: str) -> int:
+    top = TOP_LEVEL_AS.get(top, top)
+    for i, names in enumerate(TIERS):
         if top in names:
             return i
-    raise AssertionError(f"{top} is in no layer of the test's list")
+    raise AssertionError(f"{top} is in no tier of the test's list")
 
 
-def _imports(path: Path):
-    rel = path.relative_to(PACKAGE).with_suffix("").parts
-    for node in ast.walk(ast.parse(path.read_text())):
+def _imports(rel: tuple[str, ...], text: str):
+    """The top-level packages or modules of ``vislandmark`` that the module ``rel`` (its path
+    in the package, without ``.py``) imports, its source being ``text``."""
+    for node in ast.walk(ast.parse(text)):
         if isinstance(node, ast.ImportFrom) and node.level:
             base = list(rel[: len(rel) - node.level])
             if node.module:
@@ -89,37 +68,127 @@ def _imports(path: Path):
                 for alias in node.names:
                     if (PACKAGE / alias.name).is_dir() or (PACKAGE / f"{alias.name}.py").exists():
                         yield alias.name
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module]
+            for name in names:
+                parts = (name or "").split(".")
+                if parts[0] == "vislandmark" and len(parts) > 1:
+                    yield parts[1]
 
 
-def test_a_module_imports_only_its_own_layer_or_those_below():
-    wrong = []
-    for path in PACKAGE.rglob("*.py"):
+def _modules():
+    """(path in the package without ``.py``, source) of every module but the package's own
+    ``__init__``."""
+    for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).with_suffix("").parts
-        if rel == ("__init__",):
-            continue
-        own = _layer(rel[0])
-        for top in _imports(path):
-            if top in ("__init__", "") or top == rel[0]:
+        if rel != ("__init__",):
+            yield rel, path.read_text()
+
+
+def _wrong_imports(modules) -> list[str]:
+    wrong = []
+    for rel, text in modules:
+        own = TOP_LEVEL_AS.get(rel[0], rel[0])
+        name = "/".join(rel)
+        for top in _imports(rel, text):
+            top = TOP_LEVEL_AS.get(top, top)
+            if top in ("__init__", "") or top == own or (name, top) in ALLOWED:
                 continue
-            if _layer(top) > own:
-                wrong.append(f"{'/'.join(rel)} imports {top}")
+            mine, theirs = _tier(own), _tier(top)
+            if theirs > mine:
+                wrong.append(f"{name} imports {top}, a higher tier")
+            elif theirs == mine and mine != 0:
+                wrong.append(f"{name} imports {top}, beside it in its tier")
+            elif (own, top) in FORBIDDEN:
+                wrong.append(f"{name} imports {top}")
+    return wrong
+
+
+def test_a_module_imports_only_its_own_package_the_helpers_or_lower_tiers():
+    wrong = _wrong_imports(_modules())
     assert not wrong, wrong
 
 
-def test_the_command_lines_old_helpers_warn_and_still_work(tmp_path):
-    import cv2
-    import numpy as np
+def test_every_package_and_top_level_module_is_in_a_tier():
+    tops = {p.name if p.is_dir() else p.stem for p in PACKAGE.iterdir()}
+    tops -= {"__init__", "__pycache__", "data", "py.typed"}
+    for top in tops:
+        _tier(top)
 
-    from vislandmark import cli
 
-    frame = vl.synth.render_lab("lab").image
-    cv2.imwrite(str(tmp_path / "f.png"), frame)
-    with pytest.warns(DeprecationWarning, match="vislandmark.sources.read_image"):
-        image = cli.read_image(tmp_path / "f.png", vl.LogTable.thesis())
-    assert np.array_equal(image, frame)
-    result = vl.Recognizer(vl.builtin_targets()).recognize(image)
-    with pytest.warns(DeprecationWarning, match="Recognition.to_json"):
-        assert cli.recognition_json("f.png", result, 1.0) == result.to_json("f.png", 1.0)
+def test_a_sideways_or_upward_import_is_caught():
+    """The check itself: calibration importing teach (one tier), sources importing the apps or
+    extraction the recognition (a lower tier a higher one), synth importing sources fail."""
+    modules = [
+        (("calibration", "x"), "from ..teach import teach\n"),
+        (("sources", "y"), "from ..apps.batch import run_batch\n"),
+        (("extraction", "z"), "def f():\n    import vislandmark.recognition\n"),
+        (("synth", "w"), "from ..sources import open_source\n"),
+        (("viz", "v"), "from .. import teach\n"),
+        (
+            ("pose", "ok"),
+            "from ..recognition import Detection\nfrom .._validate import check_int\n",
+        ),
+    ]
+    assert _wrong_imports(modules) == [
+        "calibration/x imports teach, beside it in its tier",
+        "sources/y imports apps, a higher tier",
+        "extraction/z imports recognition, a higher tier",
+        "synth/w imports sources",
+        "viz/v imports teach, beside it in its tier",
+    ]
+
+
+def test_every_name_in_all_is_there_and_unknown_names_raise():
+    for name in vl.__all__:
+        assert hasattr(vl, name), name
+    with pytest.raises(AttributeError, match="no_such_name"):
+        vl.no_such_name  # noqa: B018
+
+
+REMOVED = [
+    ("vislandmark", "MappedMark"),
+    ("vislandmark", "chi2_quantile"),
+    ("vislandmark", "predict_marks"),
+    ("vislandmark.synth", "MappedMark"),
+    ("vislandmark.cli", "read_image"),
+    ("vislandmark.cli", "recognition_json"),
+]
+"""Names removed at 0.3 (CHANGELOG.md names what replaces each)."""
+
+
+@pytest.mark.parametrize("module, name", REMOVED)
+def test_a_removed_name_is_gone(module, name):
+    assert not hasattr(importlib.import_module(module), name)
+
+
+@pytest.mark.parametrize(
+    "old", ["vislandmark.localize", "vislandmark.recognizer", "vislandmark.capture"]
+)
+def test_an_old_module_path_is_gone(old):
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(old)
+
+
+def test_the_scene_has_no_map_marks_and_the_sources_no_read_image_file():
+    assert not hasattr(vl.synth.Scene, "map_marks")
+    assert "read_image_file" not in dir(importlib.import_module("vislandmark.sources"))
+
+
+def test_import_vislandmark_loads_no_optional_package_and_no_simulator():
+    code = (
+        "import sys, vislandmark\n"
+        "heavy = ('numba', 'rosbags', 'matplotlib', 'distributed', 'vislandmark.synth')\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy or m in heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_the_simulator_loads_on_first_use():
+    code = "import vislandmark as vl\nprint(vl.synth.render_lab('lab').image.shape)\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "(480, 512)"
 
 
 def test_no_module_is_over_700_lines():

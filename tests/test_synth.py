@@ -412,21 +412,16 @@ def test_mark_map_holds_every_mark_some_target_recognises_where_it_stands():
     assert [m.target for m in rolled.mark_map()] == ["gray-squares-c"]
 
 
-def test_map_marks_and_mapped_mark_still_work_with_a_warning():
+def test_a_mark_no_target_recognises_at_its_roll_is_left_out_of_the_map():
     scene = Scene(
         marks=(
             MarkInstance("outlet", (2.0, 1.0, 0.4), 180.0, id="o"),
             MarkInstance("outlet", (2.0, 0.0, 0.4), 180.0, roll=90.0, id="sideways"),
         )
     )
-    with pytest.warns(DeprecationWarning, match="Scene.mark_map"):
-        old = scene.map_marks()
-    with pytest.warns(DeprecationWarning, match="vislandmark.pose.Mark"):
-        mapped_mark = synth.MappedMark
-    assert all(isinstance(m, mapped_mark) for m in old)
-    assert [(m.id, m.target) for m in old] == [("o", "outlet"), ("sideways", "")]
-    assert (old[0].x, old[0].y, old[0].height, old[0].facing) == (2.0, 1.0, 0.4, math.pi)
-    assert "MappedMark" not in synth.__all__
+    (mark,) = scene.mark_map()
+    assert (mark.id, mark.target) == ("o", "outlet")
+    assert (mark.x, mark.y, mark.height, mark.facing) == (2.0, 1.0, 0.4, math.pi)
     with pytest.raises(AttributeError, match="no_such_name"):
         synth.no_such_name  # noqa: B018
 

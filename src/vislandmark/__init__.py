@@ -4,14 +4,19 @@ The flow of one frame: :class:`LogTable` (log gray scale, thesis §4.1) -> :func
 (gradient, one-pixel edges, contrast, §4.2-4.3) -> :func:`match_identifiers` (primary edge and
 eq. 5-8, §5.1) -> :class:`Recognizer` (clusters, vertical verification, decision, §5.2) ->
 :class:`Camera` bearings -> the vehicle's pose (:func:`locate`, :class:`PoseFilter`, App. A).
-Frames come from :func:`open_source`; :mod:`vislandmark.synth` simulates them with truth.
+Frames come from :func:`open_source`; :func:`watch` and :func:`track` run over them
+(:mod:`vislandmark.apps`); :mod:`vislandmark.synth` simulates them with truth, imported on first
+use (``vislandmark.synth``), so that ``import vislandmark`` stays quick.
 
 ``__all__`` lists the pipeline, the targets, the pose and the sources. Every other public name
 lives in its stage's module (``vislandmark.pose.chi2_quantile``, ...); see ``ARCHITECTURE.md``.
 """
 
-from . import _compat, synth
-from .extraction import Edges, LogTable, extract_edges, to_gray
+import importlib
+
+from ._gray import to_gray
+from .apps import watch
+from .extraction import Edges, LogTable, extract_edges
 from .matching import Matches, match_identifier, match_identifiers
 from .pose import (
     Association,
@@ -30,7 +35,7 @@ from .pose import (
     triangulate3,
 )
 from .recognition import ClusterParams, Detection, Recognition, Recognizer
-from .sources import SourceError, open_source, watch
+from .sources import SourceError, open_source
 from .targets import (
     EdgeSpec,
     Identifier,
@@ -44,7 +49,7 @@ from .targets import (
 )
 from .track import TrackRecord, track, write_track
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     # the pipeline
@@ -97,26 +102,15 @@ __all__ = [
     "__version__",
 ]
 
-_compat.MOVED_NAMES.update(
-    {
-        "Innovation": "vislandmark.pose",
-        "MarkPrediction": "vislandmark.pose",
-        "chi2_quantile": "vislandmark.pose",
-        "distance_from_size": "vislandmark.pose",
-        "pan_to_view": "vislandmark.pose",
-        "predict_marks": "vislandmark.pose",
-    }
-)
-_compat.install()
+LAZY_MODULES = ("synth",)
+"""Subpackages imported on first use as attributes of the package."""
 
 
 def __getattr__(name: str):
-    import importlib
+    if name in LAZY_MODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
-    module = _compat.MOVED_NAMES.get(name)
-    if module is not None:
-        _compat.warn_moved(f"vislandmark.{name}", f"{module}.{name}")
-        return getattr(importlib.import_module(module), name)
-    if f"vislandmark.{name}" in _compat.MOVED_MODULES:
-        return importlib.import_module(f"vislandmark.{name}")
-    raise AttributeError(f"module 'vislandmark' has no attribute {name!r}")
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(LAZY_MODULES))

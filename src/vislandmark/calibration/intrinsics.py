@@ -14,8 +14,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .._gray import to_gray
 from .._validate import check_image, check_int, check_number
-from ..extraction.logtable import to_gray
 from ..pose.camera import Camera
 from ._inputs import image_names
 

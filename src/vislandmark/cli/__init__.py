@@ -9,14 +9,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-import numpy as np
-
 from .. import __version__
-from .._compat import warn_moved
-from ..extraction.logtable import LogTable
-from ..recognition.recognizer import Recognition
-from ..sources import ImageFileError
-from ..sources import read_image as _read_image
 from . import (
     batch,
     calibrate,
@@ -49,8 +42,6 @@ __all__ = [
     "build_parser",
     "display_name",
     "main",
-    "read_image",
-    "recognition_json",
 ]
 
 COMMANDS = (
@@ -117,33 +108,3 @@ def build_parser() -> argparse.ArgumentParser:
     for command in COMMANDS:
         command.add_parser(sub)
     return parser
-
-
-def recognition_json(image: str, result: Recognition, elapsed_ms: float) -> dict:
-    """One image's detection JSON object.
-
-    .. deprecated::
-        Use ``result.to_json(image, elapsed_ms)``
-        (:meth:`vislandmark.recognition.Recognition.to_json`).
-    """
-    warn_moved("vislandmark.cli.recognition_json", "Recognition.to_json(image, elapsed_ms)")
-    return result.to_json(image, elapsed_ms)
-
-
-def read_image(path: str | os.PathLike, table: LogTable) -> np.ndarray:
-    """Read an image file as a gray frame of the depth ``table`` takes.
-
-    .. deprecated::
-        Use ``vislandmark.sources.read_image(path, bits=table.bits)``, which raises
-        :class:`~vislandmark.sources.ImageFileError`.
-
-    Raises
-    ------
-    InputError
-        The file is missing, a directory, unreadable or corrupt, or of another depth.
-    """
-    warn_moved("vislandmark.cli.read_image", "vislandmark.sources.read_image(path, bits=...)")
-    try:
-        return _read_image(path, bits=table.bits)
-    except ImageFileError as exc:
-        raise InputError(str(exc)) from None

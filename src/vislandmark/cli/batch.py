@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..batch import RecognizerSpec, run_batch
+from ..apps import RecognizerSpec, run_batch
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,

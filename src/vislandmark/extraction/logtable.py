@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from .._engine import kernels, resolve_engine
+from .._gray import to_gray  # noqa: F401  (also reachable here)
 from .._resources import data_dir
 from .._validate import check_image, check_int
 from .._yamlfile import read_yaml_mapping
@@ -258,7 +259,7 @@ class LogTable:
         ----------
         frame : ndarray, shape (H, W)
             uint8 readings for an 8-bit table, uint16 readings 0..1023 for a 10-bit table.
-            Colour frames are refused; convert them first with :func:`to_gray`.
+            Colour frames are refused; convert them first with :func:`vislandmark.to_gray`.
         engine : {"auto", "numpy", "numba"}
             Who looks up 10-bit readings: a compiled kernel (the ``fast`` extra), NumPy, or the
             kernel when Numba is installed (the same result). 8-bit readings go through
@@ -305,19 +306,3 @@ class LogTable:
         """Fraction (0..1) of a log image under :attr:`floor`, too dark to measure (§4.1)."""
         log = check_image(log, "log", dtypes=(np.uint8,))
         return float(np.count_nonzero(log < self.floor)) / log.size
-
-
-def to_gray(image: np.ndarray) -> np.ndarray:
-    """Convert a BGR or BGRA colour image to gray (``cv2.cvtColor``); a gray image passes as is.
-
-    This is the documented conversion for colour input: the luma of ITU-R BT.601, as OpenCV
-    computes it. Gray (2-D) uint8 or uint16 images are returned unchanged.
-    """
-    if isinstance(image, np.ndarray) and image.ndim == 3 and image.shape[2] in (3, 4):
-        if image.dtype not in (np.uint8, np.uint16):
-            raise TypeError(
-                f"The parameter `image` must have dtype uint8 or uint16, got {image.dtype.name}"
-            )
-        code = cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
-        return cv2.cvtColor(np.ascontiguousarray(image), code)
-    return check_image(image, "image")

@@ -1,14 +1,14 @@
-"""Frame sources (image files, videos, cameras, bags), the one image reader, and live watching.
+"""Frame sources (image files, videos, cameras, bags) and the one image reader: I/O alone.
 
 :func:`open_source` opens what the user names (a device, a ROS bag, a video, a folder, a glob
-pattern, an image file) as an iterator of :class:`CapturedFrame`; :func:`watch` recognises its
-frames as they come; :func:`read_image` reads one image file as a gray frame.
+pattern, an image file) as an iterator of :class:`CapturedFrame`; :func:`read_image` reads one
+image file as a gray frame. What recognises their frames is in :mod:`vislandmark.apps`.
 
 Modules: :mod:`~vislandmark.sources.frames` (what every source gives),
 :mod:`~vislandmark.sources.files` (image and video files), :mod:`~vislandmark.sources.device`
 (V4L2 cameras), :mod:`~vislandmark.sources.bags` (ROS bags and odometry: :class:`BagSource`,
 :func:`read_odometry`, :class:`BagWriter`), :mod:`~vislandmark.sources.opening`
-(:func:`open_source`), :mod:`~vislandmark.sources.stream` (:func:`watch`).
+(:func:`open_source`).
 """
 
 from .._progress import ProgressBar
@@ -23,7 +23,6 @@ from .files import (
     list_images,
     natural_key,
     read_image,
-    read_image_file,
 )
 from .frames import (
     FRAME_SIZE,
@@ -36,7 +35,6 @@ from .frames import (
     parse_size,
 )
 from .opening import open_source
-from .stream import WatchSummary, watch
 
 __all__ = [
     "FRAME_SIZE",
@@ -57,7 +55,6 @@ __all__ = [
     "SourceError",
     "SourceStats",
     "VideoSource",
-    "WatchSummary",
     "device_frame",
     "fit_frame",
     "is_bag",
@@ -66,7 +63,14 @@ __all__ = [
     "open_source",
     "parse_size",
     "read_image",
-    "read_image_file",
     "read_odometry",
-    "watch",
 ]
+
+
+def __getattr__(name: str):
+    # the watch loop is an application (vislandmark.apps); its names resolve here on first use
+    if name in ("watch", "WatchSummary"):
+        from ..apps import watching
+
+        return getattr(watching, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

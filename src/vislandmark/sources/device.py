@@ -44,8 +44,8 @@ from collections.abc import Iterator
 import cv2
 import numpy as np
 
+from .._gray import to_gray
 from .._validate import check_image
-from ..extraction.logtable import to_gray
 from .frames import CapturedFrame, CaptureFactory, Source, SourceError, check_size
 
 MAX_DEVICE_INDEX = 4095

@@ -40,8 +40,6 @@ Examples
 ['switch-plate']
 """
 
-import warnings
-
 from .drive import Drive, shuttle_path, simulate_drive, write_bag
 from .lab import lab_scene, render_lab, scene_names
 from .marks import MARKS, Feature, MarkModel, Patch, mark_texture
@@ -59,7 +57,6 @@ from .scene import (
     Viewpoint,
     Wall,
 )
-from .scene import MappedMark as _MappedMark
 
 __all__ = [
     "EXPOSURE",
@@ -91,15 +88,3 @@ __all__ = [
     "simulate_drive",
     "write_bag",
 ]
-
-
-def __getattr__(name: str):
-    if name == "MappedMark":
-        warnings.warn(
-            "vislandmark.synth.MappedMark is deprecated; use vislandmark.pose.Mark, as "
-            "Scene.mark_map gives them",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return _MappedMark
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

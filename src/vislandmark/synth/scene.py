@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -186,33 +185,6 @@ Placement = MarkInstance
 
 
 @dataclass(frozen=True)
-class MappedMark:
-    """A mark as a localisation map knows it, from the deprecated :meth:`Scene.map_marks`.
-
-    .. deprecated::
-        Use :class:`vislandmark.pose.Mark`, as :meth:`Scene.mark_map` gives them.
-
-    Attributes
-    ----------
-    id : str
-        Identifier.
-    target : str
-        Name of the target that recognises it at its roll ("" when none does).
-    x, y, height : float
-        Position of its centre, metres (world frame).
-    facing : float
-        Direction its face points to, radians counter-clockwise from +x.
-    """
-
-    id: str
-    target: str
-    x: float
-    y: float
-    height: float
-    facing: float
-
-
-@dataclass(frozen=True)
 class Light:
     """A directional light from one side of the marks, as the ceiling lamps of thesis §6.4.3.
 
@@ -313,30 +285,6 @@ class Scene:
             if feats:
                 marks.append(Mark(m.id, feats[0].target, *_map_position(m, feats[0])))
         return MarkMap(tuple(marks), name, description)
-
-    def map_marks(self) -> list[MappedMark]:
-        """Every mark as a :class:`MappedMark` (target "" when none recognises it).
-
-        .. deprecated::
-            Use :meth:`Scene.mark_map`, which gives a :class:`vislandmark.pose.MarkMap`.
-        """
-        warnings.warn(
-            "Scene.map_marks is deprecated; use Scene.mark_map, which returns a "
-            "vislandmark.pose.MarkMap",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        out = []
-        for m in self.marks:
-            feats = m.features()
-            out.append(
-                MappedMark(
-                    m.id,
-                    feats[0].target if feats else "",
-                    *_map_position(m, feats[0] if feats else None),
-                )
-            )
-        return out
 
 
 @dataclass(frozen=True)
@@ -498,11 +446,11 @@ def _angle_diff(a: float, b: float) -> float:
     return abs((a - b + 180.0) % 360.0 - 180.0)
 
 
-def _map_position(m: MarkInstance, feature: Feature | None) -> tuple[float, float, float, float]:
+def _map_position(m: MarkInstance, feature: Feature) -> tuple[float, float, float, float]:
     """x, y, height (metres) of the point of a mark that its target reports (the feature's
-    :attr:`Feature.point`, the centre without a feature) and its facing (radians)."""
+    :attr:`Feature.point`) and its facing (radians)."""
     x, y, z = np.asarray(m.centre, float)
-    if feature is not None and feature.point != (0.0, 0.0):
+    if feature.point != (0.0, 0.0):
         a, b = face_axes(m.facing, m.roll)
         x, y, z = np.asarray(m.centre, float) + feature.point[0] * a + feature.point[1] * b
     return float(x), float(y), float(z), math.radians(m.facing)

@@ -12,8 +12,8 @@ from pathlib import Path
 
 from .._progress import ProgressBar
 from ..recognition.recognizer import Recognition, Recognizer
-from .frames import CapturedFrame, Dropped, Source, SourceError, SourceStats
-from .opening import open_source
+from ..sources.frames import CapturedFrame, Dropped, Source, SourceError, SourceStats
+from ..sources.opening import open_source
 
 
 @dataclass(frozen=True)
