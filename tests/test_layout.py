@@ -191,10 +191,10 @@ def test_the_simulator_loads_on_first_use():
     assert out.stdout.strip() == "(480, 512)"
 
 
-def test_no_module_is_over_700_lines():
+def test_no_module_is_over_600_lines():
     long = {
         str(p.relative_to(PACKAGE)): n
         for p in PACKAGE.rglob("*.py")
-        if (n := len(p.read_text().splitlines())) > 700
+        if (n := len(p.read_text().splitlines())) > 600
     }
     assert not long, long

@@ -9,7 +9,8 @@ import pytest
 
 from vislandmark.recognition.decision import Detection
 from vislandmark.recognition.recognizer import Recognition
-from vislandmark.viz import _truth_mark, draw_detections
+from vislandmark.viz import draw_detections
+from vislandmark.viz.overlays import _truth_mark
 
 
 def _detection(name, box):
@@ -26,7 +27,7 @@ def test_labels_stay_inside_the_image_and_do_not_overlap():
         _detection("corner-mark", (140.0, 100.0, 159.0, 119.0)),
     ]
     taken = []
-    import vislandmark.viz as viz
+    import vislandmark.viz.overlays as viz
 
     original = viz._label
 

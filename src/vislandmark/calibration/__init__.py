@@ -1,7 +1,8 @@
 """Camera calibration: the photometric response (thesis §6.3, §4.1) and the intrinsics.
 
-Modules: :mod:`~vislandmark.calibration.response` (the response from an aperture series or a
-written table, and the log table built from it), :mod:`~vislandmark.calibration.debevec` (a
+Modules: :mod:`~vislandmark.calibration.response` (the response and the log table built from
+it; from a written table), :mod:`~vislandmark.calibration.series` (the response from an aperture
+series), :mod:`~vislandmark.calibration.debevec` (a
 cross-check against OpenCV's Debevec–Malik recovery), :mod:`~vislandmark.calibration.intrinsics`
 (focal lengths, principal point and distortion from a chessboard).
 """
@@ -23,11 +24,10 @@ from .response import (
     THESIS_APERTURES,
     AreaCurve,
     ResponseCalibration,
-    find_flat_areas,
     relative_light,
-    response_from_series,
     response_from_table,
 )
+from .series import find_flat_areas, response_from_series
 
 __all__ = [
     "BLEND",

@@ -12,7 +12,8 @@ import numpy as np
 from .._pchip import pchip
 from .._validate import check_int, check_number
 from ._inputs import check_apertures, check_series
-from .response import ResponseCalibration, response_from_series
+from .response import ResponseCalibration
+from .series import response_from_series
 
 
 @dataclass(frozen=True, eq=False)
