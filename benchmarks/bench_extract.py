@@ -34,7 +34,7 @@ def main() -> None:
     bare = bare_pass(table)
 
     def extract(log, axis):
-        return extract_edges(log, axis, engine=args.engine)
+        return extract_edges(log, axis=axis, engine=args.engine)
 
     rows = []
     for width, height in [(512, 480), (1280, 1024)]:
@@ -44,7 +44,7 @@ def main() -> None:
         t_apply = median_ms(lambda f=frame: table.apply(f), args.runs)
         t_rows = median_ms(lambda f=frame: extract(table.apply(f), "rows"), args.runs)
         t_cols = median_ms(lambda f=frame: extract(table.apply(f), "cols"), args.runs)
-        n_rows, n_cols = len(extract_edges(log, "rows")), len(extract_edges(log, "cols"))
+        n_rows, n_cols = len(extract_edges(log)), len(extract_edges(log, axis="cols"))
         rows.append(
             [
                 f"{width}x{height}",

@@ -177,6 +177,19 @@ def test_extract_edges_refuses_bad_arguments(kwargs, error, match):
 
 def test_column_roi_holding_no_scanned_line_gives_no_edges():
     log = random_scene(5)
-    assert len(extract_edges(log, "cols", step=3, roi=(2, 0, 3, 120))) == 0
-    assert len(extract_edges(log, "cols", step=100, roi=(105, 10, 130, 60))) == 0
-    assert len(extract_edges(log, "rows", step=50, roi=(0, 51, 160, 60))) == 0
+    assert len(extract_edges(log, axis="cols", step=3, roi=(2, 0, 3, 120))) == 0
+    assert len(extract_edges(log, axis="cols", step=100, roi=(105, 10, 130, 60))) == 0
+    assert len(extract_edges(log, axis="rows", step=50, roi=(0, 51, 160, 60))) == 0
+
+
+def test_the_options_are_keywords_and_by_position_warn_with_the_same_edges():
+    log = np.full((3, 16), 60, np.uint8)
+    log[:, 8:] = 160
+    keywords = extract_edges(log, axis="cols", threshold=30, min_contrast=0)
+    with pytest.warns(DeprecationWarning, match="give axis, threshold, min_contrast by keyword"):
+        positional = extract_edges(log, "cols", 30, 0)
+    assert positional.pos.tolist() == keywords.pos.tolist() and positional.axis == "cols"
+    with pytest.raises(TypeError, match="two values for `axis`"):
+        extract_edges(log, "cols", axis="rows")
+    with pytest.raises(TypeError, match="takes 1 positional argument"):
+        extract_edges(log, "rows", 40, 20, 1, None, "numpy")

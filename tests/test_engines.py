@@ -176,8 +176,12 @@ def test_importing_the_package_does_not_import_numba():
 
 
 @needs_numba
-def test_a_recognizer_loads_every_kernel_before_its_first_frame():
-    vl.Recognizer([vl.builtin_target("outlet")])
+def test_the_warm_up_after_installing_compiles_every_kernel_a_frame_calls():
+    """What a Recognizer runs when Numba had to compile (the first run after installing):
+    afterwards no frame, of any kind, compiles a kernel."""
+    from vislandmark.recognition.recognizer import _load_kernels
+
+    _load_kernels()
     dispatchers = {
         f"{stage}.{name}": fn
         for stage in ("extraction", "matching", "recognition")
@@ -226,7 +230,7 @@ def test_a_recognizer_loads_every_kernel_before_its_first_frame():
 def test_edges_are_the_same_on_every_scene(scene_logs, axis, options):
     for log in scene_logs.values():
         numpy_edges, numba_edges = both_engines(
-            lambda engine, log=log: vl.extract_edges(log, axis, engine=engine, **options)
+            lambda engine, log=log: vl.extract_edges(log, axis=axis, engine=engine, **options)
         )
         assert_same_arrays(numpy_edges, numba_edges, EDGE_FIELDS)
 
@@ -238,7 +242,7 @@ def test_matches_are_the_same_for_every_identifier_alone_and_together(scene_logs
     together = IdentifierTable(identifiers)
     found = 0
     for log in scene_logs.values():
-        edges = vl.extract_edges(log, axis)
+        edges = vl.extract_edges(log, axis=axis)
         for table in [together, *(IdentifierTable([i]) for i in identifiers)]:
             numpy_matches, numba_matches = both_engines(
                 lambda engine, t=table, e=edges: match_identifiers(e, t, engine=engine)
@@ -359,7 +363,14 @@ def identifiers(draw):
 )
 def test_random_frames_give_the_same_edges(frame, axis, threshold, min_contrast, step):
     numpy_edges, numba_edges = both_engines(
-        lambda engine: vl.extract_edges(frame, axis, threshold, min_contrast, step, engine=engine)
+        lambda engine: vl.extract_edges(
+            frame,
+            axis=axis,
+            threshold=threshold,
+            min_contrast=min_contrast,
+            step=step,
+            engine=engine,
+        )
     )
     assert_same_arrays(numpy_edges, numba_edges, EDGE_FIELDS)
 
@@ -372,7 +383,7 @@ def test_random_identifiers_give_the_same_matches_and_detections(frame, specs):
         parse_target({"name": f"t{i}", "horizontal": spec, "vertical": {**spec, "margin": 0.5}})
         for i, spec in enumerate(specs)
     ]
-    edges = vl.extract_edges(frame, "rows", 10, 5)
+    edges = vl.extract_edges(frame, threshold=10, min_contrast=5)
     table = IdentifierTable([t.horizontal[0] for t in targets])
     numpy_matches, numba_matches = both_engines(
         lambda engine: match_identifiers(edges, table, engine=engine)
@@ -603,10 +614,10 @@ def test_matching_grows_its_room_when_the_finds_outnumber_it():
     )
     assert_same(numba_found, numpy_found, "matches in the areas")
     assert len(numpy_found[0]) > 4 * len(found) + 256 * 2  # more than the kernel's first room
-    columns = match_identifiers(vl.extract_edges(log, "cols"), [identifier], engine="numpy")
-    assert len(columns) > 4 * len(vl.extract_edges(log, "cols")) + 256
+    columns = match_identifiers(vl.extract_edges(log, axis="cols"), [identifier], engine="numpy")
+    assert len(columns) > 4 * len(vl.extract_edges(log, axis="cols")) + 256
     assert_same(
-        match_identifiers(vl.extract_edges(log, "cols"), [identifier], engine="numba"),
+        match_identifiers(vl.extract_edges(log, axis="cols"), [identifier], engine="numba"),
         columns,
         "matches along the columns",
     )

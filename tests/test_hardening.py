@@ -154,7 +154,7 @@ def test_lines_narrower_than_the_contrast_window_give_no_edges(length, axis):
     line = np.zeros(length, np.uint8)
     line[length // 2 :] = 255
     log = np.tile(line, (5, 1)) if axis == "rows" else np.tile(line[:, None], (1, 5))
-    assert len(vl.extract_edges(log, axis, threshold=10, min_contrast=0)) == 0
+    assert len(vl.extract_edges(log, axis=axis, threshold=10, min_contrast=0)) == 0
 
 
 def test_a_frame_eight_pixels_wide_gives_no_detections(recognizer):

@@ -340,3 +340,10 @@ def test_a_stream_frame_s_json_carries_frame_and_stamp_after_the_image():
         k: v for k, v in plain.items() if k != "image"
     }
     assert list(plain) == ["image", "width", "height", "detections", "elapsed_ms"]
+
+
+def test_the_recognizer_s_options_are_keywords():
+    with pytest.raises(TypeError, match="positional"):
+        Recognizer([builtin_target("outlet")], vl.LogTable.thesis())
+    with pytest.raises(TypeError, match="`table` must be a LogTable or None, got 'thesis'"):
+        Recognizer([builtin_target("outlet")], table="thesis")

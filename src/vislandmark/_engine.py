@@ -10,9 +10,13 @@ same results; the kernels are several times faster on a frame. The environment v
 ``VISLANDMARK_ENGINE`` (``numpy`` or ``numba``) sets what ``"auto"`` means, for the command
 line and for code that does not choose.
 
-The first process after installing compiles the kernels (about 20 s on two cores); later ones
-load them from Numba's cache (about 0.2 s). When loading takes longer than
-:data:`COMPILE_NOTICE_AFTER`, one line on stderr says so, and another how long it took.
+The first process after installing compiles the kernels (about 20 s on two cores): one line on
+stderr says so as soon as Numba has had to compile the first, and another how long it took.
+Later processes load each kernel from Numba's cache as it is first called (about 0.2 s for
+the first, a few milliseconds for each further one), and say nothing.
+
+Loading the kernels costs more than they save on a few frames: :func:`engine_for` gives NumPy
+for a job known to be smaller than :data:`KERNELS_PAY_AFTER` frames when no engine is chosen.
 """
 
 from __future__ import annotations
@@ -30,8 +34,10 @@ from types import ModuleType
 
 ENGINES = ("auto", "numpy", "numba")
 ENVIRONMENT = "VISLANDMARK_ENGINE"
-COMPILE_NOTICE_AFTER = 1.0
-"""Seconds of loading the kernels after which stderr says that they are being compiled."""
+KERNELS_PAY_AFTER = 100
+"""Frames after which the kernels have repaid loading them: importing Numba and reading the
+kernels of a frame from its cache take about 0.6 s, against about 6 ms saved on each 512 x 480
+frame (8 ms with NumPy, 2 ms with the kernels)."""
 
 
 @functools.cache
@@ -91,6 +97,16 @@ def resolve_engine(engine: str) -> str:
     return engine
 
 
+def engine_for(frames: int | None, engine: str = "auto") -> str:
+    """The engine for a job of ``frames`` frames (None: not known, or a stream): ``engine``,
+    unless it is ``"auto"``, ``VISLANDMARK_ENGINE`` chooses nothing and the job is known to be
+    smaller than :data:`KERNELS_PAY_AFTER` frames; then ``"numpy"``, which answers before the
+    kernels would have loaded. Does not import Numba."""
+    if engine != "auto" or os.environ.get(ENVIRONMENT, "").strip() not in ("", "auto"):
+        return engine
+    return "numpy" if frames is not None and frames < KERNELS_PAY_AFTER else engine
+
+
 @functools.cache
 def _warn_once(message: str) -> None:
     warnings.warn(message, RuntimeWarning, stacklevel=3)
@@ -117,32 +133,62 @@ def jit(fn):
 _warmed: set[Callable[[], None]] = set()
 
 
-def warm_up(engine: str, load: Callable[[], None]) -> None:
-    """Run ``load`` once a process when ``engine`` is ``"numba"``: it calls every kernel a
-    caller needs, so that compiling or loading them from the cache falls before the first
-    frame. ``load`` may itself reach this call again (it returns at once then)."""
+def warm_up(engine: str, probe: Callable[[], None], load: Callable[[], None]) -> None:
+    """Once a process when ``engine`` is ``"numba"``: run ``probe``, which calls a kernel the
+    first frame needs anyway; when Numba had to compile it (the first run after installing, or
+    a changed kernel), run ``load`` too, which calls every kernel a caller needs, so that all
+    of them compile before the first frame, and say on stderr how long it took. From the cache
+    nothing more is loaded here: each kernel loads as it is first called."""
     if engine != "numba" or load in _warmed:
         return
     _warmed.add(load)
-    said = threading.Event()
-
-    def announce() -> None:
-        said.set()
-        _say("compiling the kernels, once after installing (about 20 s); later runs load them")
-
-    timer = threading.Timer(COMPILE_NOTICE_AFTER, announce)
-    timer.daemon = True
-    start = time.perf_counter()
-    timer.start()
+    watch = _compile_watch()
+    before, start = watch.compiles, time.perf_counter()
     try:
-        load()
+        probe()
+        if watch.compiles > before:
+            _say("compiling the kernels, once after installing (about 20 s); later runs load them")
+            load()
     except BaseException:
         _warmed.discard(load)
         raise
-    finally:
-        timer.cancel()
-    if said.is_set():
+    if watch.compiles > before:
         _say(f"kernels compiled in {time.perf_counter() - start:.1f} s and cached")
+
+
+class _CompileWatch:
+    """A listener of Numba's ``numba:compile`` event, which Numba sends when it compiles (a
+    cache miss): counts the compilations of this package's kernels."""
+
+    def __init__(self) -> None:
+        self.compiles = 0
+        self._lock = threading.Lock()
+
+    def notify(self, event) -> None:
+        if not event.is_start:
+            return
+        dispatcher = event.data.get("dispatcher") if isinstance(event.data, dict) else None
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", None) or ""
+        if module.startswith(f"{__package__}."):
+            with self._lock:
+                self.compiles += 1
+
+    def on_start(self, event) -> None:
+        self.notify(event)
+
+    def on_end(self, event) -> None:
+        pass
+
+
+@functools.cache
+def _compile_watch() -> _CompileWatch:
+    """The process's :class:`_CompileWatch`, registered with Numba's event API once."""
+    from numba.core import event
+
+    event.Listener.register(_CompileWatch)
+    watch = _CompileWatch()
+    event.register("numba:compile", watch)
+    return watch
 
 
 def _say(message: str) -> None:

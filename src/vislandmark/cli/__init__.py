@@ -5,24 +5,12 @@ stderr and exit status 2."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Sequence
 
 from .. import __version__
-from . import (
-    batch,
-    calibrate,
-    demo,
-    explain,
-    inspect,
-    locate,
-    recognize,
-    targets,
-    teach,
-    track,
-    watch,
-)
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -45,25 +33,26 @@ __all__ = [
 ]
 
 COMMANDS = (
-    demo,
-    recognize,
-    explain,
-    locate,
-    track,
-    targets,
-    inspect,
-    teach,
-    calibrate,
-    watch,
-    batch,
+    "demo",
+    "recognize",
+    "explain",
+    "locate",
+    "track",
+    "targets",
+    "inspect",
+    "teach",
+    "calibrate",
+    "watch",
+    "batch",
 )
-"""The command modules, in the order ``--help`` lists them."""
+"""The commands, each the module ``cli/NAME.py``, in the order ``--help`` lists them."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (:data:`EXIT_OK`, :data:`EXIT_BAD_INPUT`,
     :data:`EXIT_INTERRUPTED`)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(next((word for word in argv if not word.startswith("-")), None))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:
@@ -87,8 +76,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every command."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of every command, or of ``command`` alone when it names one (so
+    that a command imports only what it needs)."""
     parser = Parser(
         prog=PROG,
         description=(
@@ -105,6 +95,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=Parser)
-    for command in COMMANDS:
-        command.add_parser(sub)
+    for name in (command,) if command in COMMANDS else COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
     return parser

@@ -12,6 +12,7 @@ from typing import TextIO
 
 import numpy as np
 
+from .._engine import engine_for
 from ..extraction.logtable import LogTable
 from ..pose import DEFAULT_SIGMA, Camera, Pose
 from ..recognition.recognizer import Recognition, Recognizer
@@ -153,16 +154,23 @@ def targets_from(args: argparse.Namespace) -> list[Target]:
 
 
 def recognizer_from(
-    args: argparse.Namespace, camera: Camera | None = None, targets: list | None = None
+    args: argparse.Namespace,
+    camera: Camera | None = None,
+    targets: list | None = None,
+    *,
+    frames: int | None = None,
 ) -> Recognizer:
     """The Recognizer the recognition options describe (``targets``: instead of --target's);
-    with a ``camera``, for its pixels' aspect (fy / fx, which turns a rolled mark's anchor)."""
+    with a ``camera``, for its pixels' aspect (fy / fx, which turns a rolled mark's anchor);
+    with the number of ``frames`` it will see, on the engine that answers them soonest
+    (:func:`~vislandmark._engine.engine_for`)."""
     options = {} if camera is None else {"pixel_aspect": camera.fy / camera.fx}
     return Recognizer(
         targets if targets is not None else targets_from(args),
         table=table_from(args),
         threshold=args.threshold,
         min_contrast=args.min_contrast,
+        engine=engine_for(frames),
         **options,
     )
 

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.target or len(args.target) != 1:
         raise InputError("explain takes one --target NAME_OR_FILE")
     target = resolve_target(args.target[0])
-    recognizer = recognizer_from(args)
+    recognizer = recognizer_from(args, frames=len(args.images))
     box = parse_box(args.box, "--box") if args.box else None
     failed = False
     with open_output(args.out) as out:

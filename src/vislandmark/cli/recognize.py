@@ -71,11 +71,12 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Recognise each image; 0 when all were read, 2 when one was not."""
-    recognizer = recognizer_from(args)
-    max_pixels = max_pixels_from(args)
     images = [name for name in args.images if not is_bag(name)]
-    if args.topic is not None and len(images) == len(args.images):
+    bags = len(images) < len(args.images)
+    if args.topic is not None and not bags:
         raise InputError("--topic: no input is a bag")
+    recognizer = recognizer_from(args, frames=None if bags else len(images))
+    max_pixels = max_pixels_from(args)
     names = overlay_names(args.images) if args.overlay else {}
     failed: list[str] = []
     with open_output(args.out) as out:

@@ -13,7 +13,14 @@ import cv2
 import numpy as np
 
 from .._engine import kernels, resolve_engine
-from .._validate import check_choice, check_image, check_int, check_number, check_roi
+from .._validate import (
+    check_choice,
+    check_image,
+    check_int,
+    check_number,
+    check_roi,
+    options_by_keyword,
+)
 from .contrast import SIDE_FAR, measure_contrast
 from .edgepick import pick_edges
 from .gradient import threshold_gradient, threshold_mask
@@ -94,14 +101,15 @@ class Edges:
         return self.subset(slice(lo, hi))
 
 
+@options_by_keyword("axis", "threshold", "min_contrast", "step", "roi")
 def extract_edges(
     log: np.ndarray,
+    *,
     axis: str = "rows",
     threshold: int = 40,
     min_contrast: float = 20,
     step: int = 1,
     roi: tuple[int, int, int, int] | None = None,
-    *,
     engine: str = "auto",
 ) -> Edges:
     """Find the edges of a log image along rows or columns, with their contrast.

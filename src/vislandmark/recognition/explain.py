@@ -168,7 +168,9 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
                 alternative=det.alternative,
                 area=area,
             )
-    edges = extract_edges(log, "rows", recognizer.threshold, recognizer.min_contrast, roi=area)
+    edges = extract_edges(
+        log, threshold=recognizer.threshold, min_contrast=recognizer.min_contrast, roi=area
+    )
     where = "in the box" if area is not None else "in the frame"
     if len(edges) == 0:
         return Explanation(
@@ -275,7 +277,11 @@ def _vertical(log, refined, k, ident: Identifier, recognizer, target, j, common)
     inside = f"in the area (x {x0}–{x1 - 1}, y {y0}–{y1 - 1})"
     base = {**common, "axis": "vertical", "alternative": j, "area": (x0, y0, x1, y1)}
     edges = extract_edges(
-        log, "cols", recognizer.threshold, recognizer.min_contrast, roi=(x0, y0, x1, y1)
+        log,
+        axis="cols",
+        threshold=recognizer.threshold,
+        min_contrast=recognizer.min_contrast,
+        roi=(x0, y0, x1, y1),
     )
     if len(edges) == 0:
         why = Explanation(target.name, "vertical", message=f"vertical: no edge {inside}", **base)

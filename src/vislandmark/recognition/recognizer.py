@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._engine import resolve_engine, warm_up
-from .._validate import check_int, check_number, check_roi
+from .._validate import check_int, check_number, check_roi, check_type
 from ..extraction.areas import area_edges
-from ..extraction.edges import _extract
+from ..extraction.edges import extract_edges
 from ..extraction.logtable import LogTable
 from ..matching.match import IdentifierTable, match_identifiers
 from ..targets import Target, parse_target
@@ -127,10 +127,10 @@ class Recognizer:
     def __init__(
         self,
         targets: Sequence[Target],
+        *,
         table: LogTable | None = None,
         threshold: int = 40,
         min_contrast: float = 20,
-        *,
         cluster: ClusterParams | None = None,
         pixel_aspect: float = THESIS_PIXEL_ASPECT,
         engine: str = "auto",
@@ -142,16 +142,17 @@ class Recognizer:
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
             raise ValueError(f"The parameter `targets` names {duplicates} more than once")
-        if table is not None and not isinstance(table, LogTable):
-            raise TypeError(f"The parameter `table` must be a LogTable, got {type(table).__name__}")
+        check_type(table, "table", LogTable, optional=True)
         self.targets = targets
         self.table = table if table is not None else LogTable.thesis()
         self.threshold = check_int(threshold, "threshold", low=0, high=254)
         self.min_contrast = check_number(min_contrast, "min_contrast", low=0, high=255)
-        self.cluster = cluster if cluster is not None else ClusterParams()
+        self.cluster = (
+            check_type(cluster, "cluster", ClusterParams, optional=True) or ClusterParams()
+        )
         self.pixel_aspect = check_number(pixel_aspect, "pixel_aspect", low=0.1, high=10)
         self.engine = resolve_engine(engine)
-        warm_up(self.engine, _load_kernels)
+        warm_up(self.engine, _probe_kernels, _load_kernels)
         self._horizontal = [
             (t, a) for t, target in enumerate(targets) for a in range(len(target.horizontal))
         ]
@@ -213,8 +214,13 @@ class Recognizer:
         areas = [None] if regions is None else [check_roi(r, shape, "regions") for r in regions]
         parts = []
         for area in areas:
-            edges = _extract(
-                log, "rows", self.threshold, self.min_contrast, self.row_step, area, engine
+            edges = extract_edges(
+                log,
+                threshold=self.threshold,
+                min_contrast=self.min_contrast,
+                step=self.row_step,
+                roi=area,
+                engine=engine,
             )
             clock.stamp("edges_rows")
             matches = match_identifiers(edges, self._rows, engine=engine)
@@ -254,9 +260,16 @@ class Recognizer:
         return Recognition(detections, shape, dark, clock.timings())
 
 
+def _probe_kernels() -> None:
+    """Call the kernel that every frame calls first: the edges along the rows."""
+    log = np.full((1, 16), 60, np.uint8)
+    log[0, 8:] = 160
+    extract_edges(log, engine="numba")
+
+
 def _load_kernels() -> None:
-    """Compile (the first time ever) or load (from Numba's cache) every kernel of the per-frame
-    path by recognising a small drawn square, so that no frame's time includes it."""
+    """Compile every kernel of the per-frame path by recognising a small drawn square, so that
+    no frame's time includes it."""
     edges = [
         {"direction": "falling", "contrast": [20, 255]},
         {"side": "right", "distance": [3, 40], "direction": "rising", "contrast": [20, 255]},

@@ -74,7 +74,7 @@ def analyse_line(
         if axis == "rows"
         else (index, 0, index + 1, log.shape[0])
     )
-    edges = extract_edges(log, axis, threshold, min_contrast, roi=roi)
+    edges = extract_edges(log, axis=axis, threshold=threshold, min_contrast=min_contrast, roi=roi)
     profile = log[index] if axis == "rows" else log[:, index]
     gradient = central_difference(profile[None, :].copy())[0]
     return LineAnalysis(axis, index, profile.copy(), gradient, edges, threshold, min_contrast)
