@@ -8,7 +8,8 @@ import pytest
 import vislandmark as vl
 from vislandmark import synth
 from vislandmark.cli import main
-from vislandmark.recognition.explain import explain
+from vislandmark.matching import Criterion, match_identifier
+from vislandmark.recognition.explain import CRITERIA, explain
 from vislandmark.targets import Geometry
 
 FRAME = synth.render_mark("outlet", 3.0)
@@ -132,3 +133,58 @@ def test_frames_shorter_than_five_rows_refine_their_ends_whole_on_both_engines()
     log = np.tile(np.array([10, 10, 200, 200], np.uint8), (4, 1)).T  # 4 rows, 4 columns
     ends = subpixel(log, np.array([0, 1]), np.array([1, 2]), along="cols")
     assert ends.tolist() == [1.0, 2.0]
+
+
+def relaxed(target, k, criterion):
+    """``target`` with the allowance of ``criterion`` opened on edge ``k`` of its first
+    horizontal identifier (the direction turned round; ``exclusive`` off for the identifier)."""
+    ident = target.horizontal[0]
+    if criterion is Criterion.EXCLUSIVE:
+        return dataclasses.replace(
+            target, horizontal=(dataclasses.replace(ident, exclusive=False),)
+        )
+    opened = {
+        Criterion.DIRECTION: lambda e: {"direction": -e.direction},
+        Criterion.CONTRAST: lambda e: {"contrast": (0.0, 255.0)},
+        Criterion.DISTANCE: lambda e: {"distance": (1.0, 1000.0)},
+        Criterion.RATIO: lambda e: {"ratio": (0.0, 1000.0), "slack": 1000.0},
+        Criterion.LEVEL: lambda e: {"level": (-255.0, 255.0)},
+    }[criterion]
+    edges = list(ident.edges)
+    edges[k] = dataclasses.replace(edges[k], **opened(edges[k]))
+    return dataclasses.replace(target, horizontal=(dataclasses.replace(ident, edges=tuple(edges)),))
+
+
+EXCLUSIVE = dataclasses.replace(
+    OUTLET,
+    horizontal=(
+        dataclasses.replace(
+            OUTLET.horizontal[0], edges=OUTLET.horizontal[0].edges[:3], exclusive=True
+        ),
+    ),
+    vertical=(),
+)
+
+
+@pytest.mark.parametrize("criterion", list(Criterion), ids=str)
+def test_the_criterion_explained_is_the_one_the_matcher_rejects_by(criterion):
+    """The explanation names a criterion and an edge: matching itself finds nothing on the
+    lines explained, and finds them once that criterion alone is opened on that edge."""
+    target = EXCLUSIVE if criterion is Criterion.EXCLUSIVE else CASES[str(criterion)][0]
+    why = explain(vl.Recognizer([OUTLET]), FRAME.image, target, BOX)
+    assert why.criterion is criterion and why.stage == "matching", why.message
+    edges = vl.extract_edges(vl.LogTable.thesis().apply(FRAME.image), roi=BOX)
+    first, last = why.lines
+
+    def lines_found(t):
+        found = match_identifier(edges, t.horizontal[0], engine="numpy").line
+        return {int(line) for line in found if first <= line <= last}
+
+    assert lines_found(target) == set()
+    k = why.edge if why.edge is not None else 0
+    assert lines_found(relaxed(target, k, criterion)), (criterion, k, why.lines)
+
+
+def test_the_explanation_s_criteria_are_the_matcher_s_then_clustering_and_geometry():
+    assert CRITERIA[: len(Criterion)] == tuple(c.value for c in Criterion)
+    assert CRITERIA[len(Criterion) :] == ("min_lines", "aspect")

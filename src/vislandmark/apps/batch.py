@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from .._progress import ProgressBar
+from .._validate import check_type
 from ..recognition.recognizer import Recognizer
 from ..sources import MAX_PIXELS, BagSource, is_bag, list_images
 from .resume import drop_error_lines, scan_lines
@@ -192,15 +193,11 @@ def run_batch(
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"The parameter `workers` must be an integer >= 1, got {workers!r}")
+    check_type(recognizer, "recognizer", (RecognizerSpec, Recognizer))
     if isinstance(recognizer, RecognizerSpec):
         spec, built = recognizer, recognizer.build()
-    elif isinstance(recognizer, Recognizer):
-        spec, built = None, recognizer
     else:
-        raise TypeError(
-            "The parameter `recognizer` must be a RecognizerSpec or a Recognizer, got "
-            f"{type(recognizer).__name__}"
-        )
+        spec, built = None, recognizer
     output = Path(output_jsonl)
     if topic is not None and not (isinstance(inputs, (str, os.PathLike)) and is_bag(inputs)):
         raise ValueError(f"topic {topic!r}: {inputs} is not a bag")

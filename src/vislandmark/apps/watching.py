@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .._progress import ProgressBar
+from .._validate import check_type
 from ..recognition.recognizer import Recognition, Recognizer
 from ..sources.frames import CapturedFrame, Dropped, Source, SourceError, SourceStats
 from ..sources.opening import open_source
@@ -150,10 +151,7 @@ def watch(
         raise ValueError(f"The parameter `max_frames` must be an integer >= 0, got {max_frames!r}")
     if isinstance(prefetch, bool) or not isinstance(prefetch, int) or prefetch < 0:
         raise ValueError(f"The parameter `prefetch` must be an integer >= 0, got {prefetch!r}")
-    if not isinstance(recognizer, Recognizer):
-        raise TypeError(
-            f"The parameter `recognizer` must be a Recognizer, got {type(recognizer).__name__}"
-        )
+    check_type(recognizer, "recognizer", Recognizer)
     if not isinstance(source, Source):
         source = open_source(source, bits=recognizer.table.bits)
     total = source.total if max_frames is None else min(source.total or max_frames, max_frames)

@@ -146,8 +146,8 @@ def gather_areas(line, pos, direction, high, low, areas):
     spans = np.empty((n_areas, 2), np.int64)
     total = 0
     for q in range(n_areas):
-        spans[q, 0] = _first_at(line, 0, line.shape[0], areas[q, 0])
-        spans[q, 1] = _first_at(line, spans[q, 0], line.shape[0], areas[q, 2])
+        spans[q, 0] = first_at(line, 0, line.shape[0], areas[q, 0])
+        spans[q, 1] = first_at(line, spans[q, 0], line.shape[0], areas[q, 2])
         total += spans[q, 1] - spans[q, 0]
     places, directions, levels = _edge_arrays(total)
     bounds = np.zeros(n_areas + 1, np.int64)
@@ -218,7 +218,7 @@ def _edges_from_candidates(window, candidates, min_contrast, first_line, step, x
 
 
 @jit
-def _first_at(pos, start, stop, value):
+def first_at(pos, start, stop, value):
     """The first index in [start, stop) whose sorted ``pos`` is >= value (stop if none)."""
     while start < stop:
         middle = (start + stop) // 2

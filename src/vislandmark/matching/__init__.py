@@ -1,5 +1,10 @@
-"""Identifier matching (thesis §5.1): the primary edge, then every edge by eq. 5-8."""
+"""Identifier matching (thesis §5.1): the primary edge, then every edge by eq. 5-8.
 
+Modules: ``bounds`` (the whole-pixel windows of eq. 5-8), ``criteria`` (the criteria, named:
+:class:`Criterion`), ``match`` (:func:`match_identifiers`).
+"""
+
+from .criteria import CRITERIA, Criterion
 from .match import (  # noqa: F401
     ALLOWANCE_FIELDS,
     COUNT_FIELDS,
@@ -9,4 +14,11 @@ from .match import (  # noqa: F401
     match_identifiers,
 )
 
-__all__ = ["IdentifierTable", "Matches", "match_identifier", "match_identifiers"]
+__all__ = [
+    "CRITERIA",
+    "Criterion",
+    "IdentifierTable",
+    "Matches",
+    "match_identifier",
+    "match_identifiers",
+]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._engine import jit
-from ..extraction._kernels import _first_at
+from ..extraction._kernels import first_at
 
 
 @jit
@@ -135,7 +135,7 @@ def _match_into(
                         lo[k], hi[k] = pos_p + near, min(pos_p + far, length - 1)
                     else:
                         lo[k], hi[k] = max(pos_p - far, 0), pos_p - near
-                    cursor[k] = _first_at(pos, line_start[p], line_stop[p], lo[k])
+                    cursor[k] = first_at(pos, line_start[p], line_stop[p], lo[k])
                     continue
                 first, last = pos[p], pos[p]
                 for j in range(1, k + 1):

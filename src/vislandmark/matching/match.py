@@ -25,6 +25,7 @@ from ..extraction.areas import AreaEdges
 from ..extraction.edges import Edges
 from ..targets import Identifier
 from .bounds import distance_window, ratio_windows
+from .criteria import within
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,10 +149,8 @@ def _match(
     contrast, level = edges.contrast, edges.level
     key = edges.key if key is None else key
 
-    fits = (
-        (edges.direction[None, :] == table.direction[0][:, None])
-        & (contrast[None, :] >= table.contrast_lo[0][:, None])
-        & (contrast[None, :] <= table.contrast_hi[0][:, None])
+    fits = (edges.direction[None, :] == table.direction[0][:, None]) & within(
+        contrast[None, :], table.contrast_lo[0][:, None], table.contrast_hi[0][:, None]
     )
     if own is not None:
         fits &= own[None, :] == np.arange(fits.shape[0])[:, None]
@@ -249,15 +248,14 @@ def _extend(edges, key, contrast, level, table, ident, chosen, l1, k):
     base = key[p] - pos_p
     start = np.searchsorted(key, base + lo, side="left")
     stop = np.searchsorted(key, base + hi, side="right")
-    owner, cand = _expand(start, np.maximum(stop, start))
+    owner, cand = expand_ranges(start, np.maximum(stop, start))
     row = None if one else ident[owner]
     c = contrast[cand]
     rel = level[cand] - level[p[owner]]
+    # the criteria in their order (.criteria): the place is the search window above
     ok = edges.direction[cand] == per_row(table.direction[k], row)
-    ok &= c >= per_row(table.contrast_lo[k], row)
-    ok &= c <= per_row(table.contrast_hi[k], row)
-    ok &= rel >= per_row(table.level_lo[k], row)
-    ok &= rel <= per_row(table.level_hi[k], row)
+    ok &= within(c, per_row(table.contrast_lo[k], row), per_row(table.contrast_hi[k], row))
+    ok &= within(rel, per_row(table.level_lo[k], row), per_row(table.level_hi[k], row))
     for j in range(1, k):
         ok &= chosen[owner, j] != cand
     owner, cand = owner[ok], cand[ok]
@@ -452,7 +450,7 @@ def _empty(width: int) -> Matches:
     return Matches(empty, np.empty((0, width), np.intp), empty, empty, empty, empty)
 
 
-def _expand(start: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def expand_ranges(start: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every (owner, index) with start[owner] <= index < stop[owner], owners in order."""
     counts = stop - start
     owner = np.repeat(np.arange(counts.shape[0]), counts)

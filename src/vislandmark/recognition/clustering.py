@@ -15,7 +15,7 @@ import numpy as np
 
 from .._engine import kernels
 from .._validate import check_int, check_number
-from ..matching.match import IdentifierTable, Matches, _expand
+from ..matching.match import IdentifierTable, Matches, expand_ranges
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,7 @@ def cluster_labels(
     key = matches.ident.astype(np.int64) * span + matches.line
     start = np.searchsorted(key, key + 1, side="left")
     stop = np.searchsorted(key, key + reach, side="right")
-    a, b = _expand(start, stop)
+    a, b = expand_ranges(start, stop)
     first = matches.first.astype(np.float64)
     last = matches.last.astype(np.float64)
     l1 = np.maximum(matches.l1[a], matches.l1[b]).astype(np.float64)

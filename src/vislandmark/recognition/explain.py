@@ -29,27 +29,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import check_box, check_image
+from .._validate import check_box, check_image, check_type
 from ..extraction.edges import Edges, extract_edges
-from ..matching.bounds import distance_window, ratio_window
-from ..matching.match import IdentifierTable, match_identifier
+from ..matching.criteria import CRITERIA as MATCHING_CRITERIA
+from ..matching.criteria import Criterion, edge_checks, primary_checks
+from ..matching.match import IdentifierTable, expand_ranges, match_identifier
 from ..targets import Identifier, Target
 from .clustering import cluster_labels, clusters, refine
 from .vertical import local_areas
 
 STAGE_NAMES = ("edges", "matching", "clustering", "vertical", "geometry", "found")
 """The stages an explanation names, in the order the recognizer takes them."""
-CRITERIA = (
-    "distance",
-    "ratio",
-    "direction",
-    "contrast",
-    "level",
-    "exclusive",
-    "min_lines",
-    "aspect",
-)
-"""The criteria an explanation names."""
+CRITERIA = (*(str(c) for c in MATCHING_CRITERIA), "min_lines", "aspect")
+"""The criteria an explanation names: the matcher's own (:class:`~vislandmark.matching.criteria.
+Criterion`), then the clustering's ``min_lines`` and the geometry's ``aspect``."""
 MATCHED = "matched"
 """A line's outcome when it carries the whole identifier."""
 
@@ -145,8 +138,7 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
     Explanation
     """
     frame = check_image(frame, "frame")
-    if not isinstance(target, Target):
-        raise TypeError(f"The parameter `target` must be a Target, got {type(target).__name__}")
+    check_type(target, "target", Target)
     log = recognizer.table.apply(frame)
     shape = (int(log.shape[0]), int(log.shape[1]))
     area = None if box is None else check_box(box, shape, "box")
@@ -339,7 +331,7 @@ class _Search:
         return int(np.lexsort((self.score, self.count))[0])
 
     def criterion_names(self) -> list[str]:
-        names = [*_CRITERION_CODES, MATCHED]
+        names = [*(str(c) for c in MATCHING_CRITERIA), MATCHED]
         return [names[c] for c in self.criterion.tolist()]
 
     def explanation(self, target, ident, stage, kind, *, suffix="", **common) -> Explanation:
@@ -350,37 +342,37 @@ class _Search:
             return Explanation(target.name, stage, message=message, **common)
         i = self._best()
         depth, code = int(self.depth[i]), int(self.criterion[i])
-        criterion = _CRITERION_CODES[code]
+        criterion = MATCHING_CRITERIA[code]
         same = (self.depth == depth) & (self.criterion == code) & (self.count == self.count[i])
         lines = (int(self.lines[same].min()), int(self.lines[same].max()))
         value = float(np.median(self.value[same]))
         spec = ident.edges[min(depth, len(ident.edges) - 1)]
-        edge = None if criterion == "exclusive" else depth
+        edge = None if criterion is Criterion.EXCLUSIVE else depth
         allowed = {
-            "distance": spec.distance,
-            "ratio": spec.ratio,
-            "direction": float(spec.direction),
-            "contrast": spec.contrast,
-            "level": spec.level,
-            "exclusive": 0.0,
+            Criterion.DISTANCE: spec.distance,
+            Criterion.RATIO: spec.ratio,
+            Criterion.DIRECTION: float(spec.direction),
+            Criterion.CONTRAST: spec.contrast,
+            Criterion.LEVEL: spec.level,
+            Criterion.EXCLUSIVE: 0.0,
         }[criterion]
         span = (
             f"{kind} {lines[0]}–{lines[1]}" if lines[0] != lines[1] else f"{kind[:-1]} {lines[0]}"
         )
         name = "rising" if spec.direction > 0 else "falling"
-        if criterion == "exclusive":
+        if criterion is Criterion.EXCLUSIVE:
             text = f"{span}: {value:g} other edge(s) between the matched edges (exclusive)"
-        elif criterion == "direction" and depth == 0:
+        elif criterion is Criterion.DIRECTION and depth == 0:
             text = f"{span}: no {name} primary edge (edge 1) where the mark's edges are"
-        elif criterion == "direction":
+        elif criterion is Criterion.DIRECTION:
             text = f"{span}: edge {depth + 1} {'rising' if value > 0 else 'falling'}, needs {name}"
-        elif criterion == "contrast" and depth == 0:
+        elif criterion is Criterion.CONTRAST and depth == 0:
             text = (
                 f"no {name} edge with contrast in [{spec.contrast[0]:g}, {spec.contrast[1]:g}] "
                 f"({span}: edge 1 contrast {value:.1f})"
             )
         else:
-            unit = " px" if criterion == "distance" else ""
+            unit = " px" if criterion is Criterion.DISTANCE else ""
             text = (
                 f"{span}: edge {depth + 1} {criterion} {value:.2f}{unit} outside "
                 f"[{allowed[0]:.2f}, {allowed[1]:.2f}]"
@@ -398,8 +390,7 @@ class _Search:
         )
 
 
-_CRITERION_CODES = ("distance", "ratio", "direction", "contrast", "level", "exclusive")
-_NONE = len(_CRITERION_CODES)
+_NONE = len(MATCHING_CRITERIA)
 BEAM = 16
 """Partial combinations kept per line at each edge of the search."""
 
@@ -411,65 +402,42 @@ def _search(edges: Edges, ident: Identifier) -> _Search:
     count_edges = len(ident.edges)
     pos = edges.pos.astype(np.int64)
     contrast, level, direction = edges.contrast, edges.level, edges.direction
-    primary = ident.edges[0]
     n = len(edges)
-    chosen = np.arange(n)[:, None]
-    d_bad = direction != primary.direction
-    c_out = _outside(contrast, primary.contrast)
+    count, score = np.zeros(n, np.int64), np.zeros(n)
+    depth, criterion, value = np.full(n, -1), np.full(n, _NONE), np.zeros(n)
+    for name, out, measured, width in primary_checks(ident.edges[0], direction, contrast):
+        _count(out, name, measured, width, 0, count, score, depth, criterion, value)
     state = _State(
         line=edges.line.astype(np.int64),
-        chosen=chosen,
+        chosen=np.arange(n)[:, None],
         l1=np.zeros(n, np.int64),
-        count=d_bad.astype(np.int64) + (c_out > 0),
+        count=count,
         misplaced=np.zeros(n, np.int64),
-        score=d_bad + c_out / _width(primary.contrast),
-        depth=np.where(d_bad | (c_out > 0), 0, -1),
-        criterion=np.where(d_bad, 2, np.where(c_out > 0, 3, _NONE)),
-        value=np.where(d_bad, direction, contrast).astype(float),
+        score=score,
+        depth=depth,
+        criterion=criterion,
+        value=value,
     ).pruned()
     starts = np.searchsorted(edges.line, edges.line, side="left")
     stops = np.searchsorted(edges.line, edges.line, side="right")
     for k in range(1, count_edges):
         spec = ident.edges[k]
         p = state.chosen[:, 0]
-        counts = stops[p] - starts[p]
-        owner = np.repeat(np.arange(p.shape[0]), counts)
-        offsets = np.arange(owner.shape[0]) - np.repeat(np.cumsum(counts) - counts, counts)
-        cand = starts[p][owner] + offsets
+        owner, cand = expand_ranges(starts[p], stops[p])
         distinct = np.all(state.chosen[owner] != cand[:, None], axis=1)
         owner, cand = owner[distinct], cand[distinct]
         along = (pos[cand] - pos[p[owner]]) * spec.side
-        if k == 1:
-            near, far = distance_window(spec.distance)
-            place, measured = 0, along.astype(float)
-            lo, hi = np.full(along.shape, near), np.full(along.shape, far)
-            l1 = np.abs(pos[cand] - pos[p[owner]])
-        else:
-            l1 = state.l1[owner]
-            lo, hi = ratio_window(l1, spec.ratio[0], spec.ratio[1], spec.slack)
-            place, measured = 1, along / np.maximum(l1, 1)
+        l1 = np.abs(pos[cand] - pos[p[owner]]) if k == 1 else state.l1[owner]
         rel = level[cand] - level[p[owner]]
-        checks = [
-            (np.maximum(lo - along, 0) + np.maximum(along - hi, 0), place, measured, hi - lo),
-            ((direction[cand] != spec.direction) * 1.0, 2, direction[cand] * 1.0, 1.0),
-            (_outside(contrast[cand], spec.contrast), 3, contrast[cand], _width(spec.contrast)),
-        ]
-        if spec.level is not None:
-            checks.append((_outside(rel, spec.level), 4, rel, _width(spec.level)))
+        checks = edge_checks(spec, k, along, l1, direction[cand], contrast[cand], rel)
         count = state.count[owner].copy()
-        misplaced = state.misplaced[owner] + (checks[0][0] > 0)
+        misplaced = state.misplaced[owner] + (checks[0][1] > 0)
         score = state.score[owner].copy()
         depth = state.depth[owner].copy()
         criterion = state.criterion[owner].copy()
         value = state.value[owner].copy()
-        for out, code, measured_value, width in checks:
-            bad = out > 0
-            count += bad
-            score += out / np.maximum(width, 1.0)
-            first = bad & (depth < 0)
-            depth[first] = k
-            criterion[first] = code
-            value[first] = np.asarray(measured_value, float)[first]
+        for name, out, measured, width in checks:
+            _count(out, name, measured, width, k, count, score, depth, criterion, value)
         state = _State(
             line=state.line[owner],
             chosen=np.concatenate([state.chosen[owner], cand[:, None]], axis=1),
@@ -491,7 +459,7 @@ def _search(edges: Edges, ident: Identifier) -> _Search:
         state.score += (inside - count_edges) * 1.0
         first_bad = bad & (state.depth < 0)
         state.depth[first_bad] = count_edges
-        state.criterion[first_bad] = 5
+        state.criterion[first_bad] = Criterion.EXCLUSIVE.code
         state.value[first_bad] = (inside - count_edges)[first_bad]
     best = state.pruned(beam=1)
     best.depth[best.count == 0] = count_edges + 1
@@ -535,11 +503,13 @@ _STATE_FIELDS = (
 )
 
 
-def _width(allowed) -> float:
-    return max(float(allowed[1]) - float(allowed[0]), 1.0)
-
-
-def _outside(values: np.ndarray, allowed) -> np.ndarray:
-    """How far each value lies outside the closed range (0 inside)."""
-    values = np.asarray(values, float)
-    return np.maximum(allowed[0] - values, 0) + np.maximum(values - allowed[1], 0)
+def _count(out, name: Criterion, measured, width, k: int, count, score, depth, criterion, value):
+    """Add one criterion's violations (``out`` > 0) to the combinations' counts and scores, and
+    make it the first failure of those that had none (edge ``k``), in place."""
+    bad = out > 0
+    count += bad
+    score += out / np.maximum(width, 1.0)
+    first = bad & (depth < 0)
+    depth[first] = k
+    criterion[first] = name.code
+    value[first] = np.broadcast_to(np.asarray(measured, float), first.shape)[first]

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .._validate import check_choice, check_int, check_number
+from .._validate import check_choice, check_int, check_number, check_type
 from ..pose import Camera
 from .geometry import NEAR, Canvas, camera_pose
 from .marks import (
@@ -99,13 +99,10 @@ def render(
     4. Reading = response(O); blurred by a Gaussian of sigma 1.0 px along rows (5 taps) and
        0.6 px down columns (3 taps); noise added; clipped to 0..255 (or 1023) and rounded.
     """
-    if not isinstance(scene, Scene):
-        raise TypeError(f"The parameter `scene` must be a Scene, got {type(scene).__name__}")
-    if not isinstance(view, Viewpoint):
-        raise TypeError(f"The parameter `view` must be a Viewpoint, got {type(view).__name__}")
+    check_type(scene, "scene", Scene)
+    check_type(view, "view", Viewpoint)
     illumination = check_number(illumination, "illumination", low=0.01, high=20.0)
-    if light is not None and not isinstance(light, Light):
-        raise TypeError(f"The parameter `light` must be a Light or None, got {light!r}")
+    check_type(light, "light", Light, optional=True)
     noise = check_number(noise, "noise", low=0.0, high=50.0)
     check_choice(bits, "bits", (8, 10))
     seed = check_int(seed, "seed", low=0)

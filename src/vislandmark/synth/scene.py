@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_choice, check_int, check_number
+from .._validate import check_choice, check_int, check_number, check_type
 from ..pose import Camera, Mark, MarkMap
 from .marks import CLUTTER_KINDS, MARKS, Feature, MarkModel, face_axes
 
@@ -318,9 +318,7 @@ class Viewpoint:
     def __post_init__(self) -> None:
         for name in ("x", "y", "heading", "height"):
             check_number(getattr(self, name), name)
-        cam = Camera.thesis() if self.camera is None else self.camera
-        if not isinstance(cam, Camera):
-            raise TypeError(f"The parameter `camera` must be a Camera, got {type(cam).__name__}")
+        cam = Camera.thesis() if self.camera is None else check_type(self.camera, "camera", Camera)
         changes = {}
         if self.pan is not None:
             changes["pan"] = check_number(self.pan, "pan", low=-math.pi, high=math.pi)
