@@ -74,3 +74,75 @@ def test_viz_leaves_the_backend_of_a_loaded_pyplot_alone(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().lower() == "svg"
     assert (tmp_path / "l.png").stat().st_size > 0 and (tmp_path / "t.png").stat().st_size > 0
+
+
+def _legend_texts(ax) -> list[str]:
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_each_ratio_window_of_a_target_is_its_own_labelled_band():
+    pytest.importorskip("matplotlib")
+    from matplotlib.colors import to_rgba
+
+    import vislandmark as vl
+    from vislandmark.viz.plots import target_figure
+
+    ax = target_figure(vl.builtin_target("outlet")).axes[0]  # edges 3 and 4: ratio windows
+    bands = {p.get_label(): p for p in ax.patches if "ratio window" in p.get_label()}
+    assert sorted(bands) == [
+        "edge 3 ratio window: l/l1 3.1..4.8 (±3 px)",
+        "edge 4 ratio window: l/l1 4..6 (±3 px)",
+    ]
+    three, four = (bands[k] for k in sorted(bands))
+    # the windows overlap along the line (4.0..4.8) but not on the figure
+    assert three.get_x() < four.get_x() < three.get_x() + three.get_width()
+    low = min(three.get_y(), four.get_y())
+    assert low + min(three.get_height(), four.get_height()) <= max(three.get_y(), four.get_y())
+    colours = {to_rgba(p.get_facecolor())[:3] for p in bands.values()}
+    edges = {to_rgba(c)[:3] for c in ("tab:green", "tab:red", "0.6")}
+    assert len(colours) == 2 and not colours & edges
+    legend = _legend_texts(ax)
+    assert set(bands) <= set(legend) and "level allowance" in legend
+    (allowance,) = [h for h in ax.get_legend().legend_handles if h.get_label() == "level allowance"]
+    assert allowance.get_hatch() and not allowance.get_fill()
+
+
+def _box_rows(ax):
+    return [p for p in ax.patches if p.get_height() == 1]
+
+
+def test_an_explanation_figure_colours_every_row_and_says_why_and_shows_the_detection():
+    pytest.importorskip("matplotlib")
+    import dataclasses
+
+    import vislandmark as vl
+    from vislandmark.recognition.explain import explain
+    from vislandmark.viz.plots import explanation_figure
+
+    frame = vl.synth.render_mark("outlet", 3.0).image
+    box = (227, 217, 284, 262)
+    outlet = vl.builtin_target("outlet")
+    found = explain(vl.Recognizer([outlet]), frame, outlet, box)
+    assert found.stage == "found" and found.detection is not None
+    ax = explanation_figure(frame, found).axes[0]
+    assert len(_box_rows(ax)) == box[3] - box[1]
+    legend = _legend_texts(ax)
+    assert {"detection: horizontal find", "detection: extent", "detection: centre"} <= set(legend)
+    x0, y0, x1, y1 = found.detection.box
+    assert any(
+        (p.get_x(), p.get_y(), p.get_width(), p.get_height()) == (x0, y0, x1 - x0, y1 - y0)
+        for p in ax.patches
+    )
+    assert {"carries the identifier", "no edge", "too few edges"} <= set(legend)
+
+    edges = list(outlet.horizontal[0].edges)
+    edges[3] = dataclasses.replace(edges[3], level=(-50.0, -30.0))
+    broken = dataclasses.replace(
+        outlet, horizontal=(dataclasses.replace(outlet.horizontal[0], edges=tuple(edges)),)
+    )
+    why = explain(vl.Recognizer([outlet]), frame, broken, box)
+    assert [row for row, _ in why.outcome] == list(range(box[1], box[3]))
+    ax = explanation_figure(frame, why).axes[0]
+    assert len(_box_rows(ax)) == box[3] - box[1]
+    assert "fails on level" in _legend_texts(ax)
+    assert not any(label.startswith("detection") for label in _legend_texts(ax))

@@ -36,6 +36,7 @@ from ..matching.criteria import Criterion, edge_checks, primary_checks
 from ..matching.match import IdentifierTable, expand_ranges, match_identifier
 from ..targets import Identifier, Target
 from .clustering import cluster_labels, clusters, refine
+from .decision import Detection
 from .vertical import local_areas
 
 STAGE_NAMES = ("edges", "matching", "clustering", "vertical", "geometry", "found")
@@ -45,6 +46,11 @@ CRITERIA = (*(str(c) for c in MATCHING_CRITERIA), "min_lines", "aspect")
 Criterion`), then the clustering's ``min_lines`` and the geometry's ``aspect``."""
 MATCHED = "matched"
 """A line's outcome when it carries the whole identifier."""
+FEW_EDGES = "too few edges"
+"""A line's outcome when it has edges, but fewer than the identifier."""
+NO_EDGE = "no edge"
+"""A line's outcome when it has no edge (|G| under the threshold, or ΔB under the least
+contrast)."""
 
 
 @dataclass(frozen=True)
@@ -80,9 +86,13 @@ class Explanation:
     area : (int, int, int, int) or None
         Where it was looked for: the box (x0, y0, x1, y1, half-open), the local area for
         ``vertical``, or None for the whole frame.
+    box : (int, int, int, int) or None
+        The box asked about (x0, y0, x1, y1, half-open), None for the whole frame.
     outcome : tuple of (int, str)
-        Each row of the box with the criterion that stopped the horizontal search there, or
-        :data:`MATCHED`.
+        Each row of the box (of the frame, without a box) with the criterion that stopped the
+        horizontal search there, or :data:`MATCHED`, :data:`FEW_EDGES`, :data:`NO_EDGE`.
+    detection : Detection or None
+        The detection, when the target is ``found``.
     """
 
     target: str
@@ -96,7 +106,9 @@ class Explanation:
     alternative: int = 0
     lines: tuple[int, int] | None = None
     area: tuple[int, int, int, int] | None = None
+    box: tuple[int, int, int, int] | None = field(default=None, repr=False)
     outcome: tuple[tuple[int, str], ...] = field(default=(), repr=False)
+    detection: Detection | None = field(default=None, repr=False)
 
     def to_json(self, image: str) -> dict:
         """One image's explanation as an object: image, target, stage, criterion, edge (0 the
@@ -142,6 +154,7 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
     log = recognizer.table.apply(frame)
     shape = (int(log.shape[0]), int(log.shape[1]))
     area = None if box is None else check_box(box, shape, "box")
+    whole = area if area is not None else (0, 0, shape[1], shape[0])
     single = type(recognizer)(
         [target],
         table=recognizer.table,
@@ -150,19 +163,26 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
         cluster=recognizer.cluster,
         engine=recognizer.engine,
     )
-    for det in single.recognize(frame).detections:
-        if area is None or _inside(det.center, area):
-            return Explanation(
-                target.name,
-                "found",
-                message=f"found at ({det.center[0]:.1f}, {det.center[1]:.1f}), "
-                f"{det.lines['horizontal']}/{det.lines['vertical']} lines",
-                alternative=det.alternative,
-                area=area,
-            )
+    inside = [
+        d for d in single.recognize(frame).detections if area is None or _inside(d.center, area)
+    ]
     edges = extract_edges(
         log, threshold=recognizer.threshold, min_contrast=recognizer.min_contrast, roi=area
     )
+    if inside:
+        det = inside[0]
+        search = _search(edges, target.horizontal[det.alternative])
+        return Explanation(
+            target.name,
+            "found",
+            message=f"found at ({det.center[0]:.1f}, {det.center[1]:.1f}), "
+            f"{det.lines['horizontal']}/{det.lines['vertical']} lines",
+            alternative=det.alternative,
+            area=area,
+            box=area,
+            outcome=search.outcome(edges, whole),
+            detection=det,
+        )
     where = "in the box" if area is not None else "in the frame"
     if len(edges) == 0:
         return Explanation(
@@ -171,12 +191,14 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
             message=f"no edge {where} (|G| > {recognizer.threshold}, contrast >= "
             f"{recognizer.min_contrast:g})",
             area=area,
+            box=area,
+            outcome=tuple((row, NO_EDGE) for row in range(whole[1], whole[3])),
         )
     searches = [_search(edges, ident) for ident in target.horizontal]
     best = max(range(len(searches)), key=lambda a: searches[a].progress)
     search = searches[best]
-    outcome = tuple(zip(search.lines.tolist(), search.criterion_names()))
-    common = {"alternative": best, "area": area, "outcome": outcome}
+    outcome = search.outcome(edges, whole)
+    common = {"alternative": best, "area": area, "box": area, "outcome": outcome}
     if not search.complete.any():
         return search.explanation(target, target.horizontal[best], "matching", "lines", **common)
     engine = recognizer.engine
@@ -330,9 +352,17 @@ class _Search:
     def _best(self) -> int:
         return int(np.lexsort((self.score, self.count))[0])
 
-    def criterion_names(self) -> list[str]:
+    def outcome(self, edges: Edges, box: tuple[int, int, int, int]) -> tuple[tuple[int, str], ...]:
+        """(row, what stopped the search there) of every row of ``box``: the criterion, or
+        :data:`MATCHED`; :data:`FEW_EDGES` where the row's ``edges`` are too few for the
+        search to reach the identifier's last edge, :data:`NO_EDGE` where it has none."""
         names = [*(str(c) for c in MATCHING_CRITERIA), MATCHED]
-        return [names[c] for c in self.criterion.tolist()]
+        searched = dict(zip(self.lines.tolist(), (names[c] for c in self.criterion.tolist())))
+        with_edges = set(edges.line.tolist())
+        return tuple(
+            (row, searched.get(row, FEW_EDGES if row in with_edges else NO_EDGE))
+            for row in range(box[1], box[3])
+        )
 
     def explanation(self, target, ident, stage, kind, *, suffix="", **common) -> Explanation:
         prefix = "vertical: " if stage == "vertical" else ""
