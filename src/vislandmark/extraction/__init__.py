@@ -1,6 +1,6 @@
 """Edge extraction (thesis chapter 4): log table, gradient, edge pick, contrast, edges."""
 
 from .edges import Edges, extract_edges
-from .logtable import LogTable, to_gray
+from .logtable import LogTable
 
-__all__ = ["Edges", "LogTable", "extract_edges", "to_gray"]
+__all__ = ["Edges", "LogTable", "extract_edges"]
