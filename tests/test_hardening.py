@@ -154,7 +154,7 @@ def test_lines_narrower_than_the_contrast_window_give_no_edges(length, axis):
     line = np.zeros(length, np.uint8)
     line[length // 2 :] = 255
     log = np.tile(line, (5, 1)) if axis == "rows" else np.tile(line[:, None], (1, 5))
-    assert len(vl.extract_edges(log, axis, threshold=10, min_contrast=0)) == 0
+    assert len(vl.extract_edges(log, axis=axis, threshold=10, min_contrast=0)) == 0
 
 
 def test_a_frame_eight_pixels_wide_gives_no_detections(recognizer):
@@ -404,11 +404,25 @@ def test_a_malformed_file_is_refused_naming_the_file_and_the_problem(tmp_path, k
     assert time.perf_counter() - start < 2.0
 
 
-@pytest.mark.parametrize("kind", sorted(LOADERS))
-def test_the_good_files_load(tmp_path, kind):
-    path = tmp_path / f"{kind}.yaml"
-    path.write_text(_good_text(kind))
-    LOADERS[kind][0](path)
+def test_the_good_files_load_with_what_they_say(tmp_path, appendix_c):
+    def written(kind):
+        path = tmp_path / f"{kind}.yaml"
+        path.write_text(_good_text(kind))
+        return LOADERS[kind][0](path)
+
+    target = written("target")
+    assert target.name == "outlet" and target.source.endswith("target.yaml")
+    primary, *rest = target.horizontal[0].edges
+    assert (primary.direction, primary.contrast) == (-1, (100.0, 190.0))
+    assert [e.ratio for e in rest] == [None, (3.1, 4.8), (4.0, 6.0)]
+    table = written("table")
+    assert table.bits == 8 and table.name == "pulnix-tm450-matrox"
+    assert all(int(table.values[r]) == c for r, c in appendix_c.items())
+    camera = written("camera")
+    assert (camera.width, camera.height, camera.fx, camera.fy) == (512, 480, 930, 1160)
+    assert (camera.cx, camera.cy, camera.distortion) == (255.5, 239.5, None)
+    (mark,) = written("map").marks
+    assert (mark.id, mark.target, mark.x, mark.y) == ("a", "outlet", 1.0, 2.0)
 
 
 @pytest.mark.parametrize("kind", sorted(LOADERS))
@@ -547,8 +561,6 @@ def test_bad_image_files_are_refused_naming_the_file(image_files, name, message)
         with pytest.raises(capture.ImageFileError, match=message) as info:
             capture.read_image(path, bits=bits)
         assert str(info.value).startswith(f"{path}: ") and info.value.path == str(path)
-    with pytest.warns(DeprecationWarning), pytest.raises(capture.SourceError, match=message):
-        capture.read_image_file(path)
 
 
 def test_a_good_image_file_reads_back(image_files, lab):
@@ -566,7 +578,7 @@ def test_a_device_index_out_of_range_is_refused_before_opening_it():
 def test_a_batch_whose_worker_dies_ends_with_one_message(image_files, tmp_path, monkeypatch):
     from concurrent.futures.process import BrokenProcessPool
 
-    from vislandmark import batch
+    from vislandmark.apps import batch
 
     def die(*args, **kwargs):
         raise BrokenProcessPool("killed")
