@@ -9,8 +9,10 @@ the same inputs (the NumPy engine's), so that a disagreement names its stage.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from types import SimpleNamespace
 
+import cv2
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -264,6 +266,23 @@ def test_detections_are_the_same_on_every_scene(cluster):
         assert results["numpy"].detections == results["numba"].detections, name
         found += len(results["numpy"].detections)
     assert found >= 10
+
+
+@needs_numba
+def test_real_photographs_merge_and_conflict_alike():
+    """Photographs where one target's finds overlap (merged into one detection) and where two
+    targets fire on one place (conflicts): the same detections, conflicts included."""
+    data = Path(__file__).parent / "data"
+    targets = [vl.load_target(data / "chess-run.yaml"), *vl.builtin_targets()]
+    conflicts = 0
+    for photo in ["grace_hopper.jpg", "left01.jpg", "left04.jpg", "left06.jpg"]:
+        frame = cv2.imread(str(data / photo), cv2.IMREAD_GRAYSCALE)
+        numpy_result, numba_result = both_engines(
+            lambda engine, f=frame: vl.Recognizer(targets, engine=engine).recognize(f)
+        )
+        assert numpy_result.detections == numba_result.detections, photo
+        conflicts += sum(bool(d.conflicts) for d in numpy_result.detections)
+    assert conflicts >= 4
 
 
 @needs_numba

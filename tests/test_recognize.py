@@ -336,3 +336,88 @@ def test_a_stream_frame_s_json_carries_frame_and_stamp_after_the_image():
         k: v for k, v in plain.items() if k != "image"
     }
     assert list(plain) == ["image", "width", "height", "detections", "elapsed_ms"]
+
+
+def test_one_detection_per_place_on_a_real_photograph():
+    """On a photograph without a board (a flag behind a portrait), the chess run's finds that
+    overlap on the flag's stars (four of them before they were merged: three on one place,
+    centres 9 to 40 px apart) are one detection per place, carrying the lines of all."""
+    image = cv2.imread(str(DATA / "grace_hopper.jpg"), cv2.IMREAD_GRAYSCALE)
+    run = load_target(DATA / "chess-run.yaml")
+    detections = Recognizer([run]).recognize(image).detections
+    assert len(detections) == 2
+    a, b = (d.extent for d in detections)
+    assert min(a[2], b[2]) <= max(a[0], b[0]) or min(a[3], b[3]) <= max(a[1], b[1])
+    # the three finds on the stars: 8 + 7 + 6 rows, one vertical find of 6 columns
+    assert detections[0].lines == {"horizontal": 21, "vertical": 6}
+    assert [d.conflicts for d in detections] == [(), ()]
+
+
+def _candidates(rows):
+    """Candidates of one line each, (ident, n_lines) per row: what decide reads of them."""
+    n = len(rows)
+    return vl.recognition.clustering.Candidates(
+        np.zeros(n, np.int64),
+        np.zeros(n, np.int64),
+        np.zeros(n, np.int64),
+        np.arange(n + 1, dtype=np.int64),
+        [lines for _, lines in rows],
+        [ident for ident, _ in rows],
+    )
+
+
+def test_decision_merges_one_targets_finds_on_one_place_and_marks_conflicts():
+    from vislandmark.recognition.decision import decide
+
+    square = parse_target(
+        {
+            "name": "square",
+            "horizontal": {
+                "edges": [
+                    {"direction": "falling", "contrast": [20, 255]},
+                    {"side": "right", "distance": [3, 40], "direction": "rising"}
+                    | {"contrast": [20, 255]},
+                ]
+            },
+        }
+    )
+    other = dataclasses.replace(square, name="other")
+    # (ident, lines) and boxes: 0 the best; 1 overlaps it; 2 overlaps 1 only; 3 elsewhere;
+    # 4 another target on 0's place
+    rows = [(0, 9), (0, 6), (0, 5), (0, 7), (1, 4)]
+    boxes = [(10, 10, 30, 20), (25, 12, 40, 22), (38, 12, 60, 22), (100, 10, 120, 20)]
+    boxes.append((12, 11, 28, 19))
+    refined = np.array([[*b, (b[0] + b[2]) / 2, (b[1] + b[3]) / 2, 0.0] for b in boxes])
+    found = decide(_candidates(rows), refined, {}, [square, other], [(0, 0), (1, 0)])
+    summary = [(d.target, d.box, d.lines["horizontal"], d.conflicts) for d in found]
+    # 2 overlaps 1, not 0: 1 joined 0 first, so 2 stands alone
+    assert summary == [
+        ("square", (10, 10, 30, 20), 15, (3,)),
+        ("square", (100, 10, 120, 20), 7, ()),
+        ("square", (38, 12, 60, 22), 5, ()),
+        ("other", (12, 11, 28, 19), 4, (0,)),
+    ]
+    assert [d.to_json()["conflicts"] for d in found] == [[3], [], [], [0]]
+
+
+def test_decision_merges_finds_that_share_their_vertical_find():
+    from vislandmark.recognition.decision import decide
+
+    edges = [
+        {"direction": "falling", "contrast": [20, 255]},
+        {"side": "right", "distance": [3, 40], "direction": "rising", "contrast": [20, 255]},
+    ]
+    target = parse_target(
+        {"name": "t", "horizontal": {"edges": edges}, "vertical": {"edges": edges}}
+    )
+    boxes = [(10, 10, 30, 14), (50, 40, 70, 44), (200, 10, 220, 14)]
+    refined = np.array([[*b, (b[0] + b[2]) / 2, (b[1] + b[3]) / 2, 0.0] for b in boxes])
+    # 0 and 1 apart, but they share one vertical find (the same columns, the same box),
+    # counted once; 2 has a vertical find of its own
+    vertical = {0: (6, 0, (40.0, 5.0, 46.0, 60.0)), 1: (6, 0, (40.0, 5.0, 46.0, 60.0))}
+    vertical[2] = (5, 0, (205.0, 5.0, 210.0, 30.0))
+    found = decide(_candidates([(0, 8), (0, 7), (0, 6)]), refined, vertical, [target], [(0, 0)])
+    assert [(d.box, d.lines) for d in found] == [
+        ((10, 10, 30, 14), {"horizontal": 15, "vertical": 6}),
+        ((200, 10, 220, 14), {"horizontal": 6, "vertical": 5}),
+    ]

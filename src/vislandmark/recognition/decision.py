@@ -1,14 +1,17 @@
-"""The decision (thesis §5.2, §7.1.2, Fig. 5.6 step 6): geometry checks, duplicates, order.
+"""The decision (§5.2, §7.1.2, Fig. 5.6 step 6): geometry, one detection a place, conflicts.
 
 A candidate of a target with vertical identifiers needs a vertical find; the union of both
 finds, the extent, must have the target's aspect ratio; the detection's centre is the target's
 anchor in its extent, turned with the mark's roll (read from the slope of the horizontal
-find); of the detections of one target whose horizontal find's middle lies in a better one's
-box only the better is kept; the rest are ranked, most lines first.
+find). One object is one detection (§5.2): the finds of one target whose extents overlap, or
+that share their vertical find, are merged into the best of them, which carries the lines of
+all; where two targets' detections overlap, each names the other in ``conflicts``, so that
+whoever uses them can take at most one. The detections are ranked, most lines first.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -40,7 +43,9 @@ class Detection:
         (fractions of the extent's width and height) placed in ``extent``; on a rolled
         mark, in the extent the level mark would have, turned with it.
     lines : dict
-        ``{"horizontal": N, "vertical": M}``: lines that carried each identifier's feature.
+        ``{"horizontal": N, "vertical": M}``: lines that carried each identifier's feature,
+        over all the finds merged into the detection (the horizontal finds' lines added up,
+        and those of its distinct vertical finds).
     alternative : int
         Which horizontal identifier of the target matched (its index in the file).
     vertical_alternative : int or None
@@ -48,6 +53,10 @@ class Detection:
     extent : (float, float, float, float)
         (x0, y0, x1, y1), pixels: the union of the horizontal and vertical finds' boxes (the
         horizontal find's box for a target without vertical identifiers).
+    conflicts : tuple of int
+        Indexes, in the same :class:`~vislandmark.recognition.Recognition`'s ``detections``,
+        of the other targets' detections whose extents overlap this one's: two targets fired
+        on one place, and at most one of them is right. Empty when none does.
     """
 
     target: str
@@ -57,6 +66,7 @@ class Detection:
     alternative: int = 0
     vertical_alternative: int | None = None
     extent: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    conflicts: tuple[int, ...] = ()
 
     @property
     def score(self) -> int:
@@ -65,8 +75,8 @@ class Detection:
 
     def to_json(self) -> dict:
         """The detection as an object of the detection JSON line: target, center, box, extent
-        (pixels, rounded to 0.01), lines and alternative; see ``docs/formats.md``, *The
-        detection JSON line*."""
+        (pixels, rounded to 0.01), lines, alternative and conflicts; see ``docs/formats.md``,
+        *The detection JSON line*."""
         return {
             "target": self.target,
             "center": [round(self.center[0], 2), round(self.center[1], 2)],
@@ -74,6 +84,7 @@ class Detection:
             "extent": [round(v, 2) for v in self.extent],
             "lines": dict(self.lines),
             "alternative": self.alternative,
+            "conflicts": list(self.conflicts),
         }
 
 
@@ -86,14 +97,14 @@ def decide(
     *,
     pixel_aspect: float = THESIS_PIXEL_ASPECT,
 ) -> list[Detection]:
-    """The detections of one frame, best first.
+    """The detections of one frame, best first: one per place and target.
 
     Parameters
     ----------
     candidates : Candidates
         The horizontal candidates.
-    refined : ndarray, shape (N, 6)
-        Their boxes and centres, (x0, y0, x1, y1, u, v) pixels.
+    refined : ndarray, shape (N, 7)
+        Their boxes, centres and slopes, (x0, y0, x1, y1, u, v, slope) pixels.
     vertical : dict
         Candidate -> its vertical find, from
         :func:`~vislandmark.recognition.vertical.vertical_evidence`.
@@ -108,25 +119,20 @@ def decide(
     Returns
     -------
     list of Detection
-        Most lines first, then by target name and centre; no horizontal find whose middle lies
-        inside (or within a pixel of) the box of a better detection of the same target.
+        Most lines first, then by target name and centre. The finds of one target whose
+        extents overlap, or that share their vertical find, are one detection: the best of
+        them, with the lines of all (:func:`_merged`). A detection whose extent overlaps
+        another target's detection names it in ``conflicts``.
     """
     rows = refined.tolist()
     ident, n_lines = candidates.ident, candidates.n_lines
-    order = sorted(range(len(ident)), key=lambda k: (ident[k], -n_lines[k]))
     found: list[Detection] = []
-    boxes_of: dict[str, list[tuple[float, float, float, float]]] = {}
-    for k in order:
+    shared: list[tuple[int, int, tuple[float, float, float, float]] | None] = []
+    for k in range(len(ident)):
         index, alternative = horizontal[ident[k]]
         target = targets[index]
         row = rows[k]
         box = (row[0], row[1], row[2], row[3])
-        name = target.name
-        better = boxes_of.get(name)
-        if better is not None and _inside_any(
-            (box[0] + box[2]) * 0.5, (box[1] + box[3]) * 0.5, better
-        ):
-            continue
         if target.vertical:
             v = vertical.get(k)
             if v is None:
@@ -142,21 +148,19 @@ def decide(
             v_lines, v_alt, v_box, extent = 0, None, None, box
         if not _fits_aspect(target, extent):
             continue
-        detection = Detection(
-            name,
-            box,
-            _anchored(target.anchor, extent, row[6], box, v_box, pixel_aspect),
-            {"horizontal": n_lines[k], "vertical": v_lines},
-            alternative,
-            v_alt,
-            extent,
+        found.append(
+            Detection(
+                target.name,
+                box,
+                _anchored(target.anchor, extent, row[6], box, v_box, pixel_aspect),
+                {"horizontal": n_lines[k], "vertical": v_lines},
+                alternative,
+                v_alt,
+                extent,
+            )
         )
-        found.append(detection)
-        if better is None:
-            boxes_of[name] = [box]
-        else:
-            better.append(box)
-    return _ranked(found)
+        shared.append(None if v_box is None else (index, v_alt, v_box))
+    return _with_conflicts(_merged(found, shared))
 
 
 _STEEPEST = math.tan(math.radians(30.0))
@@ -221,27 +225,71 @@ def _fits_aspect(target: Target, extent: tuple[float, float, float, float]) -> b
     return low <= aspect <= high
 
 
-def _ranked(found: list[Detection]) -> list[Detection]:
-    """Resolve duplicates of one target (a find's middle inside a better find's box), sort."""
-    ranked = sorted(found, key=lambda d: (-d.score, d.target, d.center))
-    kept: list[Detection] = []
-    boxes_of: dict[str, list[tuple[float, float, float, float]]] = {}
-    for det in ranked:
-        box = det.box
-        better = boxes_of.get(det.target)
-        if better is None:
-            boxes_of[det.target] = [box]
-        elif _inside_any((box[0] + box[2]) * 0.5, (box[1] + box[3]) * 0.5, better):
+def _ranked(found: list[Detection]) -> list[int]:
+    """The order of ``found``, best first: most lines, then target name, then centre."""
+    return sorted(
+        range(len(found)), key=lambda i: (-found[i].score, found[i].target, found[i].center)
+    )
+
+
+def _merged(found: list[Detection], shared: list) -> list[Detection]:
+    """One detection per place and target (thesis §5.2: one object per place), best first.
+
+    Taken best first, a find joins the first better detection of its target whose extent
+    it overlaps (finds that share their vertical find overlap: each extent holds it);
+    otherwise it is a detection of its own. The detection keeps the best find's box, extent
+    and centre; its ``lines`` are those of all its finds: the horizontal finds' lines added
+    up, and those of its distinct vertical finds (``shared``: each find's (target, vertical
+    alternative, vertical box), or None).
+    """
+    if not found:
+        return []
+    order = _ranked(found)
+    extents = np.array([found[i].extent for i in order], np.float64)
+    overlap = _overlaps(extents)
+    names = [found[i].target for i in order]
+    kept: list[int] = []  # positions in ``order``
+    joined: dict[int, tuple[int, int, set]] = {}
+    for p, i in enumerate(order):
+        into = next((q for q in kept if names[q] == names[p] and overlap[q, p]), None)
+        lines, find = found[i].lines, shared[i]
+        if into is None:
+            kept.append(p)
+            joined[p] = (lines["horizontal"], lines["vertical"], {find})
             continue
-        else:
-            better.append(box)
-        kept.append(det)
-    return kept
+        h, v, finds = joined[into]
+        if find not in finds:
+            v += lines["vertical"]
+            finds.add(find)
+        joined[into] = (h + lines["horizontal"], v, finds)
+    out = []
+    for p in kept:
+        h, v, _ = joined[p]
+        out.append(dataclasses.replace(found[order[p]], lines={"horizontal": h, "vertical": v}))
+    return [out[i] for i in _ranked(out)]
 
 
-def _inside_any(u: float, v: float, boxes: Sequence[tuple[float, float, float, float]]) -> bool:
-    """Whether the point (u, v) lies in (or within a pixel of) one of the boxes."""
-    for x0, y0, x1, y1 in boxes:
-        if x0 - 1 <= u <= x1 + 1 and y0 - 1 <= v <= y1 + 1:
-            return True
-    return False
+def _with_conflicts(found: list[Detection]) -> list[Detection]:
+    """The detections, each with the indexes of the other targets' detections whose extents
+    overlap its own (``Detection.conflicts``)."""
+    if len(found) < 2:
+        return found
+    extents = np.array([d.extent for d in found], np.float64)
+    names = np.array([d.target for d in found])
+    clash = _overlaps(extents) & (names[:, None] != names[None, :])
+    if not clash.any():
+        return found
+    return [
+        dataclasses.replace(d, conflicts=tuple(np.flatnonzero(clash[i]).tolist()))
+        if clash[i].any()
+        else d
+        for i, d in enumerate(found)
+    ]
+
+
+def _overlaps(extents: np.ndarray) -> np.ndarray:
+    """(N, N) bool: whether extents (x0, y0, x1, y1) i and j share an area (more than an edge)."""
+    x0, y0, x1, y1 = (extents[:, c] for c in range(4))
+    wide = np.minimum(x1[:, None], x1[None, :]) - np.maximum(x0[:, None], x0[None, :])
+    high = np.minimum(y1[:, None], y1[None, :]) - np.maximum(y0[:, None], y0[None, :])
+    return (wide > 0) & (high > 0)

@@ -13,7 +13,8 @@
    :func:`~vislandmark.recognition.clustering.refine`);
 5. apply the vertical identifiers to the columns of the candidates' local areas only
    (:func:`~vislandmark.recognition.vertical.vertical_evidence`);
-6. check the geometry, resolve duplicates and sort: the detections, best first
+6. check the geometry, merge the finds of one target on one place, mark where two targets
+   fire on one place, and sort: the detections, best first
    (:func:`~vislandmark.recognition.decision.decide`).
 
 Each step takes the recognizer's engine and runs its NumPy code or its compiled kernels.
@@ -44,8 +45,8 @@ STAGES = ("log", "edges_rows", "matching", "clustering", "edges_cols", "vertical
 """The stages timed in :attr:`Recognition.timings`: the log table; the edges along the rows;
 matching the horizontal identifiers; clustering their finds into candidates (with the sub-pixel
 boxes); the edges along the columns of the candidates' local areas; the vertical identifiers
-matched, clustered and looked up there; the geometry checks, resolving duplicates and the
-order."""
+matched, clustered and looked up there; the geometry checks, merging the finds on one
+place, the conflicts and the order."""
 
 
 @dataclass(frozen=True)
