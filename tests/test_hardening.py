@@ -337,11 +337,15 @@ def test_a_target_with_rows_and_columns_swapped_finds_the_transposed_frame(
     d = found[0]
     mirrored = vl.Recognizer([_swapped(target)]).recognize(np.ascontiguousarray(frame.T))
     x0, y0, x1, y1 = d.extent
+    # the columns' best find is the rows' best, and more: the vertical evidence keeps the best
+    # cluster of a local area, while every horizontal find on the mark is merged into the
+    # detection with its lines
     matching = [
         t
         for t in mirrored.detections
         if np.allclose(t.extent, (y0, x0, y1, x1), atol=1.0)
-        and t.lines == {"horizontal": d.lines["vertical"], "vertical": d.lines["horizontal"]}
+        and t.lines["vertical"] == d.lines["horizontal"]
+        and t.lines["horizontal"] >= d.lines["vertical"]
     ]
     assert matching, (d, mirrored.detections)
 
@@ -380,7 +384,8 @@ FILE_CASES = {
     "unknown key": (lambda good: good + "colour: red\n", "colour"),
     "duplicate key": (lambda good: good + _first_key_line(good), "key '.*' appears twice"),
     "not a mapping": (lambda good: "- 1\n- 2\n", "expected a mapping of keys, got list"),
-    "empty": (lambda good: "", "expected a mapping of keys, got NoneType"),
+    "empty": (lambda good: "", "the file is empty"),
+    "only comments": (lambda good: "# nothing here\n\n", "the file is empty"),
     "not YAML": (lambda good: "name: [unclosed\n", r"not valid YAML \(.*line 2"),
     "python tag": (lambda good: "!!python/object:os.system 'ls'\n", "not valid YAML"),
     "billion laughs": (lambda good: _billion_laughs(), f"more than {MAX_NODES} values"),
@@ -532,9 +537,9 @@ def image_files(tmp_path_factory, lab):
 @pytest.mark.parametrize(
     ("name", "message"),
     [
-        ("truncated.png", "not a readable image"),
+        ("truncated.png", "a truncated PNG: it ends inside its IDAT chunk"),
         ("truncated.jpg", "not a readable image"),
-        ("corrupt.png", "not a readable image"),
+        ("corrupt.png", "a corrupt PNG: the chunk at byte 8 has no chunk type"),
         ("empty.png", "not a readable image"),
         ("text.png", "not a readable image"),
         ("folder.png", "directory"),
@@ -549,6 +554,19 @@ def test_bad_image_files_are_refused_naming_the_file(image_files, name, message)
         assert str(info.value).startswith(f"{path}: ") and info.value.path == str(path)
     with pytest.warns(DeprecationWarning), pytest.raises(capture.SourceError, match=message):
         capture.read_image_file(path)
+
+
+@pytest.mark.parametrize("name", ["truncated.png", "truncated.jpg", "corrupt.png", "text.png"])
+def test_a_bad_image_prints_the_projects_line_and_nothing_of_the_decoders(image_files, name, capfd):
+    """libpng and OpenCV write their own lines to the process's stderr (file descriptor 2):
+    none of them comes before the one line that names the file."""
+    from vislandmark.cli import main
+
+    capfd.readouterr()
+    assert main(["recognize", str(image_files / name)]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("vislandmark: error: "), err
+    assert name in err
 
 
 def test_a_good_image_file_reads_back(image_files, lab):

@@ -8,8 +8,8 @@ from drawing import draw
 import vislandmark as vl
 from vislandmark import synth
 from vislandmark.cli import main
-from vislandmark.targets import load_target, parse_target
-from vislandmark.teach import dim_frame, scaled_frame, target_yaml, teach_target
+from vislandmark.targets import load_target, parse_target, target_yaml
+from vislandmark.teach import dim_frame, scaled_frame, teach_target
 from vislandmark.viz import analyse_line, format_line, format_target
 
 # marks (with their roll) over the distances at which their details are resolved, up to 5 m

@@ -40,6 +40,7 @@ from .targets import (
     builtin_targets,
     load_target,
     parse_target,
+    save_target,
     target_schema,
 )
 from .track import TrackRecord, track, write_track
@@ -68,6 +69,7 @@ __all__ = [
     "builtin_targets",
     "load_target",
     "parse_target",
+    "save_target",
     "target_schema",
     # the pose
     "Camera",

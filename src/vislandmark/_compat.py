@@ -26,6 +26,7 @@ MOVED_MODULES = {
     "vislandmark.localize": "vislandmark.pose",
     "vislandmark.capture": "vislandmark.sources",
     "vislandmark.calibrate": "vislandmark.calibration",
+    "vislandmark.teach.writing": "vislandmark.targets",
 }
 """Old module path -> the module that holds its names now."""
 

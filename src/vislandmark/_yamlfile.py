@@ -82,8 +82,8 @@ def read_yaml_mapping(path: str | Path, *, max_bytes: int = DEFAULT_MAX_BYTES) -
     ValueError
         The file is missing, a directory, unreadable, larger than ``max_bytes``, not valid
         YAML, nested deeper than :data:`MAX_DEPTH`, expanding to more than :data:`MAX_NODES`
-        values, holding a key twice in one mapping, or not a mapping. The message starts with
-        the path.
+        values, holding a key twice in one mapping, empty (or only comments), or not a
+        mapping. The message starts with the path.
     """
     path = Path(path)
     text = read_text_file(path, max_bytes=max_bytes, kind="a YAML file")
@@ -94,6 +94,11 @@ def read_yaml_mapping(path: str | Path, *, max_bytes: int = DEFAULT_MAX_BYTES) -
         raise ValueError(f"{path}: not valid YAML ({_describe(exc)})") from None
     except RecursionError:
         raise ValueError(f"{path}: nested too deeply") from None
+    if data is None:
+        raise ValueError(
+            f"{path}: the file is empty (no YAML in it, or only comments); expected a mapping "
+            "of keys"
+        )
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a mapping of keys, got {type(data).__name__}")
     return data

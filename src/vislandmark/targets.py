@@ -1,11 +1,12 @@
-"""Target information files (thesis §5.1, Fig. 5.2): schema, loading, built-in targets.
+"""Target information files (thesis §5.1, Fig. 5.2): schema, reading, writing, built-in targets.
 
 A target file holds one target: a name, one or more horizontal identifiers (alternatives), optional
 vertical identifiers applied to the local area of a horizontal find, and optional geometry checks.
 An identifier is a list of edges: the first is the *primary* edge; the second lies at a pixel
 ``distance`` on its ``side``; the third and later lie at a ``ratio`` of that distance (eq. 5-8).
 The format is described once, in :data:`SCHEMA`, which both validates files and exports the JSON
-Schema (:func:`target_schema`).
+Schema (:func:`target_schema`); :func:`load_target` reads a file, :func:`save_target` writes one
+(:func:`target_yaml`, its text).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import yaml
 
 from ._resources import data_dir
 from ._yamlfile import read_yaml_mapping
@@ -245,6 +248,33 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         source=source,
         anchor=anchor,
     )
+
+
+def save_target(target: Target, path: str | Path) -> Path:
+    """Write a target file, one that :func:`load_target` reads back as ``target``.
+
+    Parameters
+    ----------
+    target : Target
+        The target.
+    path : str or Path
+        The file to write (replaced if it exists).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        The file cannot be written.
+    """
+    path = Path(path)
+    text = target_yaml(target)
+    parse_target(yaml.safe_load(text), source=str(path))  # what is written reads back
+    path.write_text(text, encoding="utf-8")
+    return path
 
 
 def builtin_targets() -> list[Target]:
@@ -483,3 +513,63 @@ class _Reader:
             spec["ratio"] = self.range(value["ratio"], f"{key}.ratio")
             spec["slack"] = self.number(value.get("slack", 0.0), f"{key}.slack")
         return EdgeSpec(**spec)
+
+
+def target_yaml(target: Target) -> str:
+    """The target as the text of a target file (see ``docs/formats.md``, *The target file*)."""
+    lines = [f"name: {target.name}"]
+    if target.description:
+        lines.append(f"description: {_quote(target.description)}")
+    lines.append("horizontal:")
+    lines += _identifiers_yaml(target.horizontal, vertical=False)
+    if target.vertical:
+        lines.append("vertical:")
+        lines += _identifiers_yaml(target.vertical, vertical=True)
+    if target.geometry.aspect is not None:
+        lines += ["geometry:", f"  aspect: {_range(target.geometry.aspect)}"]
+    if tuple(target.anchor) != (0.5, 0.5):
+        lines.append(f"anchor: {_range(target.anchor)}")
+    return "\n".join(lines) + "\n"
+
+
+def _identifiers_yaml(idents: tuple[Identifier, ...], *, vertical: bool) -> list[str]:
+    out = []
+    many = len(idents) > 1
+    for ident in idents:
+        head = "  - " if many else "  "
+        body = "    " if many else "  "
+        keys = [
+            f"step: {ident.step}",
+            f"min_lines: {ident.min_lines}",
+            f"exclusive: {'true' if ident.exclusive else 'false'}",
+        ]
+        if vertical:
+            keys.append(f"margin: {ident.margin:g}")
+        keys.append("edges:")
+        out.append(head + keys[0])
+        out += [body + k for k in keys[1:]]
+        for rank, spec in enumerate(ident.edges):
+            fields = []
+            if spec.side is not None:
+                fields.append(f"side: {'right' if spec.side > 0 else 'left'}")
+            if spec.distance is not None:
+                fields.append(f"distance: {_range(spec.distance)}")
+            if spec.ratio is not None:
+                fields.append(f"ratio: {_range(spec.ratio)}")
+                fields.append(f"slack: {spec.slack:g}")
+            fields.append(f"direction: {'rising' if spec.direction > 0 else 'falling'}")
+            fields.append(f"contrast: {_range(spec.contrast)}")
+            if spec.level is not None:
+                fields.append(f"level: {_range(spec.level)}")
+            comment = "  # the primary edge" if rank == 0 else ""
+            out.append(f"{body}  - {fields[0]}{comment}")
+            out += [f"{body}    {f}" for f in fields[1:]]
+    return out
+
+
+def _range(values) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
+
+
+def _quote(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'

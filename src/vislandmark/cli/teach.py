@@ -6,11 +6,9 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-import yaml
-
 from ..sources import read_image
-from ..targets import load_target, parse_target
-from ..teach import target_yaml, teach
+from ..targets import load_target, save_target
+from ..teach import teach
 from ._options import (
     EXIT_OK,
     InputError,
@@ -105,10 +103,8 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out or args.alternative)
     else:
         out = Path(args.out or f"{args.name}.yaml")
-    text = target_yaml(taught)
-    parse_target(yaml.safe_load(text), source=str(out))
     try:
-        out.write_text(text, encoding="utf-8")
+        save_target(taught, out)
     except OSError as exc:
         raise InputError(f"{display_name(out)}: cannot be written ({exc.strerror})") from None
     target = teaching.target

@@ -19,7 +19,14 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from .files import MAX_PIXELS, check_max_pixels, encoded_size, too_many_pixels
+from .files import (
+    MAX_PIXELS,
+    check_max_pixels,
+    decode,
+    encoded_size,
+    png_problem,
+    too_many_pixels,
+)
 from .frames import CapturedFrame, Source, SourceError
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
@@ -225,7 +232,10 @@ def _decode_compressed(msg, max_pixels: int) -> tuple[np.ndarray | None, str]:
     size = encoded_size(data[:65536].tobytes())
     if size is not None and size[0] * size[1] > max_pixels:
         return None, too_many_pixels(size[0], size[1], max_pixels)
-    image = cv2.imdecode(data, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR) if data.size else None
+    cut = png_problem(data)
+    if cut:
+        return None, cut
+    image = decode(data, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
     if image is None:
         return None, f"cannot decode the {msg.format or 'compressed'} data ({data.size} bytes)"
     if image.shape[0] * image.shape[1] > max_pixels:

@@ -97,7 +97,10 @@ def read_image(
     size = encoded_size(data[:65536].tobytes())
     if size is not None and size[0] * size[1] > max_pixels:
         raise ImageFileError(name, too_many_pixels(*size, max_pixels))
-    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    cut = png_problem(data)
+    if cut:
+        raise ImageFileError(name, cut)
+    image = decode(data, cv2.IMREAD_UNCHANGED)
     if image is None:
         raise ImageFileError(name, "not a readable image (corrupt, truncated or unknown format)")
     if image.shape[0] * image.shape[1] > max_pixels:
@@ -125,6 +128,51 @@ def too_many_pixels(width: int, height: int, max_pixels: int) -> str:
         f"declares {width}x{height} = {width * height} pixels, more than the limit of "
         f"{max_pixels} (--max-pixels)"
     )
+
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_problem(data: np.ndarray) -> str:
+    """Why encoded data that starts as a PNG is not a whole one; empty if it is whole or not
+    a PNG.
+
+    Walks the chunks (length, type, data, CRC) from the signature to ``IEND``, so that a
+    truncated file is refused by name before the decoder prints anything of its own.
+    """
+    raw = memoryview(data.reshape(-1)) if isinstance(data, np.ndarray) else memoryview(data)
+    total = raw.nbytes
+    if bytes(raw[:8]) != PNG_SIGNATURE:
+        return ""
+    pos, kind = 8, "the signature"
+    while pos + 8 <= total:
+        length = struct.unpack(">I", raw[pos : pos + 4])[0]
+        kind = bytes(raw[pos + 4 : pos + 8]).decode("latin-1")
+        if not (kind.isascii() and kind.isalpha()):
+            return f"a corrupt PNG: the chunk at byte {pos} has no chunk type"
+        end = pos + 12 + length
+        if end > total:
+            return (
+                f"a truncated PNG: it ends inside its {kind} chunk ({total} bytes of the "
+                f"{end} it needs)"
+            )
+        if kind == "IEND":
+            return ""
+        pos = end
+    return f"a truncated PNG: it ends after its {kind} chunk ({total} bytes, no IEND chunk)"
+
+
+def decode(data: np.ndarray, flags: int) -> np.ndarray | None:
+    """``cv2.imdecode`` of encoded data, None for empty or undecodable data, with OpenCV's own
+    log lines held back (the caller says what is wrong, naming the file)."""
+    if not data.size:
+        return None
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        return cv2.imdecode(data, flags)
+    finally:
+        cv2.utils.logging.setLogLevel(level)
 
 
 def encoded_size(head: bytes) -> tuple[int, int] | None:

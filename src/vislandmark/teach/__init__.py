@@ -6,14 +6,15 @@ choosing among candidate identifiers for finds and against false detections; see
 
 Modules: ``teaching`` (:func:`teach`, :class:`Teaching`), ``candidates`` (candidate identifiers
 from the edges in the box), ``trials`` (the trial frames and the scoring), ``frames`` (dimmed,
-scaled, rolled and clutter frames), ``writing`` (:func:`target_yaml`).
+scaled, rolled and clutter frames). The taught target is written as any other, by
+:func:`vislandmark.targets.save_target`.
 """
 
+from .._compat import warn_moved
 from .candidates import STEADY, TeachMargins
 from .frames import clutter_frames, dim_frame, rolled_frame, scaled_frame
 from .teaching import MIN_BOX, Teaching, teach, teach_target
 from .trials import CLUTTER_FRAMES, LIGHTS, ROLLS, SCALES, Trial
-from .writing import target_yaml
 
 __all__ = [
     "CLUTTER_FRAMES",
@@ -29,7 +30,15 @@ __all__ = [
     "dim_frame",
     "rolled_frame",
     "scaled_frame",
-    "target_yaml",
     "teach",
     "teach_target",
 ]
+
+
+def __getattr__(name: str):
+    if name == "target_yaml":
+        from .. import targets
+
+        warn_moved("vislandmark.teach.target_yaml", "vislandmark.targets.target_yaml")
+        return targets.target_yaml
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
