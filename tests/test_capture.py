@@ -1,5 +1,11 @@
 import io
+import json
+import shlex
 import shutil
+import subprocess
+import sys
+import threading
+import time
 
 import cv2
 import numpy as np
@@ -505,3 +511,76 @@ def test_sources_exports_every_name_of_its_all():
     )
     for name in vl.sources.__all__:
         assert getattr(vl.sources, name) is not None, name
+
+
+class _WatchedCapture:
+    """A real video capture that records whether it was released while another thread was
+    inside ``read`` (what aborts FFmpeg's threaded decoder)."""
+
+    def __init__(self, target, api):
+        self._cap = cv2.VideoCapture(target, api)
+        self._reading = threading.Lock()
+        self.released_while_reading = False
+
+    def read(self):
+        with self._reading:
+            time.sleep(0.002)  # a slow decoder: the consumer is ahead of it
+            return self._cap.read()
+
+    def release(self):
+        if self._reading.locked():
+            self.released_while_reading = True
+        with self._reading:
+            self._cap.release()
+
+    def __getattr__(self, name):
+        return getattr(self._cap, name)
+
+
+@pytest.mark.parametrize("prefetch", [1, 4])
+def test_a_reader_that_goes_away_stops_the_reading_thread_before_the_video_is_released(
+    video, recognizer, prefetch
+):
+    captures = []
+
+    def factory(target, api):
+        captures.append(_WatchedCapture(target, api))
+        return captures[-1]
+
+    seen = []
+
+    def on_result(frame, result, elapsed_ms):
+        seen.append(frame.index)
+        if len(seen) == 2:
+            raise BrokenPipeError(32, "Broken pipe")
+
+    for _ in range(5):
+        seen.clear()
+        with pytest.raises(BrokenPipeError):
+            watch(
+                open_source(video, capture_factory=factory),
+                recognizer,
+                prefetch=prefetch,
+                on_result=on_result,
+            )
+        assert seen == [0, 1]
+    assert captures and not any(c.released_while_reading for c in captures)
+    assert not any(c.isOpened() for c in captures)
+
+
+def test_watch_piped_into_head_exits_quietly_with_every_line_before_it(tmp_path, video):
+    """``vislandmark watch VIDEO --json --every 2 | head -2``: the lines of frames 0 and 2,
+    exit 0, no error on stderr, every time (a closed pipe once aborted or hung the process)."""
+    script = (
+        f"{shlex.quote(sys.executable)} -m vislandmark.cli watch {shlex.quote(str(video))} "
+        "--json --every 2 --no-progress | head -2"
+    )
+    for _ in range(3):
+        run = subprocess.run(
+            ["bash", "-o", "pipefail", "-c", script], capture_output=True, text=True, timeout=120
+        )
+        assert run.returncode == 0, run.stderr
+        for word in ("Traceback", "Assertion", "Broken", "error"):
+            assert word not in run.stderr, run.stderr
+        lines = [json.loads(line) for line in run.stdout.splitlines()]
+        assert [line["frame"] for line in lines] == [0, 2]

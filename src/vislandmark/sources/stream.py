@@ -167,20 +167,27 @@ def watch(
     try:
         with source:
             stream_of = source if not prefetch else _read_ahead(source, prefetch, max_frames)
-            for frame in stream_of:
-                if max_frames is not None and frames >= max_frames:
-                    break
-                frames += 1
-                if frame.index % every == 0:
-                    tick = time.perf_counter()
-                    result = recognizer.recognize(frame.image)
-                    elapsed_ms = (time.perf_counter() - tick) * 1000.0
-                    processed += 1
-                    for d in result.detections:
-                        detections[d.target] = detections.get(d.target, 0) + 1
-                    if on_result is not None:
-                        on_result(frame, result, elapsed_ms)
-                bar.update(frame.index + 1 if max_frames is None else frames)
+            try:
+                for frame in stream_of:
+                    if max_frames is not None and frames >= max_frames:
+                        break
+                    frames += 1
+                    if frame.index % every == 0:
+                        tick = time.perf_counter()
+                        result = recognizer.recognize(frame.image)
+                        elapsed_ms = (time.perf_counter() - tick) * 1000.0
+                        processed += 1
+                        for d in result.detections:
+                            detections[d.target] = detections.get(d.target, 0) + 1
+                        if on_result is not None:
+                            on_result(frame, result, elapsed_ms)
+                    bar.update(frame.index + 1 if max_frames is None else frames)
+            finally:
+                # the reading thread stops before the source is released, whatever ends the
+                # loop (the end, Ctrl-C, or a reader of our output that went away): a video
+                # released while another thread decodes from it aborts the process
+                if prefetch:
+                    stream_of.close()
     except KeyboardInterrupt:
         interrupted = True
     except SourceError as exc:
