@@ -293,3 +293,98 @@ def test_odometry_csv_in_degrees_and_its_errors(tmp_path):
     bad.write_text("stamp,x,y,heading\n2,0,0,0\n")
     with pytest.raises(SourceError, match="1 odometry samples: at least two"):
         read_odometry(bad)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """An MCAP bag of 20 frames of 320 x 400 (9 to a chunk of about 1 MiB), and its chunks as its
+    own index lists them: (start offset, length, messages)."""
+    from rosbags.rosbag2.storage_mcap import McapReader
+
+    path = tmp_path_factory.mktemp("recorded") / "run"
+    images = [_gray(i, (320, 400)) for i in range(20)]
+    _write(
+        path,
+        "mcap",
+        [
+            ("/cam", 10.0 + 0.1 * i, lambda b, i=i, im=im: _raw(b, 10.0 + 0.1 * i, im, "mono8"))
+            for i, im in enumerate(images)
+        ],
+    )
+    (data,) = path.glob("*.mcap")
+    index = McapReader(data)
+    index.open()
+    chunks = [
+        (c.chunk_start_offset, c.chunk_length, sum(c.channel_count.values())) for c in index.chunks
+    ]
+    index.close()
+    assert len(chunks) >= 3
+    return path, data, images, chunks
+
+
+def _cut_copy(tmp_path, recorded, size, bare):
+    """The recording cut to ``size`` bytes: as a bag folder (its metadata.yaml kept) or as a
+    bare .mcap file."""
+    path, data, _, _ = recorded
+    if bare:
+        cut = tmp_path / "cut.mcap"
+    else:
+        cut = tmp_path / "cut"
+        cut.mkdir()
+        (cut / "metadata.yaml").write_text((path / "metadata.yaml").read_text())
+        cut = cut / data.name
+    cut.write_bytes(data.read_bytes()[:size])
+    return cut if bare else cut.parent
+
+
+@pytest.mark.parametrize("bare", [True, False], ids=["bare-mcap", "bag-folder"])
+@pytest.mark.parametrize("where", ["chunk-end", "mid-chunk", "index", "summary"])
+def test_a_cut_mcap_is_read_to_its_last_complete_message_with_one_warning(
+    tmp_path, recorded, bare, where
+):
+    _, data, images, chunks = recorded
+    start, length, _ = chunks[1]
+    size, whole = {
+        "chunk-end": (start + length, 2),  # killed between two chunks
+        "mid-chunk": (start + length // 2, 1),  # killed while writing the second
+        "index": (chunks[-1][0] + chunks[-1][1] + 40, len(chunks)),  # its message index
+        "summary": (data.stat().st_size - 40, len(chunks)),  # while closing the file
+    }[where]
+    expected = sum(n for _, _, n in chunks[:whole])
+    with pytest.warns(RuntimeWarning) as caught:
+        with BagSource(_cut_copy(tmp_path, recorded, size, bare)) as source:
+            frames = list(source)
+    (warning,) = [str(w.message) for w in caught]
+    assert "cut.mcap" in warning or "cut/" in warning
+    assert f"read its {expected} complete messages" in warning
+    if where == "mid-chunk":
+        assert f"lost: a Chunk record cut after {size - start - 9} of its" in warning
+    elif where == "index":
+        assert "lost: a Message Index record cut after" in warning
+    else:
+        assert "no record is cut" in warning
+    assert len(frames) == expected
+    for frame, image in zip(frames, images):
+        np.testing.assert_array_equal(frame.image, image)
+    assert [f.index for f in frames] == list(range(expected))
+
+
+def test_a_whole_mcap_reads_without_a_warning(recorded, recwarn):
+    path, _, images, _ = recorded
+    with BagSource(path) as source:
+        assert len(list(source)) == len(images)
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_a_cut_mcap_warns_once_on_the_command_line(tmp_path, recorded, capsys):
+    from vislandmark.cli import main
+
+    _, _, _, chunks = recorded
+    start, length, _ = chunks[1]
+    cut = _cut_copy(tmp_path, recorded, start + length // 2, True)
+    assert main(["watch", str(cut), "--json", "--target", "outlet"]) == 0
+    out, err = capsys.readouterr()
+    assert len(out.splitlines()) == chunks[0][2]
+    warnings = [line for line in err.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and warnings[0].startswith("vislandmark: warning: ")
+    assert "the recording is cut" in warnings[0] and "lost: a Chunk record" in warnings[0]

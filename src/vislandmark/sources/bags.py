@@ -2,7 +2,9 @@
 
 :class:`BagSource` reads the image topic of a ROS 1 ``.bag``, a ROS 2 bag folder (sqlite3 or
 MCAP storage) or a bare ``.mcap`` or ``.db3`` file through ``rosbags`` (the ``ros`` extra),
-as gray :class:`~vislandmark.sources.CapturedFrame` stamped with each message's header stamp.
+as gray :class:`~vislandmark.sources.CapturedFrame` stamped with each message's header stamp;
+MCAP storage whose recorder was killed (no summary, no end magic) is read to its last complete
+record, with one warning naming what was lost.
 :func:`read_odometry` reads ``nav_msgs/Odometry`` from a bag, or a CSV of
 ``stamp,x,y,heading`` (seconds, metres, metres, degrees), as :class:`Odometry` arrays.
 """
@@ -10,8 +12,11 @@ as gray :class:`~vislandmark.sources.CapturedFrame` stamped with each message's 
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import os
+import struct
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import NamedTuple
@@ -83,7 +88,106 @@ def _any_reader(path: Path):
         raise SourceError(
             str(path), "not a bag (a .bag, .mcap or .db3 file, or a ROS 2 bag folder)"
         )
-    return AnyReader([path], default_typestore=get_typestore(Stores.LATEST))
+    reader = AnyReader([path], default_typestore=get_typestore(Stores.LATEST))
+    _read_cut_mcap(reader)
+    return reader
+
+
+def _read_cut_mcap(reader) -> None:
+    """Let ``reader`` (an AnyReader, not yet open) read MCAP storage that a killed recorder
+    left without its summary and end magic, to its last complete record
+    (:func:`_cut_mcap_reader`)."""
+    from rosbags.rosbag2.reader import DirectoryReader
+    from rosbags.rosbag2.storage_mcap import McapReader
+
+    cut = _cut_mcap_reader()
+    for bag in getattr(reader, "readers", ()):
+        storage = getattr(bag, "storage", None)
+        if type(storage) is McapReader:
+            bag.storage = cut(storage.path)
+        elif isinstance(storage, DirectoryReader):
+            storage.STORAGE_PLUGINS = {**storage.STORAGE_PLUGINS, "mcap": cut}
+
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+MCAP_RECORDS = {
+    0x01: "Header",
+    0x03: "Schema",
+    0x04: "Channel",
+    0x05: "Message",
+    0x06: "Chunk",
+    0x07: "Message Index",
+    0x08: "Chunk Index",
+    0x09: "Attachment",
+    0x0C: "Metadata",
+    0x0F: "Data End",
+}
+"""The MCAP record opcodes of the data section, by name (the specification's framing: an
+opcode byte, a uint64 little-endian length, then that many bytes)."""
+
+
+@functools.cache
+def _cut_mcap_reader():
+    """rosbags' MCAP storage reader that reads a file cut short (no summary, no footer, no end
+    magic: a recorder killed) to its last complete record through rosbags' own non-indexed
+    scan, with one :class:`RuntimeWarning` naming the file and what was lost; a whole file
+    reads as before."""
+    from rosbags.rosbag2.errors import ReaderError
+    from rosbags.rosbag2.storage_mcap import McapReader
+
+    class CutMcapReader(McapReader):
+        def _open(self) -> None:
+            try:
+                super()._open()
+            except ReaderError as exc:
+                if "end magic" not in str(exc):
+                    raise
+                self.schemas.clear()
+                self.channels.clear()
+                self.connections.clear()
+                self._open_cut()
+
+        def _open_cut(self) -> None:
+            bio = self.bio
+            size = bio.seek(0, 2)
+            pos, lost = self.data_start, ""
+            while pos < size:
+                bio.seek(pos)
+                head = bio.read(9)
+                if len(head) < 9:
+                    lost = f"the {size - pos} bytes of a record's opcode and length"
+                    break
+                op, length = head[0], struct.unpack("<Q", head[1:])[0]
+                if op == 0x0F:  # Data End: the summary was being written
+                    break
+                kind = MCAP_RECORDS.get(op, f"0x{op:02x}")
+                if pos + 9 + length > size:
+                    lost = f"a {kind} record cut after {size - pos - 9} of its {length} bytes" + (
+                        " (the messages in it)" if op == 0x06 else ""
+                    )
+                    break
+                pos += 9 + length
+            self.data_end = pos
+            self.meta_scan()
+            stats = self.statistics
+            counts = stats.channel_message_counts
+            self.connections = [c._replace(msgcount=counts.get(c.id, 0)) for c in self.connections]
+            n = stats.message_count
+            self.metadata = self.metadata._replace(
+                duration=stats.end_time - stats.start_time + 1 if n else 0,
+                start_time=stats.start_time if n else 2**63 - 1,
+                end_time=stats.end_time + 1 if n else 0,
+                message_count=n,
+            )
+            warnings.warn(
+                f"{self.path}: the recording is cut (no footer, no end magic: its recorder "
+                f"stopped before closing it); read its {n} complete messages, up to byte {pos} "
+                f"of {size}; " + (f"lost: {lost}" if lost else "no record is cut"),
+                RuntimeWarning,
+                stacklevel=2,
+            )
+
+    return CutMcapReader
 
 
 def _open(reader, path: Path) -> None:
