@@ -120,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
         "candidates"
     )
     print(teaching.table())
+    for note in teaching.unrejected:
+        print(f"  note: {note}")
     problems = teaching.problems
     for problem in problems:
         print_error(f"{problem}; redraw the box round the mark, or add --example")

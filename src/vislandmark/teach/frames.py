@@ -11,6 +11,8 @@ import numpy as np
 from .. import synth
 from .._validate import MAX_PIXELS, check_image, check_int, check_number
 from ..extraction.logtable import LogTable
+from ..recognition.recognizer import Recognizer
+from ..targets import builtin_targets
 
 
 def dim_frame(frame: np.ndarray, table: LogTable, factor: float) -> np.ndarray:
@@ -53,8 +55,6 @@ def scaled_frame(frame: np.ndarray, scale: float) -> np.ndarray:
 
 MARK_DISTANCES = (1.5, 3.0)
 """Distances the simulator's marks are drawn at as negatives, metres."""
-ALIKE = 0.8
-"""Correlation of log levels above which a mark of the simulator is taken to be the example's."""
 
 
 def other_mark_frames(
@@ -64,13 +64,12 @@ def other_mark_frames(
     *,
     bits: int = 8,
 ) -> list[tuple[str, np.ndarray]]:
-    """Frames of the simulator's marks (:data:`vislandmark.synth.MARKS`) that a taught target
-    must not fire on: each mark alone on a wall at :data:`MARK_DISTANCES`, leaving out the
-    marks that look like the example.
+    """Frames of the simulator's marks (:data:`vislandmark.synth.MARKS`, which hold every
+    built-in target's mark) that a taught target must not fire on: each mark alone on a wall
+    at :data:`MARK_DISTANCES`, but for the marks the example shows.
 
-    A mark looks like the example when the log levels of its frame at 3 m, over its box grown
-    by 0 to 20 % of its size and resized to the example's box, correlate with the example's
-    over the box by more than :data:`ALIKE`.
+    The example shows a mark when one of the built-in targets that recognise that mark finds
+    it in the example's box (a detection whose centre lies there).
 
     Parameters
     ----------
@@ -89,39 +88,20 @@ def other_mark_frames(
         (mark name, readings), shape (480, 512).
     """
     x0, y0, x1, y1 = box
-    size = (x1 - x0, y1 - y0)
-    patch = table.apply(frame)[y0:y1, x0:x1].astype(np.float32)
+    shown = {
+        d.target
+        for d in Recognizer(builtin_targets(), table=table).recognize(frame).detections
+        if x0 - 0.5 <= d.center[0] <= x1 - 0.5 and y0 - 0.5 <= d.center[1] <= y1 - 0.5
+    }
     out = []
-    for mark in synth.MARKS:
-        rendered = synth.render_mark(mark, 3.0, bits=bits)
-        if _alike(patch, table.apply(rendered.image), rendered.truth[0].box, size):
+    for mark, model in synth.MARKS.items():
+        if shown & set(model.targets):
             continue
-        out.append((mark, rendered.image))
         out += [
-            (mark, synth.render_mark(mark, d, bits=bits, seed=1).image)
-            for d in MARK_DISTANCES
-            if d != 3.0
+            (mark, synth.render_mark(mark, d, bits=bits, seed=int(d != 3.0)).image)
+            for d in sorted({3.0, *MARK_DISTANCES}, reverse=True)
         ]
     return out
-
-
-def _alike(patch: np.ndarray, log: np.ndarray, box, size: tuple[int, int]) -> bool:
-    """Whether ``log`` over ``box`` (grown by 0 to 20 %) correlates with ``patch``."""
-    height, width = log.shape
-    u0, v0, u1, v1 = box
-    if patch.std() == 0:
-        return False
-    best = -1.0
-    for grow in (0.0, 0.05, 0.1, 0.15, 0.2):
-        du, dv = grow * (u1 - u0), grow * (v1 - v0)
-        a, b = max(0, int(round(u0 - du))), max(0, int(round(v0 - dv)))
-        c, d = min(width, int(round(u1 + du)) + 1), min(height, int(round(v1 + dv)) + 1)
-        if c - a < 2 or d - b < 2:
-            continue
-        region = cv2.resize(log[b:d, a:c].astype(np.float32), size, interpolation=cv2.INTER_AREA)
-        if region.std() > 0:
-            best = max(best, float(np.corrcoef(region.ravel(), patch.ravel())[0, 1]))
-    return best > ALIKE
 
 
 def rolled_frame(frame: np.ndarray, angle: float, center: tuple[float, float]) -> np.ndarray:

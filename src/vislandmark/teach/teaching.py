@@ -11,9 +11,13 @@ for discrimination, not only for repetition:
    one, and the distance, ratio, contrast and level allowances come from the spread across the
    lines, widened by :class:`TeachMargins` (several examples pool their lines);
 3. every candidate is tried, all at once, on the examples, on them scaled (×0.5, ×0.75, ×1.5),
-   dimmed (×0.3) and rolled (±10°), and on clutter frames of the simulator
-   (:func:`clutter_frames`); the one found most often with the fewest false detections wins,
-   three or more edges preferred;
+   dimmed (×0.3) and rolled (±10°), on clutter frames of the simulator
+   (:func:`clutter_frames`), on every built-in target's mark but the one the example shows,
+   and on near-misses made from the example (inverted, mirrored, an extra feature beside it,
+   cut short: :mod:`.near_misses`); copies of the mark elsewhere in an example's frame are
+   finds, not false ones. The one with the fewest false detections that finds its examples
+   wins, then the one found most often: three or more edges, a vertical identifier and a span
+   across the box's width preferred;
 4. the vertical identifier comes from the columns of the box in the same way, and the
    target's ``anchor`` puts the detection's centre at the box's centre.
 
@@ -59,6 +63,9 @@ class Teaching:
         Pixels from the box's centre to the middle of the vertical find's columns (x) and of
         the horizontal find's rows (y) on the first example: under a roll by an angle a the
         detection's centre moves by up to about ``hypot(*offset)·sin(a)``.
+    unrejected : tuple of str
+        One line per kind of near-miss of the example that the target fires on: which
+        near-misses, and why.
     """
 
     target: Target
@@ -66,6 +73,7 @@ class Teaching:
     candidates: int
     feature_px: float = 0.0
     offset: tuple[float, float] = (0.0, 0.0)
+    unrejected: tuple[str, ...] = ()
 
     @property
     def problems(self) -> list[str]:
@@ -85,13 +93,21 @@ class Teaching:
         return out
 
     def table(self) -> str:
-        """The trials as a table: frames, finds, false detections, centre error (pixels)."""
+        """The trials as a table: frames, finds, false detections (on each kind of negative:
+        clutter, each other mark, each near-miss), centre error (pixels), and the copies of
+        the mark found outside the box where there are any."""
         w = max([14, *(len(t.label) for t in self.trials)])
         rows = [f"  {'frames':<{w}} {'n':>3} {'found':>6} {'false':>6} {'centre error':>13}"]
         for t in self.trials:
             found = f"{t.found}/{t.frames}" if t.expected else "-"
             error = f"{t.error:.2f} px" if t.error is not None else "-"
-            rows.append(f"  {t.label:<{w}} {t.frames:>3} {found:>6} {t.false:>6} {error:>13}")
+            copies = ""
+            if t.copies:
+                many = "copies" if t.copies > 1 else "copy"
+                copies = f"  ({t.copies} {many} of the mark outside the box)"
+            rows.append(
+                f"  {t.label:<{w}} {t.frames:>3} {found:>6} {t.false:>6} {error:>13}{copies}"
+            )
         return "\n".join(rows)
 
 
@@ -258,13 +274,16 @@ def teach(
         if h.size >= 3 or (not longer and scores[i].clutter == 0)
     ] or list(range(len(options)))
 
+    width = x1 - x0
+
     def rank(i: int):
         s = scores[i]
         h, v = options[i]
-        # three or more edges, and a vertical identifier, are each worth 1.5 frames found;
-        # each pixel of centre error beyond one costs a frame
-        bonus = 1.5 * (h.size >= 3) + 1.5 * (v is not None) - max(0.0, s.error - 1.0)
-        return (s.own, -s.false, s.finds + bonus, h.size, h.lines)
+        # three or more edges, a vertical identifier, and a span across the box's width are
+        # each worth up to 1.5 frames found; each pixel of centre error beyond one costs one
+        spans = min(1.0, (h.span[1] - h.span[0]) / width)
+        bonus = 1.5 * (h.size >= 3) + 1.5 * (v is not None) + 1.5 * spans
+        return (s.own, -s.false, s.finds + bonus - max(0.0, s.error - 1.0), h.size, h.lines)
 
     best = max(eligible, key=rank)
     chosen = _anchored(targets[best], name, scores[best])
@@ -274,7 +293,56 @@ def teach(
         0.0 if v is None else (v.run[0] + v.run[1]) / 2 - middle,
         (h.run[0] + h.run[1]) / 2 - (y0 + y1 - 1) / 2,
     )
-    return Teaching(chosen, _report(final, trials), len(options), h.gap, offset)
+    unrejected = _unrejected(scores, best)
+    return Teaching(chosen, _report(final, trials), len(options), h.gap, offset, unrejected)
+
+
+NEAR_MISS_KINDS = ("inverted", "mirrored", "extra feature", "cut short")
+"""The kinds of near-miss (:func:`.near_misses.near_miss_frames`), as their labels begin."""
+
+
+def _unrejected(scores, best: int) -> tuple[str, ...]:
+    """One line per kind of near-miss that the chosen candidate ``best`` fires on: which
+    near-misses, and why (no candidate that finds its examples rejects them all, or those
+    that do fare worse)."""
+    out = []
+    finding = [s for s in scores if s.own] or scores
+    for kind in NEAR_MISS_KINDS:
+        labels = [label for label in scores[best].near if label.startswith(kind)]
+        fired = [label[len(kind) + 1 :] or label for label in labels if scores[best].near[label]]
+        if not fired:
+            continue
+        fewest = min(sum(bool(s.near[label]) for label in labels) for s in finding)
+        head = f"the taught target fires on the example {kind} ({', '.join(fired)}): "
+        if not fewest:
+            out.append(head + "the candidates that reject it miss more often or fire elsewhere")
+            continue
+        out.append(
+            head + f"no candidate rejects every {kind} near-miss (each fires on {fewest} or "
+            f"more of the {len(labels)}): {_why(kind, fired)}"
+        )
+    return tuple(out)
+
+
+def _why(kind: str, fired: list[str]) -> str:
+    """Why the near-misses ``fired`` of ``kind`` pass: what the identifiers' lines miss."""
+    if kind == "inverted":
+        return "the inverted mark carries edges of the same order and spacing"
+    if kind == "mirrored":
+        return "the mark reads nearly the same mirrored"
+    if kind == "cut short":
+        return "the identifiers' lines do not reach the cut part of the box"
+    sides = {f.split("-")[0] for f in fired}
+    levels = {f.split("-")[-1] for f in fired}
+    if len(levels) == 1 and len(sides) > 1:
+        (level,) = levels
+        return (
+            f"the identifiers' rows cross one row of the mark, and a feature beside its {level} "
+            "row is on none of them"
+        )
+    if len(sides) == 1:
+        return f"the identifiers' rows do not span the box's {sides.pop()} edge"
+    return "the extra feature lies beside the mark's edges, off the identifiers' lines"
 
 
 def _target(

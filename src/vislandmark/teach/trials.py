@@ -1,5 +1,12 @@
 """Trying candidate targets: the trial frames, the finds and false detections on them, and the
-anchor that puts a detection's centre at the box's centre."""
+anchor that puts a detection's centre at the box's centre.
+
+The trial frames are each example as it is, scaled, dimmed and rolled (the mark's box moved
+along: a detection there is a find, one elsewhere a false one unless it shows the mark again,
+a copy); the clutter frames and the simulator's other marks (any detection is a false one);
+and the first example's near-misses (:mod:`.near_misses`: a detection on the near-miss is a
+false one, the rest of its frame is the example's and counts there).
+"""
 
 from __future__ import annotations
 
@@ -14,6 +21,7 @@ from ..extraction.logtable import LogTable
 from ..recognition.recognizer import Recognizer
 from ..targets import Target
 from .frames import clutter_frames, dim_frame, other_mark_frames, rolled_frame, scaled_frame
+from .near_misses import is_copy, near_miss_frames
 
 SCALES = (0.5, 0.75, 1.5)
 """Scales each example is tried at (the mark from 2, 1.33 and 0.67 times its distance)."""
@@ -33,17 +41,21 @@ class Trial:
     ----------
     label : str
         ``"example 1"``, ``"scaled x0.5"``, ``"light x0.3"``, ``"roll -10"``, ``"clutter"``,
-        ``"mark outlet"`` (another mark of the simulator).
+        ``"mark outlet"`` (another mark of the simulator), ``"inverted"``, ``"extra feature
+        right-top"``, ... (a near-miss of the example, :func:`.near_misses.near_miss_frames`).
     frames : int
         Frames of this kind.
     found : int
         Frames on which the target was found inside the (moved) box; 0 for clutter.
     false : int
-        Detections elsewhere: outside the box, or anywhere on a clutter frame.
+        Detections where the mark is not: outside the box (but for copies of the mark),
+        anywhere on a clutter frame or another mark's, on the near-miss.
     error : float or None
         Largest distance from a find's centre to the box's centre, pixels; None without finds.
     expected : bool
-        Whether the frames show the mark (False for clutter).
+        Whether the frames show the mark (False for clutter, other marks and near-misses).
+    copies : int
+        Detections outside the box that show the mark again (finds, not false ones).
     """
 
     label: str
@@ -52,15 +64,18 @@ class Trial:
     false: int
     error: float | None
     expected: bool = True
+    copies: int = 0
 
 
 @dataclass(frozen=True, eq=False)
 class _Frame:
-    """A trial frame: its kind, the readings, and where the mark's box went (None: clutter)."""
+    """A trial frame: its kind, the readings, where the mark's box went (None: no mark), and
+    for a near-miss the region that holds it (only detections there are false ones)."""
 
     label: str
     image: np.ndarray
     box: tuple[float, float, float, float] | None
+    near: tuple[int, int, int, int] | None = None
 
 
 def _trial_frames(examples, table: LogTable, clutter: int) -> list[_Frame]:
@@ -91,7 +106,37 @@ def _trial_frames(examples, table: LogTable, clutter: int) -> list[_Frame]:
         _Frame(f"mark {mark}", image, None)
         for mark, image in other_mark_frames(frame, box, table, bits=bits)
     ]
+    out += [
+        _Frame(near.label, near.image, None, near.region)
+        for near in near_miss_frames(frame, box, table)
+    ]
     return out
+
+
+def _judged(recognizer: Recognizer, frame: _Frame, log: np.ndarray | None):
+    """The detections on ``frame``: (inside, wrong, copies), each a list. Inside: on the
+    mark's (moved) box. Copies: elsewhere on a frame of the mark, showing it again (against
+    the box's content, shifted as the target's detection inside the box is, or from the box's
+    centre). Wrong: the rest, but on a near-miss's frame only those on the near-miss."""
+    inside, wrong, copies = [], [], []
+    found = recognizer.recognize(frame.image).detections
+    if frame.box is not None:
+        ref = {}
+        for det in found:
+            if _inside(det.center, frame.box):
+                inside.append(det)
+                ref.setdefault(det.target, det.center)
+        for det in found:
+            if _inside(det.center, frame.box):
+                continue
+            cu, cv = ref.get(det.target, _centre(frame.box))
+            shift = (det.center[0] - cu, det.center[1] - cv)
+            (copies if is_copy(log, frame.box, shift) else wrong).append(det)
+    elif frame.near is not None:
+        wrong = [det for det in found if _inside(det.center, frame.near)]
+    else:
+        wrong = list(found)
+    return inside, wrong, copies
 
 
 def _inside(center: tuple[float, float], box) -> bool:
@@ -114,7 +159,9 @@ class Score:
     marks : int
         Detections on the other marks' frames.
     outside : int
-        Detections outside the box on frames showing the mark.
+        Detections outside the box on frames showing the mark (copies of the mark aside).
+    near : dict
+        Near-miss label -> detections on that near-miss.
     anchor : (float, float) or None
         The box's centre in the extent of its finds on the level frames, fractions of the
         extent's width and height; None when it finds no example.
@@ -128,13 +175,15 @@ class Score:
     clutter: int
     marks: int
     outside: int
+    near: dict[str, int]
     anchor: tuple[float, float] | None
     error: float
 
     @property
     def false(self) -> int:
-        """Detections where the mark is not: outside the box, on clutter, on other marks."""
-        return self.clutter + self.marks + self.outside
+        """Detections where the mark is not: outside the box, on clutter, on other marks, on
+        the near-misses."""
+        return self.clutter + self.marks + self.outside + sum(self.near.values())
 
 
 def _centre(box) -> tuple[float, float]:
@@ -164,19 +213,23 @@ def _score(recognizer: Recognizer, names: list[str], frames: list[_Frame]) -> li
     clutter = np.zeros(n, int)
     marks = np.zeros(n, int)
     outside = np.zeros(n, int)
+    near: dict[str, np.ndarray] = {}
     # per target: (frame index, extent) of its best find inside the box on each frame
     inside: list[dict[int, tuple]] = [{} for _ in range(n)]
     for f, frame in enumerate(frames):
         found = np.zeros(n, bool)
         wrong = np.zeros(n, int)
-        for det in recognizer.recognize(frame.image).detections:
+        log = recognizer.table.apply(frame.image) if frame.box is not None else None
+        hits, misses, _ = _judged(recognizer, frame, log)
+        for det in hits:
             i = which[det.target]
-            if frame.box is not None and _inside(det.center, frame.box):
-                found[i] = True
-                inside[i].setdefault(f, det.extent)
-            else:
-                wrong[i] += 1
-        if frame.box is None:
+            found[i] = True
+            inside[i].setdefault(f, det.extent)
+        for det in misses:
+            wrong[which[det.target]] += 1
+        if frame.near is not None:
+            near.setdefault(frame.label, np.zeros(n, int))[:] += wrong
+        elif frame.box is None:
             (marks if frame.label.startswith("mark") else clutter)[:] += wrong
         else:
             outside += wrong
@@ -204,6 +257,7 @@ def _score(recognizer: Recognizer, names: list[str], frames: list[_Frame]) -> li
                 int(clutter[i]),
                 int(marks[i]),
                 int(outside[i]),
+                {label: int(counts[i]) for label, counts in near.items()},
                 anchor,
                 error,
             )
@@ -215,23 +269,20 @@ def _report(recognizer: Recognizer, frames: list[_Frame]) -> tuple[Trial, ...]:
     """The trials of the recognizer's one target, one per kind of frame, in order."""
     kinds: dict[str, list] = {}
     for frame in frames:
-        row = kinds.setdefault(frame.label, [0, 0, 0, None, frame.box is not None])
+        row = kinds.setdefault(frame.label, [0, 0, 0, None, frame.box is not None, 0])
         row[0] += 1
-        best = None
-        for det in recognizer.recognize(frame.image).detections:
-            if frame.box is not None and _inside(det.center, frame.box):
-                cx = (frame.box[0] + frame.box[2] - 1) / 2
-                cy = (frame.box[1] + frame.box[3] - 1) / 2
-                error = math.hypot(det.center[0] - cx, det.center[1] - cy)
-                best = error if best is None else min(best, error)
-            else:
-                row[2] += 1
-        if best is not None:
+        log = recognizer.table.apply(frame.image) if frame.box is not None else None
+        hits, misses, copies = _judged(recognizer, frame, log)
+        row[2] += len(misses)
+        row[5] += len(copies)
+        if hits:
+            cx, cy = _centre(frame.box)
+            best = min(math.hypot(d.center[0] - cx, d.center[1] - cy) for d in hits)
             row[1] += 1
             row[3] = best if row[3] is None else max(row[3], best)
     return tuple(
-        Trial(label, n, found if expected else 0, false, error, expected)
-        for label, (n, found, false, error, expected) in kinds.items()
+        Trial(label, n, found if expected else 0, false, error, expected, copies)
+        for label, (n, found, false, error, expected, copies) in kinds.items()
     )
 
 
