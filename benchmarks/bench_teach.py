@@ -17,8 +17,17 @@ at 3 m. Per mark it prints:
 - false detections on the 100 clutter frames, and the other marks it fires on.
 
     python benchmarks/bench_teach.py [--marks gray-squares,outlet] [--quick]
+    python benchmarks/bench_teach.py --near-miss [--quick]
 
 ``--quick`` sweeps the test's 30 frames (1-5 m every 1 m, light x0.3 and x1, roll -10, 0, +10).
+
+``--near-miss`` teaches the four-square gray pattern (``gray-squares``) from one frame at 3 m and
+sweeps it over 1.5-4.5 m, pan -10/0/+10 degrees, tilt -5/0/+5 degrees and light x0.5/x1 (126
+frames), then over 240 frames of its near-misses, drawn only here (``tests/near_miss.py``): the
+pattern inverted (120) and with an extra dark square beside its top row (60) or its bottom row
+(60), at 1.5-5 m, pan -10/0/+10, tilt -5..5, light x0.35-x1.2. It prints the share found, the
+false detections per near-miss, and teach's notes on the near-misses it does not reject
+(``--quick``: the test's 24 + 24 frames).
 """
 
 from __future__ import annotations
@@ -35,6 +44,7 @@ import vislandmark as vl
 from vislandmark.teach import clutter_frames, teach
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+import near_miss  # noqa: E402
 from test_teach_marks import BUILT_IN, DRAWN, box_round, render  # noqa: E402
 
 MIN_FEATURE_PX = 12
@@ -94,11 +104,47 @@ def measure(mark: str, frames, clutter, others) -> dict:
     }
 
 
+def near_misses(quick: bool) -> None:
+    """Teach the four-square pattern, sweep it and its near-misses, print the table."""
+    image, truth = near_miss.render(near_miss.PATTERN, 3.0)
+    teaching = teach([(image, box_round(truth))], "taught-squares")
+    recognizer = vl.Recognizer([teaching.target])
+    sweep = near_miss.found_sweep(quick)
+    found = 0
+    for i, view in enumerate(sweep):
+        frame, box = near_miss.render(near_miss.PATTERN, *view, seed=i + 1)
+        found += bool(near_miss.near(recognizer.recognize(frame).detections, box))
+    false = dict.fromkeys(near_miss.NEAR_MISSES, 0)
+    frames = dict.fromkeys(near_miss.NEAR_MISSES, 0)
+    with near_miss.near_misses_drawable():
+        for i, (mark, *view) in enumerate(near_miss.near_miss_sweep(quick)):
+            frame, _ = near_miss.render(mark, *view, seed=i + 1)
+            frames[mark] += 1
+            false[mark] += len(recognizer.recognize(frame).detections)
+    rows = [["gray-squares (found)", len(sweep), f"{found} ({100 * found / len(sweep):.1f} %)"]]
+    rows += [[m, frames[m], f"{false[m]} false"] for m in near_miss.NEAR_MISSES]
+    rows.append(["near-misses together", sum(frames.values()), f"{sum(false.values())} false"])
+    edges = teaching.target.horizontal[0].edges
+    title = (
+        f"teach the four-square pattern at 3 m: a horizontal identifier of {len(edges)} edges; "
+        "its sweep and its near-misses"
+    )
+    print_table(title, ["frames", "n", "result"], rows)
+    for note in teaching.unrejected:
+        print(f"note: {note}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--marks", help="comma-separated marks (default: all)")
     parser.add_argument("--quick", action="store_true", help="the test's 30-frame sweep")
+    parser.add_argument(
+        "--near-miss", action="store_true", help="the four-square pattern against near-misses"
+    )
     args = parser.parse_args()
+    if args.near_miss:
+        near_misses(args.quick)
+        return
     marks = BUILT_IN + sorted(DRAWN)
     chosen = args.marks.split(",") if args.marks else marks
     unknown = set(chosen) - set(marks)

@@ -30,7 +30,8 @@ def test_recognize_json_follows_the_contract(capsys, outlet_png):
     assert set(obj) == {"image", "width", "height", "detections", "elapsed_ms"}
     assert (obj["image"], obj["width"], obj["height"]) == (str(outlet_png), 512, 480)
     (det,) = obj["detections"]
-    assert set(det) == {"target", "center", "box", "extent", "lines", "alternative"}
+    assert set(det) == {"target", "center", "box", "extent", "lines", "alternative", "conflicts"}
+    assert det["conflicts"] == []
     assert det["target"] == "outlet" and abs(det["center"][0] - 255.5) < 2
     x0, y0, x1, y1 = det["extent"]
     assert x0 <= det["center"][0] <= x1 and y0 <= det["center"][1] <= y1

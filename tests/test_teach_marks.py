@@ -85,9 +85,9 @@ ACHIEVED = {
     "outlet": (0.95, 2.5, 8.0, 1),
     "switch-plate": (0.95, 1.5, 2.0, 1),
     "machine-label": (0.95, 1.6, 6.0, 1),
-    "wang-two-bar": (0.2, 1.1, None, 1),
+    "wang-two-bar": (0.2, 1.4, None, 1),
     "stripe-card": (0.6, 1.5, 5.5, 40),
-    "three-bars": (0.3, 40.0, 40.0, 1),
+    "three-bars": (0.0, 40.0, 40.0, 1),
 }
 SHORT = {
     "outlet": "the vertical find lies on one plug's columns and its box edge is whole pixels: "
@@ -99,7 +99,8 @@ SHORT = {
     "wang-two-bar": "the identifiers that stay off the outlet are not found rolled or away "
     "from 3 m",
     "stripe-card": "only two-edge sequences: they fire on clutter and on the other cards",
-    "three-bars": "the taught identifier misses most frames and centres on a bar",
+    "three-bars": "the identifier that rejects the near-misses (five edges across the card, "
+    "off ten of its twelve near-misses) is found at 3 m only",
 }
 
 

@@ -6,7 +6,8 @@ choosing among candidate identifiers for finds and against false detections; see
 
 Modules: ``teaching`` (:func:`teach`, :class:`Teaching`), ``candidates`` (candidate identifiers
 from the edges in the box), ``trials`` (the trial frames and the scoring), ``frames`` (dimmed,
-scaled, rolled and clutter frames). The taught target is written as any other, by
+scaled, rolled, clutter and other marks' frames), ``near_misses`` (the example's near-misses,
+and copies of the mark in its frame). The taught target is written as any other, by
 :func:`vislandmark.targets.save_target`.
 """
 

@@ -275,15 +275,18 @@ def teach(
     ] or list(range(len(options)))
 
     width = x1 - x0
+    avoidable = _avoidable_near_misses(scores)
 
     def rank(i: int):
         s = scores[i]
         h, v = options[i]
         # three or more edges, a vertical identifier, and a span across the box's width are
-        # each worth up to 1.5 frames found; each pixel of centre error beyond one costs one
+        # each worth up to 1.5 frames found; each pixel of centre error beyond one costs one,
+        # each near-miss it fires on that other candidates reject costs half of one
         spans = min(1.0, (h.span[1] - h.span[0]) / width)
         bonus = 1.5 * (h.size >= 3) + 1.5 * (v is not None) + 1.5 * spans
-        return (s.own, -s.false, s.finds + bonus - max(0.0, s.error - 1.0), h.size, h.lines)
+        cost = max(0.0, s.error - 1.0) + 0.5 * avoidable[i]
+        return (s.own, -(s.false - sum(s.near.values())), s.finds + bonus - cost, h.size, h.lines)
 
     best = max(eligible, key=rank)
     chosen = _anchored(targets[best], name, scores[best])
@@ -299,6 +302,22 @@ def teach(
 
 NEAR_MISS_KINDS = ("inverted", "mirrored", "extra feature", "cut short")
 """The kinds of near-miss (:func:`.near_misses.near_miss_frames`), as their labels begin."""
+
+
+def _avoidable_near_misses(scores) -> list[int]:
+    """Per candidate: the detections on near-misses of each kind beyond the fewest that a
+    candidate finding its examples has on that kind (what it could have rejected), summed."""
+    finding = [s for s in scores if s.own] or scores
+    out = [0] * len(scores)
+    for kind in NEAR_MISS_KINDS:
+
+        def on(s, kind=kind) -> int:
+            return sum(n for label, n in s.near.items() if label.startswith(kind))
+
+        fewest = min((on(s) for s in finding), default=0)
+        for i, s in enumerate(scores):
+            out[i] += max(0, on(s) - fewest)
+    return out
 
 
 def _unrejected(scores, best: int) -> tuple[str, ...]:
