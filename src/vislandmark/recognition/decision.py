@@ -127,7 +127,7 @@ def decide(
     rows = refined.tolist()
     ident, n_lines = candidates.ident, candidates.n_lines
     found: list[Detection] = []
-    shared: list[tuple[int, int, tuple[float, float, float, float]] | None] = []
+    shared: list[tuple | None] = []  # (alternative, box) of each one's vertical find
     for k in range(len(ident)):
         index, alternative = horizontal[ident[k]]
         target = targets[index]
@@ -159,7 +159,7 @@ def decide(
                 extent,
             )
         )
-        shared.append(None if v_box is None else (index, v_alt, v_box))
+        shared.append(None if v_box is None else (v_alt, v_box))
     return _with_conflicts(_merged(found, shared))
 
 
@@ -225,71 +225,77 @@ def _fits_aspect(target: Target, extent: tuple[float, float, float, float]) -> b
     return low <= aspect <= high
 
 
-def _ranked(found: list[Detection]) -> list[int]:
-    """The order of ``found``, best first: most lines, then target name, then centre."""
-    return sorted(
-        range(len(found)), key=lambda i: (-found[i].score, found[i].target, found[i].center)
-    )
+def _ranked(found: list[Detection]) -> list[Detection]:
+    """Most lines first, then by target name and centre."""
+    return sorted(found, key=lambda d: (-d.score, d.target, d.center))
 
 
 def _merged(found: list[Detection], shared: list) -> list[Detection]:
     """One detection per place and target (thesis §5.2: one object per place), best first.
 
-    Taken best first, a find joins the first better detection of its target whose extent
-    it overlaps (finds that share their vertical find overlap: each extent holds it);
-    otherwise it is a detection of its own. The detection keeps the best find's box, extent
-    and centre; its ``lines`` are those of all its finds: the horizontal finds' lines added
-    up, and those of its distinct vertical finds (``shared``: each find's (target, vertical
-    alternative, vertical box), or None).
+    Taken best first, a find joins the first better one of its target whose extent it
+    overlaps (finds that share their vertical find overlap: each extent holds it); otherwise
+    it stands for a place of its own. The detection of a place is its best find, with the
+    lines of all that joined it: the horizontal finds' lines added up, and those of its
+    distinct vertical finds (``shared``: each find's vertical find, (alternative, box), or
+    None).
     """
-    if not found:
-        return []
-    order = _ranked(found)
-    extents = np.array([found[i].extent for i in order], np.float64)
-    overlap = _overlaps(extents)
-    names = [found[i].target for i in order]
-    kept: list[int] = []  # positions in ``order``
-    joined: dict[int, tuple[int, int, set]] = {}
-    for p, i in enumerate(order):
-        into = next((q for q in kept if names[q] == names[p] and overlap[q, p]), None)
-        lines, find = found[i].lines, shared[i]
-        if into is None:
-            kept.append(p)
-            joined[p] = (lines["horizontal"], lines["vertical"], {find})
+    if len({d.target for d in found}) == len(found):  # one find a target: nothing to join
+        return _ranked(found)
+    order = sorted(
+        range(len(found)), key=lambda i: (-found[i].score, found[i].target, found[i].center)
+    )
+    kept: dict[str, list[list]] = {}  # target -> [[detection, lines, vertical, finds], ...]
+    places: list[list] = []
+    joined = False
+    for i in order:
+        det = found[i]
+        place = next(
+            (p for p in kept.get(det.target, ()) if _overlap(p[0].extent, det.extent)), None
+        )
+        if place is None:
+            place = [det, det.lines["horizontal"], det.lines["vertical"], {shared[i]}]
+            kept.setdefault(det.target, []).append(place)
+            places.append(place)
             continue
-        h, v, finds = joined[into]
-        if find not in finds:
-            v += lines["vertical"]
-            finds.add(find)
-        joined[into] = (h + lines["horizontal"], v, finds)
-    out = []
-    for p in kept:
-        h, v, _ = joined[p]
-        out.append(dataclasses.replace(found[order[p]], lines={"horizontal": h, "vertical": v}))
-    return [out[i] for i in _ranked(out)]
+        joined = True
+        place[1] += det.lines["horizontal"]
+        if shared[i] not in place[3]:
+            place[2] += det.lines["vertical"]
+            place[3].add(shared[i])
+    if not joined:
+        return [p[0] for p in places]
+    return _ranked(
+        [
+            p[0]
+            if len(p) == 4 and (p[1], p[2]) == (p[0].lines["horizontal"], p[0].lines["vertical"])
+            else dataclasses.replace(p[0], lines={"horizontal": p[1], "vertical": p[2]})
+            for p in places
+        ]
+    )
 
 
 def _with_conflicts(found: list[Detection]) -> list[Detection]:
     """The detections, each with the indexes of the other targets' detections whose extents
     overlap its own (``Detection.conflicts``)."""
-    if len(found) < 2:
+    if len({d.target for d in found}) < 2:
         return found
-    extents = np.array([d.extent for d in found], np.float64)
-    names = np.array([d.target for d in found])
-    clash = _overlaps(extents) & (names[:, None] != names[None, :])
-    if not clash.any():
-        return found
+    clashes: list[list[int]] = [[] for _ in found]
+    by_left = sorted(range(len(found)), key=lambda i: found[i].extent[0])
+    for a, i in enumerate(by_left):  # a sweep from the left: only extents that reach i's
+        right = found[i].extent[2]
+        for j in by_left[a + 1 :]:
+            if found[j].extent[0] >= right:
+                break
+            if found[j].target != found[i].target and _overlap(found[i].extent, found[j].extent):
+                clashes[i].append(j)
+                clashes[j].append(i)
     return [
-        dataclasses.replace(d, conflicts=tuple(np.flatnonzero(clash[i]).tolist()))
-        if clash[i].any()
-        else d
-        for i, d in enumerate(found)
+        dataclasses.replace(d, conflicts=tuple(sorted(clash))) if clash else d
+        for d, clash in zip(found, clashes)
     ]
 
 
-def _overlaps(extents: np.ndarray) -> np.ndarray:
-    """(N, N) bool: whether extents (x0, y0, x1, y1) i and j share an area (more than an edge)."""
-    x0, y0, x1, y1 = (extents[:, c] for c in range(4))
-    wide = np.minimum(x1[:, None], x1[None, :]) - np.maximum(x0[:, None], x0[None, :])
-    high = np.minimum(y1[:, None], y1[None, :]) - np.maximum(y0[:, None], y0[None, :])
-    return (wide > 0) & (high > 0)
+def _overlap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
+    """Whether extents (x0, y0, x1, y1) a and b share an area (more than an edge)."""
+    return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
