@@ -157,6 +157,6 @@ def test_json_line_carries_extent_and_alternative():
     rec = vl.Recognizer([vl.builtin_target("switch-plate")])
     line = json.loads(json.dumps(rec.recognize(frame).to_json("f.png", 1.0)))
     (d,) = line["detections"]
-    assert set(d) == {"target", "center", "box", "extent", "lines", "alternative"}
+    assert set(d) == {"target", "center", "box", "extent", "lines", "alternative", "conflicts"}
     assert d["alternative"] in (0, 1, 2)
     assert d["extent"][0] <= d["box"][0] and d["box"][2] <= d["extent"][2]

@@ -74,7 +74,7 @@ def test_unreadable_image_gives_an_error_line_and_the_batch_goes_on(folder, tmp_
     assert len(lines) == len(SCENES) + 1 and summary.processed == len(SCENES) + 1
     bad = lines[2]
     assert set(bad) == {"image", "error"} and bad["image"].endswith("frame4.png")
-    assert "not a readable image" in bad["error"]
+    assert "a truncated PNG" in bad["error"]
     assert summary.errors == ((bad["image"], bad["error"]),)
     assert "error:" in summary.format()
 

@@ -120,7 +120,7 @@ def test_corrupt_image_in_folder_is_reported_with_its_index(tmp_path, folder, fr
     got = list(source)
     assert [f.index for f in got] == [0, 1, 3, 5]
     assert [d.index for d in source.dropped] == [2, 4] and seen == source.dropped
-    assert "f10.png: not a readable image" in source.dropped[0].reason
+    assert "f10.png: a truncated PNG" in source.dropped[0].reason
     assert source.stats == vl.sources.SourceStats(read=6, yielded=4, corrupt=2)
 
 

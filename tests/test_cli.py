@@ -179,3 +179,12 @@ def test_an_output_folder_that_cannot_be_made_names_its_option(capsys, tmp_path,
     assert status == 2 and "--overlay" in err and "cannot create the folder" in err
     status, _, err = run(capsys, "demo", "-o", str(blocker / "d"))
     assert status == 2 and err.startswith("vislandmark: error: -o/--out")
+
+
+def test_an_empty_target_file_is_named_and_called_empty(capsys, tmp_path, outlet_png):
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# a target, some day\n")
+    status, out, err = run(capsys, "recognize", str(outlet_png), "--target", str(empty))
+    assert status == 2 and out == ""
+    assert err.startswith(f"vislandmark: error: {empty}: the file is empty")
+    assert err.count("\n") == 1 and "NoneType" not in err

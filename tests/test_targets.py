@@ -192,7 +192,7 @@ def test_alternative_errors_carry_their_index(tmp_path):
         ("- a\n- b\n", "expected a mapping"),
         ("name: [unclosed\n", "not valid YAML"),
         ("!!python/object:os.system 'ls'\n", "not valid YAML"),
-        ("", "expected a mapping of keys, got NoneType"),
+        ("", r"bad\.yaml: the file is empty"),
     ],
 )
 def test_malformed_yaml_is_refused(tmp_path, text, match):

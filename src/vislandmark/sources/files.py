@@ -144,7 +144,7 @@ def png_problem(data: np.ndarray) -> str:
     total = raw.nbytes
     if bytes(raw[:8]) != PNG_SIGNATURE:
         return ""
-    pos, kind = 8, "the signature"
+    pos, kind = 8, None
     while pos + 8 <= total:
         length = struct.unpack(">I", raw[pos : pos + 4])[0]
         kind = bytes(raw[pos + 4 : pos + 8]).decode("latin-1")
@@ -159,6 +159,8 @@ def png_problem(data: np.ndarray) -> str:
         if kind == "IEND":
             return ""
         pos = end
+    if kind is None:
+        return f"a truncated PNG: it ends inside its first chunk's header ({total} bytes)"
     return f"a truncated PNG: it ends after its {kind} chunk ({total} bytes, no IEND chunk)"
 
 
