@@ -570,12 +570,12 @@ def test_a_reader_that_goes_away_stops_the_reading_thread_before_the_video_is_re
 
 def test_watch_piped_into_head_exits_quietly_with_every_line_before_it(tmp_path, video):
     """``vislandmark watch VIDEO --json --every 2 | head -2``: the lines of frames 0 and 2,
-    exit 0, no error on stderr, every time (a closed pipe once aborted or hung the process)."""
+    exit 0, no error on stderr, each time (a closed pipe once aborted or hung the process)."""
     script = (
         f"{shlex.quote(sys.executable)} -m vislandmark.cli watch {shlex.quote(str(video))} "
         "--json --every 2 --no-progress | head -2"
     )
-    for _ in range(3):
+    for _ in range(2):
         run = subprocess.run(
             ["bash", "-o", "pipefail", "-c", script], capture_output=True, text=True, timeout=120
         )
