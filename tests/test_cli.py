@@ -30,7 +30,8 @@ def test_recognize_json_follows_the_contract(capsys, outlet_png):
     assert set(obj) == {"image", "width", "height", "detections", "elapsed_ms"}
     assert (obj["image"], obj["width"], obj["height"]) == (str(outlet_png), 512, 480)
     (det,) = obj["detections"]
-    assert set(det) == {"target", "center", "box", "extent", "lines", "alternative"}
+    assert set(det) == {"target", "center", "box", "extent", "lines", "alternative", "conflicts"}
+    assert det["conflicts"] == []
     assert det["target"] == "outlet" and abs(det["center"][0] - 255.5) < 2
     x0, y0, x1, y1 = det["extent"]
     assert x0 <= det["center"][0] <= x1 and y0 <= det["center"][1] <= y1
@@ -178,3 +179,12 @@ def test_an_output_folder_that_cannot_be_made_names_its_option(capsys, tmp_path,
     assert status == 2 and "--overlay" in err and "cannot create the folder" in err
     status, _, err = run(capsys, "demo", "-o", str(blocker / "d"))
     assert status == 2 and err.startswith("vislandmark: error: -o/--out")
+
+
+def test_an_empty_target_file_is_named_and_called_empty(capsys, tmp_path, outlet_png):
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# a target, some day\n")
+    status, out, err = run(capsys, "recognize", str(outlet_png), "--target", str(empty))
+    assert status == 2 and out == ""
+    assert err.startswith(f"vislandmark: error: {empty}: the file is empty")
+    assert err.count("\n") == 1 and "NoneType" not in err

@@ -45,6 +45,7 @@ from .targets import (
     builtin_targets,
     load_target,
     parse_target,
+    save_target,
     target_schema,
 )
 from .track import TrackRecord, track, write_track
@@ -73,6 +74,7 @@ __all__ = [
     "builtin_targets",
     "load_target",
     "parse_target",
+    "save_target",
     "target_schema",
     # the pose
     "Camera",

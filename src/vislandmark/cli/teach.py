@@ -6,11 +6,9 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-import yaml
-
 from ..sources import read_image
-from ..targets import load_target, parse_target
-from ..teach import target_yaml, teach
+from ..targets import load_target, save_target
+from ..teach import teach
 from ._options import (
     EXIT_OK,
     InputError,
@@ -35,10 +33,14 @@ def add_parser(sub) -> None:
             "Draw a box around a mark in an example image. Every run of consecutive edges that "
             "repeats across the rows of the box is a candidate identifier; each is tried on the "
             "example, on it scaled x0.5, x0.75 and x1.5, dimmed x0.3 and rolled +-10 degrees, "
-            "and on clutter frames of the simulator, and the one found most often with the "
-            "fewest false detections is kept (three or more edges preferred). The vertical "
+            "on clutter frames of the simulator, on every built-in target's mark but the "
+            "example's, and on near-misses made from the example (inverted, mirrored, an extra "
+            "feature beside it, cut short); copies of the mark elsewhere in the example are "
+            "finds. The one with the fewest false detections that is found most often is kept "
+            "(three or more edges, and a span across the box, preferred). The vertical "
             "identifier comes from the columns of the box, and the anchor puts the detection's "
-            "centre at the box's centre. Prints the table of finds and false detections."
+            "centre at the box's centre. Prints the table of finds and false detections, and a "
+            "note for each kind of near-miss the target still fires on."
         ),
         epilog=f"Exit status: 0 when the taught target finds each example inside its box and "
         f"nowhere else in it; {EXIT_POOR} when it does not (the file is still written, and one "
@@ -105,10 +107,8 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out or args.alternative)
     else:
         out = Path(args.out or f"{args.name}.yaml")
-    text = target_yaml(taught)
-    parse_target(yaml.safe_load(text), source=str(out))
     try:
-        out.write_text(text, encoding="utf-8")
+        save_target(taught, out)
     except OSError as exc:
         raise InputError(f"{display_name(out)}: cannot be written ({exc.strerror})") from None
     target = teaching.target
@@ -124,6 +124,8 @@ def run(args: argparse.Namespace) -> int:
         "candidates"
     )
     print(teaching.table())
+    for note in teaching.unrejected:
+        print(f"  note: {note}")
     problems = teaching.problems
     for problem in problems:
         print_error(f"{problem}; redraw the box round the mark, or add --example")

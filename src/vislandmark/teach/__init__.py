@@ -6,14 +6,15 @@ choosing among candidate identifiers for finds and against false detections; see
 
 Modules: ``teaching`` (:func:`teach`, :class:`Teaching`), ``candidates`` (candidate identifiers
 from the edges in the box), ``trials`` (the trial frames and the scoring), ``frames`` (dimmed,
-scaled, rolled and clutter frames), ``writing`` (:func:`target_yaml`).
+scaled, rolled, clutter and other marks' frames), ``near_misses`` (the example's near-misses,
+and copies of the mark in its frame). The taught target is written as any other, by
+:func:`vislandmark.targets.save_target`.
 """
 
 from .candidates import STEADY, TeachMargins
 from .frames import clutter_frames, dim_frame, rolled_frame, scaled_frame
 from .teaching import MIN_BOX, Teaching, teach, teach_target
 from .trials import CLUTTER_FRAMES, LIGHTS, ROLLS, SCALES, Trial
-from .writing import target_yaml
 
 __all__ = [
     "CLUTTER_FRAMES",
@@ -29,7 +30,7 @@ __all__ = [
     "dim_frame",
     "rolled_frame",
     "scaled_frame",
-    "target_yaml",
     "teach",
     "teach_target",
 ]
+
