@@ -94,3 +94,84 @@ def test_an_empty_map_or_a_non_string_name_is_refused(tmp_path):
     assert not (tmp_path / "map.yaml").exists()
     with pytest.raises(TypeError, match="`name`"):
         MarkMap([Mark("A", "t", 0.0, 0.0)], name=None)
+
+
+def test_std_and_seen_read_back_equal_and_give_the_covariance(tmp_path):
+    original = MarkMap(
+        [
+            Mark("A", "plate", 0.0, 3.0, height=1.2, std=(0.012, 0.031), seen=41),
+            Mark("B", "plate", 2.0, 3.0, std=[1e-4, 2.5]),
+            Mark("C", "plate", 4.0, 3.0, seen=1),
+            Mark("D", "plate", 6.0, 3.0),
+        ]
+    )
+    back, text = _round_trip(original, tmp_path)
+    assert back == original
+    entries = yaml.safe_load(text)["marks"]
+    assert entries[0]["std"] == [0.012, 0.031] and entries[0]["seen"] == 41
+    assert (
+        "seen" not in entries[1]
+        and "std" not in entries[2]
+        and set(entries[3])
+        == {
+            "id",
+            "target",
+            "x",
+            "y",
+        }
+    )
+    assert back[1].std == (1e-4, 2.5) and isinstance(back[1].std, tuple)
+    assert back[0].covariance.tolist() == [[0.012**2, 0.0], [0.0, 0.031**2]]
+    assert back[2].covariance is None and back[3].covariance is None
+    with pytest.raises(ValueError):
+        back[0].covariance[0, 0] = 1.0
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(1e-9, 1e3), st.floats(1e-9, 1e3), st.integers(1, 10**6))
+def test_any_positive_std_and_count_read_back_exactly(sx, sy, seen):
+    import tempfile
+    from pathlib import Path
+
+    original = MarkMap([Mark("A", "t", 1.5, -2.0, std=(sx, sy), seen=seen)])
+    with tempfile.TemporaryDirectory() as folder:
+        back, _ = _round_trip(original, Path(folder))
+    assert back == original and back[0].std == (sx, sy) and back[0].seen == seen
+
+
+@pytest.mark.parametrize(
+    "line, key, expected",
+    [
+        ("std: [0.01]", "std", "two positive numbers"),
+        ("std: [0.01, 0.02, 0.03]", "std", "two positive numbers"),
+        ("std: 0.01", "std", "two positive numbers"),
+        ("std: [0.01, 0]", "std", "two positive numbers"),
+        ("std: [-0.01, 0.02]", "std", "two positive numbers"),
+        ("std: [0.01, .nan]", "std", "two positive numbers"),
+        ("std: [0.01, .inf]", "std", "two positive numbers"),
+        ("std: [true, 0.02]", "std", "two positive numbers"),
+        ("std: ['0.01', 0.02]", "std", "two positive numbers"),
+        ("seen: 0", "seen", "integer >= 1"),
+        ("seen: 2.5", "seen", "integer >= 1"),
+        ("seen: true", "seen", "integer >= 1"),
+        ("seen: many", "seen", "integer >= 1"),
+    ],
+)
+def test_a_bad_std_or_seen_is_refused_naming_the_file_and_the_key(tmp_path, line, key, expected):
+    path = tmp_path / "map.yaml"
+    path.write_text(
+        "marks:\n  - {id: A, target: plate, x: 0.0, y: 3.0}\n"
+        f"  - id: B\n    target: plate\n    x: 1.0\n    y: 3.0\n    {line}\n",
+        encoding="utf-8",
+    )
+    with pytest.raises(ValueError, match=rf"^{path}: key `marks\[1\]\.{key}` must be .*{expected}"):
+        MarkMap.load(path)
+
+
+def test_a_mark_refuses_a_bad_std_or_seen_naming_the_parameter():
+    for std in [(0.0, 0.1), (0.1,), (0.1, -1.0), 0.1, (0.1, float("nan"))]:
+        with pytest.raises((TypeError, ValueError), match="`std`"):
+            Mark("A", "t", 0.0, 0.0, std=std)
+    for seen in [0, -3, 1.5, True]:
+        with pytest.raises((TypeError, ValueError), match="`seen`"):
+            Mark("A", "t", 0.0, 0.0, seen=seen)

@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .._validate import check_number
+from .._validate import check_int, check_number
 from .._yamlfile import read_yaml_mapping
 
 _MAP_KEYS = ("name", "description", "marks")
-_MARK_KEYS = ("id", "target", "x", "y", "height", "facing")
+_MARK_KEYS = ("id", "target", "x", "y", "height", "facing", "std", "seen")
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,11 @@ class Mark:
     facing : float or None
         Direction the mark's face points, radians counter-clockwise from +x, when known. A mark
         is only visible from the half-plane in front of it.
+    std : tuple of two floats, or None
+        Standard deviations of ``x`` and ``y``, metres, both positive, when the position is
+        known only that well (a surveyed map says so); None for a mark taken as exact.
+    seen : int or None
+        In how many frames a survey saw the mark, >= 1; None when it was not surveyed.
     """
 
     id: str
@@ -46,6 +51,8 @@ class Mark:
     y: float
     height: float | None = None
     facing: float | None = None
+    std: tuple[float, float] | None = None
+    seen: int | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
@@ -60,6 +67,22 @@ class Mark:
             object.__setattr__(self, "height", check_number(self.height, "height"))
         if self.facing is not None:
             object.__setattr__(self, "facing", check_number(self.facing, "facing"))
+        if self.std is not None:
+            object.__setattr__(self, "std", _check_std(self.std))
+        if self.seen is not None:
+            object.__setattr__(self, "seen", check_int(self.seen, "seen", low=1))
+
+    @property
+    def covariance(self) -> np.ndarray | None:
+        """Covariance of (x, y), shape (2, 2), m^2: diagonal, from :attr:`std`; None without it.
+
+        A read-only array; a mark taken as exact (no ``std``) gives None, not zeros.
+        """
+        if self.std is None:
+            return None
+        cov = np.diag(np.square(np.asarray(self.std, dtype=float)))
+        cov.flags.writeable = False
+        return cov
 
     @property
     def xy(self) -> tuple[float, float]:
@@ -119,8 +142,9 @@ class MarkMap:
         """Read a map file (see ``docs/formats.md``, *The map file*).
 
         The file holds ``marks:``, a list of mappings with keys ``id`` (string or integer),
-        ``target`` (string), ``x``, ``y`` (metres), optional ``height`` (metres) and ``facing``
-        (degrees counter-clockwise from +x); and optional ``name``, ``description``.
+        ``target`` (string), ``x``, ``y`` (metres), optional ``height`` (metres), ``facing``
+        (degrees counter-clockwise from +x), ``std`` (``[sx, sy]``, metres, positive) and
+        ``seen`` (frames, an integer >= 1); and optional ``name``, ``description``.
 
         Raises
         ------
@@ -156,10 +180,11 @@ class MarkMap:
     def to_dict(self) -> dict:
         """The map as the mapping a map file holds (see ``docs/formats.md``, *The map file*).
 
-        ``name`` and ``description`` are left out when empty, ``height`` and ``facing`` when
-        None. ``facing`` is in degrees: the shortest decimal that converts back to the same
-        radians, so a facing read from a file (180, -179.9) is written as it was. A facing in
-        radians that no number of degrees converts to exactly is written as the nearest one.
+        ``name`` and ``description`` are left out when empty, ``height``, ``facing``, ``std``
+        and ``seen`` when None. ``facing`` is in degrees: the shortest decimal that converts
+        back to the same radians, so a facing read from a file (180, -179.9) is written as it
+        was. A facing in radians that no number of degrees converts to exactly is written as
+        the nearest one.
         """
         data: dict = {}
         if self.name:
@@ -221,7 +246,28 @@ def _mark_to_file(mark: Mark) -> dict:
         entry["height"] = mark.height
     if mark.facing is not None:
         entry["facing"] = _degrees(mark.facing)
+    if mark.std is not None:
+        entry["std"] = list(mark.std)
+    if mark.seen is not None:
+        entry["seen"] = mark.seen
     return entry
+
+
+def _check_std(std) -> tuple[float, float]:
+    """``std`` as (sx, sy), metres, checked to be two positive finite numbers."""
+    try:
+        values = tuple(std)
+    except TypeError:
+        values = None
+    if values is None or len(values) != 2:
+        raise ValueError(f"The parameter `std` must be two numbers [sx, sy] (metres), got {std!r}")
+    sx, sy = (check_number(v, "std") for v in values)
+    if not (sx > 0 and sy > 0):
+        raise ValueError(
+            f"The parameter `std` must be two positive numbers (metres), got {std!r}; "
+            "leave it out for a mark taken as exact"
+        )
+    return (sx, sy)
 
 
 def _degrees(angle: float) -> float:
@@ -265,11 +311,7 @@ def _mark_from_file(path, i: int, entry) -> Mark:
         if key not in entry or (key in ("height", "facing") and entry[key] is None):
             continue
         value = entry[key]
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float))
-            or not math.isfinite(value)
-        ):
+        if not _finite(value):
             raise ValueError(
                 f"{path}: key `{where}.{key}` must be a finite number ({unit}), got {value!r}"
             )
@@ -282,4 +324,38 @@ def _mark_from_file(path, i: int, entry) -> Mark:
         values["y"],
         values.get("height"),
         None if facing is None else math.radians(facing),
+        _std_from_file(path, where, entry.get("std")),
+        _seen_from_file(path, where, entry.get("seen")),
     )
+
+
+def _std_from_file(path, where: str, value) -> tuple[float, float] | None:
+    """The key ``std`` of one entry: None, or two positive finite numbers (metres)."""
+    if value is None:
+        return None
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(_finite(v) and v > 0 for v in value)
+    ):
+        raise ValueError(
+            f"{path}: key `{where}.std` must be two positive numbers [sx, sy] (metres), "
+            f"got {value!r}"
+        )
+    return (float(value[0]), float(value[1]))
+
+
+def _seen_from_file(path, where: str, value) -> int | None:
+    """The key ``seen`` of one entry: None, or an integer >= 1 (frames)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(
+            f"{path}: key `{where}.seen` must be an integer >= 1 (frames), got {value!r}"
+        )
+    return value
+
+
+def _finite(value) -> bool:
+    """Whether ``value`` is a finite int or float (not a bool)."""
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
