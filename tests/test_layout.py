@@ -64,6 +64,7 @@ LAYERS = [
     {"matching"},
     {"recognition"},
     {"pose"},
+    {"mapping"},
     {"sources", "batch", "calibration", "teach", "viz", "synth", "track"},
     {"cli"},
 ]
