@@ -34,8 +34,9 @@ from vislandmark.synth.drive import simulate_drive
 from vislandmark.synth.sightings import truth_sightings
 
 AISLE_KNOWN = ("Q3", "Q4", "Q7")
-TIGHT_SIGMA = math.radians(0.02)
-"""About twice the simulator's bearing spread (0.005-0.012°): the honesty test's noise."""
+TIGHT_SIGMA = math.radians(0.05)
+"""About twice the simulator's spread (bearings 0.005-0.012°, elevations 0.004-0.025°): the
+honesty test's noise."""
 
 
 def _recognised(drive):
@@ -287,8 +288,9 @@ def test_rays_that_do_not_meet_are_refused_not_placed():
     assert far.xy is None and ("beyond 10 m" in far.reason or "parallax" in far.reason)
     parallel = triangulate(origins, np.full(8, 1.0))
     assert parallel.xy is None and parallel.reason.startswith("parallax 0.0° under 5.0°")
-    one = triangulate(origins[:1], [1.0])
-    assert one.xy is None and "fewer than two" in one.reason
+    two = triangulate(origins[[0, 7]], _rays([1.0, 3.0], origins[[0, 7]]))
+    assert two.xy is None and two.reason == "seen in fewer than 3 frames"
+    assert not triangulate(origins[[0, 4, 7]], _rays([1.0, 3.0], origins[[0, 4, 7]])).reason
 
 
 # the joint estimate

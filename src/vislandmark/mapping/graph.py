@@ -28,7 +28,7 @@ from .factors import (
 from .odometry import propagate
 from .result import LeftOut, MarkEstimate, Outlier, SurveyResult
 from .solver import Problem, SolveError, marginals, optimize
-from .triangulation import MEET_TOLERANCE, parallax, triangulate
+from .triangulation import MEET_TOLERANCE, MIN_RAYS, parallax, triangulate
 
 OUTLIER_GATE = 3.0
 """A sighting whose bearing (or elevation) misses by more than this many sigmas is refused."""
@@ -353,7 +353,7 @@ class SurveyGraph:
                     f"its rays do not meet: {int((~inlier).sum())} of {len(inlier)} sightings "
                     f"miss its estimate by more than {OUTLIER_GATE:g} sigma"
                 )
-            elif inlier.sum() < 2 or spread < self.min_parallax:
+            elif inlier.sum() < MIN_RAYS or spread < self.min_parallax:
                 reason = (
                     f"parallax {math.degrees(spread):.1f}° under "
                     f"{math.degrees(self.min_parallax):.1f}° without its outliers"

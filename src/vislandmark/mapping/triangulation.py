@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_number
+from .._validate import check_int, check_number
 from ..pose import DEFAULT_SIGMA
 from ..pose.geometry import wrap_angle
 
@@ -25,6 +25,9 @@ of itself from two rays, which is where a linear estimate and its covariance sti
 it the error along the rays is not Gaussian and the mark is left out. The survey's accuracy
 aims speak of marks seen from 10° or more; those between 5° and 10° are placed with their
 (larger) std, and the summary says which."""
+
+MIN_RAYS = 3
+"""Fewest rays to place a new mark: two always meet, a third tells whether they meet at a mark."""
 
 MAX_RANGE = 10.0
 """Farthest a ray may reach its meeting point, metres: twice the recognisers' range."""
@@ -89,6 +92,7 @@ def triangulate(
     sigma: float = DEFAULT_SIGMA,
     min_parallax: float = MIN_PARALLAX,
     max_range: float = MAX_RANGE,
+    min_rays: int = MIN_RAYS,
 ) -> Triangulation:
     """The point where rays on the floor meet, least squares in angle, or why they do not.
 
@@ -109,12 +113,14 @@ def triangulate(
         Least parallax of the rays used, radians.
     max_range : float
         Farthest range, metres.
+    min_rays : int
+        Fewest rays used, >= 2.
 
     Returns
     -------
     Triangulation
         ``reason`` is empty when placed, else one of: the parallax under ``min_parallax``;
-        fewer than two rays; more than half of the rays behind the camera or out of range
+        fewer than ``min_rays`` rays; more than half of the rays behind the camera or out of range
         (rays that do not meet); the rays missing their point by more than the tolerance
         (the larger of 3 ``sigma`` and :data:`MEET_TOLERANCE`, root mean square).
     """
@@ -130,10 +136,11 @@ def triangulate(
     sigma = check_number(sigma, "sigma", low=0.0)
     min_parallax = check_number(min_parallax, "min_parallax", low=0.0)
     max_range = check_number(max_range, "max_range", low=0.0)
+    min_rays = check_int(min_rays, "min_rays", low=2)
     used = np.ones(len(phi), dtype=bool)
     spread = parallax(phi)
-    if len(phi) < 2:
-        return Triangulation(None, 0.0, math.nan, used, "seen in fewer than two frames")
+    if len(phi) < min_rays:
+        return Triangulation(None, spread, math.nan, used, _few_reason(min_rays))
     if spread < max(min_parallax, 1e-9):
         return Triangulation(None, spread, math.nan, used, _parallax_reason(spread, min_parallax))
     u = np.column_stack([np.cos(phi), np.sin(phi)])
@@ -149,7 +156,7 @@ def triangulate(
         if not bad.any():
             break
         used &= ~bad
-        if used.sum() * 2 < len(phi):
+        if used.sum() * 2 < len(phi) or used.sum() < min_rays:
             return Triangulation(
                 None,
                 parallax(phi[used]),
@@ -191,6 +198,10 @@ def _meet(origins: np.ndarray, normals: np.ndarray) -> np.ndarray | None:
         ranges2 = np.sum((xy - origins) ** 2, axis=1)
         weights = 1.0 / np.maximum(ranges2, 1e-6)
     return xy
+
+
+def _few_reason(min_rays: int) -> str:
+    return f"seen in fewer than {min_rays} frames"
 
 
 def _parallax_reason(spread: float, min_parallax: float) -> str:
