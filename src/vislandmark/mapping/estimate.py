@@ -110,6 +110,17 @@ def estimate_map(
         sightings do not place it), or some pose or mark is not determined.
     ImportError
         GTSAM is not installed (``pip install 'vislandmark[survey]'``).
+
+    Notes
+    -----
+    A new mark is placed when at least three of its rays meet (within the larger of 3 sigma
+    and 1°, rms) with a parallax of ``min_parallax`` or more; one more than a third of whose
+    sightings miss the solved estimate by over 3 sigma is left out as a phantom. Every mark
+    left out is in ``result.left_out`` with its reason.
+
+    Bearings tell directions, not distances: without two known marks whose distance apart the
+    drive sees, the map's scale is the odometry's, and its uncertainty is ``scale_std`` (the
+    prior of the odometry's scale error), which the marks' std then carry.
     """
     check_type(known, "known", MarkMap, optional=True)
     check_type(prior, "prior", Pose, optional=True)
