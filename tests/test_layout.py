@@ -19,6 +19,7 @@ TIERS = [
     {"matching"},
     {"recognition"},
     {"pose"},
+    {"mapping"},
     {"sources"},
     {"synth"},
     {"calibration", "teach", "viz"},
