@@ -21,13 +21,14 @@ import time
 
 import numpy as np
 
+from vislandmark.apps.recording import record_drive
+from vislandmark.apps.track import track
 from vislandmark.pose import Camera
 from vislandmark.recognition import Recognizer
 from vislandmark.sources import CapturedFrame
 from vislandmark.sources.bags import BagSource, read_odometry
-from vislandmark.synth.drive import simulate_drive, write_bag
+from vislandmark.synth.drive import simulate_drive
 from vislandmark.targets import builtin_targets
-from vislandmark.track import track
 
 
 class Perturbed:
@@ -73,7 +74,7 @@ def main() -> None:
     base = drives[3.0, 0.03]
     path = os.path.join(out, "drive")
     t0 = time.perf_counter()
-    write_bag(base, path, "mcap")
+    record_drive(base, path, "mcap")
     print(f"written {path} in {time.perf_counter() - t0:.1f} s", flush=True)
     frames = list(BagSource(path))  # warm the recognizer's kernels and the file cache
     del frames

@@ -5,13 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from vislandmark.synth.drive import (
-    CAMERA_TOPIC,
-    TRUTH_TOPIC,
-    shuttle_path,
-    simulate_drive,
-    write_bag,
-)
+from vislandmark.synth.drive import shuttle_path, simulate_drive
 
 
 def test_the_path_is_smooth_and_reverses_at_each_end():
@@ -65,13 +59,14 @@ def test_frames_render_and_the_map_holds_the_lab_marks():
 
 
 @pytest.mark.parametrize(("fmt", "name"), [("rosbag1", "d.bag"), ("rosbag2", "d"), ("mcap", "d")])
-def test_write_bag_holds_frames_odometry_and_truth(tmp_path, fmt, name):
+def test_a_recorded_drive_holds_frames_odometry_and_truth(tmp_path, fmt, name):
     pytest.importorskip("rosbags")
+    from vislandmark.apps.recording import CAMERA_TOPIC, TRUTH_TOPIC, record_drive
     from vislandmark.sources.bags import BagSource, read_odometry
 
     drive = simulate_drive(0.3, 10.0, odom_rate=20.0)
     path = tmp_path / name
-    write_bag(drive, path, fmt, compressed=fmt == "mcap")
+    record_drive(drive, path, fmt, compressed=fmt == "mcap")
     frames = list(BagSource(path))
     assert len(frames) == len(drive)
     np.testing.assert_allclose([f.timestamp for f in frames], drive.stamps, atol=1e-6)

@@ -23,24 +23,19 @@ TIERS = [
     {"sources"},
     {"synth"},
     {"calibration", "teach", "viz"},
-    {"apps", "batch"},
+    {"apps"},
     {"cli"},
 ]
 """The tiers from the bottom up: a module imports from its own package, the helpers' tier
 (each helper only those of its tier it needs), or a lower tier; never from a higher tier, nor
 from another package of its own tier."""
 
-TOP_LEVEL_AS = {"track": "apps", "batch": "apps"}
-"""Top-level modules that count as a package of a tier: the tracker of a recording is an
-application, and ``batch`` gives the names of ``apps.batch`` at their former path."""
+TOP_LEVEL_AS: dict[str, str] = {}
+"""Top-level modules that count as a package of a tier (none now: every application lives in
+``apps``)."""
 
-ALLOWED = {
-    ("synth/drive", "sources"),
-    ("sources/__init__", "apps"),
-}
-"""Imports that break the rules, each named: (module, package it imports). The simulated
-drive writes its bag with the sources' writer; the sources' package resolves the watch loop's
-names on first use."""
+ALLOWED: set[tuple[str, str]] = set()
+"""Imports that break the rules, each named: (module, package it imports). None."""
 
 FORBIDDEN = {("synth", "sources")}
 """Packages that may not import one another although their tiers allow it: the simulator makes

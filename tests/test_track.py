@@ -9,13 +9,14 @@ import pytest
 
 pytest.importorskip("rosbags")
 
+from vislandmark.apps.recording import record_drive  # noqa: E402
+from vislandmark.apps.track import POSE_TOPIC, track, write_track  # noqa: E402
 from vislandmark.pose import Camera, Pose  # noqa: E402
 from vislandmark.recognition import Recognizer  # noqa: E402
 from vislandmark.sources import CapturedFrame  # noqa: E402
 from vislandmark.sources.bags import BagSource, read_odometry  # noqa: E402
-from vislandmark.synth.drive import simulate_drive, write_bag  # noqa: E402
+from vislandmark.synth.drive import simulate_drive  # noqa: E402
 from vislandmark.targets import builtin_targets  # noqa: E402
-from vislandmark.track import POSE_TOPIC, track, write_track  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +24,7 @@ def drive_bag(tmp_path_factory):
     """A 6 s drive at 15 frames/s (90 frames) with 3 % scale error and 3°/m heading drift."""
     drive = simulate_drive(6.0, 15.0, scale_error=0.03, heading_drift=math.radians(3.0), seed=2)
     path = tmp_path_factory.mktemp("drive") / "drive.bag"
-    write_bag(drive, path, "rosbag1")
+    record_drive(drive, path, "rosbag1")
     return drive, path
 
 

@@ -14,15 +14,16 @@ import pytest
 pytest.importorskip("rosbags")
 
 import vislandmark as vl  # noqa: E402
-from vislandmark.batch import RecognizerSpec, pool_size, run_batch  # noqa: E402
+from vislandmark.apps import RecognizerSpec, pool_size, run_batch  # noqa: E402
+from vislandmark.apps.recording import record_drive  # noqa: E402
+from vislandmark.apps.track import POSE_TOPIC  # noqa: E402
 from vislandmark.cli import (
     build_parser,  # noqa: E402
     main,  # noqa: E402
 )
 from vislandmark.pose import DEFAULT_SIGMA, Camera  # noqa: E402
 from vislandmark.sources import ImageFileError, read_image  # noqa: E402
-from vislandmark.synth import render_lab, simulate_drive, write_bag  # noqa: E402
-from vislandmark.track import POSE_TOPIC  # noqa: E402
+from vislandmark.synth import render_lab, simulate_drive  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +31,8 @@ def drive(tmp_path_factory):
     """A 5 s drive at 15 frames/s as a ROS 1 bag (raw mono8) and an MCAP bag (PNG), and its map."""
     root = tmp_path_factory.mktemp("vehicle")
     d = simulate_drive(5.0, 15.0, seed=3)
-    write_bag(d, root / "raw.bag", "rosbag1")
-    write_bag(d, root / "png", "mcap", compressed=True)
+    record_drive(d, root / "raw.bag", "rosbag1")
+    record_drive(d, root / "png", "mcap", compressed=True)
     d.mark_map().save(root / "map.yaml")
     return d, root
 

@@ -28,6 +28,8 @@ from .pose import (
     MarkMap,
     Pose,
     PoseFilter,
+    Tracker,
+    TrackRecord,
     associate,
     locate,
     resect,
@@ -48,7 +50,6 @@ from .targets import (
     save_target,
     target_schema,
 )
-from .track import TrackRecord, track, write_track
 
 __version__ = "0.3.0"
 
@@ -82,6 +83,7 @@ __all__ = [
     "MarkMap",
     "Pose",
     "PoseFilter",
+    "Tracker",
     "Association",
     "associate",
     "Location",
@@ -99,20 +101,27 @@ __all__ = [
     "TrackRecord",
     "track",
     "write_track",
-    # the simulator
+    # the survey, the simulator and the mapping
+    "survey",
     "synth",
+    "mapping",
     "__version__",
 ]
 
-LAZY_MODULES = ("synth",)
+LAZY_MODULES = ("synth", "mapping")
 """Subpackages imported on first use as attributes of the package."""
+
+LAZY_NAMES = {"track": "apps.track", "write_track": "apps.track", "survey": "apps.survey"}
+"""Names of the applications that import rosbags or GTSAM, imported on first use."""
 
 
 def __getattr__(name: str):
     if name in LAZY_MODULES:
         return importlib.import_module(f"{__name__}.{name}")
+    if name in LAZY_NAMES:
+        return getattr(importlib.import_module(f"{__name__}.{LAZY_NAMES[name]}"), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(LAZY_MODULES))
+    return sorted(set(globals()) | set(LAZY_MODULES) | set(LAZY_NAMES))

@@ -6,9 +6,6 @@ found and what is allowed, in the style of scikit-image's ``check_nD``.
 
 from __future__ import annotations
 
-import functools
-import warnings
-
 import numpy as np
 
 MAX_PIXELS = 64_000_000
@@ -172,35 +169,3 @@ def check_box(
 def check_roi(roi, shape: tuple[int, int], name: str = "roi") -> tuple[int, int, int, int]:
     """:func:`check_box` of a region of interest (half-open ``(x0, y0, x1, y1)``, pixels)."""
     return check_box(roi, shape, name)
-
-
-def options_by_keyword(*names: str):
-    """Decorate a function whose options are keyword-only (after its one data argument) so that
-    values given by position for ``names``, in that order, still reach them, each call with a
-    ``DeprecationWarning`` that names the options to give by keyword."""
-
-    def decorate(fn):
-        @functools.wraps(fn)
-        def call(*arguments, **options):
-            data, given = arguments[:1], arguments[1:]
-            if given:
-                if len(given) > len(names):
-                    raise TypeError(
-                        f"{fn.__name__}() takes 1 positional argument and keyword options "
-                        f"{', '.join(names)}; got {1 + len(given)} positional arguments"
-                    )
-                for name, value in zip(names, given):
-                    if name in options:
-                        raise TypeError(f"{fn.__name__}() got two values for `{name}`")
-                    options[name] = value
-                warnings.warn(
-                    f"{fn.__name__}: give {', '.join(names[: len(given)])} by keyword "
-                    f"({names[0]}=...); by position is deprecated",
-                    DeprecationWarning,
-                    stacklevel=2,
-                )
-            return fn(*data, **options)
-
-        return call
-
-    return decorate

@@ -7,8 +7,14 @@
     the workers of :mod:`~vislandmark.apps.workers` (a process pool, this process, or a Dask
     cluster), resuming from what the output holds (:mod:`~vislandmark.apps.resume`).
 
-The tracker of a recording (:func:`vislandmark.track`) is an application too. The batch's
-names are imported on first use (its process pools and Dask are not needed to watch).
+:mod:`~vislandmark.apps.track`
+    :func:`track`: a recording in, a pose per frame out (the tracker over the recognizer),
+    and :func:`write_track`, the track as a bag.
+:mod:`~vislandmark.apps.recording`
+    :func:`record_drive`: a simulated drive written as a bag.
+
+The batch's names are imported on first use (its process pools and Dask are not needed to
+watch), and so are the track's and the recording's (rosbags is not needed to recognise).
 """
 
 import importlib
@@ -25,6 +31,11 @@ LAZY_NAMES = {
     "scan_output": "resume",
     "RecognizerSpec": "workers",
     "recognize_file": "workers",
+    "track": "track",
+    "write_track": "track",
+    "map_recognizer": "track",
+    "map_targets": "track",
+    "record_drive": "recording",
 }
 """Name -> the module of this package that defines it, imported on first use."""
 
@@ -35,11 +46,16 @@ __all__ = [
     "BatchSummary",
     "RecognizerSpec",
     "WatchSummary",
+    "map_recognizer",
+    "map_targets",
     "pool_size",
     "recognize_file",
+    "record_drive",
     "run_batch",
     "scan_output",
+    "track",
     "watch",
+    "write_track",
 ]
 
 

@@ -12,13 +12,14 @@ import cv2
 import numpy as np
 
 from .. import synth, viz
+from ..apps.recording import record_drive
+from ..apps.track import track
 from ..pose import locate
 from ..recognition.recognizer import Detection, Recognizer
 from ..sources import read_odometry
 from ..synth import FeatureTruth, MarkTruth
-from ..synth.drive import simulate_drive, write_bag
+from ..synth.drive import simulate_drive
 from ..targets import builtin_targets
-from ..track import track
 from ._options import (
     EXIT_OK,
     InputError,
@@ -181,7 +182,7 @@ def run_drive(args: argparse.Namespace, sigma: float) -> int:
         flush=True,
     )
     tick = time.perf_counter()
-    write_bag(drive, bag, "mcap")
+    record_drive(drive, bag, "mcap")
     seconds = time.perf_counter() - tick
     print(f"rendered and wrote {display_name(bag)} in {seconds:.1f} s", flush=True)
     odometry = read_odometry(bag)

@@ -11,10 +11,10 @@ import time
 from pathlib import Path
 
 from .._progress import ProgressBar
+from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
 from ..sources import is_bag, open_source, read_odometry
 from ..targets import builtin_targets
-from ..track import map_targets, track, write_track
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,

@@ -6,7 +6,8 @@ import argparse
 import json
 import sys
 
-from ..sources import open_source, parse_size, watch
+from ..apps import watch
+from ..sources import open_source, parse_size
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,

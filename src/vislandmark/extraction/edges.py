@@ -19,7 +19,6 @@ from .._validate import (
     check_int,
     check_number,
     check_roi,
-    options_by_keyword,
 )
 from .contrast import SIDE_FAR, measure_contrast
 from .edgepick import pick_edges
@@ -101,7 +100,6 @@ class Edges:
         return self.subset(slice(lo, hi))
 
 
-@options_by_keyword("axis", "threshold", "min_contrast", "step", "roi")
 def extract_edges(
     log: np.ndarray,
     *,

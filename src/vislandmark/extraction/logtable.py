@@ -15,7 +15,6 @@ import cv2
 import numpy as np
 
 from .._engine import kernels, resolve_engine
-from .._gray import to_gray  # noqa: F401  (also reachable here)
 from .._resources import data_dir
 from .._validate import check_image, check_int
 from .._yamlfile import read_yaml_mapping

@@ -38,6 +38,7 @@ from .geometry import (
 from .locate import Location, locate
 from .marks import Mark, MarkMap
 from .prediction import MarkPrediction, pan_to_view, predict_marks
+from .records import STATES, TrackRecord
 from .solvers import (
     COT_LIMIT,
     DEFAULT_ALPHA,
@@ -48,7 +49,7 @@ from .solvers import (
     resect_distance,
     triangulate3,
 )
-from .tracker import STATES, Tracker, TrackRecord
+from .tracker import Tracker
 
 __all__ = [
     "wrap_angle",

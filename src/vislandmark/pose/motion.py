@@ -7,12 +7,15 @@ negative in reverse) and a turn dtheta (radians, counter-clockwise), applied at 
     x' = x + d cos(heading + dtheta / 2),  y' = y + d sin(heading + dtheta / 2),
     heading' = heading + dtheta
 
-:class:`OdometryTrack` turns sampled odometry poses into the increment between two stamps.
+:class:`Odometry` holds sampled odometry poses (as :func:`vislandmark.sources.read_odometry`
+reads them from a bag or a CSV), and :class:`OdometryTrack` turns them into the increment
+between two stamps.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -145,6 +148,25 @@ def relative(pose_from, pose_to) -> np.ndarray:
     return out
 
 
+class Odometry(NamedTuple):
+    """Odometry poses in time order, in the odometry's own frame.
+
+    Attributes
+    ----------
+    stamp : ndarray of float
+        Seconds, strictly increasing.
+    x, y : ndarray of float
+        Position, metres.
+    heading : ndarray of float
+        Heading, radians counter-clockwise from +x.
+    """
+
+    stamp: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+
+
 class OdometryTrack:
     """Odometry poses sampled in time, as increments between any two stamps.
 
@@ -152,8 +174,7 @@ class OdometryTrack:
     ----------
     odometry
         An object with arrays ``stamp`` (seconds, increasing), ``x``, ``y`` (metres) and
-        ``heading`` (radians) in the odometry's own frame, such as
-        :class:`~vislandmark.sources.bags.Odometry`.
+        ``heading`` (radians) in the odometry's own frame, such as :class:`Odometry`.
     """
 
     def __init__(self, odometry) -> None:

@@ -30,7 +30,6 @@ The motion noise adapts to the innovations: a factor on the filter's ``slip``, `
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,10 +38,12 @@ from .association import AssociationModel, joint_hypotheses, unpaired_reasons
 from .camera import Camera
 from .filter import PoseFilter
 from .geometry import Pose, wrap_angle
-from .hypotheses import MAX_PROPOSALS, TooAmbiguous, propose, refine, verify
+from .hypotheses import MAX_PROPOSALS, TooAmbiguous, propose, verify
 from .index import MarkIndex
 from .marks import Mark, MarkMap
 from .motion import OdometryTrack
+from .records import TrackRecord, why_no_start
+from .refine import refine
 from .sightings import Sightings
 from .tracks import Tracks
 
@@ -92,90 +93,6 @@ hypothesis's update is relinearised; within, one step of the association's infor
 
 RELOCALISE = math.log(1e2)
 """Weight below the best at which proposals made while tracking are born."""
-
-STATES = ("starting", "tracking", "ambiguous", "lost")
-"""The tracker's states (see the module's notes)."""
-
-
-@dataclass(frozen=True)
-class TrackRecord:
-    """The outcome of one frame of :meth:`Tracker.step`.
-
-    Attributes
-    ----------
-    frame : int
-        The frame's index in its source.
-    stamp : float
-        Its stamp, seconds.
-    state : str
-        One of :data:`STATES`.
-    method : str
-        ``"start"`` (the first claimed pose since none was), ``"update"`` (the claimed pose
-        was updated by sightings), ``"predict"`` (no sighting used), ``"ambiguous"``
-        (several hypotheses, none claimed) or ``"none"`` (no pose).
-    pose : Pose or None
-        The claimed pose, or None when none is claimed.
-    hypotheses : tuple of Pose
-        Every hypothesis carried, most probable first.
-    probabilities : tuple of float
-        Their probabilities, summing to 1.
-    detections : tuple
-        The recognizer's detections, in their order.
-    bearings : tuple of float
-        Each detection's bearing, radians.
-    marks : tuple of (Mark or None)
-        The mapped mark each detection was used as, or None.
-    reasons : tuple of str
-        Per detection: empty when used, otherwise why not.
-    """
-
-    frame: int
-    stamp: float
-    state: str
-    method: str
-    pose: Pose | None
-    hypotheses: tuple[Pose, ...]
-    probabilities: tuple[float, ...]
-    detections: tuple
-    bearings: tuple[float, ...]
-    marks: tuple[Mark | None, ...]
-    reasons: tuple[str, ...]
-
-    @property
-    def used(self) -> tuple[int, ...]:
-        """Indexes of the detections the pose used."""
-        return tuple(i for i, m in enumerate(self.marks) if m is not None)
-
-    def to_json(self) -> dict:
-        """The record as JSON (see ``docs/formats.md``, *The track JSON line*)."""
-        detail = [
-            {
-                "target": d.target,
-                "center": [round(float(c), 2) for c in d.center],
-                "bearing_deg": round(math.degrees(b), 3),
-            }
-            for d, b in zip(self.detections, self.bearings)
-        ]
-        return {
-            "stamp": round(self.stamp, 6),
-            "frame": self.frame,
-            "state": self.state,
-            "method": self.method,
-            "pose": None if self.pose is None else self.pose.to_json(),
-            "hypotheses": len(self.hypotheses),
-            "candidates": [
-                {**p.to_json(), "probability": round(w, 4)}
-                for p, w in zip(self.hypotheses, self.probabilities)
-            ]
-            if self.pose is None
-            else [],
-            "marks": [{"id": m.id, **detail[i]} for i, m in enumerate(self.marks) if m is not None],
-            "unused": [
-                {**detail[i], "reason": r}
-                for i, r in enumerate(self.reasons)
-                if self.marks[i] is None
-            ],
-        }
 
 
 class _Hypothesis:
@@ -547,7 +464,7 @@ class Tracker:
         poses = tuple(h.filter.pose for h in self._hyps)
         if not self._hyps:
             self.state = "lost" if self.state == "lost" else "starting"
-            why = "no pose yet: " + _why_no_start(sightings, self.index)
+            why = "no pose yet: " + why_no_start(sightings, self.index)
             return TrackRecord(
                 index,
                 stamp,
@@ -678,12 +595,3 @@ def _twin(means, covs, kept: list[int], j: int) -> int | None:
     d2 = np.einsum("ki,ki->k", d, np.linalg.solve(s, d[:, :, None])[:, :, 0])
     close = np.flatnonzero(d2 < MERGE)
     return kept[int(close[0])] if len(close) else None
-
-
-def _why_no_start(sightings, index) -> str:
-    on_map = sum(index.target_code(t) >= 0 for t in sightings.targets)
-    if not len(sightings):
-        return "no detections"
-    if on_map == 0:
-        return "no detection of a target on the map"
-    return f"{on_map} detection(s) of mapped targets do not yet determine one pose"

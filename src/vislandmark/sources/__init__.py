@@ -65,12 +65,3 @@ __all__ = [
     "read_image",
     "read_odometry",
 ]
-
-
-def __getattr__(name: str):
-    # the watch loop is an application (vislandmark.apps); its names resolve here on first use
-    if name in ("watch", "WatchSummary"):
-        from ..apps import watching
-
-        return getattr(watching, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

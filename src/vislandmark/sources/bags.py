@@ -19,11 +19,11 @@ import struct
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
-from typing import NamedTuple
 
 import cv2
 import numpy as np
 
+from ..pose.motion import Odometry
 from .files import (
     MAX_PIXELS,
     check_max_pixels,
@@ -45,25 +45,6 @@ ENCODINGS = ("mono8", "mono16", "bgr8", "rgb8", "bgra8", "rgba8", "yuv422", "uyv
 
 CSV_HEADER = ("stamp", "x", "y", "heading")
 """Columns of an odometry CSV: seconds, metres, metres, degrees counter-clockwise from +x."""
-
-
-class Odometry(NamedTuple):
-    """Odometry poses in time order, in the odometry's own frame.
-
-    Attributes
-    ----------
-    stamp : ndarray of float
-        Seconds, strictly increasing.
-    x, y : ndarray of float
-        Position, metres.
-    heading : ndarray of float
-        Heading, radians counter-clockwise from +x.
-    """
-
-    stamp: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    heading: np.ndarray
 
 
 def is_bag(path: str | os.PathLike) -> bool:

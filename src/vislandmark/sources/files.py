@@ -16,15 +16,14 @@ import math
 import os
 import re
 import struct
-import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from .._gray import to_gray
 from .._validate import MAX_PIXELS
-from ..extraction.logtable import to_gray
 from .frames import CapturedFrame, CaptureFactory, Source, SourceError
 
 IMAGE_SUFFIXES = frozenset(
@@ -54,7 +53,7 @@ def read_image(
 ) -> np.ndarray:
     """Read an image file as a 2-D gray frame.
 
-    Colour images are converted to gray (:func:`~vislandmark.extraction.logtable.to_gray`;
+    Colour images are converted to gray (:func:`~vislandmark.to_gray`;
     an alpha channel is ignored).
 
     Parameters
@@ -227,26 +226,6 @@ def _depth_problem(image: np.ndarray, bits: int | None) -> str:
         if image.size and int(image.max()) > 1023:
             return f"reading {int(image.max())} is above 1023 (10-bit)"
     return ""
-
-
-def read_image_file(path: str | os.PathLike, bits: int = 8) -> np.ndarray:
-    """Deprecated: :func:`read_image` raising :class:`SourceError`.
-
-    Raises
-    ------
-    SourceError
-        What :func:`read_image` raises as :class:`ImageFileError`.
-    """
-    warnings.warn(
-        "vislandmark.sources.read_image_file is deprecated; use vislandmark.sources.read_image "
-        "(it raises ImageFileError, a ValueError)",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    try:
-        return read_image(path, bits=bits)
-    except ImageFileError as exc:
-        raise SourceError(exc.path, exc.reason) from None
 
 
 def natural_key(path: str | os.PathLike) -> tuple:

@@ -29,7 +29,9 @@ The modules, each importing only those listed before it:
     :func:`lab_scene`, :func:`render_lab`).
 ``drive``
     A simulated drive through the lab with drifting odometry (:func:`simulate_drive`,
-    :class:`Drive`, :func:`shuttle_path`), written as a ROS bag (:func:`write_bag`).
+    :class:`Drive`, :func:`shuttle_path`; any scene: :func:`drive_along`; an aisle of repeated
+    marks: :mod:`~vislandmark.synth.aisle`), written as a ROS bag by
+    :func:`vislandmark.apps.record_drive`.
 
 Examples
 --------
@@ -40,7 +42,7 @@ Examples
 ['switch-plate']
 """
 
-from .drive import Drive, shuttle_path, simulate_drive, write_bag
+from .drive import Drive, drive_along, shuttle_path, simulate_drive
 from .lab import lab_scene, render_lab, scene_names
 from .marks import MARKS, Feature, MarkModel, Patch, mark_texture
 from .render import render, render_mark
@@ -86,5 +88,5 @@ __all__ = [
     "scene_names",
     "shuttle_path",
     "simulate_drive",
-    "write_bag",
+    "drive_along",
 ]

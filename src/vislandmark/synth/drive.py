@@ -1,4 +1,5 @@
-"""Simulated drives: frames, true poses and drifting odometry, as a bag.
+"""Simulated drives: frames, true poses and drifting odometry
+(:func:`vislandmark.apps.record_drive` writes one as a bag).
 
 :func:`drive_along` drives any scene along any path; :func:`simulate_drive` is the lab drive.
 There the vehicle shuttles towards the room's north-east corner, where the lab scene's five marks
@@ -23,13 +24,11 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
-from .._validate import check_choice, check_int, check_number, check_type
+from .._validate import check_int, check_number, check_type
 from ..pose import Camera, wrap_angle
-from ..pose.motion import increments, integrate
-from ..sources.bags import BagWriter, Odometry
+from ..pose.motion import Odometry, increments, integrate
 from .geometry import camera_pose
 from .lab import lab_scene
 from .render import render
@@ -42,14 +41,6 @@ CORNER = (7.6, 5.6)
 APPROACH = math.radians(221.0)
 """Direction from the corner to the shuttle's path, radians counter-clockwise from +x."""
 
-CAMERA_TOPIC = "/camera/image_raw"
-"""Topic of the frames (``sensor_msgs/Image`` mono8, or ``.../compressed`` for PNG)."""
-
-ODOM_TOPIC = "/odom"
-"""Topic of the odometry, ``nav_msgs/Odometry`` in frame ``odom``."""
-
-TRUTH_TOPIC = "/truth"
-"""Topic of the true poses, ``geometry_msgs/PoseStamped`` in frame ``map``, one per frame."""
 
 START_STAMP = 1_700_000_000.0
 """Stamp of the first frame, seconds (a plausible wall-clock time)."""
@@ -412,107 +403,4 @@ def drive_along(
         seed=seed,
         params=params,
         unmapped=tuple(unmapped),
-    )
-
-
-def write_bag(
-    drive: Drive,
-    path,
-    format: str = "mcap",
-    *,
-    compressed: bool = False,
-    topic: str = CAMERA_TOPIC,
-) -> None:
-    """Write a drive as a bag: the frames, ``/odom`` and ``/truth``, stamped in time order.
-
-    Parameters
-    ----------
-    drive : Drive
-    path : str or path
-        The bag to create (see :class:`~vislandmark.sources.bags.BagWriter`).
-    format : {"mcap", "rosbag2", "rosbag1"}
-    compressed : bool, keyword only
-        Frames as ``sensor_msgs/CompressedImage`` PNG on ``topic + "/compressed"`` instead of
-        ``sensor_msgs/Image`` mono8 on ``topic``.
-    topic : str, keyword only
-        The camera topic.
-    """
-    if not isinstance(drive, Drive):
-        raise TypeError(f"The parameter `drive` must be a Drive, got {type(drive).__name__}")
-    check_choice(format, "format", ("mcap", "rosbag2", "rosbag1"))
-    odo = drive.odometry
-    events = [(float(s), 1, i) for i, s in enumerate(odo.stamp)]
-    events += [(float(s), 0, i) for i, s in enumerate(drive.stamps)]
-    events.sort()
-    with BagWriter(path, format) as bag:
-        types = {name: bag.type(name) for name in _TYPES}
-        images = drive.images()
-        for stamp, kind, i in events:
-            if kind == 1:
-                bag.write(ODOM_TOPIC, stamp, _odometry_msg(bag, types, odo, i))
-                continue
-            image = next(images)
-            header = bag.header(stamp, "camera")
-            if compressed:
-                ok, png = cv2.imencode(".png", image)
-                msg = types["sensor_msgs/msg/CompressedImage"](
-                    header=header, format="png", data=np.frombuffer(png.tobytes(), np.uint8)
-                )
-                bag.write(topic + "/compressed", stamp, msg)
-            else:
-                h, w = image.shape
-                msg = types["sensor_msgs/msg/Image"](
-                    header=header,
-                    height=h,
-                    width=w,
-                    encoding="mono8",
-                    is_bigendian=0,
-                    step=w,
-                    data=image.reshape(-1),
-                )
-                bag.write(topic, stamp, msg)
-            x, y, h = drive.truth[i]
-            truth = types["geometry_msgs/msg/PoseStamped"](
-                header=bag.header(stamp, "map"), pose=_pose_msg(types, x, y, h)
-            )
-            bag.write(TRUTH_TOPIC, stamp, truth)
-
-
-_TYPES = (
-    "sensor_msgs/msg/Image",
-    "sensor_msgs/msg/CompressedImage",
-    "nav_msgs/msg/Odometry",
-    "geometry_msgs/msg/PoseStamped",
-    "geometry_msgs/msg/PoseWithCovariance",
-    "geometry_msgs/msg/TwistWithCovariance",
-    "geometry_msgs/msg/Twist",
-    "geometry_msgs/msg/Vector3",
-    "geometry_msgs/msg/Pose",
-    "geometry_msgs/msg/Point",
-    "geometry_msgs/msg/Quaternion",
-)
-
-
-def _pose_msg(types, x: float, y: float, heading: float):
-    """A ``geometry_msgs/Pose`` on the floor: (x, y, 0) and the yaw ``heading`` (radians)."""
-    return types["geometry_msgs/msg/Pose"](
-        position=types["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
-        orientation=types["geometry_msgs/msg/Quaternion"](
-            x=0.0, y=0.0, z=math.sin(heading / 2), w=math.cos(heading / 2)
-        ),
-    )
-
-
-def _odometry_msg(bag, types, odo: Odometry, i: int):
-    zero = types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
-    return types["nav_msgs/msg/Odometry"](
-        header=bag.header(float(odo.stamp[i]), "odom"),
-        child_frame_id="base_link",
-        pose=types["geometry_msgs/msg/PoseWithCovariance"](
-            pose=_pose_msg(types, odo.x[i], odo.y[i], odo.heading[i]), covariance=np.zeros(36)
-        ),
-        twist=types["geometry_msgs/msg/TwistWithCovariance"](
-            twist=types["geometry_msgs/msg/Twist"](linear=zero, angular=zero),
-            covariance=np.zeros(36),
-        ),
     )

@@ -33,4 +33,3 @@ __all__ = [
     "teach",
     "teach_target",
 ]
-

@@ -216,11 +216,11 @@ def teach(
         checked.append((frame, tuple(int(v) for v in box)))
     logs = [table.apply(frame) for frame, _ in checked]
     rows = [
-        extract_edges(log, "rows", threshold, min_contrast, roi=box)
+        extract_edges(log, axis="rows", threshold=threshold, min_contrast=min_contrast, roi=box)
         for log, (_, box) in zip(logs, checked)
     ]
     cols = [
-        extract_edges(log, "cols", threshold, min_contrast, roi=box)
+        extract_edges(log, axis="cols", threshold=threshold, min_contrast=min_contrast, roi=box)
         for log, (_, box) in zip(logs, checked)
     ]
 

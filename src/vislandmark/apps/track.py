@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validate import check_type
-from .pose import (
+from .._validate import check_type
+from ..pose import (
     DEFAULT_GATE,
     DEFAULT_SIGMA,
     AssociationModel,
@@ -34,11 +34,12 @@ from .pose import (
     Tracker,
     TrackRecord,
 )
-from .pose.tracker import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP
-from .recognition import Recognizer
-from .sources import MAX_PIXELS, CapturedFrame, SourceError, open_source
-from .sources.bags import BagWriter, Odometry, read_odometry
-from .targets import builtin_targets
+from ..pose.motion import Odometry
+from ..pose.tracker import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP
+from ..recognition import Recognizer
+from ..sources import MAX_PIXELS, CapturedFrame, SourceError, open_source
+from ..sources.bags import BagWriter, read_odometry
+from ..targets import builtin_targets
 
 __all__ = [
     "DETECTIONS_TOPIC",
