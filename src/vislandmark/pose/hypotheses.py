@@ -9,8 +9,6 @@ proposal is verified by associating the whole frame from it (:func:`joint_hypoth
 - two detections with elevations, when the camera's mount height and the marks' heights are
   known: each elevation gives its mark's range, so the two marks' positions relative to the
   vehicle are known, and their pair on the map (at the same separation) gives the pose;
-- two marks followed across frames (:class:`~vislandmark.pose.tracks.Tracks`), whose positions
-  relative to the vehicle come from the odometry's baseline: the same registration.
 
 Pairs and triples of marks come from the map's index (marks within :data:`AssociationModel.
 visible_range` of each other), so the cost grows with the marks near each other, not with
@@ -27,13 +25,19 @@ import numpy as np
 from .association import AssociationModel
 from .camera import Camera
 from .candidates import detection_chance
-from .geometry import wrap_angle
+from .filter import PoseFilter
+from .geometry import Pose, predict_sightings, wrap_angle
 from .index import MarkIndex
 from .sightings import Sightings
 from .solvers import total_many
 
 MAX_PROPOSALS = 400
 """Most proposals one frame verifies; beyond, the frame is too ambiguous to start from."""
+
+BIRTH_STD = (2.0, math.radians(20.0))
+"""Position (metres) and heading (radians) uncertainty a verified proposal is refined from: wide,
+so that the pose born rests on the frame's sightings rather than on the proposal made of
+some of them."""
 
 PROPOSAL_STD = (0.4, math.radians(5.0))
 """Position (metres) and heading (radians) uncertainty a proposal is verified with."""
@@ -100,10 +104,8 @@ def propose(
     index: MarkIndex,
     camera: Camera,
     model: AssociationModel,
-    *,
-    relative: dict | None = None,
 ) -> list[Proposal]:
-    """Poses proposed by the frame's triples, elevation pairs and followed marks.
+    """Poses proposed by the frame's triples and elevation pairs.
 
     Parameters
     ----------
@@ -111,10 +113,6 @@ def propose(
     index : MarkIndex
     camera : Camera
     model : AssociationModel
-    relative : dict, keyword only
-        Detection index -> (position (2,) in the vehicle frame, metres; covariance (2, 2)) of
-        marks whose range the odometry's baseline gave.
-
     Returns
     -------
     list of Proposal
@@ -125,8 +123,6 @@ def propose(
         out += _triples(sightings, index, on_map, model)
     if camera.mount_height is not None and len(on_map) >= 2:
         out += _elevation_pairs(sightings, index, on_map, camera.mount_height, model)
-    if relative:
-        out += _relative_pairs(sightings, index, relative, model)
     return out
 
 
@@ -174,6 +170,57 @@ def verify(
         if len(best) > limit:
             raise TooAmbiguous(f"more than {limit} poses fit the frame")
     return sorted(best.values(), key=lambda v: -v.score)
+
+
+def refine(
+    pose,
+    pairs,
+    sightings: Sightings,
+    index: MarkIndex,
+    camera: Camera,
+    model: AssociationModel,
+) -> Pose | None:
+    """The pose that best fits a verified association's sightings, from the proposal.
+
+    The iterated update of :meth:`PoseFilter.update_many` (Gauss-Newton with step halving on
+    the pairs' bearings and elevations) from a wide prior (:data:`BIRTH_STD`) about the
+    proposal, so that a direction the sightings leave open keeps that width rather than a
+    guess.
+
+    Returns
+    -------
+    Pose or None
+        With the covariance of the fit; None when the fit fails its residual test
+        (chi-square at the gate's probability): the association does not hold.
+    """
+    dets = [d for d, _ in pairs]
+    marks = np.array([m for _, m in pairs])
+    cov = np.diag([BIRTH_STD[0] ** 2, BIRTH_STD[0] ** 2, BIRTH_STD[1] ** 2])
+    f = PoseFilter(Pose(*pose, cov), gate=model.gate)
+    heights = index.z[marks]
+    elevations = sightings.elevation[dets]
+    f.update_many(
+        sightings.bearing[dets],
+        index.xy[marks],
+        model.sigma,
+        elevations=elevations,
+        heights=heights,
+        camera_height=camera.mount_height,
+        sigma_elevation=model.sigma_elevation,
+        marks_cov=index.cov[marks],
+        height_std=index.z_std[marks],
+        gated=False,
+    )
+    use_e = np.isfinite(elevations) & np.isfinite(heights) & (camera.mount_height is not None)
+    b, e, *_ = predict_sightings(
+        f.mean, index.xy[marks], np.where(use_e, heights, np.nan), camera.mount_height
+    )
+    cost = float(np.sum((wrap_angle(sightings.bearing[dets] - b) / model.sigma) ** 2))
+    cost += float(np.sum(((elevations[use_e] - e[use_e]) / model.sigma_elevation) ** 2))
+    n_data = len(dets) + int(use_e.sum())
+    if n_data > 3 and cost > model.quantile(n_data - 3):
+        return None
+    return f.pose
 
 
 def _greedy_pairs(marks, gains, conflicts) -> tuple[tuple[int, int], ...]:
@@ -376,37 +423,6 @@ def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[Pro
             keep = sep_err <= 3 * np.hypot(sa, sb) + 0.05
             keep &= _faces(index, sel, poses[:, 0], poses[:, 1])
             out += [Proposal(poses[t], "elevations") for t in np.flatnonzero(keep)]
-    return out
-
-
-def _relative_pairs(sightings, index, relative, model) -> list[Proposal]:
-    """Registration of two followed marks whose positions the odometry's baseline gave."""
-    pairs = index.pairs_within(model.visible_range)
-    dets = [i for i in relative if index.target_code(sightings.targets[i]) >= 0]
-    out = []
-    for ii, i in enumerate(dets):
-        for j in dets[ii + 1 :]:
-            if sightings.conflicts[i, j]:
-                continue
-            ci = index.target_code(sightings.targets[i])
-            cj = index.target_code(sightings.targets[j])
-            sel = pairs[(index.target[pairs[:, 0]] == ci) & (index.target[pairs[:, 1]] == cj)]
-            if len(sel) == 0:
-                continue
-            (ra, ca), (rb, cb) = relative[i], relative[j]
-            n = len(sel)
-            poses, sep_err = _register(
-                np.broadcast_to(ra, (n, 2)),
-                np.broadcast_to(rb, (n, 2)),
-                index.xy[sel[:, 0]],
-                index.xy[sel[:, 1]],
-            )
-            d = rb - ra
-            u = d / max(float(np.hypot(*d)), 1e-9)
-            sep_std = math.sqrt(max(float(u @ (ca + cb) @ u), 0.0))
-            keep = sep_err <= 3 * sep_std + 0.05
-            keep &= _faces(index, sel, poses[:, 0], poses[:, 1])
-            out += [Proposal(poses[t], "tracks") for t in np.flatnonzero(keep)]
     return out
 
 

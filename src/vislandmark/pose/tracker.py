@@ -11,10 +11,10 @@ every pose hypothesis the data cannot yet tell apart, each an extended Kalman fi
    pairs the frame otherwise splits it in two. The weights add the associations' scores, so a
    hypothesis that sees marks where the map has none, or misses marks it should see, loses
    weight frame by frame. Hypotheses that end at one pose merge; unlikely ones are dropped.
-3. Without a hypothesis (no prior yet, or lost), the frame's triples, elevation pairs and marks
-   followed over the last frames propose poses (:mod:`~vislandmark.pose.hypotheses`), each
-   verified against the whole frame; a hypothesis born so waits ``confirm_frames`` frames
-   before its pose is claimed.
+3. Without a hypothesis (no prior yet, or lost), the frame's triples and elevation pairs
+   propose poses (:mod:`~vislandmark.pose.hypotheses`), each verified against the whole frame;
+   a hypothesis born so waits ``confirm_frames`` frames before its pose is claimed, and the
+   odometry's motion carries the poses a frame leaves open until the data tells them apart.
 4. A pose is claimed when one hypothesis holds ``confidence`` of the weight: the record's
    ``state`` is ``"tracking"``. With several and none dominant it is ``"ambiguous"``: no pose is
    claimed and the hypotheses are listed. ``"starting"`` before any hypothesis is confirmed;
@@ -38,14 +38,12 @@ from .association import AssociationModel, joint_hypotheses, unpaired_reasons
 from .camera import Camera
 from .filter import PoseFilter
 from .geometry import Pose, wrap_angle
-from .hypotheses import MAX_PROPOSALS, TooAmbiguous, propose, verify
+from .hypotheses import MAX_PROPOSALS, TooAmbiguous, propose, refine, verify
 from .index import MarkIndex
 from .marks import Mark, MarkMap
 from .motion import OdometryTrack
 from .records import TrackRecord, why_no_start
-from .refine import refine
 from .sightings import Sightings
-from .tracks import Tracks
 
 SLIP = 0.02
 """Base forward-distance noise of the filter, m / sqrt(m)."""
@@ -86,6 +84,10 @@ MAX_SPLIT = 4
 
 MERGE = 1.0
 """Two hypotheses whose poses differ by a squared Mahalanobis distance under this merge."""
+
+MIN_TRAVEL = (0.02, math.radians(0.5))
+"""Distance (metres) or turn (radians) the vehicle must have made since the last frame used
+for a frame's sightings to update the hypotheses and their weights."""
 
 ITERATE_STD = (0.25, math.radians(5.0))
 """Beyond this position (metres, root of the trace) or heading (radians) uncertainty, a
@@ -210,13 +212,14 @@ class Tracker:
         self.confirm_frames = check_int(confirm_frames, "confirm_frames", low=0)
         self.lost_frames = check_int(lost_frames, "lost_frames", low=1)
         self.prior = prior
-        self.tracks = Tracks(self.model)
         self._hyps: list[_Hypothesis] = []
         self._last_stamp: float | None = None
         self._claimed = False
         self._unexplained = 0
         self._overflow = False
         self._complete = prior is not None
+        self._fused_once = False
+        self._travel = np.zeros(2)
         self._frame = 0
         self.state = "starting"
 
@@ -253,11 +256,13 @@ class Tracker:
         detections = tuple(detections)
         sightings = Sightings.from_detections(detections, camera)
         increment = self._move(stamp)
-        self.tracks.step(sightings, increment)
         if not self._hyps and self.prior is not None and self._frame == 0:
             self._hyps = [_Hypothesis(self._new_filter(self.prior), 0.0, index, True)]
-        results = self._associate(sightings, camera)
-        if self.state == "lost" or not self._complete or not any(h.confirmed for h in self._hyps):
+        fuse = self._moved(increment)
+        results = self._associate(sightings, camera, fuse)
+        if not fuse:
+            pass
+        elif self.state == "lost" or not self._complete or not any(h.confirmed for h in self._hyps):
             self._seek(sightings, camera, index)
         elif self._unexplained_in(sightings):
             best = self._hyps[0]
@@ -309,9 +314,23 @@ class Tracker:
             h.filter.inflate(extra)
         return None
 
-    def _associate(self, sightings, camera) -> dict:
-        """Associate and update every hypothesis; split, merge and prune. The results of the
-        surviving hypotheses' associations, by id."""
+    def _moved(self, increment) -> bool:
+        """Whether the vehicle has moved enough since the last frame used (or the odometry
+        cannot tell) for this frame to bring new information: a still camera sees the same
+        errors again (the same pixels, the same light), which are not independent noise."""
+        if increment is None or not self._fused_once:
+            self._fused_once = True
+            self._travel = np.zeros(2)
+            return True
+        self._travel += np.abs(increment)
+        if self._travel[0] < MIN_TRAVEL[0] and self._travel[1] < MIN_TRAVEL[1]:
+            return False
+        self._travel = np.zeros(2)
+        return True
+
+    def _associate(self, sightings, camera, fuse: bool = True) -> dict:
+        """Associate every hypothesis and, with ``fuse``, update it; split, merge and prune.
+        The results of the surviving hypotheses' associations, by id."""
         children: list[_Hypothesis] = []
         results: dict[int, tuple] = {}
         if not self._hyps:
@@ -321,6 +340,8 @@ class Tracker:
         found = joint_hypotheses(
             sightings, self.index, means, covs, camera, self.model, self.recognized
         )
+        if not fuse:
+            return {id(h): (result, result.best) for h, result in zip(self._hyps, found)}
         for h, result in zip(list(self._hyps), found):
             best = result.best.score
             options = [a for a in result.hypotheses if a.score >= best - SPLIT][:MAX_SPLIT]
@@ -401,19 +422,18 @@ class Tracker:
 
         The hypotheses must never lack a pose the frame allows, or the likeliest of the rest
         would be claimed. A seek is incomplete when the frame allows more poses than can be
-        followed, when one of its associations within :data:`SPLIT` of the best is too loose
-        to follow (:func:`refine`), or when one of two pairings only, less one of them (that
-        detection false), is as likely (one mark does not fix a pose): no pose is then
-        claimed until a seek is complete. While a confirmed hypothesis explains the frame
-        (``explained``, its association's score) within :data:`SPLIT` of the best proposal,
+        followed, or when one of its associations of two pairings only, less one of them (that
+        detection false; one mark does not fix a pose), is within ``log(1 / (1 -
+        confidence))`` of the best (what a claim may leave out): no pose is then claimed
+        until a seek is complete. While a confirmed hypothesis explains the frame
+        (``explained``, its association's score) within that of the best proposal,
         a seek made for a detection it leaves unpaired does not make the hypotheses
         incomplete.
         """
         on_map = sum(self.index.target_code(t) >= 0 for t in sightings.targets)
         if on_map < 2:
             return
-        relative = self.tracks.relative(sightings)
-        proposals = propose(sightings, self.index, camera, self.model, relative=relative)
+        proposals = propose(sightings, self.index, camera, self.model)
         try:
             if len(proposals) > MAX_PROPOSALS:
                 raise TooAmbiguous(f"more than {MAX_PROPOSALS} proposals")
@@ -432,22 +452,19 @@ class Tracker:
         if not found:
             return
         top = found[0].score
-        if explained is not None and explained >= top - SPLIT:
+        margin = -math.log1p(-self.confidence)
+        if explained is not None and explained >= top - margin:
             return
         base = self._hyps[0].weight - RELOCALISE if explained is not None else 0.0
         births, complete = [], True
         for v in found:
-            if v.score < top - SPLIT:
+            if v.score < top - margin:
                 break
-            if len(v.pairs) <= 2 and v.score - v.weakest >= top - SPLIT:
+            if len(v.pairs) <= 2 and v.score - v.weakest >= top - margin:
                 complete = False
-            poses, status = refine(
-                v.pose, v.pairs, sightings, self.index, camera, self.model, relative
-            )
-            if status == "loose":
-                complete = False
-            for pose, offset in poses:
-                h = _Hypothesis(self._new_filter(pose), base + v.score - top + offset, index, False)
+            pose = refine(v.pose, v.pairs, sightings, self.index, camera, self.model)
+            if pose is not None:
+                h = _Hypothesis(self._new_filter(pose), base + v.score - top, index, False)
                 h.pairs = v.pairs
                 births.append(h)
         if len(births) > self.max_hypotheses:
