@@ -34,8 +34,7 @@ from ..pose import (
     Tracker,
     TrackRecord,
 )
-from ..pose.motion import Odometry
-from ..pose.tracker import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP
+from ..pose.motion import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP, Odometry
 from ..recognition import Recognizer
 from ..sources import MAX_PIXELS, CapturedFrame, SourceError, open_source
 from ..sources.bags import BagWriter, read_odometry

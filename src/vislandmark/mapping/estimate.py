@@ -28,15 +28,8 @@ import numpy as np
 from .._validate import check_number, check_type
 from ..pose import DEFAULT_SIGMA, Camera, MarkMap, Pose
 from ..pose.geometry import _check_sigma
-from .odometry import (
-    BIAS_STD,
-    DRIFT,
-    SCALE_STD,
-    SLIP,
-    TURN_SLIP,
-    frame_increments,
-    increment_covariances,
-)
+from ..pose.motion import BIAS_STD, DRIFT, SCALE_STD, SLIP, TURN_SLIP
+from .odometry import frame_increments, increment_covariances
 from .result import SurveyResult
 from .sightings import tracks_of
 from .triangulation import MAX_RANGE, MIN_PARALLAX

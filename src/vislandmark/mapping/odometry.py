@@ -19,33 +19,16 @@ plus :data:`STILL` per frame, so that a vehicle standing still may be jostled a 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .._validate import check_number
-from ..pose.motion import OdometryTrack
-
-SLIP = 0.02
-"""Random distance error, m / sqrt(m): 2 cm after 1 m."""
-
-TURN_SLIP = 0.02
-"""Random turn error, rad / sqrt(rad)."""
-
-DRIFT = math.radians(1.0)
-"""Random heading error per distance, rad / sqrt(m): 1° after 1 m."""
+from ..pose.motion import DRIFT, SLIP, TURN_SLIP, OdometryTrack
 
 LATERAL_SLIP = 0.005
 """Random sideways error, m / sqrt(m): 5 mm after 1 m."""
 
 STILL = (1e-4, 1e-4)
 """Noise of every frame's increment, however small: metres (each of x, y) and radians."""
-
-BIAS_STD = math.radians(5.0)
-"""Prior standard deviation of the odometry's heading drift b, rad / m (its prior mean is 0)."""
-
-SCALE_STD = 0.05
-"""Prior standard deviation of the odometry's distance scale correction c, fraction."""
 
 STAMP_SLACK = 0.1
 """How far a frame's stamp may lie outside the odometry's samples, seconds."""

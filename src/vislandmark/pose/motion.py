@@ -21,6 +21,24 @@ import numpy as np
 
 from .geometry import wrap_angle
 
+SLIP = 0.02
+"""Random forward-distance error of odometry, m / sqrt(m): 2 cm after 1 m."""
+
+TURN_SLIP = 0.02
+"""Random turn error, rad / sqrt(rad)."""
+
+DRIFT = math.radians(1.0)
+"""Random heading error per distance, rad / sqrt(m): 1° after 1 m."""
+
+BIAS_STD = math.radians(5.0)
+"""Prior standard deviation of the odometry's steady heading drift, rad / m (learnt)."""
+
+BIAS_WALK = math.radians(0.5)
+"""How far that heading drift may wander, rad / m per sqrt(m) driven."""
+
+SCALE_STD = 0.05
+"""Prior standard deviation of the odometry's distance scale error, fraction (learnt)."""
+
 
 def step(poses, d, dturn) -> np.ndarray:
     """Poses moved by one increment each.

@@ -41,27 +41,9 @@ from .geometry import Pose, wrap_angle
 from .hypotheses import MAX_PROPOSALS, TooAmbiguous, propose, refine, verify
 from .index import MarkIndex
 from .marks import Mark, MarkMap
-from .motion import OdometryTrack
+from .motion import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP, OdometryTrack
 from .records import TrackRecord, why_no_start
 from .sightings import Sightings
-
-SLIP = 0.02
-"""Base forward-distance noise of the filter, m / sqrt(m)."""
-
-TURN_SLIP = 0.02
-"""Base turn noise, rad / sqrt(rad)."""
-
-DRIFT = math.radians(1.0)
-"""Base heading noise per distance, rad / sqrt(m)."""
-
-BIAS_STD = math.radians(5.0)
-"""Prior standard deviation of the odometry's heading drift, rad / m: the filter learns it."""
-
-BIAS_WALK = math.radians(0.5)
-"""How far the odometry's heading drift may wander, rad / m per sqrt(m) driven."""
-
-SCALE_STD = 0.05
-"""Prior standard deviation of the odometry's distance scale error, fraction: learnt too."""
 
 STILL_NOISE = (0.5, 0.5, 0.2)
 """Without odometry: the random walk of a vehicle that may move, in x, y (m / sqrt(s)) and
