@@ -182,14 +182,10 @@ def test_column_roi_holding_no_scanned_line_gives_no_edges():
     assert len(extract_edges(log, axis="rows", step=50, roi=(0, 51, 160, 60))) == 0
 
 
-def test_the_options_are_keywords_and_by_position_warn_with_the_same_edges():
+def test_the_options_are_keywords_only():
     log = np.full((3, 16), 60, np.uint8)
     log[:, 8:] = 160
-    keywords = extract_edges(log, axis="cols", threshold=30, min_contrast=0)
-    with pytest.warns(DeprecationWarning, match="give axis, threshold, min_contrast by keyword"):
-        positional = extract_edges(log, "cols", 30, 0)
-    assert positional.pos.tolist() == keywords.pos.tolist() and positional.axis == "cols"
-    with pytest.raises(TypeError, match="two values for `axis`"):
-        extract_edges(log, "cols", axis="rows")
+    edges = extract_edges(log, axis="rows", threshold=30, min_contrast=0)
+    assert edges.pos.tolist() == [7, 7, 7]
     with pytest.raises(TypeError, match="takes 1 positional argument"):
-        extract_edges(log, "rows", 40, 20, 1, None, "numpy")
+        extract_edges(log, "rows", 30, 0)

@@ -337,17 +337,19 @@ def test_a_target_with_rows_and_columns_swapped_finds_the_transposed_frame(
     d = found[0]
     mirrored = vl.Recognizer([_swapped(target)]).recognize(np.ascontiguousarray(frame.T))
     x0, y0, x1, y1 = d.extent
-    # the columns' best find is the rows' best, and more: the vertical evidence keeps the best
-    # cluster of a local area, while every horizontal find on the mark is merged into the
-    # detection with its lines
+    # the mark is found at the transposed place with evidence both ways; the line counts are
+    # not swapped exactly: a horizontal find counts when a vertical one confirms it in its
+    # local area, a vertical find is the best cluster of the area, so which clusters count
+    # depends on the direction scanned first
     matching = [
         t
         for t in mirrored.detections
         if np.allclose(t.extent, (y0, x0, y1, x1), atol=1.0)
-        and t.lines["vertical"] == d.lines["horizontal"]
-        and t.lines["horizontal"] >= d.lines["vertical"]
+        and t.lines["vertical"] > 0
+        and t.lines["horizontal"] > 0
     ]
     assert matching, (d, mirrored.detections)
+    assert mirrored.detections[0] is matching[0]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -5,18 +5,21 @@
 1. every detection is followed from frame to frame (:class:`~vislandmark.pose.tracks.Tracks`):
    each followed mark is one physical mark while it stays in view, and two targets firing on
    one place (two features of one card) are one mark, of one target;
-2. a :class:`~vislandmark.pose.Tracker` over the known marks (from ``prior``, or from the
-   frames) gives the poses to cast rays from and the known mark each detection is;
-3. a followed mark the tracker used as a known mark, or whose rays meet near one of its
-   target, is that mark; followed
+2. which followed marks are known marks: with a start pose, every followed mark is placed
+   by the factor graph (:func:`~vislandmark.mapping.estimate_map`) without the known marks,
+   and that map is joined to the known one by joint compatibility
+   (:func:`~vislandmark.mapping.join`, which refuses known marks that fit more than one
+   followed mark); without one, a :class:`~vislandmark.pose.Tracker` over the known marks
+   places the drive and names the known marks it uses;
+3. a followed mark whose rays meet near a known mark of its target is that mark; followed
    marks of one target whose rays meet at one place and that are never seen in one frame
    together are one mark seen again after a gap (a loop).
 
 The sightings then go to :func:`~vislandmark.mapping.estimate_map`, the factor graph of every
-pose and every new mark (GTSAM, the ``survey`` extra). Its poses replace the dead-reckoned
-ones and step 3 is made again (the graph solved again if that changes anything); marks it
-places at one place that were never seen together are merged, so that each physical mark is
-one map mark.
+pose and every new mark (GTSAM, the ``survey`` extra). Its poses replace the first ones and
+step 3 is made again (the graph solved again if that changes anything); marks it places at
+one place that were never seen together are merged, so that each physical mark is one map
+mark.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .._validate import check_type
-from ..mapping import Sighting, SurveyResult, estimate_map, triangulate
+from ..mapping import Sighting, SurveyResult, estimate_map, join, triangulate
 from ..pose import DEFAULT_SIGMA, AssociationModel, Camera, MarkMap, Pose, Tracker
 from ..pose.motion import Odometry, OdometryTrack, step
 from ..pose.sightings import Sightings
@@ -38,7 +41,7 @@ from ..recognition import Recognizer
 from ..sources import MAX_PIXELS
 from ..sources.bags import read_odometry
 from ..targets import builtin_targets
-from .track import _frames_of, map_targets
+from .track import frames_of, map_targets
 
 MERGE_DISTANCE = 0.25
 """Followed marks of one target whose rays meet within this (metres) are one mark, when they
@@ -139,36 +142,39 @@ def survey(
         raise ValueError("the drive holds no frame")
     preferred = {m.target for m in known.marks}
     followed = _followed(seen, stamps, odometry, sigma, recognized, preferred)
-    poses, used = _located(seen, stamps, known, camera, odometry, prior, sigma, recognized)
     taken = {m.id for m in known.marks}
-    keys = _identify(followed, poses, known, sigma, used)
-    sightings = _sightings_of(followed, keys, taken)
+    motion = OdometryTrack(odometry)
 
-    def solve(sightings):
+    def solve(sightings, marks):
         return estimate_map(
-            stamps,
-            OdometryTrack(odometry),
-            sightings,
-            known,
-            prior=prior,
-            camera=camera,
-            sigma=sigma,
+            stamps, motion, sightings, marks, prior=prior, camera=camera, sigma=sigma
         )
 
-    result = solve(sightings)
-    again = _identify(followed, result.poses, known, sigma)
+    if prior is not None:
+        fixed = {}
+        if known.marks:
+            alone = {tid: f"m{tid}" for kept, _ in followed for _, tid in kept}
+            local, names = _sightings_of(followed, alone, taken)
+            fixed = _joined(alone, names, solve(local, None), known)
+        poses = _dead_reckoned(stamps, motion, prior)
+    else:
+        poses, fixed = _located(seen, stamps, followed, known, camera, odometry, sigma, recognized)
+    keys = _identify(followed, poses, known, sigma, fixed)
+    sightings, _ = _sightings_of(followed, keys, taken)
+    result = solve(sightings, known)
+    again = _identify(followed, result.poses, known, sigma, fixed)
     if again != keys:
-        sightings = _sightings_of(followed, again, taken)
-        result = solve(sightings)
+        sightings, _ = _sightings_of(followed, again, taken)
+        result = solve(sightings, known)
     merged = _merge_placed(result, sightings)
-    return result if merged is None else solve(merged)
+    return result if merged is None else solve(merged, known)
 
 
 def _recognize(frames, recognizer, camera, topic, max_pixels, note, on_frame):
     """(stamps, per frame (camera, detections)) of every frame of the source."""
     stamps, seen = [], []
     fitted = camera
-    for frame in _frames_of(frames, topic, max_pixels):
+    for frame in frames_of(frames, topic, max_pixels):
         height, width = frame.image.shape
         if (width, height) != (fitted.width, fitted.height):
             scaled = camera.for_frame(width, height)
@@ -232,18 +238,24 @@ def _followed(seen, stamps, odometry, sigma, recognized, preferred):
     return out
 
 
-def _located(seen, stamps, known, camera, odometry, prior, sigma, recognized):
-    """A pose per frame to cast rays from, and the known mark each detection was used as.
+def _located(seen, stamps, followed, known, camera, odometry, sigma, recognized):
+    """A pose per frame to cast rays from, and the known mark each detection was used as,
+    when no start pose is given.
 
-    A :class:`~vislandmark.pose.Tracker` over the known marks, started at ``prior`` (or from
-    the frames), expecting marks off the map (:data:`UNMAPPED_RATE`); its claimed poses, and
-    between them the odometry's dead reckoning (backwards before the first).
+    A :class:`~vislandmark.pose.Tracker` over the known marks, started from the frames,
+    expecting marks off the map (:data:`UNMAPPED_RATE`); its claimed poses, and between them
+    the odometry's dead reckoning (backwards before the first).
 
     Returns
     -------
     poses : ndarray, shape (N, 3)
-    used : list of dict
-        Per frame, detection index -> known mark id.
+    fixed : dict of int to str
+        Per followed id, the known mark the tracker used its detections as most.
+
+    Raises
+    ------
+    ValueError
+        The tracker never claims a pose.
     """
     motion = OdometryTrack(odometry)
     inc = [motion.between(a, b) for a, b in zip(stamps[:-1], stamps[1:])]
@@ -251,7 +263,6 @@ def _located(seen, stamps, known, camera, odometry, prior, sigma, recognized):
         known,
         camera,
         odometry=odometry,
-        prior=prior,
         model=AssociationModel(sigma=sigma, false_rate=UNMAPPED_RATE),
         recognized=recognized,
     )
@@ -270,7 +281,46 @@ def _located(seen, stamps, known, camera, odometry, prior, sigma, recognized):
         poses[k] = claimed[k] if claimed[k] is not None else step(poses[k - 1], *inc[k - 1])
     for k in range(first - 1, -1, -1):
         poses[k] = _back(poses[k + 1], *inc[k])
-    return poses, used
+    votes: dict[int, dict[str, int]] = {}
+    for k, (kept, _) in enumerate(followed):
+        for i, tid in kept:
+            if i in used[k]:
+                v = votes.setdefault(tid, {})
+                v[used[k][i]] = v.get(used[k][i], 0) + 1
+    return poses, {tid: max(v, key=v.get) for tid, v in votes.items()}
+
+
+def _dead_reckoned(stamps, motion: OdometryTrack, start: Pose) -> np.ndarray:
+    """Every frame's pose from ``start`` by the odometry alone, (N, 3)."""
+    poses = np.empty((len(stamps), 3))
+    poses[0] = start.vector
+    for k in range(1, len(stamps)):
+        poses[k] = step(poses[k - 1], *motion.between(stamps[k - 1], stamps[k]))
+    return poses
+
+
+def _joined(keys, names, local: SurveyResult, known: MarkMap) -> dict[int, str]:
+    """Per followed id, the known mark :func:`~vislandmark.mapping.join` pairs its placed
+    mark in ``local`` with (the drive's map without the known marks; ``keys`` the followed
+    ids' keys, renamed by ``names``).
+
+    Raises
+    ------
+    ValueError
+        A known mark fits more than one placed mark.
+    """
+    joining = join(local.placed, local.placed_covariance, known)
+    if joining.ambiguous:
+        raise ValueError(
+            f"the known marks {', '.join(joining.ambiguous)} each fit more than one of the "
+            "marks the drive saw (marks of one target repeat within the start pose's "
+            "uncertainty): give the start pose's std tighter, or more known marks"
+        )
+    return {
+        tid: joining.pairs[names[key]]
+        for tid, key in keys.items()
+        if names.get(key) in joining.pairs
+    }
 
 
 def _back(pose, d, dturn):
@@ -279,9 +329,9 @@ def _back(pose, d, dturn):
     return np.array([pose[0] - d * math.cos(mid), pose[1] - d * math.sin(mid), pose[2] - dturn])
 
 
-def _identify(followed, poses, known, sigma, used=None):
-    """A map key per followed id: the known mark the tracker used its detections as most
-    (``used``, per frame detection -> id), or where its rays meet near one of its target; else
+def _identify(followed, poses, known, sigma, fixed):
+    """A map key per followed id: its known mark in ``fixed`` (followed id -> known id), or
+    the one of its target near where its rays meet; else
     a new mark, one for followed marks of one target never seen in one frame together whose
     rays, all together, meet at one point (the closest such group; where both have a point of
     their own, within :data:`MERGE_DISTANCE`; a followed mark too short to have one joins only
@@ -299,16 +349,10 @@ def _identify(followed, poses, known, sigma, used=None):
         fix = triangulate(np.array([o for o, _ in r]), np.array([a for _, a in r]), sigma=sigma)
         if fix.xy is not None:
             points[tid] = fix.xy
-    keys: dict[int, str] = {}
-    if used is not None:
-        votes: dict[int, dict[str, int]] = {}
-        for k, (kept, _) in enumerate(followed):
-            for i, tid in kept:
-                if i in used[k]:
-                    v = votes.setdefault(tid, {})
-                    v[used[k][i]] = v.get(used[k][i], 0) + 1
-        for tid, v in votes.items():
-            keys[tid] = max(v, key=v.get)
+    keys: dict[int, str] = {tid: fixed[tid] for tid in rays if tid in fixed}
+    seen_as: dict[str, set] = {}
+    for tid, key in keys.items():
+        seen_as.setdefault(key, set()).update(frames_of[tid])
     for tid, xy in points.items():
         if tid in keys:
             continue
@@ -317,8 +361,9 @@ def _identify(followed, poses, known, sigma, used=None):
             for m in known.marks
             if m.target == target_of[tid] and math.hypot(m.x - xy[0], m.y - xy[1]) < MERGE_DISTANCE
         ]
-        if len(near) == 1:
+        if len(near) == 1 and not seen_as.get(near[0].id, set()) & frames_of[tid]:
             keys[tid] = near[0].id
+            seen_as.setdefault(near[0].id, set()).update(frames_of[tid])
     groups: list[list[int]] = []
     for tid in sorted(rays, key=lambda t: min(frames_of[t])):
         if tid in keys:
@@ -350,8 +395,9 @@ def _identify(followed, poses, known, sigma, used=None):
     return keys
 
 
-def _sightings_of(followed, keys, taken) -> list[Sighting]:
-    """The sightings of every followed detection under its key, new keys renamed N1, N2, ..."""
+def _sightings_of(followed, keys, taken) -> tuple[list[Sighting], dict[str, str]]:
+    """The sightings of every followed detection under its key, new keys renamed N1, N2, ...;
+    and the new keys' names."""
     out = []
     for k, (kept, obs) in enumerate(followed):
         out += [_sighting(k, keys[tid], obs, i) for i, tid in kept if tid in keys]
@@ -388,8 +434,9 @@ def _merge_placed(result: SurveyResult, sightings: list[Sighting]) -> list[Sight
     ]
 
 
-def _renamed(sightings: list[Sighting], taken: set[str]) -> list[Sighting]:
-    """New marks' keys as N1, N2, ... in the order they are first seen, skipping known ids."""
+def _renamed(sightings: list[Sighting], taken: set[str]) -> tuple[list[Sighting], dict[str, str]]:
+    """New marks' keys as N1, N2, ... in the order they are first seen, skipping known ids;
+    and the names given."""
     names: dict[str, str] = {}
     n = 0
     out = []
@@ -402,4 +449,4 @@ def _renamed(sightings: list[Sighting], taken: set[str]) -> list[Sighting]:
                 names[s.mark] = f"{NEW_PREFIX}{n}"
             s = Sighting(s.frame, names[s.mark], s.target, s.bearing, s.elevation)
         out.append(s)
-    return out
+    return out, names

@@ -44,6 +44,7 @@ __all__ = [
     "DETECTIONS_TOPIC",
     "POSE_TOPIC",
     "TrackRecord",
+    "frames_of",
     "map_recognizer",
     "map_targets",
     "track",
@@ -84,7 +85,9 @@ def map_recognizer(mark_map: MarkMap, camera: Camera, targets=None) -> Recognize
     return Recognizer(map_targets(mark_map, targets), pixel_aspect=camera.fy / camera.fx)
 
 
-def _frames_of(frames, topic: str | None, max_pixels: int) -> Iterable[CapturedFrame]:
+def frames_of(frames, topic: str | None, max_pixels: int) -> Iterable[CapturedFrame]:
+    """The frames of ``frames``: a source as it is, a path opened (``topic`` its image topic,
+    frames larger than ``max_pixels`` pixels refused)."""
     if isinstance(frames, (str, os.PathLike)):
         return open_source(frames, topic=topic, max_pixels=max_pixels)
     return frames
@@ -196,7 +199,7 @@ def track(
         adaptive=adaptive,
         confidence=confidence,
     )
-    source = _frames_of(frames, topic, max_pixels)
+    source = frames_of(frames, topic, max_pixels)
     given, fitted = camera, camera
     what = camera_name or f"the camera ({camera.name or 'unnamed'})"
     note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=3))

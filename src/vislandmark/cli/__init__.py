@@ -40,6 +40,7 @@ COMMANDS = (
     "explain",
     "locate",
     "track",
+    "survey",
     "targets",
     "inspect",
     "teach",

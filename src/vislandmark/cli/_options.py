@@ -16,7 +16,7 @@ from .._engine import engine_for
 from ..extraction.logtable import LogTable
 from ..pose import DEFAULT_SIGMA, Camera, Pose
 from ..recognition.recognizer import Recognition, Recognizer
-from ..sources import MAX_PIXELS, read_image
+from ..sources import MAX_PIXELS, is_bag, read_image, read_odometry
 from ..targets import Target, builtin_targets, resolve_target
 
 EXIT_OK = 0
@@ -276,6 +276,44 @@ def sigma_from(args: argparse.Namespace) -> float:
     if not 0 < args.sigma <= 45:
         raise InputError(f"--sigma {args.sigma}: expected a bearing noise in (0, 45] degrees")
     return float(np.radians(args.sigma))
+
+
+def add_odometry_options(p: argparse.ArgumentParser) -> None:
+    """--odom-topic T | --odom-csv FILE: where the drive's odometry is."""
+    odom = p.add_mutually_exclusive_group()
+    odom.add_argument(
+        "--odom-topic",
+        metavar="T",
+        help="the bag's nav_msgs/Odometry topic (default: its only one; none: no odometry)",
+    )
+    odom.add_argument(
+        "--odom-csv",
+        metavar="FILE",
+        help="odometry as CSV: header stamp,x,y,heading (seconds, metres, metres, degrees)",
+    )
+
+
+def odometry_from(args: argparse.Namespace, *, required: bool = False):
+    """The odometry ``--odom-csv`` or ``--odom-topic`` name for ``args.source``, or None (a
+    bag without an odometry topic is said in one line, unless ``required``)."""
+    if args.odom_csv:
+        return read_odometry(args.odom_csv)
+    if args.odom_topic == "none":
+        return None
+    if not is_bag(args.source):
+        if args.odom_topic:
+            raise InputError(
+                f"--odom-topic {args.odom_topic}: {display_name(args.source)} is not a bag "
+                "(give --odom-csv, or --odom-topic none)"
+            )
+        return None
+    try:
+        return read_odometry(args.source, args.odom_topic)
+    except OSError as exc:
+        if args.odom_topic is None and "no odometry topic" in str(exc) and not required:
+            print_warning(f"{display_name(args.source)}: no odometry topic; going without")
+            return None
+        raise
 
 
 def add_camera_option(p: argparse.ArgumentParser) -> None:

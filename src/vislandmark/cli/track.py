@@ -13,7 +13,7 @@ from pathlib import Path
 from .._progress import ProgressBar
 from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
-from ..sources import is_bag, open_source, read_odometry
+from ..sources import open_source
 from ..targets import builtin_targets
 from ._options import (
     EXIT_BAD_INPUT,
@@ -23,6 +23,7 @@ from ._options import (
     add_camera_option,
     add_json_option,
     add_max_pixels_option,
+    add_odometry_options,
     add_prior_option,
     add_progress_option,
     add_recognition_options,
@@ -31,6 +32,7 @@ from ._options import (
     camera_from,
     display_name,
     max_pixels_from,
+    odometry_from,
     print_error,
     print_warning,
     prior_from,
@@ -79,17 +81,7 @@ def add_parser(sub) -> None:
         help="YAML map of the marks (see docs/formats.md, 'The map file')",
     )
     add_topic_option(p)
-    odom = p.add_mutually_exclusive_group()
-    odom.add_argument(
-        "--odom-topic",
-        metavar="T",
-        help="the bag's nav_msgs/Odometry topic (default: its only one; none: no odometry)",
-    )
-    odom.add_argument(
-        "--odom-csv",
-        metavar="FILE",
-        help="odometry as CSV: header stamp,x,y,heading (seconds, metres, metres, degrees)",
-    )
+    add_odometry_options(p)
     add_camera_option(p)
     add_prior_option(p, "start pose (default: found from the frames)")
     add_sigma_option(p)
@@ -108,28 +100,6 @@ def add_parser(sub) -> None:
     )
     add_progress_option(p)
     p.set_defaults(run=run)
-
-
-def _odometry(args: argparse.Namespace):
-    """The odometry the options name, or None (with a line saying the track runs without)."""
-    if args.odom_csv:
-        return read_odometry(args.odom_csv)
-    if args.odom_topic == "none":
-        return None
-    if not is_bag(args.source):
-        if args.odom_topic:
-            raise InputError(
-                f"--odom-topic {args.odom_topic}: {display_name(args.source)} is not a bag "
-                "(give --odom-csv, or --odom-topic none)"
-            )
-        return None
-    try:
-        return read_odometry(args.source, args.odom_topic)
-    except OSError as exc:
-        if args.odom_topic is None and "no odometry topic" in str(exc):
-            print_warning(f"{display_name(args.source)}: no odometry topic; tracking without")
-            return None
-        raise
 
 
 def _out_format(path: str) -> tuple[str, str | None]:
@@ -156,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise InputError(f"--map {display_name(args.map)}: {exc}") from None
     recognizer = recognizer_from(args, camera, targets)
-    odometry = _odometry(args)
+    odometry = odometry_from(args)
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
     if out_path is not None and os.path.exists(out_path):
         raise InputError(f"-o/--out {display_name(out_path)}: already exists")

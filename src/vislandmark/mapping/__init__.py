@@ -16,6 +16,8 @@ survey uses them:
     The factor graph (GTSAM, the ``survey`` extra), Levenberg-Marquardt and the marginals.
 :mod:`~vislandmark.mapping.estimate`
     :func:`estimate_map`, the entry.
+:mod:`~vislandmark.mapping.joining`
+    :func:`join`: which placed marks are known marks, by joint compatibility of the maps.
 :mod:`~vislandmark.mapping.result`
     :class:`SurveyResult`: the new map, each mark's estimate and evidence, the report.
 :mod:`~vislandmark.mapping.figure`
@@ -27,6 +29,7 @@ figure import them when called.
 
 from .estimate import estimate_map
 from .figure import plot_survey, save_survey_plot
+from .joining import Joining, join
 from .result import LeftOut, MarkEstimate, Outlier, SurveyResult
 from .sightings import Sighting
 from .triangulation import MAX_RANGE, MIN_PARALLAX, Triangulation, parallax, triangulate
@@ -34,6 +37,7 @@ from .triangulation import MAX_RANGE, MIN_PARALLAX, Triangulation, parallax, tri
 __all__ = [
     "MAX_RANGE",
     "MIN_PARALLAX",
+    "Joining",
     "LeftOut",
     "MarkEstimate",
     "Outlier",
@@ -41,6 +45,7 @@ __all__ = [
     "SurveyResult",
     "Triangulation",
     "estimate_map",
+    "join",
     "parallax",
     "plot_survey",
     "save_survey_plot",

@@ -27,7 +27,6 @@ import numpy as np
 
 from .._validate import check_number, check_type
 from ..pose import DEFAULT_SIGMA, Camera, MarkMap, Pose
-from ..pose.geometry import _check_sigma
 from ..pose.motion import BIAS_STD, DRIFT, SCALE_STD, SLIP, TURN_SLIP
 from .odometry import frame_increments, increment_covariances
 from .result import SurveyResult
@@ -125,7 +124,7 @@ def estimate_map(
                 "The parameter `prior` must have a positive definite covariance "
                 f"(m^2, m rad, rad^2), got {cov.tolist()}"
             )
-    sigma = _check_sigma(sigma)
+    sigma = check_number(sigma, "sigma", low=1e-12)
     elevation_sigma = (
         sigma
         if elevation_sigma is None

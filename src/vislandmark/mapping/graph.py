@@ -440,6 +440,9 @@ class SurveyGraph:
                 "scale": float(self.calibration[1]),
                 "scale_std": float(math.sqrt(c_cov[1, 1])),
             }
+        placed_covariance = _joint_covariance(
+            marg, [j for j in problem.marks if not self.tracks[j].known], problem.heights
+        )
         placed = [e.mark() for e in estimates if not e.known]
         known_marks = self.known_map.marks if self.known_map is not None else ()
         name = self.known_map.name if self.known_map is not None else ""
@@ -460,7 +463,28 @@ class SurveyGraph:
             min_parallax=self.min_parallax,
             iterations=self.iterations,
             notes=tuple(self.notes),
+            placed_covariance=placed_covariance,
         )
+
+
+def _joint_covariance(marg, marks: list[int], heights) -> np.ndarray:
+    """The joint marginal covariance of the marks' (x, y, height), (3 M, 3 M); a mark without
+    a height variable has its height's row and column zero."""
+    keys, rows = [], []
+    for n, j in enumerate(marks):
+        keys.append(mark_key(j))
+        rows.append((3 * n, 2))
+        if j in heights:
+            keys.append(height_key(j))
+            rows.append((3 * n + 2, 1))
+    out = np.zeros((3 * len(marks), 3 * len(marks)))
+    if not keys:
+        return out
+    joint = marg.jointMarginalCovariance(gtsam.KeyVector(keys))
+    for a, (ra, na) in zip(keys, rows):
+        for b, (rb, nb) in zip(keys, rows):
+            out[ra : ra + na, rb : rb + nb] = joint.at(a, b)
+    return out
 
 
 def _pose_prior(prior):

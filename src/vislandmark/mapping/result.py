@@ -161,6 +161,10 @@ class SurveyResult:
         Levenberg-Marquardt iterations, over all solves.
     notes : tuple of str
         What the survey could not use, e.g. elevations without the camera's mount height.
+    placed_covariance : ndarray, shape (3 P, 3 P)
+        The joint covariance of the :attr:`placed` marks' (x, y, height), in their order, m^2
+        (a mark without a height: that row and column zero); their errors are correlated
+        through the poses they were seen from.
     """
 
     map: MarkMap
@@ -176,6 +180,7 @@ class SurveyResult:
     min_parallax: float
     iterations: int
     notes: tuple[str, ...] = ()
+    placed_covariance: np.ndarray = field(default=None, repr=False, compare=False)
 
     @property
     def placed(self) -> tuple[MarkEstimate, ...]:

@@ -57,6 +57,26 @@ class TrackRecord:
     marks: tuple[Mark | None, ...]
     reasons: tuple[str, ...]
 
+    @classmethod
+    def without_pose(
+        cls, frame, stamp, state, method, hypotheses, probabilities, detections, bearings, reason
+    ) -> TrackRecord:
+        """A record that claims no pose and uses no detection, each for ``reason``."""
+        n = len(detections)
+        return cls(
+            frame,
+            stamp,
+            state,
+            method,
+            None,
+            hypotheses,
+            probabilities,
+            detections,
+            bearings,
+            (None,) * n,
+            (reason,) * n,
+        )
+
     @property
     def used(self) -> tuple[int, ...]:
         """Indexes of the detections the pose used."""

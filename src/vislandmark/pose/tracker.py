@@ -257,18 +257,9 @@ class Tracker:
             reason = (
                 f"more than {self.max_hypotheses} poses fit; waiting for marks that tell them apart"
             )
-            record = TrackRecord(
-                index,
-                stamp,
-                self.state,
-                "none",
-                None,
-                (),
-                (),
-                detections,
-                tuple(float(b) for b in sightings.bearing),
-                (None,) * len(detections),
-                (reason,) * len(detections),
+            bearings = tuple(float(b) for b in sightings.bearing)
+            record = TrackRecord.without_pose(
+                index, stamp, self.state, "none", (), (), detections, bearings, reason
             )
             self._frame += 1
             return record
@@ -464,18 +455,8 @@ class Tracker:
         if not self._hyps:
             self.state = "lost" if self.state == "lost" else "starting"
             why = "no pose yet: " + why_no_start(sightings, self.index)
-            return TrackRecord(
-                index,
-                stamp,
-                self.state,
-                "none",
-                None,
-                (),
-                (),
-                detections,
-                bearings,
-                (None,) * n,
-                (why,) * n,
+            return TrackRecord.without_pose(
+                index, stamp, self.state, "none", (), (), detections, bearings, why
             )
         best = self._hyps[0]
         result, assoc = results.get(id(best), (None, None))
@@ -536,19 +517,9 @@ class Tracker:
             "ambiguous": f"ambiguous: {len(self._hyps)} poses fit",
             "starting": "the pose is not yet confirmed",
         }[self.state]
-        reasons = [why] * n
-        return TrackRecord(
-            index,
-            stamp,
-            self.state,
-            "ambiguous" if self.state == "ambiguous" else "none",
-            None,
-            poses,
-            probs,
-            detections,
-            bearings,
-            (None,) * n,
-            tuple(reasons),
+        method = "ambiguous" if self.state == "ambiguous" else "none"
+        return TrackRecord.without_pose(
+            index, stamp, self.state, method, poses, probs, detections, bearings, why
         )
 
     def _unexplained_in(self, sightings) -> bool:

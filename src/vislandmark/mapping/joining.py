@@ -1,0 +1,185 @@
+"""Which of a drive's placed marks are the known marks: joint compatibility of two maps.
+
+A survey started from a loose start pose places every mark it follows in the start pose's
+frame: the whole placed map is off the known one by that pose's error (and bent by the
+odometry's drift), and where identical marks repeat along an aisle, any one of them may be
+the known one nearest its place. :func:`join` decides by joint compatibility (Neira & Tardós
+2001, as for one frame's detections): a set of pairings (placed mark, known mark of its
+target) is compatible when the stacked differences of their positions, with the placed marks'
+*joint* covariance from the graph (whose correlations carry the common error of the start pose
+and the drift) and the known marks' std, and of their heights, pass a chi-square gate. The
+largest compatible set is taken, the least distant among those as large. Its pairings stand
+only where no rival contradicts them: a rival is a set at most :data:`SLACK` pairings smaller
+and within :data:`AMBIGUITY` of its log-likelihood; a known mark a rival pairs otherwise is
+reported as ambiguous, and paired with nothing. Two placed marks never seen in one frame may
+both be one known mark (a mark followed twice, before and after a gap).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..pose import MarkMap, chi2_quantile
+from ..pose.index import MARK_HEIGHT_STD
+
+GATE = 0.999
+"""Probability of the chi-square gate on the joint distance."""
+
+AMBIGUITY = math.log(99.0)
+"""A set of pairings this close to the best (log-likelihood, i.e. half the squared distance)
+is as possible as the best: 1 % odds."""
+
+SLACK = 1
+"""Sets of pairings this many smaller than the largest are rivals too (one of its pairings
+may be a mark off the known map that happens to fit)."""
+
+MAX_NODES = 200_000
+"""Most nodes of the search before it gives up as ambiguous."""
+
+MARK_STD = 0.005
+"""The std, metres, credited to a known mark without ``std`` (surveyed by hand)."""
+
+
+@dataclass(frozen=True)
+class Joining:
+    """The known mark each placed mark is, as far as the geometry tells.
+
+    Attributes
+    ----------
+    pairs : dict of str to str
+        Placed mark id -> known mark id.
+    ambiguous : tuple of str
+        Known marks that more than one placed mark could be.
+    d2 : float
+        The joint squared Mahalanobis distance of the pairs.
+    """
+
+    pairs: dict[str, str]
+    ambiguous: tuple[str, ...]
+    d2: float
+
+
+def join(placed, covariance, known: MarkMap, *, gate: float = GATE) -> Joining:
+    """Pair a survey's placed marks with the known marks by joint compatibility.
+
+    Parameters
+    ----------
+    placed : sequence of MarkEstimate
+        The placed marks (``SurveyResult.placed``): id, target, x, y, height, height_std.
+    covariance : array_like, shape (3 P, 3 P)
+        Their (x, y, height)'s joint covariance (``SurveyResult.placed_covariance``), m^2.
+    known : MarkMap
+    gate : float, keyword only
+        Probability of the chi-square gate.
+
+    Returns
+    -------
+    Joining
+    """
+    cov = np.asarray(covariance, dtype=float)
+    known_marks = list(known.marks)
+    options: list[list[int]] = []
+    for j, p in enumerate(placed):
+        fits = []
+        for k, m in enumerate(known_marks):
+            if m.target != p.target:
+                continue
+            d2, dof = _distance([j], [k], placed, cov, known_marks)
+            if d2 <= chi2_quantile(gate, dof):
+                fits.append(k)
+        options.append(fits)
+    search = _Search(placed, cov, known_marks, options, gate)
+    search.run()
+    if search.truncated or not search.leaves:
+        return Joining({}, tuple(sorted({known_marks[k].id for o in options for k in o})), 0.0)
+    best_count = max(len(pairs) for pairs, _ in search.leaves)
+    best_pairs, best_d2 = min(
+        ((pairs, d2) for pairs, d2 in search.leaves if len(pairs) == best_count),
+        key=lambda leaf: leaf[1],
+    )
+    best = dict(best_pairs)
+    ambiguous: set[int] = set()
+    for pairs, d2 in search.leaves:
+        if len(pairs) < best_count - SLACK or d2 > best_d2 + 2 * AMBIGUITY:
+            continue
+        for j, k in pairs:
+            if best.get(j) != k:
+                ambiguous.add(k)
+                if j in best:
+                    ambiguous.add(best[j])
+    return Joining(
+        {placed[j].id: known_marks[k].id for j, k in best.items() if k not in ambiguous},
+        tuple(sorted(known_marks[k].id for k in ambiguous)),
+        float(best_d2),
+    )
+
+
+def _distance(js, ks, placed, cov, known_marks) -> tuple[float, int]:
+    """The joint squared distance of pairings placed ``js`` -> known ``ks``, and its dof."""
+    rows, nu, extra = [], [], []
+    for j, k in zip(js, ks):
+        p, m = placed[j], known_marks[k]
+        sx, sy = m.std if m.std is not None else (MARK_STD, MARK_STD)
+        rows += [3 * j, 3 * j + 1]
+        nu += [m.x - p.x, m.y - p.y]
+        extra += [sx * sx, sy * sy]
+        if p.height is not None and m.height is not None and cov[3 * j + 2, 3 * j + 2] > 0:
+            rows.append(3 * j + 2)
+            nu.append(m.height - p.height)
+            extra.append(MARK_HEIGHT_STD**2)
+    s = cov[np.ix_(rows, rows)] + np.diag(extra)
+    v = np.array(nu)
+    try:
+        return float(v @ np.linalg.solve(s, v)), len(v)
+    except np.linalg.LinAlgError:
+        return math.inf, len(v)
+
+
+class _Search:
+    """Branch and bound over the placed marks: each paired with one of its fitting known
+    marks or none, keeping only jointly compatible sets (two placed marks seen in one frame
+    are never one known mark; two never seen together may be, a mark followed twice)."""
+
+    def __init__(self, placed, cov, known_marks, options, gate) -> None:
+        self.placed, self.cov, self.known = placed, cov, known_marks
+        self.gate = gate
+        self.order = [j for j in range(len(placed)) if options[j]]
+        self.options = options
+        self.leaves: list[tuple[tuple[tuple[int, int], ...], float]] = []
+        self.best_count = 0
+        self.nodes = 0
+        self.truncated = False
+
+    def run(self) -> None:
+        self._visit(0, ())
+
+    def _visit(self, pos: int, chosen: tuple[tuple[int, int], ...]) -> None:
+        self.nodes += 1
+        if self.nodes > MAX_NODES:
+            self.truncated = True
+            return
+        if len(chosen) + len(self.order) - pos < self.best_count:
+            return
+        if pos == len(self.order):
+            self.best_count = max(self.best_count, len(chosen))
+            d2 = _distance(*zip(*chosen), self.placed, self.cov, self.known)[0] if chosen else 0.0
+            self.leaves.append((chosen, d2))
+            return
+        j = self.order[pos]
+        frames = _seen(self.placed[j])
+        for k in self.options[j]:
+            if any(k == k2 and frames & _seen(self.placed[j2]) for j2, k2 in chosen):
+                continue
+            pairs = (*chosen, (j, k))
+            d2, dof = _distance(*zip(*pairs), self.placed, self.cov, self.known)
+            if d2 <= chi2_quantile(self.gate, dof):
+                self._visit(pos + 1, pairs)
+        self._visit(pos + 1, chosen)
+
+
+def _seen(mark) -> set[int]:
+    """The frames a placed mark was seen in, its outlying sightings' too."""
+    return set(mark.frames) | set(mark.outliers)
