@@ -30,10 +30,12 @@ import time
 import numpy as np
 from _common import print_table, ratio, single_thread
 
+from vislandmark.apps.survey import survey
 from vislandmark.mapping import estimate_map
 from vislandmark.mapping.odometry import frame_increments, increment_covariances
 from vislandmark.pose import MarkMap, Pose
 from vislandmark.recognition import Recognizer
+from vislandmark.sources import CapturedFrame
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.synth.drive import simulate_drive
 from vislandmark.synth.sightings import truth_sightings
@@ -103,6 +105,28 @@ def accuracy(result, drive) -> list:
         else f"{math.degrees(cal['heading_drift']):.2f}±"
         f"{math.degrees(cal['heading_drift_std']):.2f}",
         "-" if cal is None else f"{100 * cal['scale']:+.1f}±{100 * cal['scale_std']:.1f}",
+    ]
+
+
+def whole_survey(name, drive, known, prior) -> list:
+    """One row: :func:`vislandmark.survey` timed on the drive's frames, rendered beforehand,
+    started from the true start with a std of 0.3 m and 5°; errors against the nearest mark."""
+    frames = [CapturedFrame(i, float(s), drive.image(i), "sim") for i, s in enumerate(drive.stamps)]
+    x, y, h = drive.truth[0]
+    start = Pose(x, y, h, np.diag([0.3**2, 0.3**2, math.radians(5.0) ** 2]))
+    t0 = time.perf_counter()
+    result = survey(frames, known, camera=drive.camera, odometry=drive.odometry, prior=start)
+    elapsed = time.perf_counter() - t0
+    truth = drive.scene.mark_map()
+    err = [min(math.hypot(m.x - t.x, m.y - t.y) for t in truth.marks) for m in result.placed]
+    return [
+        name,
+        len(drive),
+        elapsed,
+        len(result.placed),
+        sum(m.known for m in result.marks),
+        100 * float(np.median(err)) if err else "-",
+        100 * float(max(err)) if err else "-",
     ]
 
 
@@ -272,6 +296,12 @@ def main() -> None:
             "scale %",
         ],
         table,
+    )
+    print_table(
+        "the whole survey, one core: vislandmark.survey on the rendered frames (recognition, "
+        "following, the known marks joined, the solves), from a start of 0.3 m, 5°",
+        ["drive", "frames", "survey s", "placed", "known seen", "median cm", "max cm"],
+        [whole_survey(*d) for d in drives(args.frames, args.fps)],
     )
     print_table(
         "linearising the odometry, median ms (ratio to CustomFactor's linearize)",

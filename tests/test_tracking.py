@@ -263,6 +263,20 @@ def test_a_vehicle_standing_still_does_not_grow_confident_on_one_view():
     assert np.trace(last[:2, :2]) >= 0.9 * np.trace(first[:2, :2])
 
 
+def test_a_still_vehicle_whose_detections_change_keeps_each_frames_own_pairs():
+    drive = _aisle("coded")
+    frames = _projected(drive, drop=0.0)
+    many = next(f for f in frames if len(f) >= 3)
+    stamps = drive.stamps[0] + np.arange(6) / FPS
+    still = Odometry(stamps, np.zeros(6), np.zeros(6), np.zeros(6))
+    tracker = Tracker(drive.mark_map(), drive.camera, odometry=still, prior=_prior(drive, 0.3, 5))
+    odd = dataclasses.replace(many[0], center=(20.0, 20.0), box=(10.0, 10.0, 30.0, 30.0))
+    for k, s in enumerate(stamps):
+        shown = [odd, *many] if k % 2 == 0 else [odd, many[0]]
+        r = tracker.step(shown, s, frame=k)
+        assert len(r.marks) == len(r.reasons) == len(shown)
+
+
 def test_an_ambiguous_record_lists_its_candidates_in_json():
     drive = _aisle("equal")
     records = _run(drive, _projected(drive))

@@ -100,6 +100,12 @@ def location_json(image: str, result: Recognition, location: Location) -> dict:
         "pose": None if location.pose is None else location.pose.to_json(),
         "method": location.method,
         "message": location.message,
+        "candidates": [
+            {**p.to_json(), "probability": round(w, 4)}
+            for p, w in zip(location.hypotheses, location.probabilities)
+        ]
+        if location.pose is None
+        else [],
     }
     out["detections"] = [
         {

@@ -314,6 +314,8 @@ class Tracker:
             sightings, self.index, means, covs, camera, self.model, self.recognized
         )
         if not fuse:
+            for h, result in zip(self._hyps, found):
+                h.pairs = result.best.pairs
             return {id(h): (result, result.best) for h, result in zip(self._hyps, found)}
         for h, result in zip(list(self._hyps), found):
             best = result.best.score
