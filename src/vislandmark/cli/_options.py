@@ -13,10 +13,11 @@ from typing import TextIO
 import numpy as np
 
 from .._engine import engine_for
+from .._progress import ProgressBar
 from ..extraction.logtable import LogTable
 from ..pose import DEFAULT_SIGMA, Camera, Pose
 from ..recognition.recognizer import Recognition, Recognizer
-from ..sources import MAX_PIXELS, is_bag, read_image, read_odometry
+from ..sources import MAX_PIXELS, is_bag, open_source, read_image, read_odometry
 from ..targets import Target, builtin_targets, resolve_target
 
 EXIT_OK = 0
@@ -314,6 +315,19 @@ def odometry_from(args: argparse.Namespace, *, required: bool = False):
             print_warning(f"{display_name(args.source)}: no odometry topic; going without")
             return None
         raise
+
+
+def open_drive(args: argparse.Namespace, bits: int, max_pixels: int):
+    """The recording ``args.source`` (``--topic``) opened, and its progress bar on stderr
+    (``--progress``)."""
+    source = open_source(args.source, bits=bits, topic=args.topic, max_pixels=max_pixels)
+    bar = ProgressBar(
+        source.total,
+        label=Path(source.name).name or source.name,
+        enabled=args.progress,
+        stream=sys.stderr,
+    )
+    return source, bar
 
 
 def add_camera_option(p: argparse.ArgumentParser) -> None:

@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-from .._progress import ProgressBar
 from ..apps.survey import survey
 from ..mapping import save_survey_plot
 from ..pose import MarkMap
-from ..sources import open_source
 from ._options import (
     EXIT_OK,
     InputError,
@@ -28,6 +25,7 @@ from ._options import (
     display_name,
     max_pixels_from,
     odometry_from,
+    open_drive,
     print_warning,
     prior_from,
     recognizer_from,
@@ -100,15 +98,7 @@ def run(args: argparse.Namespace) -> int:
             f"{display_name(args.source)}: a survey needs the drive's odometry "
             "(--odom-topic or --odom-csv)"
         )
-    source = open_source(
-        args.source, bits=recognizer.table.bits, topic=args.topic, max_pixels=max_pixels_from(args)
-    )
-    bar = ProgressBar(
-        source.total,
-        label=Path(source.name).name or source.name,
-        enabled=args.progress,
-        stream=sys.stderr,
-    )
+    source, bar = open_drive(args, recognizer.table.bits, max_pixels_from(args))
     try:
         result = survey(
             source,

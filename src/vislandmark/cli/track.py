@@ -10,10 +10,8 @@ import sys
 import time
 from pathlib import Path
 
-from .._progress import ProgressBar
 from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
-from ..sources import open_source
 from ..targets import builtin_targets
 from ._options import (
     EXIT_BAD_INPUT,
@@ -33,6 +31,7 @@ from ._options import (
     display_name,
     max_pixels_from,
     odometry_from,
+    open_drive,
     print_error,
     print_warning,
     prior_from,
@@ -130,15 +129,7 @@ def run(args: argparse.Namespace) -> int:
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
     if out_path is not None and os.path.exists(out_path):
         raise InputError(f"-o/--out {display_name(out_path)}: already exists")
-    source = open_source(
-        args.source, bits=recognizer.table.bits, topic=args.topic, max_pixels=max_pixels
-    )
-    bar = ProgressBar(
-        source.total,
-        label=Path(source.name).name or source.name,
-        enabled=args.progress,
-        stream=sys.stderr,
-    )
+    source, bar = open_drive(args, recognizer.table.bits, max_pixels)
     counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()
     camera_name = f"--camera {display_name(args.camera)}" if args.camera else None
