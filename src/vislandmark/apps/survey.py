@@ -33,6 +33,7 @@ import numpy as np
 
 from .._validate import check_type
 from ..mapping import Sighting, SurveyResult, estimate_map, join, triangulate
+from ..mapping.estimate import RELATIVE_TOLERANCE
 from ..pose import DEFAULT_SIGMA, AssociationModel, Camera, MarkMap, Pose, Tracker
 from ..pose.motion import Odometry, OdometryTrack, step
 from ..pose.sightings import Sightings
@@ -56,6 +57,12 @@ UNMAPPED_RATE = 2.0
 drive without a prior: a survey's map is incomplete by design, and a tracker that took every
 mark off it for a rare false find would place the drive where the known marks' pattern
 repeats among the unknown ones."""
+
+JOIN_TOLERANCE = 1e-3
+"""The relative decrease of the cost at which the solve of the drive's map without the known
+marks stops: that map only decides which placed marks are known ones (without them the
+odometry's drift is barely observed, and Levenberg-Marquardt crawls along it), and every pose
+and mark is solved again with them."""
 
 NEW_PREFIX = "N"
 """Ids of the marks a survey places: N1, N2, ... (a known id is never reused)."""
@@ -145,9 +152,16 @@ def survey(
     taken = {m.id for m in known.marks}
     motion = OdometryTrack(odometry)
 
-    def solve(sightings, marks):
+    def solve(sightings, marks, tolerance=RELATIVE_TOLERANCE):
         return estimate_map(
-            stamps, motion, sightings, marks, prior=prior, camera=camera, sigma=sigma
+            stamps,
+            motion,
+            sightings,
+            marks,
+            prior=prior,
+            camera=camera,
+            sigma=sigma,
+            tolerance=tolerance,
         )
 
     if prior is not None:
@@ -155,7 +169,7 @@ def survey(
         if known.marks:
             alone = {tid: f"m{tid}" for kept, _ in followed for _, tid in kept}
             local, names = _sightings_of(followed, alone, taken)
-            fixed = _joined(alone, names, solve(local, None), known)
+            fixed = _joined(alone, names, solve(local, None, JOIN_TOLERANCE), known)
         poses = _dead_reckoned(stamps, motion, prior)
     else:
         poses, fixed = _located(seen, stamps, followed, known, camera, odometry, sigma, recognized)

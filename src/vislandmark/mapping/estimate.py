@@ -33,6 +33,9 @@ from .result import SurveyResult
 from .sightings import tracks_of
 from .triangulation import MAX_RANGE, MIN_PARALLAX
 
+RELATIVE_TOLERANCE = 1e-7
+"""A solve stops when an iteration lowers the cost by less than this fraction of it."""
+
 
 def estimate_map(
     stamps,
@@ -52,6 +55,7 @@ def estimate_map(
     drift: float = DRIFT,
     bias_std: float = BIAS_STD,
     scale_std: float = SCALE_STD,
+    tolerance: float = RELATIVE_TOLERANCE,
 ) -> SurveyResult:
     """Survey the map from a drive: every frame's pose and every new mark, jointly.
 
@@ -87,6 +91,8 @@ def estimate_map(
         The odometry's random errors: m / sqrt(m), rad / sqrt(rad), rad / sqrt(m).
     bias_std, scale_std : float, keyword only
         Prior std of the heading drift (rad / m) and the distance scale (fraction).
+    tolerance : float, keyword only
+        A solve stops when an iteration lowers its cost by less than this fraction of it.
 
     Returns
     -------
@@ -159,6 +165,7 @@ def estimate_map(
         max_range=max_range,
         calibrate=calibrate,
         prior_std=(bias_std, scale_std),
+        tolerance=check_number(tolerance, "tolerance", low=1e-15, high=0.5),
     )
     return survey.run()
 

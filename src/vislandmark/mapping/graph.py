@@ -56,7 +56,8 @@ class SurveyGraph:
     the increments ``d``, ``dturn`` and their ``covariance``, the ``tracks``
     (:func:`~vislandmark.mapping.sightings.tracks_of`), the ``known`` map, the ``prior``, the
     camera's ``mount_height`` (or None), the noises, ``min_parallax``, ``max_range``,
-    ``calibrate`` and the calibration's ``prior_std`` (rad / m, fraction).
+    ``calibrate``, the calibration's ``prior_std`` (rad / m, fraction) and the solves'
+    ``tolerance``.
     """
 
     def __init__(
@@ -76,6 +77,7 @@ class SurveyGraph:
         max_range,
         calibrate,
         prior_std,
+        tolerance,
     ) -> None:
         self.stamps = stamps
         self.n = len(stamps)
@@ -92,6 +94,7 @@ class SurveyGraph:
         self.max_range = max_range
         self.calibrate = calibrate
         self.prior_std = np.asarray(prior_std, dtype=float)
+        self.tolerance = tolerance
         self.poses = np.full((self.n, 3), np.nan)
         self.calibration = np.zeros(2)
         self.xy: dict[int, np.ndarray] = {}
@@ -298,7 +301,7 @@ class SurveyGraph:
         """Build, solve and keep the estimates of frames lo..hi; the problem and its values."""
         problem = self._build(lo, hi, robust)
         try:
-            values, iterations = optimize(problem)
+            values, iterations = optimize(problem, tolerance=self.tolerance)
         except SolveError as exc:
             raise DegenerateGeometry(
                 f"the sightings and the odometry do not determine every pose and mark of "

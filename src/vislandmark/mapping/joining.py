@@ -7,11 +7,12 @@ the known one nearest its place. :func:`join` decides by joint compatibility (Ne
 2001, as for one frame's detections): a set of pairings (placed mark, known mark of its
 target) is compatible when the stacked differences of their positions, with the placed marks'
 *joint* covariance from the graph (whose correlations carry the common error of the start pose
-and the drift) and the known marks' std, and of their heights, pass a chi-square gate. The
-largest compatible set is taken, the least distant among those as large. Its pairings stand
-only where no rival contradicts them: a rival is a set at most :data:`SLACK` pairings smaller
-and within :data:`AMBIGUITY` of its log-likelihood; a known mark a rival pairs otherwise is
-reported as ambiguous, and paired with nothing. Two placed marks never seen in one frame may
+and the drift) and the known marks' std, and of their heights, pass a chi-square gate. Each
+compatible set is scored by its log-likelihood against every placed mark being new: minus
+half its squared distance, plus :data:`PAIRING_GAIN` a pairing. The best set's pairings stand
+only where no rival contradicts them: a rival is a set within :data:`AMBIGUITY` of its score;
+a known mark a rival pairs otherwise is reported as ambiguous, and paired with nothing. Two
+placed marks never seen in one frame may
 both be one known mark (a mark followed twice, before and after a gap).
 """
 
@@ -32,9 +33,10 @@ AMBIGUITY = math.log(99.0)
 """A set of pairings this close to the best (log-likelihood, i.e. half the squared distance)
 is as possible as the best: 1 % odds."""
 
-SLACK = 1
-"""Sets of pairings this many smaller than the largest are rivals too (one of its pairings
-may be a mark off the known map that happens to fit)."""
+PAIRING_GAIN = math.log(20.0)
+"""What pairing a placed mark with a known mark adds to a set's log-likelihood: a placed mark
+that fits a known mark is taken to be it twenty times as often as another mark of its target
+that the known map lacks."""
 
 MAX_NODES = 200_000
 """Most nodes of the search before it gives up as ambiguous."""
@@ -95,15 +97,13 @@ def join(placed, covariance, known: MarkMap, *, gate: float = GATE) -> Joining:
     search.run()
     if search.truncated or not search.leaves:
         return Joining({}, tuple(sorted({known_marks[k].id for o in options for k in o})), 0.0)
-    best_count = max(len(pairs) for pairs, _ in search.leaves)
-    best_pairs, best_d2 = min(
-        ((pairs, d2) for pairs, d2 in search.leaves if len(pairs) == best_count),
-        key=lambda leaf: leaf[1],
-    )
+    scores = [PAIRING_GAIN * len(pairs) - d2 / 2 for pairs, d2 in search.leaves]
+    top = int(np.argmax(scores))
+    best_pairs, best_d2 = search.leaves[top]
     best = dict(best_pairs)
     ambiguous: set[int] = set()
-    for pairs, d2 in search.leaves:
-        if len(pairs) < best_count - SLACK or d2 > best_d2 + 2 * AMBIGUITY:
+    for (pairs, _), score in zip(search.leaves, scores):
+        if score < scores[top] - AMBIGUITY:
             continue
         for j, k in pairs:
             if best.get(j) != k:

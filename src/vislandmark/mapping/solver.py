@@ -19,9 +19,6 @@ from .factors import State
 MAX_ITERATIONS = 100
 """Most Levenberg-Marquardt iterations of one solve."""
 
-RELATIVE_TOLERANCE = 1e-7
-"""A solve stops when an iteration lowers the cost by less than this fraction of it."""
-
 _LAMBDA = (1e-5, 1e-10, 1e6)
 """Levenberg-Marquardt's damping: initial, least and greatest."""
 
@@ -98,12 +95,19 @@ def _dim(key: int) -> int:
     return {"x": 3, "l": 2, "h": 1, "c": 2}[chr(gtsam.Symbol(key).chr())]
 
 
-def optimize(problem: Problem, *, max_iterations: int = MAX_ITERATIONS):
+def optimize(
+    problem: Problem,
+    *,
+    tolerance: float,
+    max_iterations: int = MAX_ITERATIONS,
+):
     """Levenberg-Marquardt from ``problem.values`` to the least cost.
 
     Each iteration first tries the step of the last damping that worked, starting undamped
     (Gauss-Newton); when a step raises the cost, lambda grows from 1e-5 by ten until one lowers
-    it, and after each success shrinks by ten (to none below 1e-10).
+    it, and after each success shrinks by ten (to none below 1e-10). It stops after
+    ``max_iterations``, or when an iteration lowers the cost by less than ``tolerance`` times
+    the cost.
 
     Returns
     -------
@@ -141,7 +145,7 @@ def optimize(problem: Problem, *, max_iterations: int = MAX_ITERATIONS):
                 lam = lam / 10 if lam / 10 >= _LAMBDA[1] else 0.0
                 break
             lam = _LAMBDA[0] if lam == 0 else lam * 10
-        if decrease is None or decrease <= RELATIVE_TOLERANCE * max(cost, 1e-12):
+        if decrease is None or decrease <= tolerance * max(cost, 1e-12):
             break
     return values, iterations
 
