@@ -456,7 +456,7 @@ class Tracker:
         poses = tuple(h.filter.pose for h in self._hyps)
         if not self._hyps:
             self.state = "lost" if self.state == "lost" else "starting"
-            why = "no pose yet: " + why_no_start(sightings, self.index)
+            why = why_no_start(sightings, self.index)
             return TrackRecord.without_pose(
                 index, stamp, self.state, "none", (), (), detections, bearings, why
             )
