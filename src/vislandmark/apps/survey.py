@@ -42,7 +42,7 @@ from ..recognition import Recognizer
 from ..sources import MAX_PIXELS
 from ..sources.bags import read_odometry
 from ..targets import builtin_targets
-from .track import frames_of, map_targets
+from .track import fitted_frames, map_targets
 
 MERGE_DISTANCE = 0.25
 """Followed marks of one target whose rays meet within this (metres) are one mark, when they
@@ -143,7 +143,7 @@ def survey(
             pixel_aspect=camera.fy / camera.fx,
         )
     recognized = [t.name for t in recognizer.targets]
-    note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=3))
+    note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=5))
     stamps, seen = _recognize(frames, recognizer, camera, topic, max_pixels, note, on_frame)
     if not stamps:
         raise ValueError("the drive holds no frame")
@@ -187,17 +187,9 @@ def survey(
 def _recognize(frames, recognizer, camera, topic, max_pixels, note, on_frame):
     """(stamps, per frame (camera, detections)) of every frame of the source."""
     stamps, seen = [], []
-    fitted = camera
-    for frame in frames_of(frames, topic, max_pixels):
-        height, width = frame.image.shape
-        if (width, height) != (fitted.width, fitted.height):
-            scaled = camera.for_frame(width, height)
-            if scaled is not camera:
-                note(
-                    f"the camera is calibrated for {camera.width}x{camera.height} pixels; the "
-                    f"frames are {width}x{height}: using it scaled by {width / camera.width:g}"
-                )
-            fitted = scaled
+    for frame, fitted in fitted_frames(
+        frames, camera, topic=topic, max_pixels=max_pixels, note=note
+    ):
         stamps.append(frame.timestamp)
         seen.append((fitted, tuple(recognizer.recognize(frame.image).detections)))
         if on_frame is not None:

@@ -44,7 +44,7 @@ __all__ = [
     "DETECTIONS_TOPIC",
     "POSE_TOPIC",
     "TrackRecord",
-    "frames_of",
+    "fitted_frames",
     "map_recognizer",
     "map_targets",
     "track",
@@ -85,12 +85,35 @@ def map_recognizer(mark_map: MarkMap, camera: Camera, targets=None) -> Recognize
     return Recognizer(map_targets(mark_map, targets), pixel_aspect=camera.fy / camera.fx)
 
 
-def frames_of(frames, topic: str | None, max_pixels: int) -> Iterable[CapturedFrame]:
-    """The frames of ``frames``: a source as it is, a path opened (``topic`` its image topic,
-    frames larger than ``max_pixels`` pixels refused)."""
+def fitted_frames(
+    frames, camera: Camera, *, topic: str | None, max_pixels: int, note, camera_name=None
+) -> Iterator[tuple[CapturedFrame, Camera]]:
+    """Each frame of ``frames`` (a source as it is; a path opened, ``topic`` its image topic,
+    frames larger than ``max_pixels`` pixels refused) with ``camera`` for its size: itself, or
+    scaled to a frame of another resolution and the same aspect ratio (said through ``note``
+    at each change of size). ``camera_name`` is what the messages call the camera.
+
+    Raises
+    ------
+    ValueError
+        A frame of another aspect ratio than the camera's.
+    """
     if isinstance(frames, (str, os.PathLike)):
-        return open_source(frames, topic=topic, max_pixels=max_pixels)
-    return frames
+        frames = open_source(frames, topic=topic, max_pixels=max_pixels)
+    what = camera_name or f"the camera ({camera.name or 'unnamed'})"
+    fitted = camera
+    for frame in frames:
+        if frame.image.shape != (fitted.height, fitted.width):
+            height, width = frame.image.shape
+            scaled = camera.for_frame(width, height, source=what)
+            if scaled is not camera:
+                note(
+                    f"{what} is calibrated for {camera.width}x{camera.height} pixels; frame "
+                    f"{frame.index} is {width}x{height}, the same aspect ratio: using it "
+                    f"scaled by {width / camera.width:g}"
+                )
+            fitted = scaled
+        yield frame, fitted
 
 
 def track(
@@ -199,23 +222,11 @@ def track(
         adaptive=adaptive,
         confidence=confidence,
     )
-    source = frames_of(frames, topic, max_pixels)
-    given, fitted = camera, camera
-    what = camera_name or f"the camera ({camera.name or 'unnamed'})"
-    note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=3))
-    for frame in source:
-        image = frame.image
-        if image.shape != (fitted.height, fitted.width):
-            height, width = image.shape
-            scaled = given.for_frame(width, height, source=what)
-            if scaled is not given:
-                note(
-                    f"{what} is calibrated for {given.width}x{given.height} pixels; frame "
-                    f"{frame.index} is {width}x{height}, the same aspect ratio: using it "
-                    f"scaled by {width / given.width:g}"
-                )
-            fitted = scaled
-        detections = recognizer.recognize(image).detections
+    note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=4))
+    for frame, fitted in fitted_frames(
+        frames, camera, topic=topic, max_pixels=max_pixels, note=note, camera_name=camera_name
+    ):
+        detections = recognizer.recognize(frame.image).detections
         yield tracker.step(detections, frame.timestamp, frame=frame.index, camera=fitted)
 
 
