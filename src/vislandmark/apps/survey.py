@@ -34,8 +34,9 @@ import numpy as np
 from .._validate import check_type
 from ..mapping import Sighting, SurveyResult, estimate_map, join, triangulate
 from ..mapping.estimate import RELATIVE_TOLERANCE
+from ..mapping.odometry import frame_increments, propagate
 from ..pose import DEFAULT_SIGMA, AssociationModel, Camera, MarkMap, Pose, Tracker
-from ..pose.motion import Odometry, OdometryTrack, step
+from ..pose.motion import Odometry, step
 from ..pose.sightings import Sightings
 from ..pose.tracks import Tracks
 from ..recognition import Recognizer
@@ -148,14 +149,15 @@ def survey(
     if not stamps:
         raise ValueError("the drive holds no frame")
     preferred = {m.target for m in known.marks}
-    followed = _followed(seen, stamps, odometry, sigma, recognized, preferred)
+    _, d, dturn = frame_increments(stamps, odometry)
+    steps = np.column_stack([d, dturn])
+    followed = _followed(seen, steps, sigma, recognized, preferred)
     taken = {m.id for m in known.marks}
-    motion = OdometryTrack(odometry)
 
     def solve(sightings, marks, tolerance=RELATIVE_TOLERANCE):
         return estimate_map(
             stamps,
-            motion,
+            steps,
             sightings,
             marks,
             prior=prior,
@@ -170,9 +172,11 @@ def survey(
             alone = {tid: f"m{tid}" for kept, _ in followed for _, tid in kept}
             local, names = _sightings_of(followed, alone, taken)
             fixed = _joined(alone, names, solve(local, None, JOIN_TOLERANCE), known)
-        poses = _dead_reckoned(stamps, motion, prior)
+        poses = np.vstack([prior.vector, propagate(prior.vector, d, dturn, 0.0, 0.0)])
     else:
-        poses, fixed = _located(seen, stamps, followed, known, camera, odometry, sigma, recognized)
+        poses, fixed = _located(
+            seen, stamps, steps, followed, known, camera, odometry, sigma, recognized
+        )
     keys = _identify(followed, poses, known, sigma, fixed)
     sightings, _ = _sightings_of(followed, keys, taken)
     result = solve(sightings, known)
@@ -197,7 +201,7 @@ def _recognize(frames, recognizer, camera, topic, max_pixels, note, on_frame):
     return stamps, seen
 
 
-def _followed(seen, stamps, odometry, sigma, recognized, preferred):
+def _followed(seen, steps, sigma, recognized, preferred):
     """Every detection of a recognised target followed from frame to frame, one per object:
     per frame, ((detection index, object id), ...) and the frame's sightings.
 
@@ -206,7 +210,6 @@ def _followed(seen, stamps, odometry, sigma, recognized, preferred):
     when it has one, else the one it was seen as most often; its other detections are left
     out."""
     follow = Tracks(AssociationModel(sigma=sigma))
-    motion = OdometryTrack(odometry)
     parent: dict[int, int] = {}
 
     def root(t: int) -> int:
@@ -215,12 +218,9 @@ def _followed(seen, stamps, odometry, sigma, recognized, preferred):
         return t
 
     frames = []
-    last = None
-    for (cam, detections), stamp in zip(seen, stamps):
+    for k, (cam, detections) in enumerate(seen):
         obs = Sightings.from_detections(detections, cam)
-        increment = (0.0, 0.0) if last is None else motion.between(last, stamp)
-        last = stamp
-        ids = follow.step(obs, increment)
+        ids = follow.step(obs, (0.0, 0.0) if k == 0 else tuple(steps[k - 1]))
         mine = [i for i in range(len(obs)) if obs.targets[i] in recognized]
         for a in mine:
             for b in mine:
@@ -244,7 +244,7 @@ def _followed(seen, stamps, odometry, sigma, recognized, preferred):
     return out
 
 
-def _located(seen, stamps, followed, known, camera, odometry, sigma, recognized):
+def _located(seen, stamps, steps, followed, known, camera, odometry, sigma, recognized):
     """A pose per frame to cast rays from, and the known mark each detection was used as,
     when no start pose is given.
 
@@ -263,8 +263,6 @@ def _located(seen, stamps, followed, known, camera, odometry, sigma, recognized)
     ValueError
         The tracker never claims a pose.
     """
-    motion = OdometryTrack(odometry)
-    inc = [motion.between(a, b) for a, b in zip(stamps[:-1], stamps[1:])]
     tracker = Tracker(
         known,
         camera,
@@ -284,9 +282,9 @@ def _located(seen, stamps, followed, known, camera, odometry, sigma, recognized)
     poses = np.empty((len(stamps), 3))
     poses[first] = claimed[first]
     for k in range(first + 1, len(stamps)):
-        poses[k] = claimed[k] if claimed[k] is not None else step(poses[k - 1], *inc[k - 1])
-    for k in range(first - 1, -1, -1):
-        poses[k] = _back(poses[k + 1], *inc[k])
+        poses[k] = claimed[k] if claimed[k] is not None else step(poses[k - 1], *steps[k - 1])
+    if first > 0:
+        poses[:first] = propagate(poses[first], *steps[:first].T, 0.0, 0.0, backwards=True)
     votes: dict[int, dict[str, int]] = {}
     for k, (kept, _) in enumerate(followed):
         for i, tid in kept:
@@ -294,15 +292,6 @@ def _located(seen, stamps, followed, known, camera, odometry, sigma, recognized)
                 v = votes.setdefault(tid, {})
                 v[used[k][i]] = v.get(used[k][i], 0) + 1
     return poses, {tid: max(v, key=v.get) for tid, v in votes.items()}
-
-
-def _dead_reckoned(stamps, motion: OdometryTrack, start: Pose) -> np.ndarray:
-    """Every frame's pose from ``start`` by the odometry alone, (N, 3)."""
-    poses = np.empty((len(stamps), 3))
-    poses[0] = start.vector
-    for k in range(1, len(stamps)):
-        poses[k] = step(poses[k - 1], *motion.between(stamps[k - 1], stamps[k]))
-    return poses
 
 
 def _joined(keys, names, local: SurveyResult, known: MarkMap) -> dict[int, str]:
@@ -327,12 +316,6 @@ def _joined(keys, names, local: SurveyResult, known: MarkMap) -> dict[int, str]:
         for tid, key in keys.items()
         if names.get(key) in joining.pairs
     }
-
-
-def _back(pose, d, dturn):
-    """The pose one increment (d, dturn) before ``pose``."""
-    mid = pose[2] - dturn / 2
-    return np.array([pose[0] - d * math.cos(mid), pose[1] - d * math.sin(mid), pose[2] - dturn])
 
 
 def _identify(followed, poses, known, sigma, fixed):
