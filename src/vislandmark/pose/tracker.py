@@ -525,27 +525,15 @@ class Tracker:
         )
 
     def _unexplained_in(self, sightings) -> bool:
-        """Whether the best hypothesis leaves a detection of a mapped target unpaired (and not
-        one object with a paired one) in a frame of two or more such detections: another
-        pose may explain it, so proposals are sought."""
-        best = self._hyps[0]
-        on_map = [i for i, t in enumerate(sightings.targets) if self.index.target_code(t) >= 0]
-        if len(on_map) < 2:
-            return False
-        paired = {d for d, _ in best.pairs}
-        return any(
-            i not in paired and not any(sightings.conflicts[i, d] for d in paired) for i in on_map
-        )
+        """Whether the best hypothesis leaves a detection of a mapped target unexplained in a
+        frame of two or more such detections: another pose may explain it, so proposals are
+        sought."""
+        on_map, free, _ = self._left_unpaired(self._hyps[0], sightings)
+        return len(on_map) >= 2 and bool(free)
 
     def _watch(self, best: _Hypothesis, sightings) -> None:
         """Count the frames whose on-map detections the best hypothesis cannot explain."""
-        on_map = [i for i, t in enumerate(sightings.targets) if self.index.target_code(t) >= 0]
-        paired = {d for d, _ in best.pairs}
-        free = [
-            i
-            for i in on_map
-            if i not in paired and not any(sightings.conflicts[i, d] for d in paired)
-        ]
+        _, free, paired = self._left_unpaired(best, sightings)
         if len(free) >= 2 and len(paired) < len(free):
             self._unexplained += 1
         elif paired:
@@ -554,6 +542,18 @@ class Tracker:
                 self.state = "ambiguous"
         if self._unexplained >= self.lost_frames and best.confirmed:
             self.state = "lost"
+
+    def _left_unpaired(self, h: _Hypothesis, sightings) -> tuple[list[int], list[int], set[int]]:
+        """The frame's detections of mapped targets, those of them hypothesis ``h`` leaves
+        unpaired (and not one object with a paired one), and those it pairs."""
+        on_map = [i for i, t in enumerate(sightings.targets) if self.index.target_code(t) >= 0]
+        paired = {d for d, _ in h.pairs}
+        free = [
+            i
+            for i in on_map
+            if i not in paired and not any(sightings.conflicts[i, d] for d in paired)
+        ]
+        return on_map, free, paired
 
 
 def _twin(means, covs, kept: list[int], j: int) -> int | None:
