@@ -141,7 +141,11 @@ def _distance(js, ks, placed, cov, known_marks) -> tuple[float, int]:
 class _Search:
     """Branch and bound over the placed marks: each paired with one of its fitting known
     marks or none, keeping only jointly compatible sets (two placed marks seen in one frame
-    are never one known mark; two never seen together may be, a mark followed twice)."""
+    are never one known mark; two never seen together may be, a mark followed twice).
+
+    Every set whose score could come within :data:`AMBIGUITY` of the best is a leaf: a
+    branch is cut when even pairing every placed mark left could not bring it there (the
+    squared distance only grows as pairings are added)."""
 
     def __init__(self, placed, cov, known_marks, options, gate) -> None:
         self.placed, self.cov, self.known = placed, cov, known_marks
@@ -149,23 +153,23 @@ class _Search:
         self.order = [j for j in range(len(placed)) if options[j]]
         self.options = options
         self.leaves: list[tuple[tuple[tuple[int, int], ...], float]] = []
-        self.best_count = 0
+        self.best_score = -math.inf
         self.nodes = 0
         self.truncated = False
 
     def run(self) -> None:
-        self._visit(0, ())
+        self._visit(0, (), 0.0)
 
-    def _visit(self, pos: int, chosen: tuple[tuple[int, int], ...]) -> None:
+    def _visit(self, pos: int, chosen: tuple[tuple[int, int], ...], d2: float) -> None:
         self.nodes += 1
         if self.nodes > MAX_NODES:
             self.truncated = True
             return
-        if len(chosen) + len(self.order) - pos < self.best_count:
+        reach = PAIRING_GAIN * (len(chosen) + len(self.order) - pos) - d2 / 2
+        if reach < self.best_score - AMBIGUITY:
             return
         if pos == len(self.order):
-            self.best_count = max(self.best_count, len(chosen))
-            d2 = _distance(*zip(*chosen), self.placed, self.cov, self.known)[0] if chosen else 0.0
+            self.best_score = max(self.best_score, PAIRING_GAIN * len(chosen) - d2 / 2)
             self.leaves.append((chosen, d2))
             return
         j = self.order[pos]
@@ -174,10 +178,10 @@ class _Search:
             if any(k == k2 and frames & _seen(self.placed[j2]) for j2, k2 in chosen):
                 continue
             pairs = (*chosen, (j, k))
-            d2, dof = _distance(*zip(*pairs), self.placed, self.cov, self.known)
-            if d2 <= chi2_quantile(self.gate, dof):
-                self._visit(pos + 1, pairs)
-        self._visit(pos + 1, chosen)
+            d2_pairs, dof = _distance(*zip(*pairs), self.placed, self.cov, self.known)
+            if d2_pairs <= chi2_quantile(self.gate, dof):
+                self._visit(pos + 1, pairs, d2_pairs)
+        self._visit(pos + 1, chosen, d2)
 
 
 def _seen(mark) -> set[int]:
