@@ -422,16 +422,20 @@ class PoseFilter:
             res = model.residual(pred, rows)
             return float(d @ info @ d + res @ np.linalg.solve(r, res))
 
-        x = x0.copy()
-        pred, h3, r = model.at(x, rows)
-        current = cost(x, pred, r)
-        for _ in range(ITERATIONS if iterate else 1):
+        def kalman_gain(h3, r):
             h = np.zeros((len(rows), 5))
             h[:, :3] = h3
             ph = p0 @ h.T
             gain = np.linalg.solve(h @ ph + r, ph.T).T
             if not learning:
                 gain[3:] = 0.0
+            return gain, h
+
+        x = x0.copy()
+        pred, h3, r = model.at(x, rows)
+        current = cost(x, pred, r)
+        for _ in range(ITERATIONS if iterate else 1):
+            gain, _ = kalman_gain(h3, r)
             step_ = x0 + gain @ (model.residual(pred, rows) - h3 @ (x0[:3] - x[:3]))
             if not iterate:
                 x = step_
@@ -449,12 +453,7 @@ class PoseFilter:
             x, pred, h3, r, current = step_, trial_pred, trial_h, trial_r, trial
             if done:
                 break
-        h = np.zeros((len(rows), 5))
-        h[:, :3] = h3
-        ph = p0 @ h.T
-        gain = np.linalg.solve(h @ ph + r, ph.T).T
-        if not learning:
-            gain[3:] = 0.0
+        gain, h = kalman_gain(h3, r)
         return x, gain, h, r
 
 
