@@ -18,14 +18,9 @@ import math
 import numpy as np
 from _common import median_ms
 
-from vislandmark.pose import (
-    DegenerateGeometry,
-    InconsistentBearings,
-    Pose,
-    PoseFilter,
-    resect,
-    triangulate3,
-)
+from vislandmark.pose import DegenerateGeometry, InconsistentBearings, Pose, resect, triangulate3
+from vislandmark.tracking import PoseFilter
+from vislandmark.tracking.motion import MotionNoise
 
 TRIALS = 400
 NOISE_DEG = (0.01, 0.05, 0.1, 0.5, 1.0)
@@ -116,7 +111,9 @@ def timing_table() -> None:
     start = Pose(*truth5, np.diag([1e-4, 1e-4, 1e-4]))
 
     def filter_step():
-        filt = PoseFilter(start)
+        filt = PoseFilter(
+            start, noise=MotionNoise(drift=0.01, bias_std=0.0, bias_walk=0.0, scale_std=0.0)
+        )
         filt.predict(0.05, 0.001)
         filt.update(float(b5[0]), xy5[0], sigma)
 

@@ -32,7 +32,6 @@ from _common import print_table, ratio, single_thread
 
 from vislandmark.apps.survey import survey
 from vislandmark.mapping import estimate_map
-from vislandmark.mapping.odometry import frame_increments, increment_covariances
 from vislandmark.pose import MarkMap, Pose
 from vislandmark.recognition import Recognizer
 from vislandmark.sources import CapturedFrame
@@ -40,6 +39,7 @@ from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.synth.drive import simulate_drive
 from vislandmark.synth.sightings import truth_sightings
 from vislandmark.targets import builtin_targets
+from vislandmark.tracking.motion import SURVEY_NOISE, frame_increments, increment_covariance
 
 AISLE_KNOWN = ("Q3", "Q4", "Q20", "Q36")
 
@@ -166,12 +166,12 @@ def factor_timing(drive, runs: int) -> list[list]:
     import gtsam
 
     from vislandmark.mapping.factors import CALIBRATION_KEY, OdometryFactors, State, pose_key
-    from vislandmark.mapping.odometry import predict
+    from vislandmark.tracking.motion import relative_motion
 
     stamps, d, dturn = frame_increments(drive.stamps, drive.odometry)
     k = min(len(d), 1000)
     d, dturn = d[:k], dturn[:k]
-    cov = increment_covariances(d, dturn)
+    cov = increment_covariance(d, dturn, SURVEY_NOISE)
     values = gtsam.Values()
     poses = np.vstack([np.zeros(3), np.cumsum(np.column_stack([d, 0 * d, dturn]), axis=0)])
     for i, p in enumerate(poses):
@@ -186,7 +186,7 @@ def factor_timing(drive, runs: int) -> list[list]:
             a, b = vals.atPose2(this.keys()[0]), vals.atPose2(this.keys()[1])
             cal = vals.atVector(this.keys()[2])
             rel = a.between(b)
-            pred, jac = predict(d[i : i + 1], dturn[i : i + 1], cal[0], cal[1])
+            pred, jac = relative_motion(d[i : i + 1], dturn[i : i + 1], cal[0], cal[1])
             e = np.array([rel.x(), rel.y(), rel.theta()]) - pred[0]
             if jacobians is not None:
                 c, s = math.cos(rel.theta()), math.sin(rel.theta())

@@ -35,13 +35,14 @@ from _common import print_table, ratio, single_thread
 
 from vislandmark.apps.recording import record_drive
 from vislandmark.apps.track import map_recognizer, track
-from vislandmark.pose import Mark, MarkMap, Pose, Tracker
-from vislandmark.pose.association import AssociationModel, joint_hypotheses
+from vislandmark.pose import Mark, MarkMap, Pose
 from vislandmark.pose.index import MarkIndex
-from vislandmark.pose.sightings import Sightings
 from vislandmark.sources.bags import BagSource, read_odometry
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.synth.drive import simulate_drive
+from vislandmark.tracking import Tracker
+from vislandmark.tracking.association import AssociationModel, joint_hypotheses
+from vislandmark.tracking.sightings import Sightings
 
 CHI2_3_95 = 7.815
 CHI2_3_997 = 14.16

@@ -103,7 +103,7 @@ def test_pose_errors_measure_distance_and_the_wrapped_heading_against_the_truth(
 
 def _in_view(drive, frame):
     """Ids of the mapped marks whose centre projects into frame ``frame`` (geometry alone)."""
-    from vislandmark.pose.motion import relative
+    from vislandmark.tracking.motion import relative
 
     x, y, h = drive.truth[frame]
     out = []
@@ -150,8 +150,8 @@ def test_the_distractor_is_in_the_scene_but_not_on_the_map():
 
 
 def test_an_aisle_drive_reverses_with_its_heading_kept():
-    from vislandmark.pose.motion import increments
     from vislandmark.synth.aisle import AislePath, aisle_drive
+    from vislandmark.tracking.motion import increments
 
     drive = aisle_drive(path=AislePath(end=4.0, back=2.0, forward_s=8.0, reverse_s=6.0), fps=10)
     d, _ = increments(drive.odometry_truth)

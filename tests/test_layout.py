@@ -13,12 +13,13 @@ import vislandmark as vl
 PACKAGE = Path(vl.__file__).parent
 
 TIERS = [
-    {"_validate", "_yamlfile", "_resources", "_pchip", "_engine", "_progress", "_gray"},
+    {"_validate", "_yamlfile", "_resources", "_pchip", "_engine", "_progress", "_gray", "_stats"},
     {"targets"},
     {"extraction"},
     {"matching"},
     {"recognition"},
     {"pose"},
+    {"tracking"},
     {"mapping"},
     {"sources"},
     {"synth"},

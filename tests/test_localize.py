@@ -16,17 +16,16 @@ from vislandmark.pose import (
     Mark,
     MarkMap,
     Pose,
-    PoseFilter,
-    associate,
     chi2_quantile,
     distance_from_size,
-    locate,
     pan_to_view,
     predict_marks,
     resect,
     resect_distance,
     triangulate3,
 )
+from vislandmark.tracking import PoseFilter, associate, locate
+from vislandmark.tracking.motion import MotionNoise
 
 Detection = namedtuple("Detection", "target center")
 
@@ -339,7 +338,12 @@ def test_filter_keeps_pose_where_odometry_drifts():
     sigma = math.radians(0.1)
     truth = np.array([2.5, 2.0, 0.0])
     start = Pose(*truth, np.diag([0.01**2, 0.01**2, math.radians(0.5) ** 2]))
-    filt = PoseFilter(start, slip=0.015, drift=0.008, turn_slip=0.01)
+    filt = PoseFilter(
+        start,
+        noise=MotionNoise(
+            slip=0.015, turn_slip=0.01, drift=0.008, bias_std=0.0, bias_walk=0.0, scale_std=0.0
+        ),
+    )
     dead = truth.copy()
     worst_filter = worst_odometry = 0.0
     frames = {0: 0, 1: 0, 2: 0}
@@ -376,7 +380,9 @@ def test_filter_keeps_pose_where_odometry_drifts():
 
 def test_filter_gate_refuses_an_outlier():
     start = Pose(0.0, 0.0, 0.0, np.diag([0.02**2, 0.02**2, math.radians(1) ** 2]))
-    filt = PoseFilter(start)
+    filt = PoseFilter(
+        start, noise=MotionNoise(drift=0.01, bias_std=0.0, bias_walk=0.0, scale_std=0.0)
+    )
     mark = (4.0, 1.0)
     good = math.atan2(1.0, 4.0)
     assert filt.update(good + math.radians(0.3), mark)
@@ -388,14 +394,20 @@ def test_filter_gate_refuses_an_outlier():
 
 
 def test_filter_predict_grows_covariance_with_distance():
-    filt = PoseFilter(Pose(0.0, 0.0, 0.0, np.zeros((3, 3))), slip=0.02, drift=0.01)
+    filt = PoseFilter(
+        Pose(0.0, 0.0, 0.0, np.zeros((3, 3))),
+        noise=MotionNoise(slip=0.02, drift=0.01, bias_std=0.0, bias_walk=0.0, scale_std=0.0),
+    )
     for _ in range(100):
         filt.predict(0.01, 0.0)
     pose = filt.pose
     assert pose.x == pytest.approx(1.0)
     assert pose.std[0] == pytest.approx(0.02, rel=1e-9)  # 2 cm after 1 m
     assert pose.std[2] == pytest.approx(0.01, rel=1e-9)
-    filt2 = PoseFilter(Pose(0.0, 0.0, 0.0, np.zeros((3, 3))), slip=0.02, drift=0.01)
+    filt2 = PoseFilter(
+        Pose(0.0, 0.0, 0.0, np.zeros((3, 3))),
+        noise=MotionNoise(slip=0.02, drift=0.01, bias_std=0.0, bias_walk=0.0, scale_std=0.0),
+    )
     filt2.predict(1.0, 0.0)
     assert filt2.pose.std[0] == pytest.approx(pose.std[0])
 

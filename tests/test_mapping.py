@@ -20,18 +20,20 @@ from hypothesis import strategies as st
 
 import vislandmark as vl
 from vislandmark.mapping import Sighting, estimate_map, parallax, save_survey_plot, triangulate
-from vislandmark.mapping.odometry import (
-    frame_increments,
-    increment_covariances,
-    predict,
-    propagate,
-)
 from vislandmark.mapping.sightings import tracks_of
 from vislandmark.pose import Mark, MarkMap, Pose
-from vislandmark.pose.motion import OdometryTrack, integrate
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.synth.drive import simulate_drive
 from vislandmark.synth.sightings import truth_sightings
+from vislandmark.tracking.motion import (
+    SURVEY_NOISE,
+    OdometryTrack,
+    frame_increments,
+    increment_covariance,
+    integrate,
+    propagate,
+    relative_motion,
+)
 
 AISLE_KNOWN = ("Q3", "Q4", "Q7")
 TIGHT_SIGMA = math.radians(0.05)
@@ -159,15 +161,17 @@ def test_propagation_with_no_calibration_is_the_motion_model_and_runs_back_to_it
 
 def test_the_calibration_derivatives_match_finite_differences():
     d, dturn = np.array([0.1, -0.05, 0.2]), np.array([0.02, -0.1, 0.0])
-    _, jac = predict(d, dturn, 0.04, 0.01)
+    _, jac = relative_motion(d, dturn, 0.04, 0.01)
     for k, step in enumerate(np.eye(2) * 1e-7):
-        hi, _ = predict(d, dturn, 0.04 + step[0], 0.01 + step[1])
-        lo, _ = predict(d, dturn, 0.04 - step[0], 0.01 - step[1])
+        hi, _ = relative_motion(d, dturn, 0.04 + step[0], 0.01 + step[1])
+        lo, _ = relative_motion(d, dturn, 0.04 - step[0], 0.01 - step[1])
         assert np.allclose((hi - lo) / 2e-7, jac[:, :, k], atol=1e-7)
 
 
 def test_increment_covariances_are_positive_definite_and_grow_with_the_distance():
-    cov = increment_covariances(np.array([0.0, 0.01, 0.1, -0.1]), np.array([0.0, 0.0, 0.05, 0.05]))
+    cov = increment_covariance(
+        np.array([0.0, 0.01, 0.1, -0.1]), np.array([0.0, 0.0, 0.05, 0.05]), SURVEY_NOISE
+    )
     assert np.all(np.linalg.eigvalsh(cov) > 0)
     assert np.trace(cov[2]) > np.trace(cov[1]) > np.trace(cov[0])
     # In reverse the sideways error of a turn lies on the other side; the variances are equal.
@@ -198,7 +202,7 @@ def test_the_numpy_factors_derivatives_match_finite_differences_in_gtsams_tangen
         values.insert(mark_key(j), gtsam.Point2(*xy))
         values.insert(height_key(j), np.array([1.3 + 0.2 * j]))
     d, dturn = rng.normal(0.2, 0.05, 4), rng.normal(0.0, 0.1, 4)
-    odometry = OdometryFactors(0, d, dturn, increment_covariances(d, dturn), True)
+    odometry = OdometryFactors(0, d, dturn, increment_covariance(d, dturn, SURVEY_NOISE), True)
     frames, marks = np.array([0, 1, 2, 3, 4, 2]), np.array([0, 0, 1, 1, 0, 0])
     measured = rng.normal(0.1, 0.05, 6)
     elevation = ElevationFactors(frames, marks, measured, 1.0, 0.01, {1: 1.5}, 1.345)

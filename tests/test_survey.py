@@ -12,10 +12,11 @@ pytest.importorskip("gtsam")
 
 import vislandmark as vl
 from vislandmark.cli import main
-from vislandmark.pose import MarkMap, Pose, Tracker
+from vislandmark.pose import MarkMap, Pose
 from vislandmark.sources import CapturedFrame
 from vislandmark.synth import simulate_drive
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
+from vislandmark.tracking import Tracker
 
 KNOWN = ("Q3", "Q4", "Q7")
 

@@ -15,10 +15,11 @@ import math
 import numpy as np
 import pytest
 
-from vislandmark.pose import Mark, MarkMap, Pose, Tracker
-from vislandmark.pose.motion import Odometry
+from vislandmark.pose import Mark, MarkMap, Pose
 from vislandmark.synth import simulate_drive
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
+from vislandmark.tracking import Tracker
+from vislandmark.tracking.motion import Odometry
 
 CHI2_3_95 = 7.815
 """The chi-square 95 % quantile for 3 degrees of freedom."""

@@ -19,19 +19,12 @@ from .apps import watch
 from .extraction import Edges, LogTable, extract_edges
 from .matching import Matches, match_identifier, match_identifiers
 from .pose import (
-    Association,
     Camera,
     DegenerateGeometry,
     InconsistentBearings,
-    Location,
     Mark,
     MarkMap,
     Pose,
-    PoseFilter,
-    Tracker,
-    TrackRecord,
-    associate,
-    locate,
     resect,
     resect_distance,
     triangulate3,
@@ -50,6 +43,7 @@ from .targets import (
     save_target,
     target_schema,
 )
+from .tracking import Association, Location, PoseFilter, Tracker, TrackRecord, associate, locate
 
 __version__ = "0.3.0"
 

@@ -12,9 +12,9 @@ import cv2
 import numpy as np
 
 from .._validate import check_choice, check_type
-from ..pose.motion import Odometry
 from ..sources.bags import BagWriter
 from ..synth.drive import Drive
+from ..tracking.motion import Odometry
 
 CAMERA_TOPIC = "/camera/image_raw"
 """Topic of the frames (``sensor_msgs/Image`` mono8, or ``.../compressed`` for PNG)."""

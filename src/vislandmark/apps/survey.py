@@ -34,15 +34,15 @@ import numpy as np
 from .._validate import check_type
 from ..mapping import Sighting, SurveyResult, estimate_map, join, triangulate
 from ..mapping.estimate import RELATIVE_TOLERANCE
-from ..mapping.odometry import frame_increments, propagate
-from ..pose import DEFAULT_SIGMA, AssociationModel, Camera, MarkMap, Pose, Tracker
-from ..pose.motion import Odometry, step
-from ..pose.sightings import Sightings
+from ..pose import DEFAULT_SIGMA, Camera, MarkMap, Pose
 from ..pose.tracks import Tracks
 from ..recognition import Recognizer
 from ..sources import MAX_PIXELS
 from ..sources.bags import read_odometry
 from ..targets import builtin_targets
+from ..tracking import AssociationModel, Tracker
+from ..tracking.motion import Odometry, frame_increments, propagate, step
+from ..tracking.sightings import Sightings
 from .track import fitted_frames, map_targets
 
 MERGE_DISTANCE = 0.25

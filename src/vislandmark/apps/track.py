@@ -4,7 +4,7 @@
 :class:`~vislandmark.pose.Tracker` (thesis App. A and §7.2): the odometry moves its pose
 hypotheses between frames, each frame's detections are associated with the map jointly, and a
 pose is claimed only while one hypothesis holds nearly all the weight (see
-:mod:`vislandmark.pose.tracker`). Where repeated marks leave several poses possible, the record
+:mod:`vislandmark.tracking.tracker`). Where repeated marks leave several poses possible, the record
 says ``"ambiguous"`` and lists them.
 
 :func:`write_track` writes the records as a bag: ``geometry_msgs/PoseWithCovarianceStamped`` on
@@ -24,21 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from .._validate import check_type
-from ..pose import (
-    DEFAULT_GATE,
-    DEFAULT_SIGMA,
-    AssociationModel,
-    Camera,
-    MarkMap,
-    Pose,
-    Tracker,
-    TrackRecord,
-)
-from ..pose.motion import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP, Odometry
+from ..pose import DEFAULT_GATE, DEFAULT_SIGMA, Camera, MarkMap, Pose
 from ..recognition import Recognizer
 from ..sources import MAX_PIXELS, CapturedFrame, SourceError, open_source
 from ..sources.bags import BagWriter, read_odometry
 from ..targets import builtin_targets
+from ..tracking import AssociationModel, MotionNoise, Odometry, Tracker, TrackRecord
 
 __all__ = [
     "DETECTIONS_TOPIC",
@@ -127,13 +118,8 @@ def track(
     sigma: float = DEFAULT_SIGMA,
     gate: float = DEFAULT_GATE,
     model: AssociationModel | None = None,
+    noise: MotionNoise | None = None,
     adaptive: bool = True,
-    slip: float = SLIP,
-    turn_slip: float = TURN_SLIP,
-    drift: float = DRIFT,
-    bias_std: float = BIAS_STD,
-    bias_walk: float = BIAS_WALK,
-    scale_std: float = SCALE_STD,
     confidence: float = 0.99,
     topic: str | None = None,
     max_pixels: int = MAX_PIXELS,
@@ -165,14 +151,11 @@ def track(
         Association gate, chi-square for one degree of freedom.
     model : AssociationModel, keyword only
         Every association parameter at once; overrides ``sigma`` and ``gate``.
+    noise : MotionNoise, keyword only
+        The odometry's errors (:class:`~vislandmark.tracking.MotionNoise`: the base motion
+        noise, and the priors of the heading drift and scale the filters learn).
     adaptive : bool, keyword only
         Scale the motion noise by the innovations.
-    slip, turn_slip, drift : float, keyword only
-        Base motion noise of the filters.
-    bias_std, bias_walk, scale_std : float, keyword only
-        The odometry's heading drift (rad / m; its wander, rad / m per sqrt(m)) and distance
-        scale error (fraction) learnt by the filters; 0 leaves one out. Without odometry there
-        is nothing to learn.
     confidence : float, keyword only
         The probability one hypothesis must hold for its pose to be claimed.
     topic : str, keyword only
@@ -213,12 +196,7 @@ def track(
         prior=prior,
         model=model,
         recognized=recognized,
-        slip=slip,
-        turn_slip=turn_slip,
-        drift=drift,
-        bias_std=bias_std,
-        bias_walk=bias_walk,
-        scale_std=scale_std,
+        noise=noise,
         adaptive=adaptive,
         confidence=confidence,
     )

@@ -14,12 +14,12 @@ import numpy as np
 from .. import synth, viz
 from ..apps.recording import record_drive
 from ..apps.track import track
-from ..pose import locate
 from ..recognition.recognizer import Detection, Recognizer
 from ..sources import read_odometry
 from ..synth import FeatureTruth, MarkTruth
 from ..synth.drive import simulate_drive
 from ..targets import builtin_targets
+from ..tracking import locate
 from ._options import (
     EXIT_OK,
     InputError,

@@ -7,8 +7,9 @@ import json
 
 import numpy as np
 
-from ..pose import Location, MarkMap, locate
+from ..pose import MarkMap
 from ..recognition.recognizer import Recognition
+from ..tracking import Location, locate
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_OK,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pose.geometry import DegenerateGeometry, wrap_angle
-from ..pose.motion import compose, relative
+from ..tracking.motion import compose, relative
 
 ALIGN_DISTANCE = 1.5
 """Longest stretch of driving whose odometry is trusted to place the start, metres."""

@@ -22,13 +22,22 @@ and solved again with Gaussian noise; the covariances are GTSAM's marginals of t
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from .._validate import check_number, check_type
 from ..pose import DEFAULT_SIGMA, Camera, MarkMap, Pose
-from ..pose.motion import BIAS_STD, DRIFT, SCALE_STD, SLIP, TURN_SLIP
-from .odometry import frame_increments, increment_covariances
+from ..tracking.motion import (
+    BIAS_STD,
+    DRIFT,
+    SCALE_STD,
+    SLIP,
+    SURVEY_NOISE,
+    TURN_SLIP,
+    frame_increments,
+    increment_covariance,
+)
 from .result import SurveyResult
 from .sightings import tracks_of
 from .triangulation import MAX_RANGE, MIN_PARALLAX
@@ -64,7 +73,7 @@ def estimate_map(
     stamps : array_like, shape (N,)
         The frames' stamps, seconds, increasing.
     odometry : OdometryTrack, odometry samples, or array_like of shape (N - 1, 2)
-        The odometry (see :func:`~vislandmark.mapping.odometry.frame_increments`).
+        The odometry (see :func:`~vislandmark.tracking.motion.frame_increments`).
     sightings : sequence of Sighting
         Every detection the association used: frame, mark key, target, bearing, elevation.
     known : MarkMap, optional
@@ -140,7 +149,8 @@ def estimate_map(
     max_range = check_number(max_range, "max_range", low=1e-3)
     check_type(calibrate, "calibrate", bool)
     stamps, d, dturn = frame_increments(stamps, odometry)
-    cov = increment_covariances(d, dturn, slip=slip, turn_slip=turn_slip, drift=drift)
+    noise = replace(SURVEY_NOISE, slip=slip, turn_slip=turn_slip, drift=drift)
+    cov = increment_covariance(d, dturn, noise)
     bias_std = check_number(bias_std, "bias_std", low=1e-12)
     scale_std = check_number(scale_std, "scale_std", low=1e-12)
     tracks = tracks_of(sightings, len(stamps), known)

@@ -18,7 +18,7 @@ import gtsam
 import numpy as np
 
 from ..pose.geometry import wrap_angle
-from .odometry import predict
+from ..tracking.motion import relative_motion
 
 
 def pose_key(frame: int) -> int:
@@ -98,7 +98,7 @@ class OdometryFactors:
     """The odometry between consecutive frames, with the calibration as an unknown.
 
     The error of the increment from frame k to k + 1 is the relative pose of the two pose
-    variables minus the corrected increment (:func:`~vislandmark.mapping.odometry.predict`),
+    variables minus the corrected increment (:func:`~vislandmark.tracking.motion.relative_motion`),
     whitened by the Cholesky factor of its covariance.
 
     Parameters
@@ -108,7 +108,7 @@ class OdometryFactors:
     d, dturn : ndarray, shape (K,)
         The increments, metres and radians.
     covariance : ndarray, shape (K, 3, 3)
-        Their covariances (:func:`~vislandmark.mapping.odometry.increment_covariances`).
+        Their covariances (:func:`~vislandmark.tracking.motion.increment_covariance`).
     calibrated : bool
         Whether the calibration is a variable; else it is (0, 0).
     """
@@ -123,7 +123,7 @@ class OdometryFactors:
     def _linear(self, state: State, jacobians: bool):
         a = state.pose(self.frames)
         b = state.pose(self.frames + 1)
-        predicted, jac_c = predict(self.d, self.dturn, *state.calibration)
+        predicted, jac_c = relative_motion(self.d, self.dturn, *state.calibration)
         ca, sa = np.cos(a[:, 2]), np.sin(a[:, 2])
         dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
         rel = np.column_stack([ca * dx + sa * dy, -sa * dx + ca * dy, b[:, 2] - a[:, 2]])

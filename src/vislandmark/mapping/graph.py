@@ -16,6 +16,7 @@ import numpy as np
 
 from ..pose import DegenerateGeometry, MarkMap
 from ..pose.geometry import wrap_angle
+from ..tracking.motion import propagate
 from .anchor import anchor
 from .factors import (
     CALIBRATION_KEY,
@@ -25,7 +26,6 @@ from .factors import (
     mark_key,
     pose_key,
 )
-from .odometry import propagate
 from .result import LeftOut, MarkEstimate, Outlier, SurveyResult
 from .solver import Problem, SolveError, marginals, optimize
 from .triangulation import MEET_TOLERANCE, MIN_RAYS, parallax, triangulate

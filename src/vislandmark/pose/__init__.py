@@ -1,6 +1,6 @@
-"""The vehicle's pose from bearings to mapped marks (thesis App. A, §7.2).
+"""One pose from bearings to mapped marks (thesis App. A).
 
-The modules, in the order a frame's detections flow through them:
+The modules, from the pixel to the pose:
 
 :mod:`~vislandmark.pose.camera`
     :class:`Camera`: a detection's pixel to its bearing (and, with ``mount_height``, its
@@ -9,36 +9,22 @@ The modules, in the order a frame's detections flow through them:
     :class:`Mark`, :class:`MarkMap`: where the marks stand, and the map file; the grid that
     finds the marks near a pose.
 :mod:`~vislandmark.pose.geometry`
-    :class:`Pose` and the bearings and elevations it predicts; :data:`DEFAULT_SIGMA`,
-    :data:`DEFAULT_GATE`; the errors :class:`DegenerateGeometry`, :class:`InconsistentBearings`.
-:mod:`~vislandmark.pose.sightings`
-    One frame's detections as measurements, and which of them are one object.
-:mod:`~vislandmark.pose.candidates`, :mod:`~vislandmark.pose.jcbb`,
-:mod:`~vislandmark.pose.association`
-    The frame associated jointly with the marks predicted in view (:func:`associate`,
-    :class:`AssociationModel`); :mod:`~vislandmark.pose.prediction`: :func:`predict_marks`,
-    :func:`pan_to_view` for the next frame.
-:mod:`~vislandmark.pose.solvers`, :mod:`~vislandmark.pose.hypotheses`
+    :class:`Pose` and the sighting model: the bearings and elevations a pose predicts, their
+    Jacobians and noise; :data:`DEFAULT_SIGMA`, :data:`DEFAULT_GATE`; the errors
+    :class:`DegenerateGeometry`, :class:`InconsistentBearings`.
+:mod:`~vislandmark.pose.solvers`
     The pose from three or more bearings (:func:`triangulate3`, :func:`resect`) or two and a
-    distance (:func:`resect_distance`, :func:`distance_from_size`); poses proposed from a
-    frame and verified against it.
-:mod:`~vislandmark.pose.motion`, :mod:`~vislandmark.pose.filter`
-    The motion model and the odometry; :class:`PoseFilter`: a pose carried by the odometry and
-    updated by the bearings, learning the odometry's drift and scale.
-:mod:`~vislandmark.pose.tracker`, :mod:`~vislandmark.pose.records`,
-:mod:`~vislandmark.pose.tracks`
-    :class:`Tracker`: pose hypotheses through a drive, one :class:`TrackRecord` a frame;
-    detections followed from frame to frame.
-:mod:`~vislandmark.pose.locate`
-    :func:`locate`: one frame's detections to a :class:`Location`, end to end.
+    distance (:func:`resect_distance`, :func:`distance_from_size`).
+:mod:`~vislandmark.pose.prediction`
+    :func:`predict_marks`, :func:`pan_to_view`: where a mark will be in view.
 
-:func:`chi2_quantile` is the quantile of the gates and the residual tests.
+The pose through a drive (the odometry, the association, the tracker) is
+:mod:`vislandmark.tracking`. :func:`chi2_quantile` is the quantile of the gates and the
+residual tests.
 """
 
-from ._stats import chi2_quantile
-from .association import Association, AssociationModel, associate
+from .._stats import chi2_quantile
 from .camera import Camera
-from .filter import Innovation, PoseFilter
 from .geometry import (
     DEFAULT_GATE,
     DEFAULT_SIGMA,
@@ -47,10 +33,8 @@ from .geometry import (
     Pose,
     wrap_angle,
 )
-from .locate import Location, locate
 from .marks import Mark, MarkMap
 from .prediction import MarkPrediction, pan_to_view, predict_marks
-from .records import STATES, TrackRecord
 from .solvers import (
     COT_LIMIT,
     DEFAULT_ALPHA,
@@ -61,7 +45,6 @@ from .solvers import (
     resect_distance,
     triangulate3,
 )
-from .tracker import Tracker
 
 __all__ = [
     "wrap_angle",
@@ -71,25 +54,15 @@ __all__ = [
     "DEFAULT_SIGMA",
     "MAX_START_TRIPLES",
     "MIN_RELATIVE_D",
-    "Association",
-    "AssociationModel",
     "Camera",
     "DegenerateGeometry",
     "InconsistentBearings",
-    "Innovation",
-    "Location",
     "Mark",
     "MarkMap",
     "MarkPrediction",
     "Pose",
-    "STATES",
-    "TrackRecord",
-    "Tracker",
-    "PoseFilter",
-    "associate",
     "chi2_quantile",
     "distance_from_size",
-    "locate",
     "pan_to_view",
     "predict_marks",
     "resect",

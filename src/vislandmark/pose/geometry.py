@@ -36,7 +36,7 @@ DEFAULT_SIGMA = math.radians(0.5)
 """Default bearing noise, radians (1 sigma): half a degree, about 8 pixels of the thesis camera.
 
 It is the one default of ``locate``, ``track`` and ``demo`` (``--sigma`` in degrees overrides
-it) and of :func:`~vislandmark.pose.locate`, :func:`~vislandmark.pose.resect`,
+it) and of :func:`~vislandmark.tracking.locate`, :func:`~vislandmark.pose.resect`,
 :func:`~vislandmark.pose.associate` and :class:`~vislandmark.pose.PoseFilter`. It stands for
 everything that moves a bearing from the truth: the detection's centre jitter, the
 calibration's error (focal length, principal point, distortion), the mount's pan and the
@@ -231,7 +231,7 @@ def wrap_angle(angle):
     )
 
 
-def _check_sigma(sigma) -> float:
+def check_sigma(sigma) -> float:
     """The bearing noise ``sigma``, radians, checked to be a positive number."""
     sigma = check_number(sigma, "sigma")
     if sigma <= 0:
@@ -239,7 +239,7 @@ def _check_sigma(sigma) -> float:
     return sigma
 
 
-def _marks_array(marks, name: str, *, count: int | None = None) -> np.ndarray:
+def marks_array(marks, name: str, *, count: int | None = None) -> np.ndarray:
     """Mark positions (N, 2), metres, from an array, a sequence of Mark or a MarkMap."""
     if isinstance(marks, MarkMap):
         marks = marks.marks

@@ -18,8 +18,8 @@ from .camera import Camera
 from .geometry import (
     DEFAULT_SIGMA,
     Pose,
-    _check_sigma,
-    _marks_array,
+    check_sigma,
+    marks_array,
     predict_sightings,
     projected_variance,
     wrap_angle,
@@ -99,7 +99,7 @@ def predict_marks(
     check_type(camera, "camera", Camera)
     check_type(mark_map, "mark_map", MarkMap)
     check_type(pose, "pose", Pose)
-    sigma = _check_sigma(sigma)
+    sigma = check_sigma(sigma)
     n_sigma = check_number(n_sigma, "n_sigma", low=0.0)
     margin = check_int(margin, "margin", low=0)
     if camera_height is None:
@@ -153,7 +153,7 @@ def pan_to_view(camera: Camera, mark: Mark | Sequence[float], pose: Pose) -> flo
     """
     check_type(camera, "camera", Camera)
     check_type(pose, "pose", Pose)
-    xy = _marks_array([mark], "mark", count=1)[0]
+    xy = marks_array([mark], "mark", count=1)[0]
     return float(pose.bearing_to(xy))
 
 

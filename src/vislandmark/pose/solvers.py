@@ -17,16 +17,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._stats import chi2_quantile
 from .._validate import check_int, check_number
-from ._stats import chi2_quantile
 from .geometry import (
     DEFAULT_SIGMA,
     DegenerateGeometry,
     InconsistentBearings,
     Pose,
-    _check_sigma,
     _jacobian,
-    _marks_array,
+    check_sigma,
+    marks_array,
     wrap_angle,
 )
 
@@ -92,8 +92,8 @@ def triangulate3(bearings, marks, *, sigma: float = DEFAULT_SIGMA) -> Pose:
     (0.0, 0.0, 0.0)
     """
     b = _bearing_array(bearings, "bearings", count=3)
-    xy = _marks_array(marks, "marks", count=3)
-    sigma = _check_sigma(sigma)
+    xy = marks_array(marks, "marks", count=3)
+    sigma = check_sigma(sigma)
     x, y = _total(b, xy)
     heading = _heading_from(b, xy, x, y)
     residual = np.abs(wrap_angle(b - (np.arctan2(xy[:, 1] - y, xy[:, 0] - x) - heading)))
@@ -173,8 +173,8 @@ def resect(
     Droogenbroeck 2014 for the start.
     """
     b = _bearing_array(bearings, "bearings")
-    xy = _marks_array(marks, "marks", count=len(b))
-    sigma = _check_sigma(sigma)
+    xy = marks_array(marks, "marks", count=len(b))
+    sigma = check_sigma(sigma)
     alpha = check_number(alpha, "alpha", low=1e-15, high=0.5)
     max_iter = check_int(max_iter, "max_iter", low=1)
     dist = None
@@ -283,12 +283,12 @@ def resect_distance(
     Thesis §3.2.1 and App. A (second method).
     """
     b = _bearing_array(bearings, "bearings", count=2)
-    xy = _marks_array(marks, "marks", count=2)
+    xy = marks_array(marks, "marks", count=2)
     index = check_int(index, "index", low=0, high=1)
     distance = check_number(distance, "distance")
     if distance <= 0:
         raise ValueError(f"The parameter `distance` must be positive (metres), got {distance}")
-    sigma = _check_sigma(sigma)
+    sigma = check_sigma(sigma)
     if distance_sigma is None:
         distance_sigma = 0.05 * distance
     distance_sigma = check_number(distance_sigma, "distance_sigma")

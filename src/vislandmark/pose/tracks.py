@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..tracking.motion import step as motion_step
 from .geometry import wrap_angle
-from .motion import step as motion_step
 
 WINDOW = 40
 """Sightings kept per followed mark."""

@@ -23,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..pose.motion import Odometry
+from ..tracking.motion import Odometry
 from .files import (
     MAX_PIXELS,
     check_max_pixels,

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._validate import check_int, check_number, check_type
 from ..pose import Camera, wrap_angle
-from ..pose.motion import Odometry, increments, integrate
+from ..tracking.motion import Odometry, increments, integrate
 from .geometry import camera_pose
 from .lab import lab_scene
 from .render import render
@@ -318,7 +318,7 @@ def drive_along(
 ) -> Drive:
     """A drive through ``scene`` along ``path``, with frames at ``fps`` and drifting odometry.
 
-    Odometry is integrated (:func:`vislandmark.pose.motion.integrate`) from the true motion
+    Odometry is integrated (:func:`vislandmark.tracking.motion.integrate`) from the true motion
     with the errors of a badly calibrated vehicle:
 
         d_odom     = (1 + scale_error) d + N(0, slip^2 |d|)

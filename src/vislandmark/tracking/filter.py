@@ -13,18 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_number
-from ._stats import chi2_cdf, chi2_quantile
-from .geometry import (
+from .._validate import check_number, check_type
+from ..pose.geometry import (
     DEFAULT_GATE,
     DEFAULT_SIGMA,
     Pose,
-    _check_sigma,
-    _marks_array,
+    check_sigma,
+    marks_array,
     predict_sightings,
     wrap_angle,
 )
-from .motion import step, step_jacobians
+from .motion import MotionNoise, correct, increment_covariance, step, step_jacobians
 
 ITERATIONS = 5
 """Most relinearisations of :meth:`PoseFilter.update_many`'s joint step."""
@@ -93,64 +92,42 @@ class PoseFilter:
     ----------
     initial : Pose
         Starting pose and covariance.
-    slip : float
-        Forward distance error after 1 m of travel, m / sqrt(m) (0.02: 2 cm after 1 m).
-    turn_slip : float
-        Turn error after turning 1 rad, rad / sqrt(rad).
-    drift : float
-        Random heading error after 1 m of travel, rad / sqrt(m).
+    noise : MotionNoise, keyword only
+        The odometry's random walk (``slip``, ``turn_slip``, ``drift``; the default for every
+        :meth:`predict` that is given none) and the priors of its drift and scale
+        (``bias_std``, ``scale_std``: 0 keeps one fixed) and their walks.
     gate : float
         Mahalanobis gate on the squared normalised innovation (chi-square, 1 degree of freedom;
         9.0 is 3 sigma, 6.63 is 1 %).
     bias : float
         Starting estimate of the odometry's heading drift, rad / m (positive: the odometry
         reports more counter-clockwise turn than there was).
-    bias_std : float
-        Its starting standard deviation, rad / m; 0 keeps it fixed.
-    bias_walk : float
-        How far the drift may wander, rad / m per sqrt(m) driven (used when ``bias_std`` > 0).
     scale : float
         Starting estimate of the distance correction ``c``, fraction.
-    scale_std : float
-        Its starting standard deviation, fraction; 0 keeps it fixed.
-    scale_walk : float
-        How far it may wander, fraction per sqrt(m) driven (used when ``scale_std`` > 0).
     """
 
     def __init__(
         self,
         initial: Pose,
         *,
-        slip: float = 0.02,
-        turn_slip: float = 0.02,
-        drift: float = 0.01,
+        noise: MotionNoise | None = None,
         gate: float = DEFAULT_GATE,
         bias: float = 0.0,
-        bias_std: float = 0.0,
-        bias_walk: float = 0.0,
         scale: float = 0.0,
-        scale_std: float = 0.0,
-        scale_walk: float = 0.0,
     ) -> None:
         if not isinstance(initial, Pose):
             raise TypeError(f"The parameter `initial` must be a Pose, got {initial!r}")
-        self.slip = check_number(slip, "slip", low=0.0)
-        self.turn_slip = check_number(turn_slip, "turn_slip", low=0.0)
-        self.drift = check_number(drift, "drift", low=0.0)
+        self.noise = MotionNoise() if noise is None else check_type(noise, "noise", MotionNoise)
         self.gate = check_number(gate, "gate", low=0.0)
         bias = check_number(bias, "bias")
-        bias_std = check_number(bias_std, "bias_std", low=0.0)
-        self.bias_walk = check_number(bias_walk, "bias_walk", low=0.0)
         scale = check_number(scale, "scale", low=-0.5, high=0.5)
-        scale_std = check_number(scale_std, "scale_std", low=0.0)
-        self.scale_walk = check_number(scale_walk, "scale_walk", low=0.0)
-        self._walk = np.array([self.bias_walk**2 * (bias_std > 0), 0.0])
-        self._walk[1] = self.scale_walk**2 * (scale_std > 0)
+        learnt = np.array([self.noise.bias_std, self.noise.scale_std])
+        self._walk = np.square([self.noise.bias_walk, self.noise.scale_walk]) * (learnt > 0)
         self._x = np.concatenate([initial.vector, [bias, scale]])
         self._p = np.zeros((5, 5))
         self._p[:3, :3] = np.array(initial.covariance, dtype=float)
-        self._p[3, 3] = bias_std**2
-        self._p[4, 4] = scale_std**2
+        self._p[3, 3] = self.noise.bias_std**2
+        self._p[4, 4] = self.noise.scale_std**2
         self.accepted = 0
         self.refused = 0
         self.last: Innovation | None = None
@@ -216,28 +193,31 @@ class PoseFilter:
         """The 3 x 3 covariance of (x, y, heading), a copy."""
         return self._p[:3, :3].copy()
 
-    def predict(self, d_forward: float, d_turn: float) -> None:
+    def predict(self, d_forward: float, d_turn: float, noise: MotionNoise | None = None) -> None:
         """Apply one odometry increment: d_forward metres along the heading, d_turn radians CCW.
 
         The increment is corrected by the learnt scale and drift, d' = (1 + c) d and
-        dtheta' = dtheta - b |d|, and applied by :func:`vislandmark.pose.motion.step`.
+        dtheta' = dtheta - b |d| (:func:`~vislandmark.tracking.motion.correct`), applied by
+        :func:`~vislandmark.tracking.motion.step`, and its random error
+        (:func:`~vislandmark.tracking.motion.increment_covariance`) is that of ``noise``
+        (default the filter's :attr:`noise`).
         """
         d = check_number(d_forward, "d_forward")
         dt = check_number(d_turn, "d_turn")
+        noise = self.noise if noise is None else noise
         ad = abs(d)
-        k = 1.0 + self._x[4]
-        dd = k * d
-        turn = dt - self._x[3] * ad
+        dd, turn = correct(d, dt, self._x[3], self._x[4])
         f3, g3 = step_jacobians(self._x, dd, turn)
         f = np.eye(5)
         f[:3, :3] = f3
         f[:3, 3] = -ad * g3[:, 1]
         f[:3, 4] = d * g3[:, 0]
-        g = np.zeros((5, 2))
-        g[:3] = g3 @ np.diag([k, 1.0])
-        q = np.diag([self.slip**2 * ad, self.turn_slip**2 * abs(dt) + self.drift**2 * ad])
+        cov = increment_covariance(
+            d, dt, noise, heading=self._x[2], bias=self._x[3], scale=self._x[4]
+        )
         self._x[:3] = step(self._x[:3], dd, turn)
-        self._p = f @ self._p @ f.T + g @ q @ g.T
+        self._p = f @ self._p @ f.T
+        self._p[:3, :3] += cov
         self._p[3:, 3:] += np.diag(self._walk * ad)
 
     def update(self, bearing: float, mark_xy, sigma: float = DEFAULT_SIGMA) -> bool:
@@ -249,15 +229,39 @@ class PoseFilter:
         and :attr:`refused`.
         """
         bearing = check_number(bearing, "bearing")
-        mark = _marks_array([mark_xy], "mark_xy", count=1)
-        return self.update_many([bearing], mark, sigma, iterate=False)[0].accepted
+        mark = marks_array([mark_xy], "mark_xy", count=1)
+        sigma = check_sigma(sigma)
+        nan = np.full(1, np.nan)
+        model = _Sightings(
+            np.array([bearing]),
+            nan,
+            mark,
+            nan,
+            np.zeros(1, bool),
+            None,
+            sigma,
+            sigma,
+            np.zeros((1, 2, 2)),
+            np.zeros(1),
+        )
+        x0, p0 = self._x.copy(), self._p
+        pred, h0, r0 = model.at(x0)
+        nu = float(model.residual(pred)[0])
+        s = float((h0 @ p0[:3, :3] @ h0.T + r0)[0, 0])
+        accepted = nu * nu / s <= self.gate
+        if accepted:
+            self._commit(*self._joint_step(x0, p0, model, model.all, False), p0)
+        self.accepted += accepted
+        self.refused += not accepted
+        self.last = Innovation(nu, s, nu * nu / s, accepted)
+        return accepted
 
     def update_information(self, info) -> None:
         """One Kalman step from a frame's sightings summed in information form.
 
         ``info`` holds b = sum H' R^-1 nu and M = sum H' R^-1 H over the sightings,
         linearised at the current pose (3 values, then M's lower triangle: 00, 10, 11, 20,
-        21, 22), as :class:`~vislandmark.pose.jcbb.Hypothesis` carries them. With A the
+        21, 22), as :class:`~vislandmark.tracking.jcbb.Hypothesis` carries them. With A the
         pose's columns of P and G = (I + M P_pose)^-1, the gain's product with the
         innovations is A G b and with the Jacobian A G M (push-through identity), so no
         measurement-sized matrix is formed. The drift and scale are learnt or only
@@ -298,21 +302,18 @@ class PoseFilter:
         sigma_elevation: float | None = None,
         marks_cov=None,
         height_std=None,
-        gated: bool = True,
         iterate: bool = True,
-    ) -> list[Innovation]:
+    ) -> None:
         """Fuse one frame's sightings together: one iterated Kalman step for all of them.
 
         Each mark gives its bearing and, when its height, the camera's mount height and the
         elevation are known, its elevation (:func:`~vislandmark.pose.geometry.
         predict_sightings`); a mark's own position covariance and height uncertainty widen
-        its measurement noise. With ``gated``, each mark is first gated alone against the
-        predicted pose, as in :meth:`update`; the accepted ones then take one joint step,
-        relinearised (Gauss-Newton, at most :data:`ITERATIONS` times) about the new estimate,
-        so that a first sighting from a wide covariance lands where the sightings agree
-        rather than where the first one pulls. A mark whose residual after the step is beyond
-        the gate is refused and the step is taken again without it. Without ``gated`` (the
-        association has already tested the sightings jointly) every mark is used.
+        its measurement noise. Every mark is used (the association has tested the sightings
+        jointly: :mod:`~vislandmark.tracking.jcbb`), in one joint step relinearised
+        (Gauss-Newton, at most :data:`ITERATIONS` times) about the new estimate, so that a
+        first sighting from a wide covariance lands where the sightings agree rather than
+        where the first one pulls.
 
         Parameters
         ----------
@@ -334,63 +335,25 @@ class PoseFilter:
             The marks' position covariances, metres^2.
         height_std : array_like, shape (N,), keyword only
             The marks' height standard deviations, metres.
-        gated : bool, keyword only
         iterate : bool, keyword only
             Relinearise (the default); False takes one Kalman step.
-
-        Returns
-        -------
-        list of Innovation
-            With ``gated``, one per mark (its bearing's innovation against the predicted pose;
-            the squared distance of bearing and elevation together), :attr:`last` the last
-            one; without, empty.
         """
-        sigma = _check_sigma(sigma)
-        se = sigma if sigma_elevation is None else _check_sigma(sigma_elevation)
+        sigma = check_sigma(sigma)
+        se = sigma if sigma_elevation is None else check_sigma(sigma_elevation)
         z_b = np.atleast_1d(np.asarray(bearings, dtype=float))
         if z_b.ndim != 1 or not np.all(np.isfinite(z_b)):
             raise ValueError(f"The parameter `bearings` must be finite numbers, got {bearings!r}")
         n = len(z_b)
-        marks = _marks_array(marks_xy, "marks_xy", count=n)
+        marks = marks_array(marks_xy, "marks_xy", count=n)
         z_e = _column(elevations, n, "elevations")
         heights = _column(heights, n, "heights")
         cov_m = np.zeros((n, 2, 2)) if marks_cov is None else np.asarray(marks_cov, float)
         std_z = np.zeros(n) if height_std is None else np.asarray(height_std, float)
         use_e = np.isfinite(z_e) & np.isfinite(heights) & (camera_height is not None)
         model = _Sightings(z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z)
-        x0, p0 = self._x.copy(), self._p
-        if not gated:
-            x, gain, h, r = self._joint_step(x0, p0, model, model.all, iterate)
-            self._commit(x, gain, h, r, p0)
-            self.accepted += n
-            return []
-        pred, h0, r0 = model.at(x0)
-        nu0 = model.residual(pred)
-        s0 = h0 @ p0[:3, :3] @ h0.T + r0
-        m2 = model.per_mark(nu0, s0)
-        ok = m2 <= np.where(model.dims == 1, self.gate, self._gate2)
-        while ok.any():
-            rows = model.rows(ok)
-            x, gain, h, r = self._joint_step(x0, p0, model, rows, iterate)
-            residual = model.normalised(model.residual(model.at(x, rows)[0], rows), rows)
-            worst = int(np.argmax(residual)) if len(residual) else 0
-            if residual[worst] ** 2 <= self.gate:
-                self._commit(x, gain, h, r, p0)
-                break
-            ok[model.mark_of(rows)[worst]] = False
-        out = [
-            Innovation(
-                float(nu0[model.first[j]]),
-                float(s0[model.first[j], model.first[j]]),
-                float(m2[j]),
-                bool(ok[j]),
-            )
-            for j in range(n)
-        ]
-        self.accepted += int(ok.sum())
-        self.refused += int(n - ok.sum())
-        self.last = out[-1] if out else self.last
-        return out
+        x, gain, h, r = self._joint_step(self._x.copy(), self._p, model, model.all, iterate)
+        self._commit(x, gain, h, r, self._p)
+        self.accepted += n
 
     def _commit(self, x, gain, h, r, p0) -> None:
         """Take the state of a joint step, with the Joseph-form covariance."""
@@ -398,11 +361,6 @@ class PoseFilter:
         self._x = x
         self._x[2] = wrap_angle(self._x[2])
         self._p = a @ p0 @ a.T + gain @ r @ gain.T
-
-    @property
-    def _gate2(self) -> float:
-        """The gate for a bearing and an elevation together: the same probability, 2 dof."""
-        return chi2_quantile(min(chi2_cdf(self.gate, 1), 1 - 1e-12), 2)
 
     def _joint_step(self, x0, p0, model, rows, iterate):
         """The iterated joint step from (x0, p0) on the measurement ``rows``: (state, gain,
@@ -479,13 +437,6 @@ class _Sightings:
         self._any_e = bool(use_e.any())
         self._has_cov = bool(np.any(cov_m))
 
-    def rows(self, ok) -> np.ndarray:
-        return np.flatnonzero(ok[self.owner])
-
-    def mark_of(self, rows) -> np.ndarray:
-        """The mark of each bearing row among ``rows``, in order."""
-        return self.owner[rows][~self.is_e[rows]]
-
     def at(self, x, rows=None):
         """(prediction, Jacobian (m, 3), covariance (m, m)) of ``rows`` (all) at state x."""
         rows = self.all if rows is None else rows
@@ -512,18 +463,6 @@ class _Sightings:
         bearing = ~self.is_e[rows]
         res[bearing] = wrap_angle(res[bearing])
         return res
-
-    def per_mark(self, nu, s) -> np.ndarray:
-        """Squared Mahalanobis distance of each mark's rows alone."""
-        out = np.empty(len(self.dims))
-        for j, (f, k) in enumerate(zip(self.first, self.dims)):
-            sl = slice(f, f + k)
-            out[j] = nu[sl] @ np.linalg.solve(s[sl, sl], nu[sl])
-        return out
-
-    def normalised(self, res, rows) -> np.ndarray:
-        """Each bearing's residual over sigma (the rows of bearings among ``rows``)."""
-        return np.abs(res[~self.is_e[rows]]) / self.sigma
 
 
 def _column(values, n: int, name: str) -> np.ndarray:

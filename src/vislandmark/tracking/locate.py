@@ -1,6 +1,6 @@
 """One frame end to end: detections to bearings, marks and a pose.
 
-:func:`locate` is one step of a :class:`~vislandmark.pose.tracker.Tracker` without motion: with
+:func:`locate` is one step of a :class:`~vislandmark.tracking.tracker.Tracker` without motion: with
 a prior, the frame is associated jointly from it and updates it; without one, the frame's
 triples and elevation pairs propose poses, each verified against every detection. Where
 several poses fit equally (repeated marks), no pose is claimed: the location is ambiguous and
@@ -12,10 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .._validate import check_type
+from ..pose.camera import Camera
+from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
+from ..pose.marks import Mark, MarkMap
 from .association import AssociationModel
-from .camera import Camera
-from .geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
-from .marks import Mark, MarkMap
 from .tracker import Tracker
 
 

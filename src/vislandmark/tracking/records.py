@@ -6,11 +6,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .geometry import Pose
-from .marks import Mark
+from ..pose.geometry import Pose
+from ..pose.marks import Mark
+from .association import unpaired_reasons
+from .states import Reason, State, Why
 
-STATES = ("starting", "tracking", "ambiguous", "lost")
-"""The tracker's states (see the module's notes)."""
+STATES = tuple(s.value for s in State)
+"""The tracker's states' names (:class:`~vislandmark.tracking.states.State`)."""
 
 
 @dataclass(frozen=True)
@@ -23,8 +25,8 @@ class TrackRecord:
         The frame's index in its source.
     stamp : float
         Its stamp, seconds.
-    state : str
-        One of :data:`STATES`.
+    state : State
+        One of :data:`STATES` (a ``str``).
     method : str
         ``"start"`` (the first claimed pose since none was), ``"update"`` (the claimed pose
         was updated by sightings), ``"predict"`` (no sighting used), ``"ambiguous"``
@@ -41,8 +43,9 @@ class TrackRecord:
         Each detection's bearing, radians.
     marks : tuple of (Mark or None)
         The mapped mark each detection was used as, or None.
-    reasons : tuple of str
-        Per detection: empty when used, otherwise why not.
+    reasons : tuple of Reason
+        Per detection: empty when used, otherwise why not (each a ``str`` with its
+        :class:`~vislandmark.tracking.states.Why` in ``.code``).
     """
 
     frame: int
@@ -95,7 +98,7 @@ class TrackRecord:
         return {
             "stamp": round(self.stamp, 6),
             "frame": self.frame,
-            "state": self.state,
+            "state": str(self.state),
             "method": self.method,
             "pose": None if self.pose is None else self.pose.to_json(),
             "hypotheses": len(self.hypotheses),
@@ -114,11 +117,63 @@ class TrackRecord:
         }
 
 
-def why_no_start(sightings, index) -> str:
+def unclaimed_record(
+    frame, stamp, state, detections, sightings, hypotheses, probabilities, reason: Reason
+) -> TrackRecord:
+    """The record of a frame that claims no pose: every detection unused, for ``reason``."""
+    method = "ambiguous" if state is State.AMBIGUOUS else "none"
+    bearings = tuple(float(b) for b in sightings.bearing)
+    return TrackRecord.without_pose(
+        frame, stamp, state, method, hypotheses, probabilities, detections, bearings, reason
+    )
+
+
+def claimed_record(
+    frame, stamp, detections, sightings, hypotheses, probabilities, pairing, first: bool
+) -> TrackRecord:
+    """The record of a frame whose best hypothesis is claimed.
+
+    ``pairing`` is (the :class:`~vislandmark.pose.index.MarkIndex`, the best hypothesis's
+    :class:`~vislandmark.tracking.association.JointResult` and the association it was updated
+    with); ``first``: no pose was claimed the frame before (the method is then ``"start"``).
+    """
+    index, result, assoc = pairing
+    marks: list[Mark | None] = [None] * len(detections)
+    reasons = unpaired_reasons(assoc, result, sightings, index)
+    for d, m in assoc.pairs:
+        marks[d] = index.marks[m]
+    method = "start" if first else "update" if assoc.pairs else "predict"
+    return TrackRecord(
+        frame,
+        stamp,
+        State.TRACKING,
+        method,
+        hypotheses[0],
+        hypotheses,
+        probabilities,
+        detections,
+        tuple(float(b) for b in sightings.bearing),
+        tuple(marks),
+        tuple(reasons),
+    )
+
+
+def unclaimed_reason(state: State, hypotheses: int) -> Reason:
+    """Why a frame with ``hypotheses`` hypotheses claims none, in ``state``."""
+    if state is State.LOST:
+        return Reason(Why.LOST, "lost: the marks seen do not fit the pose; seeking the pose again")
+    if state is State.AMBIGUOUS:
+        return Reason(Why.AMBIGUOUS, f"ambiguous: {hypotheses} poses fit")
+    return Reason(Why.UNCONFIRMED, "the pose is not yet confirmed")
+
+
+def why_no_start(sightings, index) -> Reason:
     """Why a frame gives no pose before the tracker has any: what its detections lack."""
     on_map = sum(index.target_code(t) >= 0 for t in sightings.targets)
     if not len(sightings):
-        return "no detections"
+        return Reason(Why.NO_DETECTIONS, "no detections")
     if on_map == 0:
-        return "no detection of a target on the map"
-    return f"{on_map} detection(s) of mapped targets do not yet determine one pose"
+        return Reason(Why.NO_MAPPED_TARGET, "no detection of a target on the map")
+    return Reason(
+        Why.UNDETERMINED, f"{on_map} detection(s) of mapped targets do not yet determine one pose"
+    )

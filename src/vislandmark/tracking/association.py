@@ -5,7 +5,7 @@ predicts in view (Neira & Tardós 2001, joint compatibility branch and bound): t
 is shared by every pairing, so two neighbours that each fit alone do not both fit a single
 pose. A hypothesis pairs each detection with one mark of its target or with none, uses each
 mark once, keeps the bearings' left-to-right order, and uses at most one of the detections
-that are one object (:class:`~vislandmark.pose.sightings.Sightings`). Hypotheses are scored by
+that are one object (:class:`~vislandmark.tracking.sightings.Sightings`). Hypotheses are scored by
 their likelihood against "every detection false": each pairing earns its detection
 probability and its joint Gaussian density over the false-detection density, and each mark
 that should have been seen but was not costs ``log(1 - detection_probability)``. The search
@@ -22,15 +22,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._stats import chi2_cdf, chi2_quantile
 from .._validate import check_number, check_type
-from ._stats import chi2_cdf, chi2_quantile
-from .camera import Camera
+from ..pose.camera import Camera
+from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
+from ..pose.index import MarkIndex
+from ..pose.marks import Mark, MarkMap
 from .candidates import FrameCandidates, frame_candidates
-from .geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
-from .index import MarkIndex
 from .jcbb import FrameLists, Hypothesis, Search
-from .marks import Mark, MarkMap
 from .sightings import Sightings
+from .states import Reason, Why
 
 
 @dataclass(frozen=True)
@@ -311,47 +312,63 @@ def settle(result: JointResult, sightings: Sightings, index: MarkIndex):
         ids = sorted(index.ids[m] for m in others if m is not None)
         owners = sorted({d for h in rivals for d, m in h.pairs if m == k})
         if len(owners) > 1 and len(others - {None}) <= 1:
-            reasons[i] = f"detections {owners} all fit mark {index.ids[k]!r}"
+            reasons[i] = Reason(
+                Why.SHARED_MARK, f"detections {owners} all fit mark {index.ids[k]!r}"
+            )
         else:
-            reasons[i] = f"ambiguous: marks {', '.join(repr(s) for s in ids)} all fit"
+            reasons[i] = Reason(
+                Why.AMBIGUOUS, f"ambiguous: marks {', '.join(map(repr, ids))} all fit"
+            )
     for i in range(len(sightings)):
         if i in chosen or i in best.marks:
             continue
         others = sorted({index.ids[h.marks[i]] for h in rivals if i in h.marks})
         if others:
-            reasons[i] = f"ambiguous: marks {', '.join(repr(s) for s in others)} all fit"
+            reasons[i] = Reason(
+                Why.AMBIGUOUS, f"ambiguous: marks {', '.join(map(repr, others))} all fit"
+            )
     return chosen, reasons
 
 
 def unpaired_reasons(
     hypothesis: Hypothesis, result: JointResult, sightings: Sightings, index: MarkIndex
-) -> list[str]:
+) -> list[Reason]:
     """Why each detection the hypothesis leaves unpaired is unpaired (empty when paired)."""
     paired = hypothesis.marks
     frame, h = result.frame, result.h
     out = []
     for i, target in enumerate(sightings.targets):
         if i in paired:
-            out.append("")
+            out.append(Reason(Why.USED))
             continue
         code = index.target_code(target)
         if code < 0:
-            out.append(f"target {target!r} is not on the map")
+            out.append(Reason(Why.OFF_MAP, f"target {target!r} is not on the map"))
             continue
         same = [d for d in paired if sightings.conflicts[i, d]]
         if same:
-            out.append(f"one object with detection {same[0]}, which is used")
+            out.append(
+                Reason(Why.SAME_OBJECT, f"one object with detection {same[0]}, which is used")
+            )
             continue
         if frame.fits(h, i):
-            out.append("refused: it does not fit one pose with the frame's other detections")
+            out.append(
+                Reason(
+                    Why.REFUSED,
+                    "refused: it does not fit one pose with the frame's other detections",
+                )
+            )
             continue
         near = frame.nearest(h, i)
         if near is None:
-            out.append(f"no mark of target {target!r} is predicted in view")
+            out.append(
+                Reason(Why.NOT_IN_VIEW, f"no mark of target {target!r} is predicted in view")
+            )
         else:
             k, d2 = near
-            out.append(
+            text = (
                 f"no mark of target {target!r} within the gate (nearest {index.ids[k]!r} at "
                 f"{math.sqrt(d2):.1f} sigma)"
             )
+            out.append(Reason(Why.OUTSIDE_GATE, text))
     return out

@@ -2,17 +2,17 @@
 
 A :class:`Tracker` takes one frame's detections at a time (:meth:`Tracker.step`) and keeps
 every pose hypothesis the data cannot yet tell apart, each an extended Kalman filter
-(:class:`~vislandmark.pose.PoseFilter`) with a log-weight:
+(:class:`~vislandmark.tracking.PoseFilter`) with a log-weight:
 
 1. Between frames each hypothesis is moved by the odometry's increment (or, without odometry,
    its covariance grows with time).
-2. Each hypothesis associates the frame jointly (:func:`~vislandmark.pose.association.
+2. Each hypothesis associates the frame jointly (:func:`~vislandmark.tracking.association.
    joint_hypotheses`). Its best association updates it; an association nearly as likely that
    pairs the frame otherwise splits it in two. The weights add the associations' scores, so a
    hypothesis that sees marks where the map has none, or misses marks it should see, loses
    weight frame by frame. Hypotheses that end at one pose merge; unlikely ones are dropped.
 3. Without a hypothesis (no prior yet, or lost), the frame's triples and elevation pairs
-   propose poses (:mod:`~vislandmark.pose.hypotheses`), each verified against the whole frame;
+   propose poses (:mod:`~vislandmark.tracking.proposals`), each verified against the whole frame;
    a hypothesis born so waits ``confirm_frames`` frames before its pose is claimed, and the
    odometry's motion carries the poses a frame leaves open until the data tells them apart.
 4. A pose is claimed when one hypothesis holds ``confidence`` of the weight: the record's
@@ -21,10 +21,14 @@ every pose hypothesis the data cannot yet tell apart, each an extended Kalman fi
    ``"lost"`` when the claimed hypothesis has failed to explain the marks seen for
    ``lost_frames`` frames (new proposals are then sought every frame).
 
-The odometry's errors are learnt by every filter: its heading drift (radians per metre, prior
-:data:`BIAS_STD`) and its distance scale (prior :data:`SCALE_STD`) are states of the filter.
-The motion noise adapts to the innovations: a factor on the filter's ``slip``, ``turn_slip`` and
-``drift`` follows the average normalised innovation (expected 1) within :data:`ADAPT_RANGE`.
+The odometry's errors are learnt by every filter: its heading drift and its distance scale
+(priors in :class:`~vislandmark.tracking.motion.MotionNoise`) are states of the filter. The
+motion noise adapts to the innovations: a factor on the random walk's standard deviations,
+one a hypothesis, follows the average normalised innovation (expected 1) within
+:data:`ADAPT_RANGE` and is passed to each prediction. The states and their one transition
+function are in :mod:`~vislandmark.tracking.states`, the hypotheses in
+:mod:`~vislandmark.tracking.hypothesis_set`, the records in
+:mod:`~vislandmark.tracking.records`.
 """
 
 from __future__ import annotations
@@ -34,20 +38,18 @@ import math
 import numpy as np
 
 from .._validate import check_int, check_number, check_type
-from .association import AssociationModel, joint_hypotheses, unpaired_reasons
-from .camera import Camera
+from ..pose.camera import Camera
+from ..pose.geometry import Pose
+from ..pose.index import MarkIndex
+from ..pose.marks import MarkMap
+from .association import AssociationModel, joint_hypotheses
 from .filter import PoseFilter
-from .geometry import Pose, wrap_angle
-from .hypotheses import MAX_PROPOSALS, TooAmbiguous, propose, refine, verify
-from .index import MarkIndex
-from .marks import Mark, MarkMap
-from .motion import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP, OdometryTrack
-from .records import TrackRecord, why_no_start
+from .hypothesis_set import HypothesisSet, PoseHypothesis
+from .motion import MotionNoise, OdometryTrack, wander_covariance
+from .proposals import MAX_PROPOSALS, TooAmbiguous, propose, refine, verify
+from .records import claimed_record, unclaimed_reason, unclaimed_record, why_no_start
 from .sightings import Sightings
-
-STILL_NOISE = (0.5, 0.5, 0.2)
-"""Without odometry: the random walk of a vehicle that may move, in x, y (m / sqrt(s)) and
-heading (rad / sqrt(s))."""
+from .states import Evidence, Reason, State, Why, next_state
 
 ADAPT_RANGE = (1.0, 400.0)
 """Bounds of the motion-noise factor (on the variances)."""
@@ -55,17 +57,8 @@ ADAPT_RANGE = (1.0, 400.0)
 ADAPT_RATE = 0.15
 """How fast the factor follows the average normalised innovation, per frame with a pairing."""
 
-PRUNE = math.log(1e5)
-"""Hypotheses whose weight falls this far below the best are dropped."""
-
-SPLIT = math.log(1e3)
-"""An association within this of a hypothesis's best splits it."""
-
-MAX_SPLIT = 4
-"""Most children one hypothesis splits into in a frame."""
-
-MERGE = 1.0
-"""Two hypotheses whose poses differ by a squared Mahalanobis distance under this merge."""
+NIS_MEMORY = 0.7
+"""The share of a hypothesis's average normalised innovation kept from frame to frame."""
 
 MIN_TRAVEL = (0.02, math.radians(0.5))
 """Distance (metres) or turn (radians) the vehicle must have made since the last frame used
@@ -79,26 +72,6 @@ RELOCALISE = math.log(1e2)
 """Weight below the best at which proposals made while tracking are born."""
 
 
-class _Hypothesis:
-    """One pose hypothesis: its filter, log-weight, birth frame and motion-noise factor."""
-
-    __slots__ = ("filter", "weight", "born", "factor", "nis", "pairs", "confirmed")
-
-    def __init__(self, filt: PoseFilter, weight: float, born: int, confirmed: bool) -> None:
-        self.filter = filt
-        self.weight = weight
-        self.born = born
-        self.factor = ADAPT_RANGE[0]
-        self.nis = 1.0
-        self.pairs: tuple = ()
-        self.confirmed = confirmed
-
-    def child(self, weight: float) -> _Hypothesis:
-        twin = _Hypothesis(self.filter.copy(), weight, self.born, self.confirmed)
-        twin.factor, twin.nis = self.factor, self.nis
-        return twin
-
-
 class Tracker:
     """Pose hypotheses through a drive, one frame at a time.
 
@@ -108,9 +81,9 @@ class Tracker:
     camera : Camera
         Bearings, elevations (with its ``mount_height``), field of view.
     odometry : optional
-        Odometry poses in time (:class:`~vislandmark.sources.bags.Odometry`, or any object
+        Odometry poses in time (:class:`~vislandmark.tracking.Odometry`, or any object
         with ``stamp``, ``x``, ``y``, ``heading`` arrays); None: the pose may wander by
-        :data:`STILL_NOISE` between frames.
+        :data:`~vislandmark.tracking.motion.WANDER` between frames.
     prior : Pose, optional
         The start pose and its covariance; without it, the tracker starts from the data.
     model : AssociationModel, optional
@@ -118,10 +91,9 @@ class Tracker:
     recognized : iterable of str, optional
         The targets the recognizer looks for; default the map's. Every target on the map
         must be among them.
-    slip, turn_slip, drift : float
-        Base motion noise of each filter (:class:`~vislandmark.pose.PoseFilter`).
-    bias_std, bias_walk, scale_std : float
-        The odometry's heading drift and scale, learnt by the filters (0 leaves one out).
+    noise : MotionNoise, optional
+        The odometry's errors, the base of every filter's motion noise; the drift and scale
+        are learnt only with odometry. Default :class:`~vislandmark.tracking.MotionNoise`'s.
     adaptive : bool
         Scale the motion noise by the innovations.
     confidence : float
@@ -143,12 +115,7 @@ class Tracker:
         prior: Pose | None = None,
         model: AssociationModel | None = None,
         recognized=None,
-        slip: float = SLIP,
-        turn_slip: float = TURN_SLIP,
-        drift: float = DRIFT,
-        bias_std: float = BIAS_STD,
-        bias_walk: float = BIAS_WALK,
-        scale_std: float = SCALE_STD,
+        noise: MotionNoise | None = None,
         adaptive: bool = True,
         confidence: float = 0.99,
         max_hypotheses: int = 24,
@@ -171,48 +138,36 @@ class Tracker:
             )
         self.recognized = frozenset(names)
         self.motion = None if odometry is None else OdometryTrack(odometry)
-        self.base_noise = np.array(
-            [
-                check_number(slip, "slip", low=0.0),
-                check_number(turn_slip, "turn_slip", low=0.0),
-                check_number(drift, "drift", low=0.0),
-            ]
-        )
-        with_odometry = self.motion is not None
-        self._filter_args = dict(
-            slip=slip,
-            turn_slip=turn_slip,
-            drift=drift,
-            gate=self.model.gate,
-            bias_std=check_number(bias_std, "bias_std", low=0.0) if with_odometry else 0.0,
-            bias_walk=check_number(bias_walk, "bias_walk", low=0.0),
-            scale_std=check_number(scale_std, "scale_std", low=0.0) if with_odometry else 0.0,
-        )
+        noise = MotionNoise() if noise is None else check_type(noise, "noise", MotionNoise)
+        self.noise = noise if self.motion is not None else noise.fixed()
         self.adaptive = bool(adaptive)
         self.confidence = check_number(confidence, "confidence", low=0.5, high=1.0 - 1e-9)
-        self.max_hypotheses = check_int(max_hypotheses, "max_hypotheses", low=1)
+        self.hypotheses_set = HypothesisSet(check_int(max_hypotheses, "max_hypotheses", low=1))
         self.confirm_frames = check_int(confirm_frames, "confirm_frames", low=0)
         self.lost_frames = check_int(lost_frames, "lost_frames", low=1)
         self.prior = prior
-        self._hyps: list[_Hypothesis] = []
         self._last_stamp: float | None = None
         self._claimed = False
         self._unexplained = 0
-        self._overflow = False
         self._complete = prior is not None
         self._fused_once = False
         self._travel = np.zeros(2)
         self._frame = 0
-        self.state = "starting"
+        self.state = State.STARTING
+
+    @property
+    def max_hypotheses(self) -> int:
+        """Most hypotheses carried."""
+        return self.hypotheses_set.limit
 
     @property
     def hypotheses(self) -> tuple[Pose, ...]:
         """The hypotheses' poses, most probable first."""
-        return tuple(h.filter.pose for h in self._hyps)
+        return tuple(h.filter.pose for h in self.hypotheses_set)
 
     def step(
         self, detections, stamp: float, *, frame: int | None = None, camera: Camera | None = None
-    ) -> TrackRecord:
+    ):
         """Take one frame's detections: predict, associate, update, and say what is known.
 
         Parameters
@@ -237,55 +192,51 @@ class Tracker:
         index = self._frame if frame is None else check_int(frame, "frame", low=0)
         detections = tuple(detections)
         sightings = Sightings.from_detections(detections, camera)
-        increment = self._move(stamp)
-        if not self._hyps and self.prior is not None and self._frame == 0:
-            self._hyps = [_Hypothesis(self._new_filter(self.prior), 0.0, index, True)]
-        fuse = self._moved(increment)
-        results = self._associate(sightings, camera, fuse)
-        if not fuse:
-            pass
-        elif self.state == "lost" or not self._complete or not any(h.confirmed for h in self._hyps):
-            self._seek(sightings, camera, index)
-        elif self._unexplained_in(sightings):
-            best = self._hyps[0]
-            assoc = results.get(id(best), (None, None))[1]
-            self._seek(sightings, camera, index, assoc.score if assoc is not None else -math.inf)
-        if self._overflow:
-            self._overflow = False
-            self._hyps = []
-            self.state = "starting"
-            reason = (
-                f"more than {self.max_hypotheses} poses fit; waiting for marks that tell them apart"
-            )
-            bearings = tuple(float(b) for b in sightings.bearing)
-            record = TrackRecord.without_pose(
-                index, stamp, self.state, "none", (), (), detections, bearings, reason
-            )
-            self._frame += 1
-            return record
-        record = self._record(index, stamp, detections, sightings, camera, results)
+        moved = self._predict(stamp)
+        hyps = self.hypotheses_set
+        if not hyps and self.prior is not None and self._frame == 0:
+            hyps.items = [self._hypothesis(self.prior, 0.0, index, True)]
+        fuse = self._moved(moved)
+        results, overflow = self._associate(sightings, camera, fuse)
+        if fuse and not overflow:
+            overflow = self._seek_if_needed(sightings, camera, index, results)
         self._frame += 1
-        return record
+        if overflow:
+            hyps.clear()
+            self.state = next_state(self.state, Evidence(0, overflow=True))
+            why = Reason(
+                Why.TOO_MANY_POSES,
+                f"more than {self.max_hypotheses} poses fit; waiting for marks that tell them "
+                "apart",
+            )
+            return unclaimed_record(index, stamp, self.state, detections, sightings, (), (), why)
+        return self._record(index, stamp, detections, sightings, camera, results)
 
-    def _new_filter(self, pose: Pose) -> PoseFilter:
-        return PoseFilter(pose, **self._filter_args)
+    def _hypothesis(self, pose: Pose, weight: float, born: int, confirmed: bool):
+        filt = PoseFilter(pose, noise=self.noise, gate=self.model.gate)
+        return PoseHypothesis(filt, weight, born, confirmed, ADAPT_RANGE[0])
 
-    def _move(self, stamp: float):
-        """Predict every hypothesis to ``stamp``: the odometry's increment, or still noise."""
+    def _noise_of(self, h: PoseHypothesis) -> MotionNoise:
+        """The motion noise of hypothesis ``h``: the base scaled by its factor."""
+        return self.noise.scaled(math.sqrt(h.factor)) if self.adaptive else self.noise
+
+    def _predict(self, stamp: float) -> tuple[float, float] | None:
+        """Move every hypothesis to ``stamp``: by the odometry's increment (returned, metres
+        and radians), or without odometry by the wander (None: how far is unknown)."""
         last, self._last_stamp = self._last_stamp, stamp
         if last is None:
             return (0.0, 0.0)
         if stamp < last:
             raise ValueError(f"The parameter `stamp` must not go back in time: {stamp} < {last}")
-        if self.motion is not None:
-            d, dturn = self.motion.between(last, stamp)
-            for h in self._hyps:
-                h.filter.predict(d, dturn)
-            return (d, dturn)
-        extra = np.diag(np.square(STILL_NOISE)) * (stamp - last)
-        for h in self._hyps:
-            h.filter.inflate(extra)
-        return None
+        if self.motion is None:
+            extra = wander_covariance(stamp - last)
+            for h in self.hypotheses_set:
+                h.filter.inflate(extra)
+            return None
+        d, dturn = self.motion.between(last, stamp)
+        for h in self.hypotheses_set:
+            h.filter.predict(d, dturn, self._noise_of(h))
+        return (d, dturn)
 
     def _moved(self, increment) -> bool:
         """Whether the vehicle has moved enough since the last frame used (or the odometry
@@ -301,37 +252,39 @@ class Tracker:
         self._travel = np.zeros(2)
         return True
 
-    def _associate(self, sightings, camera, fuse: bool = True) -> dict:
+    def _associate(self, sightings, camera, fuse: bool) -> tuple[dict, bool]:
         """Associate every hypothesis and, with ``fuse``, update it; split, merge and prune.
-        The results of the surviving hypotheses' associations, by id."""
-        children: list[_Hypothesis] = []
-        results: dict[int, tuple] = {}
-        if not self._hyps:
-            return {}
-        means = np.array([h.filter.mean for h in self._hyps])
-        covs = np.array([h.filter.pose_covariance for h in self._hyps])
+        The results of the surviving hypotheses' associations, by id, and whether the
+        hypotheses overflowed."""
+        hyps = self.hypotheses_set
+        if not hyps:
+            return {}, False
         found = joint_hypotheses(
-            sightings, self.index, means, covs, camera, self.model, self.recognized
+            sightings,
+            self.index,
+            hyps.means,
+            hyps.covariances,
+            camera,
+            self.model,
+            self.recognized,
         )
         if not fuse:
-            for h, result in zip(self._hyps, found):
+            for h, result in zip(hyps, found):
                 h.pairs = result.best.pairs
-            return {id(h): (result, result.best) for h, result in zip(self._hyps, found)}
-        for h, result in zip(list(self._hyps), found):
-            best = result.best.score
-            options = [a for a in result.hypotheses if a.score >= best - SPLIT][:MAX_SPLIT]
-            kids = [h] + [h.child(h.weight) for _ in options[1:]]
-            for kid, assoc in zip(kids, options):
+            return {id(h): (result, result.best) for h, result in zip(hyps, found)}, False
+        children, results = [], {}
+        for h, result in zip(list(hyps), found):
+            for kid, assoc in hyps.split(h, result.hypotheses):
                 kid.weight += assoc.score
                 self._update(kid, assoc, sightings, camera)
                 children.append(kid)
                 results[id(kid)] = (result, assoc)
         if not children:
-            return {}
-        self._hyps = self._prune(children)
-        return {id(h): results[id(h)] for h in self._hyps if id(h) in results}
+            return {}, False
+        overflow = hyps.prune(children)
+        return {id(h): results[id(h)] for h in hyps if id(h) in results}, overflow
 
-    def _update(self, h: _Hypothesis, assoc, sightings, camera) -> None:
+    def _update(self, h: PoseHypothesis, assoc, sightings, camera) -> None:
         """Update one hypothesis with its association's pairs: one step from the information
         the search summed, or, from a wide estimate, the iterated step."""
         h.pairs = assoc.pairs
@@ -356,42 +309,27 @@ class Tracker:
                 sigma_elevation=self.model.sigma_elevation,
                 marks_cov=ix.cov[marks],
                 height_std=ix.z_std[marks],
-                gated=False,
             )
         if self.adaptive:
-            h.nis = 0.7 * h.nis + 0.3 * assoc.d2 / max(assoc.dof, 1)
+            h.nis = NIS_MEMORY * h.nis + (1.0 - NIS_MEMORY) * assoc.d2 / max(assoc.dof, 1)
             h.factor *= math.exp(ADAPT_RATE * math.log(max(h.nis, 1e-3)))
             h.factor = min(max(h.factor, ADAPT_RANGE[0]), ADAPT_RANGE[1])
-            f = h.filter
-            f.slip, f.turn_slip, f.drift = (self.base_noise * math.sqrt(h.factor)).tolist()
 
-    def _prune(self, hyps: list[_Hypothesis]) -> list[_Hypothesis]:
-        """Normalise the weights, merge hypotheses at one pose, drop the unlikely ones."""
-        hyps.sort(key=lambda h: -h.weight)
-        top = hyps[0].weight
-        hyps = [h for h in hyps if h.weight >= top - PRUNE]
-        means = np.array([h.filter.mean for h in hyps])
-        covs = np.array([h.filter.pose_covariance for h in hyps])
-        kept: list[int] = []
-        for j, h in enumerate(hyps):
-            twin = _twin(means, covs, kept, j)
-            if twin is not None:
-                k = hyps[twin]
-                k.weight = float(np.logaddexp(k.weight, h.weight))
-                k.confirmed = k.confirmed or h.confirmed
-                k.born = min(k.born, h.born)
-                continue
-            if len(kept) == self.max_hypotheses:
-                self._overflow = True
-                break
-            kept.append(j)
-        out = [hyps[j] for j in kept]
-        total = float(np.logaddexp.reduce([h.weight for h in out]))
-        for h in out:
-            h.weight -= total
-        return out
+    def _seek_if_needed(self, sightings, camera, index: int, results: dict) -> bool:
+        """Seek proposals when there is no confirmed hypothesis, the tracker is lost or the
+        hypotheses are incomplete, or the best leaves a detection unexplained; whether the
+        hypotheses overflowed."""
+        hyps = self.hypotheses_set
+        if self.state is State.LOST or not self._complete or not any(h.confirmed for h in hyps):
+            return self._seek(sightings, camera, index)
+        if self._unexplained_in(sightings):
+            assoc = results.get(id(hyps.best), (None, None))[1]
+            return self._seek(
+                sightings, camera, index, assoc.score if assoc is not None else -math.inf
+            )
+        return False
 
-    def _seek(self, sightings, camera, index: int, explained: float | None = None) -> None:
+    def _seek(self, sightings, camera, index: int, explained: float | None = None) -> bool:
         """Propose poses from the frame (and the marks followed), verify them, and add the
         births to the hypotheses.
 
@@ -407,7 +345,7 @@ class Tracker:
         """
         on_map = sum(self.index.target_code(t) >= 0 for t in sightings.targets)
         if on_map < 2:
-            return
+            return False
         proposals = propose(sightings, self.index, camera, self.model)
         try:
             if len(proposals) > MAX_PROPOSALS:
@@ -423,14 +361,15 @@ class Tracker:
             )
         except TooAmbiguous:
             self._complete = explained is not None and self._complete
-            return
+            return False
         if not found:
-            return
+            return False
         top = found[0].score
         margin = -math.log1p(-self.confidence)
         if explained is not None and explained >= top - margin:
-            return
-        base = self._hyps[0].weight - RELOCALISE if explained is not None else 0.0
+            return False
+        hyps = self.hypotheses_set
+        base = hyps.best.weight - RELOCALISE if explained is not None else 0.0
         births, complete = [], True
         for v in found:
             if v.score < top - margin:
@@ -439,28 +378,22 @@ class Tracker:
                 complete = False
             pose = refine(v.pose, v.pairs, sightings, self.index, camera, self.model)
             if pose is not None:
-                h = _Hypothesis(self._new_filter(pose), base + v.score - top, index, False)
+                h = self._hypothesis(pose, base + v.score - top, index, False)
                 h.pairs = v.pairs
                 births.append(h)
         if len(births) > self.max_hypotheses:
             births, complete = [], False
         self._complete = complete
-        if births:
-            self._hyps = self._prune(self._hyps + births)
+        return hyps.prune(hyps.items + births) if births else False
 
-    def _record(self, index, stamp, detections, sightings, camera, results) -> TrackRecord:
-        """Decide what is claimed and say why for every detection."""
-        n = len(detections)
-        bearings = tuple(float(b) for b in sightings.bearing)
-        probs = tuple(math.exp(h.weight) for h in self._hyps)
-        poses = tuple(h.filter.pose for h in self._hyps)
-        if not self._hyps:
-            self.state = "lost" if self.state == "lost" else "starting"
+    def _record(self, index, stamp, detections, sightings, camera, results):
+        """Decide the state and what is claimed, and say why for every detection."""
+        hyps = self.hypotheses_set
+        if not hyps:
+            self.state = next_state(self.state, Evidence(0))
             why = why_no_start(sightings, self.index)
-            return TrackRecord.without_pose(
-                index, stamp, self.state, "none", (), (), detections, bearings, why
-            )
-        best = self._hyps[0]
+            return unclaimed_record(index, stamp, self.state, detections, sightings, (), (), why)
+        best = hyps.best
         result, assoc = results.get(id(best), (None, None))
         if result is None:
             f = best.filter
@@ -478,72 +411,43 @@ class Tracker:
             assoc = result.best
         if not best.confirmed and index - best.born >= self.confirm_frames:
             best.confirmed = True
-        self._watch(best, sightings)
-        claim = (
-            probs[0] >= self.confidence
-            and best.confirmed
-            and self._complete
-            and self.state != "lost"
-        )
-        marks: list[Mark | None] = [None] * n
-        if result is not None and assoc is not None:
-            reasons = unpaired_reasons(assoc, result, sightings, self.index)
-            for d, m in assoc.pairs:
-                marks[d] = self.index.marks[m]
-        else:
-            reasons = [""] * n
-        if claim:
-            method = "update" if assoc is not None and assoc.pairs else "predict"
-            if not self._claimed:
-                method = "start"
-            self._claimed = True
-            self.state = "tracking"
-            return TrackRecord(
-                index,
-                stamp,
-                self.state,
-                method,
-                best.filter.pose,
-                poses,
-                probs,
-                detections,
-                bearings,
-                tuple(marks),
-                tuple(reasons),
+        recovered, lost = self._watch(best, sightings)
+        claimable = math.exp(best.weight) >= self.confidence and best.confirmed and self._complete
+        evidence = Evidence(len(hyps), recovered=recovered, lost=lost, claimable=claimable)
+        self.state = next_state(self.state, evidence)
+        poses = self.hypotheses
+        probs = tuple(math.exp(h.weight) for h in hyps)
+        if self.state is not State.TRACKING:
+            self._claimed = False
+            why = unclaimed_reason(self.state, len(hyps))
+            return unclaimed_record(
+                index, stamp, self.state, detections, sightings, poses, probs, why
             )
-        self._claimed = False
-        if self.state != "lost":
-            self.state = "ambiguous" if len(self._hyps) > 1 else "starting"
-        why = {
-            "lost": "lost: the marks seen do not fit the pose; seeking the pose again",
-            "ambiguous": f"ambiguous: {len(self._hyps)} poses fit",
-            "starting": "the pose is not yet confirmed",
-        }[self.state]
-        method = "ambiguous" if self.state == "ambiguous" else "none"
-        return TrackRecord.without_pose(
-            index, stamp, self.state, method, poses, probs, detections, bearings, why
-        )
+        first = not self._claimed
+        self._claimed = True
+        pairing = (self.index, result, assoc)
+        return claimed_record(index, stamp, detections, sightings, poses, probs, pairing, first)
 
     def _unexplained_in(self, sightings) -> bool:
         """Whether the best hypothesis leaves a detection of a mapped target unexplained in a
         frame of two or more such detections: another pose may explain it, so proposals are
         sought."""
-        on_map, free, _ = self._left_unpaired(self._hyps[0], sightings)
+        on_map, free, _ = self._left_unpaired(self.hypotheses_set.best, sightings)
         return len(on_map) >= 2 and bool(free)
 
-    def _watch(self, best: _Hypothesis, sightings) -> None:
-        """Count the frames whose on-map detections the best hypothesis cannot explain."""
+    def _watch(self, best: PoseHypothesis, sightings) -> tuple[bool, bool]:
+        """Count the frames whose on-map detections the best hypothesis cannot explain:
+        whether it pairs the frame again (recovered), and whether it is lost."""
         _, free, paired = self._left_unpaired(best, sightings)
+        recovered = False
         if len(free) >= 2 and len(paired) < len(free):
             self._unexplained += 1
         elif paired:
             self._unexplained = 0
-            if self.state == "lost":
-                self.state = "ambiguous"
-        if self._unexplained >= self.lost_frames and best.confirmed:
-            self.state = "lost"
+            recovered = True
+        return recovered, self._unexplained >= self.lost_frames and best.confirmed
 
-    def _left_unpaired(self, h: _Hypothesis, sightings) -> tuple[list[int], list[int], set[int]]:
+    def _left_unpaired(self, h: PoseHypothesis, sightings) -> tuple[list[int], list[int], set[int]]:
         """The frame's detections of mapped targets, those of them hypothesis ``h`` leaves
         unpaired (and not one object with a paired one), and those it pairs."""
         on_map = [i for i, t in enumerate(sightings.targets) if self.index.target_code(t) >= 0]
@@ -554,16 +458,3 @@ class Tracker:
             if i not in paired and not any(sightings.conflicts[i, d] for d in paired)
         ]
         return on_map, free, paired
-
-
-def _twin(means, covs, kept: list[int], j: int) -> int | None:
-    """The first of the ``kept`` hypotheses at the pose of hypothesis ``j``: the squared
-    Mahalanobis distance of their means, with their covariances summed, under :data:`MERGE`."""
-    if not kept:
-        return None
-    d = means[kept] - means[j]
-    d[:, 2] = wrap_angle(d[:, 2])
-    s = covs[kept] + covs[j]
-    d2 = np.einsum("ki,ki->k", d, np.linalg.solve(s, d[:, :, None])[:, :, 0])
-    close = np.flatnonzero(d2 < MERGE)
-    return kept[int(close[0])] if len(close) else None

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import Camera
-from .geometry import predict_sightings, wrap_angle
-from .index import MarkIndex
+from ..pose.camera import Camera
+from ..pose.geometry import predict_sightings, wrap_angle
+from ..pose.index import MarkIndex
 from .sightings import Sightings
 
 CELL_SHARE = 0.5

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import check_type
-from .camera import Camera
+from ..pose.camera import Camera
 
 CONFLICT_PX = 3.0
 """Detections whose centres lie closer than this (pixels) are one object, boxes or not."""

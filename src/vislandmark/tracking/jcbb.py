@@ -2,7 +2,7 @@
 
 :class:`Search` explores, detection by detection, every pairing with a mark that fits alone
 (or none), keeping only sets whose innovations are jointly compatible under the gate, and
-scores each complete set (:class:`Hypothesis`); :mod:`vislandmark.pose.association` prepares
+scores each complete set (:class:`Hypothesis`); :mod:`vislandmark.tracking.association` prepares
 the pairings and ranks the result.
 """
 
@@ -104,7 +104,7 @@ class FrameLists:
 
 
 class Search:
-    """The branch and bound of :func:`~vislandmark.pose.association.joint_hypotheses` for one
+    """The branch and bound of :func:`~vislandmark.tracking.association.joint_hypotheses` for one
     hypothesis ``h`` of a frame, in information form.
 
     With R block-diagonal, the joint distance of a set of pairings is

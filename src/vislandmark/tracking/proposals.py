@@ -22,14 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..pose.camera import Camera
+from ..pose.geometry import Pose, predict_sightings, wrap_angle
+from ..pose.index import MarkIndex
+from ..pose.solvers import total_many
 from .association import AssociationModel
-from .camera import Camera
 from .candidates import detection_chance
 from .filter import PoseFilter
-from .geometry import Pose, predict_sightings, wrap_angle
-from .index import MarkIndex
 from .sightings import Sightings
-from .solvers import total_many
 
 MAX_PROPOSALS = 400
 """Most proposals one frame verifies; beyond, the frame is too ambiguous to start from."""
@@ -209,7 +209,6 @@ def refine(
         sigma_elevation=model.sigma_elevation,
         marks_cov=index.cov[marks],
         height_std=index.z_std[marks],
-        gated=False,
     )
     use_e = np.isfinite(elevations) & np.isfinite(heights) & (camera.mount_height is not None)
     b, e, *_ = predict_sightings(
@@ -255,7 +254,7 @@ def screen(
     -------
     scores : ndarray, shape (P,)
         Log-likelihoods against every detection false (see
-        :mod:`~vislandmark.pose.association`), pairings taken independently.
+        :mod:`~vislandmark.tracking.association`), pairings taken independently.
     marks : ndarray of int, shape (P, N)
         Each detection's likeliest mark (index into the :class:`MarkIndex`), -1 for none.
     gains : ndarray, shape (P, N)

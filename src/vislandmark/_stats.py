@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-from .._validate import check_int, check_number
+from ._validate import check_int, check_number
 
 
 @lru_cache(maxsize=512)
