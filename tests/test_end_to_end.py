@@ -61,7 +61,7 @@ def test_locate_command_on_the_demo_frame(tmp_path, capsys):
     )
     obj = json.loads(capsys.readouterr().out)
     view = synth.lab_scene("lab")[1]
-    assert status == 0 and obj["method"] == "resect"
+    assert status == 0 and obj["method"] == "fix"
     assert math.hypot(obj["pose"]["x"] - view.x, obj["pose"]["y"] - view.y) < 0.05
     assert sum(d["status"] == "used" for d in obj["detections"]) >= 3
 

@@ -539,7 +539,7 @@ def test_locate_unique_targets_without_prior():
     truth = (0.5, 0.3, 0.2)
     dets = detections_for(WIDE, truth, marks) + [Detection("Z", (10.0, 10.0))]
     loc = locate(dets, WIDE, mark_map)
-    assert loc.method == "resect" and loc.used == (0, 1, 2, 3)
+    assert loc.method == "fix" and loc.used == (0, 1, 2, 3)
     assert loc.unassociated == (4,) and "not on the map" in loc.reasons[4]
     dp, dh = pose_error(loc.pose, truth)
     assert dp < 1e-6 and dh < 1e-6
@@ -605,7 +605,7 @@ def test_locate_with_prior_resects_and_reports_outliers():
     prior = Pose(0.03, -0.02, 0.01, np.diag([0.05**2, 0.05**2, math.radians(1) ** 2]))
     dets = detections_for(WIDE, truth, marks)
     loc = locate(dets, WIDE, mark_map, prior=prior, sigma=math.radians(0.1))
-    assert loc.method == "resect" and loc.used == (0, 1, 2, 3, 4)
+    assert loc.method == "update" and loc.used == (0, 1, 2, 3, 4)
     # the prior is weighed, not only started from: the error is within the posterior's own
     # spread and a fraction of the prior's
     assert pose_error(loc.pose, truth)[0] < min(2 * loc.pose.position_std, 0.2 * 0.036)

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from consistency import inside_share_ok
 
 pytest.importorskip("rosbags")
 
@@ -59,9 +60,10 @@ def test_every_frame_has_a_pose_close_to_the_truth(drive_bag, records):
     assert records[start].method == "start" and start < len(records) // 2
     assert all(r.pose is not None and r.state == "tracking" for r in records[start:])
     assert all(why for r in records[:start] for why in r.reasons)
-    # every claimed pose holds its covariance (chi-square, 3 dof: 7.81 is its 95 % point)
+    # every claimed pose holds its covariance (chi-square, 3 dof: 7.81 is its 95 % point), as a
+    # consistent filter would at least 99 % of the time
     nees = _nees(drive, records[start:])
-    assert np.mean(nees <= 7.81) >= 0.95 and nees.max() < 16.3
+    assert inside_share_ok(nees) and nees.max() < 16.3
     settled = start + 22  # 1.5 s after the start
     e, eh = _errors(drive, records[settled:], settled)
     assert np.median(e) < 0.03 and np.percentile(e, 95) < 0.08
@@ -105,7 +107,7 @@ def test_without_odometry_a_prior_starts_the_track(drive_bag):
     assert recs[0].method == "start" and all(r.pose is not None for r in recs)
     e, _ = _errors(drive, recs)
     assert e[0] < math.hypot(0.1, 0.1)
-    assert np.mean(_nees(drive, recs) <= 7.81) >= 0.95
+    assert inside_share_ok(_nees(drive, recs))
 
 
 def test_a_camera_of_another_aspect_is_refused_and_one_of_the_same_is_rescaled(drive_bag):
@@ -225,4 +227,4 @@ def test_the_defaults_hold_with_real_looking_bearings(drive_bag, px, focal, sing
     assert np.median(e) < 0.03 and np.percentile(e, 95) < 0.08
     assert np.percentile(eh, 95) < 1.0
     claimed = [r for r in recs if r.pose is not None]
-    assert np.mean(_nees(drive, claimed) <= 7.81) >= 0.95
+    assert inside_share_ok(_nees(drive, claimed))

@@ -272,10 +272,16 @@ def test_a_still_vehicle_whose_detections_change_keeps_each_frames_own_pairs():
     still = Odometry(stamps, np.zeros(6), np.zeros(6), np.zeros(6))
     tracker = Tracker(drive.mark_map(), drive.camera, odometry=still, prior=_prior(drive, 0.3, 5))
     odd = dataclasses.replace(many[0], center=(20.0, 20.0), box=(10.0, 10.0, 30.0, 30.0))
+    used = 0
     for k, s in enumerate(stamps):
         shown = [odd, *many] if k % 2 == 0 else [odd, many[0]]
         r = tracker.step(shown, s, frame=k)
         assert len(r.marks) == len(r.reasons) == len(shown)
+        assert r.marks[0] is None and r.reasons[0]
+        for d, m in zip(shown[1:], r.marks[1:]):
+            assert m is None or m.id == d.mark, (k, d.mark, m.id)
+        used += len(r.used)
+    assert used >= len(many)
 
 
 def test_an_ambiguous_record_lists_its_candidates_in_json():

@@ -30,6 +30,7 @@ from ..pose.index import MarkIndex
 from ..pose.marks import Mark, MarkMap
 from .candidates import FrameCandidates, frame_candidates
 from .jcbb import FrameLists, Hypothesis, Search
+from .score import false_log_density
 from .sightings import Sightings
 from .states import Reason, Why
 
@@ -172,7 +173,7 @@ def joint_hypotheses(
     means = np.asarray(means, dtype=float).reshape(-1, 3)
     covs = np.asarray(covs, dtype=float).reshape(-1, 3, 3)
     frame = frame_candidates(sightings, index, means, covs, camera, model, recognized)
-    lists = FrameLists(frame, sightings, camera, model, covs)
+    lists = FrameLists(frame, sightings, false_log_density(camera, model.false_rate), model, covs)
     out = []
     for h in range(len(means)):
         search = Search(lists, h, slack)

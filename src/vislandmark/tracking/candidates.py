@@ -19,6 +19,9 @@ from ..pose.geometry import predict_sightings, wrap_angle
 from ..pose.index import MarkIndex
 from .sightings import Sightings
 
+MIN_RANGE = 0.05
+"""Marks nearer the camera than this (metres) are not predicted in view."""
+
 CELL_SHARE = 0.5
 """Hypotheses within this fraction of the maximum range share one query of the index."""
 
@@ -129,13 +132,10 @@ def frame_candidates(
     b, e, hb, he, dz, rho = predict_sightings(
         means, index.xy[near], index.z[near], camera.mount_height
     )
-    f = index.facing[near]
-    dx = index.xy[near, 0][None, :] - means[:, 0, None]
-    dy = index.xy[near, 1][None, :] - means[:, 1, None]
-    faces = ((f[:, 0] == 0) & (f[:, 1] == 0))[None, :] | (f[:, 0] * dx + f[:, 1] * dy < 0)
+    faces = index.facing_from(near, means[:, :1], means[:, 1:2])
     spread = np.sqrt(pos_std[:, None] ** 2 / (rho * rho) + covs[:, 2, 2, None] + model.sigma**2)
     off = np.abs(wrap_angle(b - camera.pan))
-    keep = faces & (off <= camera.fov[0] / 2 + 3 * spread) & (rho > 0.05)
+    keep = faces & (off <= camera.fov[0] / 2 + 3 * spread) & (rho > MIN_RANGE)
     detect = detection_chance(camera, index, near, b, e, rho, model, recognized) * keep
     r_bb = np.full(b.shape, model.sigma**2)
     r_ee = model.sigma_elevation**2 + (dz * index.z_std[near]) ** 2

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LOG_2PI = math.log(2 * math.pi)
+from .score import miss_score, pairing_gain
 
-DETECT_FLOOR = 0.05
-"""The least chance of detection a paired mark is credited with (one at the image's edge or
-beyond the visible range was detected after all)."""
+ORDER_SIGMAS = 3.0
+"""Two detections may swap their left-to-right order against their marks' by this many
+standard deviations of their bearings' difference (sqrt(2) sigma)."""
 
 
 @dataclass(frozen=True)
@@ -59,25 +59,16 @@ class FrameLists:
     ----------
     frame : FrameCandidates
     sightings : Sightings
-    camera : Camera
+    log_false : ndarray, shape (3,)
+        The clutter's density (:func:`~vislandmark.tracking.score.false_log_density`).
     model : AssociationModel
     covs : ndarray, shape (H, 3, 3)
         The hypotheses' covariances.
     """
 
-    def __init__(self, frame, sightings, camera, model, covs) -> None:
-        hfov, vfov = camera.fov
-        log_false = np.array(
-            [0.0, math.log(model.false_rate / hfov), math.log(model.false_rate / (hfov * vfov))]
-        )
+    def __init__(self, frame, sightings, log_false, model, covs) -> None:
         pd = frame.detect[frame.pair_h, frame.pair_k]
-        gain = (
-            np.log(np.maximum(pd, DETECT_FLOOR))
-            - np.log1p(-pd)
-            - log_false[frame.dim]
-            - 0.5 * frame.logdet_r
-            - 0.5 * frame.dim * LOG_2PI
-        )
+        gain = pairing_gain(pd, frame.dim, frame.logdet_r, log_false)
         self.starts = frame.starts.tolist()
         self.det = frame.pair_i.tolist()
         self.mark = frame.pair_k.tolist()
@@ -89,7 +80,7 @@ class FrameLists:
         self.gain = gain.tolist()
         self.marks = frame.marks.tolist()
         self.predicted = frame.bearing.tolist()
-        self.baseline = np.log1p(-frame.detect).sum(axis=1).tolist()
+        self.baseline = miss_score(frame.detect, axis=1).tolist()
         inv = np.linalg.inv(covs)
         self.p_inv = inv[:, [0, 1, 1, 2, 2, 2], [0, 0, 1, 0, 1, 2]].tolist()
         self.logdet_p = np.linalg.slogdet(covs)[1].tolist()
@@ -98,7 +89,7 @@ class FrameLists:
         self.seen = sightings.bearing.tolist()
         n = len(sightings)
         self.gates = [model.quantile(d) if d else 0.0 for d in range(2 * n + 3)]
-        self.limit = 3 * math.sqrt(2) * model.sigma
+        self.order_slack = ORDER_SIGMAS * math.sqrt(2) * model.sigma
         self.max_nodes = model.max_nodes
         self.n = n
 
@@ -189,7 +180,7 @@ class Search:
             j, l_ = L.det[q], L.mark[q]
             s = (seen[i] - seen[j] + math.pi) % (2 * math.pi) - math.pi
             t = (predicted[k] - predicted[l_] + math.pi) % (2 * math.pi) - math.pi
-            if s * t >= 0 or abs(s) <= L.limit:
+            if s * t >= 0 or abs(s) <= L.order_slack:
                 continue
             hq = L.h0[q]
             dh = (hp[0] - hq[0], hp[1] - hq[1], hp[2] - hq[2])

@@ -16,6 +16,7 @@ from ..pose.camera import Camera
 from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
 from ..pose.marks import Mark, MarkMap
 from .association import AssociationModel
+from .states import Why
 from .tracker import Tracker
 
 
@@ -37,8 +38,10 @@ class Location:
     reasons : tuple of str
         Per detection: empty when used, otherwise why not.
     method : str
-        ``"resect"`` (three or more marks fix the pose), ``"update"`` (the prior refined by
-        one or two), ``"ambiguous"`` (several poses fit: see ``hypotheses``) or ``"none"``.
+        ``"fix"`` (without a prior: the pose proposed from the frame's triples of detections or
+        pairs with elevations, verified against every detection and refined), ``"update"``
+        (the prior refined by the frame's detections), ``"ambiguous"`` (several poses fit:
+        see ``hypotheses``) or ``"none"``.
     message : str
         Empty when a pose was found; otherwise why none.
     hypotheses : tuple of Pose
@@ -129,7 +132,7 @@ def locate(
     for m, why in zip(rec.marks, rec.reasons):
         if m is not None:
             status.append("used")
-        elif why.startswith("refused"):
+        elif why.code is Why.REFUSED:
             status.append("rejected")
         else:
             status.append("unassociated")
@@ -148,7 +151,7 @@ def locate(
             rec.hypotheses,
             rec.probabilities,
         )
-    method = "resect" if len(rec.used) >= 3 else "update"
+    method = "fix" if prior is None else "update"
     return Location(
         rec.pose,
         bearings,

@@ -29,6 +29,7 @@ from ..pose.solvers import total_many
 from .association import AssociationModel
 from .candidates import detection_chance
 from .filter import PoseFilter
+from .score import false_log_density, miss_score, pairing_gain
 from .sightings import Sightings
 
 MAX_PROPOSALS = 400
@@ -53,7 +54,17 @@ SCREEN_STD = (0.1, math.radians(1.5))
 proposal solves some of the frame's sightings exactly, so it is off by their noise, and a
 looser one would pair two detections with one mark."""
 
-LOG_2PI = math.log(2 * math.pi)
+
+SAME_PROPOSAL = (0.05, math.radians(1.0))
+"""Proposals within this of each other (metres, radians: one grid cell) are one."""
+
+SEPARATION_SLACK = 0.05
+"""What the distance between two marks ranged by their elevations may differ from the map's
+beyond three of its standard deviations, metres (the marks' own placement)."""
+
+CELL_REACH = 1.75
+"""The marks screened for a cell of proposals lie within this many ``max_range`` of its
+centre: the cell's half-diagonal (0.71) and the range itself, rounded up."""
 
 
 class TooAmbiguous(ValueError):
@@ -154,7 +165,8 @@ def verify(
     if not proposals:
         return []
     poses = np.array([p.pose for p in proposals])
-    key = np.column_stack([np.round(poses[:, :2] / 0.05), np.round(np.degrees(poses[:, 2]))])
+    cell_xy, cell_turn = SAME_PROPOSAL
+    key = np.column_stack([np.round(poses[:, :2] / cell_xy), np.round(poses[:, 2] / cell_turn)])
     _, first = np.unique(key, axis=0, return_index=True)
     poses = poses[np.sort(first)]
     scores, marks, gains = screen(poses, sightings, index, camera, model, recognized)
@@ -268,15 +280,12 @@ def screen(
     gains = np.zeros((len(poses), n))
     codes = index.codes_of(sightings.targets)
     std, hstd = SCREEN_STD
-    hfov, vfov = camera.fov
-    log_false = np.array(
-        [math.log(model.false_rate / hfov), math.log(model.false_rate / (hfov * vfov))]
-    )
+    log_false = false_log_density(camera, model.false_rate)
     cells = np.floor(poses[:, :2] / model.max_range).astype(np.int64)
     for cell in np.unique(cells, axis=0):
         group = np.flatnonzero((cells == cell).all(axis=1))
         centre = (cell + 0.5) * model.max_range
-        near = index.near(centre[0], centre[1], model.max_range * 1.75)
+        near = index.near(centre[0], centre[1], model.max_range * CELL_REACH)
         if len(near) == 0:
             continue
         p = poses[group]
@@ -290,11 +299,9 @@ def screen(
         else:
             dz = np.full(rho.shape, np.nan)
             e = np.full(rho.shape, np.nan)
-        facing = (index.facing[near, 0] * -dx + index.facing[near, 1] * -dy > 0) | (
-            ~index.facing[near].any(axis=1)
-        )
+        facing = index.facing_from(near, p[:, :1], p[:, 1:2])
         pd = detection_chance(camera, index, near, b, e, rho, model, recognized) * facing
-        score = np.log1p(-pd).sum(axis=1)
+        score = miss_score(pd, axis=1)
         var_b = model.sigma**2 + (std / rho) ** 2 + hstd**2
         var_e = model.sigma_elevation**2 + (std * np.nan_to_num(dz) / rho**2) ** 2
         for i, code in enumerate(codes):
@@ -311,12 +318,7 @@ def screen(
                 d2 = d2 + np.where(known, nu_e**2 / var_e, 0.0)
                 logdet = logdet + np.where(known, np.log(var_e), 0.0)
                 dim = known.astype(np.int64)
-            gain = (
-                np.log(np.maximum(pd, 0.05))
-                - np.log1p(-pd)
-                - log_false[dim]
-                - 0.5 * (d2 + logdet + (dim + 1) * LOG_2PI)
-            )
+            gain = pairing_gain(pd, dim + 1, logdet, log_false) - 0.5 * d2
             gain = np.where(same, gain, -np.inf)
             k = np.argmax(gain, axis=1)
             top = gain[np.arange(len(group)), k]
@@ -363,7 +365,9 @@ def _triples(sightings, index, on_map, model) -> list[Proposal]:
                 rho = np.hypot(index.xy[triples, 0] - x[:, None], index.xy[triples, 1] - y[:, None])
                 keep = (residual < 1e-6) & (rho.max(axis=1) <= model.max_range)
                 keep &= rho.min(axis=1) >= MIN_RANGE
-                keep &= _faces(index, triples, x, y)
+                keep &= index.facing_from(
+                    triples, np.asarray(x)[:, None], np.asarray(y)[:, None]
+                ).all(axis=1)
                 out += [
                     Proposal(np.array([x[t], y[t], heading[t]]), "triple")
                     for t in np.flatnonzero(keep)
@@ -419,19 +423,10 @@ def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[Pro
             sa = rho_a**2 * model.sigma_elevation / np.abs(z[sel[:, 0]] - camera_height)
             sb = rho_b**2 * model.sigma_elevation / np.abs(z[sel[:, 1]] - camera_height)
             poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
-            keep = sep_err <= 3 * np.hypot(sa, sb) + 0.05
-            keep &= _faces(index, sel, poses[:, 0], poses[:, 1])
+            keep = sep_err <= 3 * np.hypot(sa, sb) + SEPARATION_SLACK
+            keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
             out += [Proposal(poses[t], "elevations") for t in np.flatnonzero(keep)]
     return out
-
-
-def _faces(index, marks, x, y) -> np.ndarray:
-    """Whether every mark of each row of ``marks`` (R, k) faces the point (x[r], y[r])."""
-    dx = np.asarray(x)[:, None] - index.xy[marks, 0]
-    dy = np.asarray(y)[:, None] - index.xy[marks, 1]
-    f = index.facing[marks]
-    unknown = (f[..., 0] == 0) & (f[..., 1] == 0)
-    return (unknown | (f[..., 0] * dx + f[..., 1] * dy > 0)).all(axis=1)
 
 
 def _range_from_elevation(dz: np.ndarray, elevation: float, model) -> np.ndarray:
