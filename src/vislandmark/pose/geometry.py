@@ -139,22 +139,35 @@ class Pose:
 
     def bearing_to(self, xy) -> np.ndarray:
         """Bearings from this pose to floor points (..., 2), radians, vehicle frame, wrapped."""
-        xy = np.asarray(xy, dtype=float)
-        return wrap_angle(np.arctan2(xy[..., 1] - self.y, xy[..., 0] - self.x) - self.heading)
+        return predict_bearings(self.vector, np.asarray(xy, dtype=float))
+
+
+def predict_bearings(params, xy) -> np.ndarray:
+    """The bearing model: beta = atan2(y_m - y, x_m - x) - heading, wrapped.
+
+    Parameters
+    ----------
+    params : array_like, shape (..., 3)
+        Poses: x, y (metres), heading (radians).
+    xy : array_like, shape (..., 2)
+        Floor points, metres, broadcast against ``params`` (give ``params[:, None]`` for every
+        point from every pose).
+
+    Returns
+    -------
+    ndarray
+        Radians, vehicle frame, in [-pi, pi).
+    """
+    params = np.asarray(params, dtype=float)
+    xy = np.asarray(xy, dtype=float)
+    angle = np.arctan2(xy[..., 1] - params[..., 1], xy[..., 0] - params[..., 0])
+    return wrap_angle(angle - params[..., 2])
 
 
 def _jacobian(params, xy) -> tuple[np.ndarray, np.ndarray]:
     """d(bearing)/d(x, y, heading) for each mark, shape (N, 3), and the predicted bearings."""
-    dx = xy[:, 0] - params[0]
-    dy = xy[:, 1] - params[1]
-    r2 = dx * dx + dy * dy
-    if np.any(r2 == 0):
-        raise DegenerateGeometry("the vehicle stands on a mark: its bearing is undefined")
-    jac = np.empty((len(dx), 3))
-    jac[:, 0] = dy / r2
-    jac[:, 1] = -dx / r2
-    jac[:, 2] = -1.0
-    return jac, wrap_angle(np.arctan2(dy, dx) - params[2])
+    bearing, _, h_b, *_ = predict_sightings(np.asarray(params, dtype=float), xy, None, None)
+    return h_b, bearing
 
 
 def predict_sightings(params, xy, z, camera_height) -> tuple[np.ndarray, ...]:
@@ -192,7 +205,7 @@ def predict_sightings(params, xy, z, camera_height) -> tuple[np.ndarray, ...]:
         Horizontal ranges, metres.
     """
     params = np.asarray(params, dtype=float)
-    x, y, heading = params[..., 0, None], params[..., 1, None], params[..., 2, None]
+    x, y = params[..., 0, None], params[..., 1, None]
     dx = xy[:, 0] - x
     dy = xy[:, 1] - y
     r2 = dx * dx + dy * dy
@@ -200,7 +213,7 @@ def predict_sightings(params, xy, z, camera_height) -> tuple[np.ndarray, ...]:
         raise DegenerateGeometry("the vehicle stands on a mark: its bearing is undefined")
     rho = np.sqrt(r2)
     h_b = np.stack([dy / r2, -dx / r2, np.full(r2.shape, -1.0)], axis=-1)
-    bearing = (np.arctan2(dy, dx) - heading + math.pi) % (2 * math.pi) - math.pi
+    bearing = predict_bearings(params[..., None, :], xy)
     if camera_height is None:
         nan = np.full(r2.shape, np.nan)
         return bearing, nan, h_b, np.zeros(h_b.shape), np.zeros(r2.shape), rho
@@ -215,6 +228,49 @@ def predict_sightings(params, xy, z, camera_height) -> tuple[np.ndarray, ...]:
         d_height = np.where(known, d_height, 0.0)
     h_e = np.stack([g * dx, g * dy, np.zeros(r2.shape)], axis=-1)
     return bearing, elevation, h_b, h_e, d_height, rho
+
+
+def sighting_noise(
+    h_bearing, h_elevation, d_height, sigma, sigma_elevation, marks_cov=None, height_std=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The measurement covariance of each mark's bearing and elevation, with the mark's own
+    uncertainty: the noise half of the sighting model (:func:`predict_sightings` the other).
+
+        r_bb = sigma^2 + j_b' C j_b,   r_ee = sigma_e^2 + (d eps / d z  std_z)^2 + j_e' C j_e,
+        r_be = j_b' C j_e
+
+    with j_b, j_e the derivatives by the mark's position (the negated first two columns of
+    ``h_bearing``, ``h_elevation``) and C its position covariance.
+
+    Parameters
+    ----------
+    h_bearing, h_elevation : ndarray, shape (..., K, 3)
+        As :func:`predict_sightings` gives them (rad per m, rad per rad).
+    d_height : ndarray, shape (..., K)
+        d(elevation) / d(z_m), rad per m.
+    sigma, sigma_elevation : float
+        Bearing and elevation noise, radians.
+    marks_cov : ndarray, shape (K, 2, 2), optional
+        The marks' position covariances, m^2; None: exact positions.
+    height_std : ndarray, shape (K,), optional
+        The marks' height standard deviations, metres; None: exact heights.
+
+    Returns
+    -------
+    r_bb, r_ee, r_be : ndarray, shape (..., K)
+        rad^2.
+    """
+    shape = np.shape(h_bearing)[:-1]
+    r_bb = np.full(shape, sigma**2)
+    z_std = 0.0 if height_std is None else height_std
+    r_ee = sigma_elevation**2 + (d_height * z_std) ** 2
+    r_be = np.zeros(shape)
+    if marks_cov is not None:
+        jb, je = -h_bearing[..., :2], -h_elevation[..., :2]
+        r_bb = r_bb + np.einsum("...ki,kij,...kj->...k", jb, marks_cov, jb)
+        r_ee = r_ee + np.einsum("...ki,kij,...kj->...k", je, marks_cov, je)
+        r_be = np.einsum("...ki,kij,...kj->...k", jb, marks_cov, je)
+    return r_bb, r_ee, r_be
 
 
 def projected_variance(jac, cov) -> np.ndarray:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pose.camera import Camera
-from ..pose.geometry import predict_sightings, wrap_angle
+from ..pose.geometry import predict_sightings, sighting_noise, wrap_angle
 from ..pose.index import MarkIndex
 from .sightings import Sightings
 
@@ -137,58 +137,23 @@ def frame_candidates(
     off = np.abs(wrap_angle(b - camera.pan))
     keep = faces & (off <= camera.fov[0] / 2 + 3 * spread) & (rho > MIN_RANGE)
     detect = detection_chance(camera, index, near, b, e, rho, model, recognized) * keep
-    r_bb = np.full(b.shape, model.sigma**2)
-    r_ee = model.sigma_elevation**2 + (dz * index.z_std[near]) ** 2
-    r_be = np.zeros(b.shape)
-    if index.has_cov:
-        mc = index.cov[near]
-        jb, je = -hb[..., :2], -he[..., :2]
-        r_bb = r_bb + np.einsum("hki,kij,hkj->hk", jb, mc, jb)
-        r_ee = r_ee + np.einsum("hki,kij,hkj->hk", je, mc, je)
-        r_be = np.einsum("hki,kij,hkj->hk", jb, mc, je)
-    pb = np.einsum("hki,hij->hkj", hb, covs)
-    pe = np.einsum("hki,hij->hkj", he, covs)
-    s_bb = np.einsum("hki,hki->hk", pb, hb) + r_bb
-    s_ee = np.einsum("hki,hki->hk", pe, he) + r_ee
-    s_be = np.einsum("hki,hki->hk", pb, he) + r_be
-    codes = index.codes_of(sightings.targets)
-    match = codes[:, None] == index.target[near][None, :]
-    th, ti, tk = np.nonzero(match[None, :, :] & keep[:, None, :])
+    r_bb, r_ee, r_be = sighting_noise(
+        hb,
+        he,
+        dz,
+        model.sigma,
+        model.sigma_elevation,
+        index.cov[near] if index.has_cov else None,
+        index.z_std[near],
+    )
+    innovation_cov = _innovation_covariances(hb, he, covs, (r_bb, r_ee, r_be))
+    tried, sel, has_e, nu_b, nu_e = _gate(sightings, index, near, keep, b, e, innovation_cov, model)
+    th, ti, tk, d2 = tried
     if len(th) == 0:
         return _empty(n_h, near, b, e, detect)
-    has_e = np.isfinite(sightings.elevation[ti]) & np.isfinite(e[th, tk])
-    nu_b = wrap_angle(sightings.bearing[ti] - b[th, tk])
-    nu_e = np.where(has_e, sightings.elevation[ti] - np.where(has_e, e[th, tk], 0.0), 0.0)
-    sb, se = s_bb[th, tk], s_ee[th, tk]
-    sx = np.where(has_e, s_be[th, tk], 0.0)
-    d2 = np.where(
-        has_e,
-        (se * nu_b**2 - 2 * sx * nu_b * nu_e + sb * nu_e**2) / (sb * se - sx * sx),
-        nu_b**2 / sb,
-    )
-    ok = d2 <= np.where(has_e, model.quantile(2), model.quantile(1))
-    sel = np.flatnonzero(ok)
-    sel = sel[np.lexsort((d2[sel], ti[sel], th[sel]))]
     ph, pi, pk, pe_ = th[sel], ti[sel], tk[sel], has_e[sel]
-    rb = r_bb[ph, pk]
-    re_ = np.where(pe_, r_ee[ph, pk], 1.0)
-    rx = np.where(pe_, r_be[ph, pk], 0.0)
-    det_r = rb * re_ - rx * rx
-    i00, i11, i01 = re_ / det_r, np.where(pe_, rb / det_r, 0.0), np.where(pe_, -rx / det_r, 0.0)
-    hb_p = hb[ph, pk]
-    he_p = np.where(pe_[:, None], he[ph, pk], 0.0)
-    nb, ne = nu_b[sel], nu_e[sel]
-    wb = i00 * nb + i01 * ne
-    we = i01 * nb + i11 * ne
-    a = nb * wb + ne * we
-    bvec = hb_p * wb[:, None] + he_p * we[:, None]
-    lower = ([0, 1, 1, 2, 2, 2], [0, 0, 1, 0, 1, 2])
-    mfull = (
-        i00[:, None, None] * hb_p[:, :, None] * hb_p[:, None, :]
-        + i01[:, None, None]
-        * (hb_p[:, :, None] * he_p[:, None, :] + he_p[:, :, None] * hb_p[:, None, :])
-        + i11[:, None, None] * he_p[:, :, None] * he_p[:, None, :]
-    )
+    r = (r_bb[ph, pk], r_ee[ph, pk], r_be[ph, pk])
+    a, bvec, m, det_r = _information(hb[ph, pk], he[ph, pk], r, pe_, nu_b[sel], nu_e[sel])
     starts = np.searchsorted(ph, np.arange(n_h + 1))
     return FrameCandidates(
         marks=near,
@@ -202,12 +167,81 @@ def frame_candidates(
         d2=d2[sel],
         a=a,
         b=bvec,
-        m=mfull[:, lower[0], lower[1]],
-        h0=hb_p,
-        logdet_r=np.log(np.where(pe_, det_r, rb)),
-        tried=(th, ti, tk, d2),
+        m=m,
+        h0=hb[ph, pk],
+        logdet_r=np.log(np.where(pe_, det_r, r[0])),
+        tried=tried,
         starts=starts,
     )
+
+
+def _gate(sightings, index, near, keep, b, e, innovation_cov, model):
+    """Every pairing of a detection with a mark of its target in view from a hypothesis, its
+    squared Mahalanobis distance alone, and those within the gate.
+
+    Returns
+    -------
+    tried : tuple of ndarray
+        (hypothesis, detection, mark index into ``near``, d2) of every such pairing.
+    sel : ndarray of int
+        The pairings within the gate (indexes into ``tried``), sorted by hypothesis,
+        detection and distance.
+    has_e, nu_b, nu_e : ndarray
+        Per pairing: whether it has an elevation, and its innovations (radians).
+    """
+    s_bb, s_ee, s_be = innovation_cov
+    codes = index.codes_of(sightings.targets)
+    match = codes[:, None] == index.target[near][None, :]
+    th, ti, tk = np.nonzero(match[None, :, :] & keep[:, None, :])
+    has_e = np.isfinite(sightings.elevation[ti]) & np.isfinite(e[th, tk])
+    nu_b = wrap_angle(sightings.bearing[ti] - b[th, tk])
+    nu_e = np.where(has_e, sightings.elevation[ti] - np.where(has_e, e[th, tk], 0.0), 0.0)
+    sb, se = s_bb[th, tk], s_ee[th, tk]
+    sx = np.where(has_e, s_be[th, tk], 0.0)
+    d2 = np.where(
+        has_e,
+        (se * nu_b**2 - 2 * sx * nu_b * nu_e + sb * nu_e**2) / (sb * se - sx * sx),
+        nu_b**2 / sb,
+    )
+    ok = d2 <= np.where(has_e, model.quantile(2), model.quantile(1))
+    sel = np.flatnonzero(ok)
+    sel = sel[np.lexsort((d2[sel], ti[sel], th[sel]))]
+    return (th, ti, tk, d2), sel, has_e, nu_b, nu_e
+
+
+def _innovation_covariances(hb, he, covs, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """S = H P H' + R of each mark's bearing and elevation from each hypothesis: (s_bb, s_ee,
+    s_be), each (H, K), from the Jacobians (H, K, 3), the covariances (H, 3, 3) and R's
+    three terms."""
+    pb = np.einsum("hki,hij->hkj", hb, covs)
+    pe = np.einsum("hki,hij->hkj", he, covs)
+    s_bb = np.einsum("hki,hki->hk", pb, hb) + r[0]
+    s_ee = np.einsum("hki,hki->hk", pe, he) + r[1]
+    s_be = np.einsum("hki,hki->hk", pb, he) + r[2]
+    return s_bb, s_ee, s_be
+
+
+def _information(hb, he, r, has_e, nu_b, nu_e):
+    """Each pairing's information terms: nu' R^-1 nu, H' R^-1 nu (P, 3), H' R^-1 H's lower
+    triangle (P, 6: 00, 10, 11, 20, 21, 22), and det R (R's bearing term alone where the
+    pairing has no elevation)."""
+    rb = r[0]
+    re_ = np.where(has_e, r[1], 1.0)
+    rx = np.where(has_e, r[2], 0.0)
+    det_r = rb * re_ - rx * rx
+    i00, i11, i01 = re_ / det_r, np.where(has_e, rb / det_r, 0.0), np.where(has_e, -rx / det_r, 0.0)
+    he = np.where(has_e[:, None], he, 0.0)
+    wb = i00 * nu_b + i01 * nu_e
+    we = i01 * nu_b + i11 * nu_e
+    a = nu_b * wb + nu_e * we
+    bvec = hb * wb[:, None] + he * we[:, None]
+    lower = ([0, 1, 1, 2, 2, 2], [0, 0, 1, 0, 1, 2])
+    m = (
+        i00[:, None, None] * hb[:, :, None] * hb[:, None, :]
+        + i01[:, None, None] * (hb[:, :, None] * he[:, None, :] + he[:, :, None] * hb[:, None, :])
+        + i11[:, None, None] * he[:, :, None] * he[:, None, :]
+    )
+    return a, bvec, m[:, lower[0], lower[1]], det_r
 
 
 def detection_chance(camera, index, near, b, e, rho, model, recognized) -> np.ndarray:

@@ -21,6 +21,7 @@ from ..pose.geometry import (
     check_sigma,
     marks_array,
     predict_sightings,
+    sighting_noise,
     wrap_angle,
 )
 from .motion import MotionNoise, correct, increment_covariance, step, step_jacobians
@@ -447,14 +448,13 @@ class _Sightings:
         is_e = self.is_e[rows]
         pred = np.where(is_e, e[owners] if self._any_e else 0.0, b[owners])
         h = np.where(is_e[:, None], he[owners], hb[owners])
-        jm = -h[:, :2]
-        noise = np.where(is_e, self.se**2 + (dz[owners] * self.std_z[owners]) ** 2, self.sigma**2)
+        r_bb, r_ee, r_be = sighting_noise(
+            hb, he, dz, self.sigma, self.se, self.cov_m if self._has_cov else None, self.std_z
+        )
+        r = np.diag(np.where(is_e, r_ee[owners], r_bb[owners]))
         if self._has_cov:
-            same = owners[:, None] == owners[None, :]
-            r = same * np.einsum("ia,iab,jb->ij", jm, self.cov_m[owners], jm)
-            r.flat[:: len(rows) + 1] += noise
-        else:
-            r = np.diag(noise)
+            same = (owners[:, None] == owners[None, :]) & ~np.eye(len(rows), dtype=bool)
+            r[same] = r_be[owners[np.nonzero(same)[0]]]
         return pred, h, r
 
     def residual(self, pred, rows=None) -> np.ndarray:

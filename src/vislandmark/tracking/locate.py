@@ -125,41 +125,41 @@ def locate(
         confirm_frames=0,
     )
     rec = tracker.step(detections, 0.0)
-    bearings = rec.bearings
     if not detections:
         return Location(None, (), (), (), (), "none", "no detections")
-    status = []
-    for m, why in zip(rec.marks, rec.reasons):
-        if m is not None:
-            status.append("used")
-        elif why.code is Why.REFUSED:
-            status.append("rejected")
-        else:
-            status.append("unassociated")
-    if rec.pose is None:
-        message = next((r for r in rec.reasons if r), "no pose")
-        if rec.state == "ambiguous":
-            message = f"ambiguous: {len(rec.hypotheses)} poses fit the detections"
+    return _location(rec, "fix" if prior is None else "update")
+
+
+def _location(rec, method: str) -> Location:
+    """The :class:`Location` of the record of one frame; ``method`` when it claims a pose."""
+    status = tuple(
+        "used" if m is not None else "rejected" if why.code is Why.REFUSED else "unassociated"
+        for m, why in zip(rec.marks, rec.reasons)
+    )
+    if rec.pose is not None:
         return Location(
-            None,
-            bearings,
-            (None,) * len(detections),
-            tuple("unassociated" if s == "used" else s for s in status),
+            rec.pose,
+            rec.bearings,
+            rec.marks,
+            status,
             rec.reasons,
-            "ambiguous" if rec.state == "ambiguous" else "none",
-            message,
+            method,
+            "",
             rec.hypotheses,
             rec.probabilities,
         )
-    method = "fix" if prior is None else "update"
+    ambiguous = rec.state == "ambiguous"
+    message = next((r for r in rec.reasons if r), "no pose")
+    if ambiguous:
+        message = f"ambiguous: {len(rec.hypotheses)} poses fit the detections"
     return Location(
-        rec.pose,
-        bearings,
-        rec.marks,
-        tuple(status),
+        None,
+        rec.bearings,
+        (None,) * len(rec.marks),
+        tuple("unassociated" if s == "used" else s for s in status),
         rec.reasons,
-        method,
-        "",
+        "ambiguous" if ambiguous else "none",
+        message,
         rec.hypotheses,
         rec.probabilities,
     )

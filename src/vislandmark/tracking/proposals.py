@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pose.camera import Camera
-from ..pose.geometry import Pose, predict_sightings, wrap_angle
+from ..pose.geometry import Pose, predict_bearings, predict_sightings, wrap_angle
 from ..pose.index import MarkIndex
 from ..pose.solvers import total_many
 from .association import AssociationModel
@@ -292,7 +292,7 @@ def screen(
         dx = index.xy[near, 0][None, :] - p[:, 0, None]
         dy = index.xy[near, 1][None, :] - p[:, 1, None]
         rho = np.maximum(np.hypot(dx, dy), 1e-6)
-        b = wrap_angle(np.arctan2(dy, dx) - p[:, 2, None])
+        b = predict_bearings(p[:, None, :], index.xy[near])
         if camera.mount_height is not None:
             dz = index.z[near][None, :] - camera.mount_height
             e = np.arctan2(dz, rho)
