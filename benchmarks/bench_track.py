@@ -41,7 +41,7 @@ from vislandmark.sources.bags import BagSource, read_odometry
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.synth.drive import simulate_drive
 from vislandmark.tracking import Tracker
-from vislandmark.tracking.association import AssociationModel, joint_hypotheses
+from vislandmark.tracking.association import AssociationModel, joint_associations
 from vislandmark.tracking.sightings import Sightings
 
 CHI2_3_95 = 7.815
@@ -150,7 +150,7 @@ def association_ms(drive, found, records, recognizer) -> float:
         s = Sightings.from_detections(found[r.frame], drive.camera)
         mean, cov = r.pose.vector, r.pose.covariance
         t0 = time.perf_counter()
-        joint_hypotheses(s, index, mean, cov, drive.camera, model, names)
+        joint_associations(s, index, mean, cov, drive.camera, model, names)
         times.append(time.perf_counter() - t0)
     return float(np.median(times) * 1e3) if times else math.nan
 

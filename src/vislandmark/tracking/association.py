@@ -12,7 +12,7 @@ that should have been seen but was not costs ``log(1 - detection_probability)``.
 keeps every jointly compatible hypothesis within one pairing of the largest, so that the caller
 can tell a clear winner from an honest ambiguity.
 
-:func:`associate` is the one-frame entry; :func:`joint_hypotheses` the one the tracker uses.
+:func:`associate` is the one-frame entry; :func:`joint_associations` the one the tracker uses.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
 from ..pose.index import MarkIndex
 from ..pose.marks import Mark, MarkMap
 from .candidates import FrameCandidates, frame_candidates
-from .jcbb import FrameLists, Hypothesis, Search
+from .jcbb import FrameLists, JointAssociation, Search
 from .score import false_log_density
 from .sightings import Sightings
 from .states import Reason, Why
@@ -111,7 +111,7 @@ class JointResult:
 
     Attributes
     ----------
-    hypotheses : tuple of Hypothesis
+    associations : tuple of JointAssociation
         Jointly compatible associations within one pairing of the largest, best score first;
         the empty association is always among them when nothing better exists.
     frame : FrameCandidates
@@ -122,18 +122,18 @@ class JointResult:
         The search stopped at :attr:`AssociationModel.max_nodes`.
     """
 
-    hypotheses: tuple[Hypothesis, ...]
+    associations: tuple[JointAssociation, ...]
     frame: FrameCandidates
     h: int
     truncated: bool
 
     @property
-    def best(self) -> Hypothesis:
-        """The best-scoring hypothesis."""
-        return self.hypotheses[0]
+    def best(self) -> JointAssociation:
+        """The best-scoring association."""
+        return self.associations[0]
 
 
-def joint_hypotheses(
+def joint_associations(
     sightings: Sightings,
     index: MarkIndex,
     means,
@@ -161,7 +161,7 @@ def joint_hypotheses(
     recognized : frozenset of str, optional
         The targets the recognizer looks for (only their marks count as missed).
     slack : int, keyword only
-        Hypotheses with this many pairings fewer than the largest are kept too.
+        Associations with this many pairings fewer than the largest are kept too.
     keep : int, keyword only
         Most associations returned per hypothesis.
 
@@ -230,7 +230,7 @@ def associate(
 ) -> tuple[Association, ...]:
     """Associate one frame's detections with mapped marks jointly, from a pose estimate.
 
-    The hypotheses of :func:`joint_hypotheses` are ranked; a detection is associated with its
+    The hypotheses of :func:`joint_associations` are ranked; a detection is associated with its
     mark in the best one unless another hypothesis within :data:`AMBIGUITY` of its score pairs
     it otherwise (then it is ambiguous, and left unassociated rather than guessed).
 
@@ -264,7 +264,7 @@ def associate(
     )
     model = AssociationModel(sigma=sigma, gate=gate) if model is None else model
     sightings = Sightings.from_detections(detections, camera)
-    (result,) = joint_hypotheses(sightings, index, pose.vector, pose.covariance, camera, model)
+    (result,) = joint_associations(sightings, index, pose.vector, pose.covariance, camera, model)
     chosen, reasons = settle(result, sightings, index)
     frame = result.frame
     out = []
@@ -302,7 +302,7 @@ def settle(result: JointResult, sightings: Sightings, index: MarkIndex):
         Per detection: empty when paired, else why not.
     """
     best = result.best
-    rivals = [h for h in result.hypotheses if h.score >= best.score - AMBIGUITY]
+    rivals = [h for h in result.associations if h.score >= best.score - AMBIGUITY]
     chosen = {}
     reasons = unpaired_reasons(best, result, sightings, index)
     for i, k in best.marks.items():
@@ -332,10 +332,10 @@ def settle(result: JointResult, sightings: Sightings, index: MarkIndex):
 
 
 def unpaired_reasons(
-    hypothesis: Hypothesis, result: JointResult, sightings: Sightings, index: MarkIndex
+    association: JointAssociation, result: JointResult, sightings: Sightings, index: MarkIndex
 ) -> list[Reason]:
-    """Why each detection the hypothesis leaves unpaired is unpaired (empty when paired)."""
-    paired = hypothesis.marks
+    """Why each detection the association leaves unpaired is unpaired (empty when paired)."""
+    paired = association.marks
     frame, h = result.frame, result.h
     out = []
     for i, target in enumerate(sightings.targets):

@@ -262,7 +262,7 @@ class PoseFilter:
 
         ``info`` holds b = sum H' R^-1 nu and M = sum H' R^-1 H over the sightings,
         linearised at the current pose (3 values, then M's lower triangle: 00, 10, 11, 20,
-        21, 22), as :class:`~vislandmark.tracking.jcbb.Hypothesis` carries them. With A the
+        21, 22), as :class:`~vislandmark.tracking.jcbb.JointAssociation` carries them. With A the
         pose's columns of P and G = (I + M P_pose)^-1, the gain's product with the
         innovations is A G b and with the Jacobian A G M (push-through identity), so no
         measurement-sized matrix is formed. The drift and scale are learnt or only

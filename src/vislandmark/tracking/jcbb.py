@@ -2,8 +2,8 @@
 
 :class:`Search` explores, detection by detection, every pairing with a mark that fits alone
 (or none), keeping only sets whose innovations are jointly compatible under the gate, and
-scores each complete set (:class:`Hypothesis`); :mod:`vislandmark.tracking.association` prepares
-the pairings and ranks the result.
+scores each complete set (:class:`JointAssociation`);
+:mod:`vislandmark.tracking.association` prepares the pairings and ranks the result.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ standard deviations of their bearings' difference (sqrt(2) sigma)."""
 
 
 @dataclass(frozen=True)
-class Hypothesis:
+class JointAssociation:
     """One joint association of a frame.
 
     Attributes
@@ -95,7 +95,7 @@ class FrameLists:
 
 
 class Search:
-    """The branch and bound of :func:`~vislandmark.tracking.association.joint_hypotheses` for one
+    """The branch and bound of :func:`~vislandmark.tracking.association.joint_associations` for one
     hypothesis ``h`` of a frame, in information form.
 
     With R block-diagonal, the joint distance of a set of pairings is
@@ -119,7 +119,7 @@ class Search:
         self.p_inv = lists.p_inv[h]
         self.predicted = lists.predicted[h]
         self.cov = lists.covs[h]
-        self.leaves: list[Hypothesis] = []
+        self.leaves: list[JointAssociation] = []
         self.best_count = 0
         self.nodes = 0
         self.truncated = False
@@ -189,7 +189,7 @@ class Search:
                 return False
         return True
 
-    def _leaf(self, chosen, d2, dof, logdet, b, m) -> Hypothesis:
+    def _leaf(self, chosen, d2, dof, logdet, b, m) -> JointAssociation:
         L = self.lists
         score = -0.5 * (d2 + (logdet + L.logdet_p[self.h] if chosen else 0.0))
         score += L.baseline[self.h]
@@ -197,7 +197,7 @@ class Search:
             score += L.gain[p]
         pairs = tuple(sorted((L.det[p], L.marks[L.mark[p]]) for p in chosen))
         info = (*b, *(mi - pi for mi, pi in zip(m, self.p_inv)))
-        return Hypothesis(pairs, d2, dof, score, info)
+        return JointAssociation(pairs, d2, dof, score, info)
 
 
 def _solve_quadratic(m, b):

@@ -2,7 +2,7 @@
 
 Without a pose estimate, the marks a frame shows could be any marks of their targets. Rather
 than trying every assignment, small sets of sightings propose poses in closed form, and each
-proposal is verified by associating the whole frame from it (:func:`joint_hypotheses`):
+proposal is verified by associating the whole frame from it (:func:`joint_associations`):
 
 - three detections and three marks of their targets that can be in view together: ToTal's
   closed form (:func:`~vislandmark.pose.solvers.total_many`), for every such triple at once;

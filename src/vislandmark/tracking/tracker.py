@@ -7,7 +7,7 @@ every pose hypothesis the data cannot yet tell apart, each an extended Kalman fi
 1. Between frames each hypothesis is moved by the odometry's increment (or, without odometry,
    its covariance grows with time).
 2. Each hypothesis associates the frame jointly (:func:`~vislandmark.tracking.association.
-   joint_hypotheses`). Its best association updates it; an association nearly as likely that
+   joint_associations`). Its best association updates it; an association nearly as likely that
    pairs the frame otherwise splits it in two. The weights add the associations' scores, so a
    hypothesis that sees marks where the map has none, or misses marks it should see, loses
    weight frame by frame. Hypotheses that end at one pose merge; unlikely ones are dropped.
@@ -42,7 +42,7 @@ from ..pose.camera import Camera
 from ..pose.geometry import Pose
 from ..pose.index import MarkIndex
 from ..pose.marks import MarkMap
-from .association import AssociationModel, joint_hypotheses
+from .association import AssociationModel, joint_associations
 from .filter import PoseFilter
 from .hypothesis_set import HypothesisSet, PoseHypothesis
 from .motion import MotionNoise, OdometryTrack, wander_covariance
@@ -221,11 +221,12 @@ class Tracker:
         return self.noise.scaled(math.sqrt(h.factor)) if self.adaptive else self.noise
 
     def _predict(self, stamp: float) -> tuple[float, float] | None:
-        """Move every hypothesis to ``stamp``: by the odometry's increment (returned, metres
-        and radians), or without odometry by the wander (None: how far is unknown)."""
+        """Move every hypothesis to ``stamp``: by the odometry's increment, which is returned
+        (metres, radians), or without odometry by the wander; None when no increment is
+        known (the first frame, or no odometry)."""
         last, self._last_stamp = self._last_stamp, stamp
         if last is None:
-            return (0.0, 0.0)
+            return None
         if stamp < last:
             raise ValueError(f"The parameter `stamp` must not go back in time: {stamp} < {last}")
         if self.motion is None:
@@ -259,7 +260,7 @@ class Tracker:
         hyps = self.hypotheses_set
         if not hyps:
             return {}, False
-        found = joint_hypotheses(
+        found = joint_associations(
             sightings,
             self.index,
             hyps.means,
@@ -274,7 +275,7 @@ class Tracker:
             return {id(h): (result, result.best) for h, result in zip(hyps, found)}, False
         children, results = [], {}
         for h, result in zip(list(hyps), found):
-            for kid, assoc in hyps.split(h, result.hypotheses):
+            for kid, assoc in hyps.split(h, result.associations):
                 kid.weight += assoc.score
                 self._update(kid, assoc, sightings, camera)
                 children.append(kid)
@@ -394,27 +395,13 @@ class Tracker:
             why = why_no_start(sightings, self.index)
             return unclaimed_record(index, stamp, self.state, detections, sightings, (), (), why)
         best = hyps.best
-        result, assoc = results.get(id(best), (None, None))
-        if result is None:
-            f = best.filter
-            (result,) = joint_hypotheses(
-                sightings,
-                self.index,
-                f.mean,
-                f.pose_covariance,
-                camera,
-                self.model,
-                self.recognized,
-                slack=0,
-                keep=1,
-            )
-            assoc = result.best
+        if id(best) in results:
+            result, assoc = results[id(best)]
+        else:
+            result, assoc = self._associate_best(sightings, camera)
         if not best.confirmed and index - best.born >= self.confirm_frames:
             best.confirmed = True
-        recovered, lost = self._watch(best, sightings)
-        claimable = math.exp(best.weight) >= self.confidence and best.confirmed and self._complete
-        evidence = Evidence(len(hyps), recovered=recovered, lost=lost, claimable=claimable)
-        self.state = next_state(self.state, evidence)
+        self.state = next_state(self.state, self._evidence(best, sightings))
         poses = self.hypotheses
         probs = tuple(math.exp(h.weight) for h in hyps)
         if self.state is not State.TRACKING:
@@ -427,6 +414,31 @@ class Tracker:
         self._claimed = True
         pairing = (self.index, result, assoc)
         return claimed_record(index, stamp, detections, sightings, poses, probs, pairing, first)
+
+    def _associate_best(self, sightings, camera):
+        """The best hypothesis's association of a frame it was not associated with (born in
+        it): its joint result and best association."""
+        f = self.hypotheses_set.best.filter
+        (result,) = joint_associations(
+            sightings,
+            self.index,
+            f.mean,
+            f.pose_covariance,
+            camera,
+            self.model,
+            self.recognized,
+            slack=0,
+            keep=1,
+        )
+        return result, result.best
+
+    def _evidence(self, best: PoseHypothesis, sightings) -> Evidence:
+        """What the frame shows of the best hypothesis, for the state's transition."""
+        recovered, lost = self._watch(best, sightings)
+        claimable = math.exp(best.weight) >= self.confidence and best.confirmed and self._complete
+        return Evidence(
+            len(self.hypotheses_set), recovered=recovered, lost=lost, claimable=claimable
+        )
 
     def _unexplained_in(self, sightings) -> bool:
         """Whether the best hypothesis leaves a detection of a mapped target unexplained in a
