@@ -139,6 +139,7 @@ def track(
     max_pixels: int = MAX_PIXELS,
     on_note: Callable[[str], None] | None = None,
     camera_name: str | None = None,
+    on_record: Callable[[TrackRecord, CapturedFrame], None] | None = None,
 ) -> Iterator[TrackRecord]:
     """Track the vehicle through a sequence of frames: one :class:`TrackRecord` per frame.
 
@@ -184,6 +185,10 @@ def track(
         :func:`warnings.warn`.
     camera_name : str, keyword only
         What messages call the camera (its file); default ``the camera (NAME)``.
+    on_record : callable, keyword only
+        ``on_record(record, frame)`` with each record and the frame it is of, before the record
+        is yielded: a view of the drive (:class:`~vislandmark.apps.live.LiveView`) or the
+        vehicle's own consumer.
 
     Yields
     ------
@@ -227,7 +232,10 @@ def track(
         frames, camera, topic=topic, max_pixels=max_pixels, note=note, camera_name=camera_name
     ):
         detections = recognizer.recognize(frame.image).detections
-        yield tracker.step(detections, frame.timestamp, frame=frame.index, camera=fitted)
+        record = tracker.step(detections, frame.timestamp, frame=frame.index, camera=fitted)
+        if on_record is not None:
+            on_record(record, frame)
+        yield record
 
 
 def write_track(

@@ -15,6 +15,7 @@ from .._validate import check_type
 from ..recognition.recognizer import Recognition, Recognizer
 from ..sources.frames import CapturedFrame, Dropped, Source, SourceError, SourceStats
 from ..sources.opening import open_source
+from .pacing import Pacer
 
 
 @dataclass(frozen=True)
@@ -110,6 +111,8 @@ def watch(
     every: int = 1,
     max_frames: int | None = None,
     on_result: Callable[[CapturedFrame, Recognition, float], None] | None = None,
+    on_frame: Callable[[CapturedFrame, Recognition | None], None] | None = None,
+    realtime: bool = False,
     progress: bool | None = None,
     stream=None,
     prefetch: int = 2,
@@ -129,6 +132,13 @@ def watch(
         Stop after this many frames from the source.
     on_result : callable, optional
         ``on_result(frame, recognition, elapsed_ms)`` after each recognised frame.
+    on_frame : callable, optional
+        ``on_frame(frame, recognition)`` after every frame, ``recognition`` None for the frames
+        not recognised (``every``): a view of the source
+        (:class:`~vislandmark.apps.live.LiveView`).
+    realtime : bool
+        Hold each frame until its stamp is due (:class:`~vislandmark.apps.pacing.Pacer`): a
+        recording played at its recorded rate. A camera's frames come at their own rate.
     progress : bool, optional
         A text bar on ``stream`` for sources of known length; None: only when ``stream`` is a
         terminal.
@@ -143,6 +153,51 @@ def watch(
     -------
     WatchSummary
     """
+    _check_counts(every, max_frames, prefetch)
+    check_type(recognizer, "recognizer", Recognizer)
+    if not isinstance(source, Source):
+        source = open_source(source, bits=recognizer.table.bits)
+    total = source.total if max_frames is None else min(source.total or max_frames, max_frames)
+    bar = ProgressBar(
+        total, label=Path(source.name).name or source.name, enabled=progress, stream=stream
+    )
+    tally = _Tally()
+    loop = _Loop(recognizer, every, max_frames, on_result, on_frame, realtime, bar)
+    start = time.perf_counter()
+    try:
+        with source:
+            stream_of = source if not prefetch else _read_ahead(source, prefetch, max_frames)
+            try:
+                loop.run(stream_of, tally)
+            finally:
+                # the reading thread stops before the source is released, whatever ends the
+                # loop (the end, Ctrl-C, or a reader of our output that went away): a video
+                # released while another thread decodes from it aborts the process
+                if prefetch:
+                    stream_of.close()
+    except KeyboardInterrupt:
+        tally.interrupted = True
+    except SourceError as exc:
+        tally.error = str(exc)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - start
+    return WatchSummary(
+        source=source.name,
+        frames=tally.frames,
+        processed=tally.processed,
+        detections=tally.detections,
+        elapsed_s=elapsed,
+        fps=tally.frames / elapsed if elapsed > 0 else 0.0,
+        dropped=tuple(source.dropped),
+        stats=source.stats,
+        interrupted=tally.interrupted,
+        error=tally.error,
+    )
+
+
+def _check_counts(every, max_frames, prefetch) -> None:
+    """Refuse an ``every``, ``max_frames`` or ``prefetch`` out of range, naming it."""
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise ValueError(f"The parameter `every` must be an integer >= 1, got {every!r}")
     if max_frames is not None and (
@@ -151,60 +206,56 @@ def watch(
         raise ValueError(f"The parameter `max_frames` must be an integer >= 0, got {max_frames!r}")
     if isinstance(prefetch, bool) or not isinstance(prefetch, int) or prefetch < 0:
         raise ValueError(f"The parameter `prefetch` must be an integer >= 0, got {prefetch!r}")
-    check_type(recognizer, "recognizer", Recognizer)
-    if not isinstance(source, Source):
-        source = open_source(source, bits=recognizer.table.bits)
-    total = source.total if max_frames is None else min(source.total or max_frames, max_frames)
-    bar = ProgressBar(
-        total, label=Path(source.name).name or source.name, enabled=progress, stream=stream
-    )
-    frames = processed = 0
-    detections: dict[str, int] = {}
-    interrupted, error = False, None
-    start = time.perf_counter()
-    try:
-        with source:
-            stream_of = source if not prefetch else _read_ahead(source, prefetch, max_frames)
-            try:
-                for frame in stream_of:
-                    if max_frames is not None and frames >= max_frames:
-                        break
-                    frames += 1
-                    if frame.index % every == 0:
-                        tick = time.perf_counter()
-                        result = recognizer.recognize(frame.image)
-                        elapsed_ms = (time.perf_counter() - tick) * 1000.0
-                        processed += 1
-                        for d in result.detections:
-                            detections[d.target] = detections.get(d.target, 0) + 1
-                        if on_result is not None:
-                            on_result(frame, result, elapsed_ms)
-                    bar.update(frame.index + 1 if max_frames is None else frames)
-            finally:
-                # the reading thread stops before the source is released, whatever ends the
-                # loop (the end, Ctrl-C, or a reader of our output that went away): a video
-                # released while another thread decodes from it aborts the process
-                if prefetch:
-                    stream_of.close()
-    except KeyboardInterrupt:
-        interrupted = True
-    except SourceError as exc:
-        error = str(exc)
-    finally:
-        bar.close()
-    elapsed = time.perf_counter() - start
-    return WatchSummary(
-        source=source.name,
-        frames=frames,
-        processed=processed,
-        detections=detections,
-        elapsed_s=elapsed,
-        fps=frames / elapsed if elapsed > 0 else 0.0,
-        dropped=tuple(source.dropped),
-        stats=source.stats,
-        interrupted=interrupted,
-        error=error,
-    )
+
+
+@dataclass
+class _Tally:
+    """What the loop has counted so far."""
+
+    frames: int = 0
+    processed: int = 0
+    detections: dict[str, int] = field(default_factory=dict)
+    interrupted: bool = False
+    error: str | None = None
+
+
+@dataclass
+class _Loop:
+    """One pass over the frames: paced, recognised every ``every``-th, handed to the hooks."""
+
+    recognizer: Recognizer
+    every: int
+    max_frames: int | None
+    on_result: Callable | None
+    on_frame: Callable | None
+    realtime: bool
+    bar: ProgressBar
+
+    def run(self, frames, tally: _Tally) -> None:
+        """Consume ``frames`` into ``tally``, to their end or ``max_frames``."""
+        pacer = Pacer() if self.realtime else None
+        for frame in frames:
+            if self.max_frames is not None and tally.frames >= self.max_frames:
+                break
+            if pacer is not None:
+                pacer.wait(frame.timestamp)
+            tally.frames += 1
+            result = self.recognise(frame, tally) if frame.index % self.every == 0 else None
+            if self.on_frame is not None:
+                self.on_frame(frame, result)
+            self.bar.update(frame.index + 1 if self.max_frames is None else tally.frames)
+
+    def recognise(self, frame: CapturedFrame, tally: _Tally) -> Recognition:
+        """The frame's recognition, counted and handed to ``on_result``."""
+        tick = time.perf_counter()
+        result = self.recognizer.recognize(frame.image)
+        elapsed_ms = (time.perf_counter() - tick) * 1000.0
+        tally.processed += 1
+        for d in result.detections:
+            tally.detections[d.target] = tally.detections.get(d.target, 0) + 1
+        if self.on_result is not None:
+            self.on_result(frame, result, elapsed_ms)
+        return result
 
 
 def _read_ahead(source: Source, depth: int, limit: int | None) -> Iterator[CapturedFrame]:
