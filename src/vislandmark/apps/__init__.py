@@ -12,9 +12,15 @@
     and :func:`write_track`, the track as a bag.
 :mod:`~vislandmark.apps.recording`
     :func:`record_drive`: a simulated drive written as a bag.
+:mod:`~vislandmark.apps.live`, :mod:`~vislandmark.apps.live_messages`
+    :class:`LiveView`: the frames, detections, poses and map served to Foxglove while a
+    drive runs, or written as a Foxglove MCAP (the ``live`` extra).
+:mod:`~vislandmark.apps.pacing`
+    :class:`Pacer`, :func:`paced`: a recording played at its recorded rate.
 
 The batch's names are imported on first use (its process pools and Dask are not needed to
-watch), and so are the track's and the recording's (rosbags is not needed to recognise).
+watch), and so are the track's and the recording's (rosbags is not needed to recognise) and
+the live view's (foxglove-sdk).
 """
 
 import importlib
@@ -36,6 +42,9 @@ LAZY_NAMES = {
     "map_recognizer": "track",
     "map_targets": "track",
     "record_drive": "recording",
+    "LiveView": "live",
+    "Pacer": "pacing",
+    "paced": "pacing",
 }
 """Name -> the module of this package that defines it, imported on first use."""
 
@@ -44,10 +53,13 @@ __all__ = [
     "PROBE_IMAGES",
     "RESULT_KEYS",
     "BatchSummary",
+    "LiveView",
+    "Pacer",
     "RecognizerSpec",
     "WatchSummary",
     "map_recognizer",
     "map_targets",
+    "paced",
     "pool_size",
     "recognize_file",
     "record_drive",

@@ -165,20 +165,7 @@ def watch(
     loop = _Loop(recognizer, every, max_frames, on_result, on_frame, realtime, bar)
     start = time.perf_counter()
     try:
-        with source:
-            stream_of = source if not prefetch else _read_ahead(source, prefetch, max_frames)
-            try:
-                loop.run(stream_of, tally)
-            finally:
-                # the reading thread stops before the source is released, whatever ends the
-                # loop (the end, Ctrl-C, or a reader of our output that went away): a video
-                # released while another thread decodes from it aborts the process
-                if prefetch:
-                    stream_of.close()
-    except KeyboardInterrupt:
-        tally.interrupted = True
-    except SourceError as exc:
-        tally.error = str(exc)
+        _consume(source, loop, tally, prefetch)
     finally:
         bar.close()
     elapsed = time.perf_counter() - start
@@ -194,6 +181,26 @@ def watch(
         interrupted=tally.interrupted,
         error=tally.error,
     )
+
+
+def _consume(source: Source, loop: _Loop, tally: _Tally, prefetch: int) -> None:
+    """Run ``loop`` over ``source`` (read ahead by ``prefetch`` frames) and release it; Ctrl-C
+    and a source lost for good end it, said in ``tally``."""
+    try:
+        with source:
+            frames = source if not prefetch else _read_ahead(source, prefetch, loop.max_frames)
+            try:
+                loop.run(frames, tally)
+            finally:
+                # the reading thread stops before the source is released, whatever ends the
+                # loop (the end, Ctrl-C, or a reader of our output that went away): a video
+                # released while another thread decodes from it aborts the process
+                if prefetch:
+                    frames.close()
+    except KeyboardInterrupt:
+        tally.interrupted = True
+    except SourceError as exc:
+        tally.error = str(exc)
 
 
 def _check_counts(every, max_frames, prefetch) -> None:

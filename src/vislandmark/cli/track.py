@@ -10,9 +10,11 @@ import sys
 import time
 from pathlib import Path
 
+from ..apps.pacing import paced
 from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
 from ..targets import builtin_targets
+from ._live import add_live_options, live_view_from
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -98,6 +100,7 @@ def add_parser(sub) -> None:
         "on /vislandmark/detections",
     )
     add_progress_option(p)
+    add_live_options(p)
     p.set_defaults(run=run)
 
 
@@ -129,14 +132,20 @@ def run(args: argparse.Namespace) -> int:
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
     if out_path is not None and os.path.exists(out_path):
         raise InputError(f"-o/--out {display_name(out_path)}: already exists")
-    source, bar = open_drive(args, recognizer.table.bits, max_pixels)
+    view = live_view_from(args, mark_map)
+    try:
+        source, bar = open_drive(args, recognizer.table.bits, max_pixels)
+    except BaseException:
+        if view is not None:
+            view.close()
+        raise
     counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()
     camera_name = f"--camera {display_name(args.camera)}" if args.camera else None
 
     def records():
         for rec in track(
-            source,
+            paced(source) if args.realtime else source,
             mark_map,
             camera=camera,
             recognizer=recognizer,
@@ -145,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
             sigma=sigma,
             on_note=print_warning,
             camera_name=camera_name or "the default (thesis) camera",
+            on_record=None if view is None else view.on_record,
         ):
             counts["frames"] += 1
             counts["posed"] += rec.pose is not None
@@ -168,6 +178,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
         source.close()
+        if view is not None:
+            view.close()
     elapsed = time.perf_counter() - start
     rate = counts["frames"] / elapsed if elapsed > 0 else 0.0
     without = counts["frames"] - counts["posed"] - counts["ambiguous"]

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 
 from ..apps import watch
 from ..sources import open_source, parse_size
+from ._live import add_live_options, live_view_from
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -84,6 +86,7 @@ def add_parser(sub) -> None:
     add_max_pixels_option(p)
     add_progress_option(p)
     add_text_out_option(p)
+    add_live_options(p)
     p.set_defaults(run=run)
 
 
@@ -100,15 +103,34 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise InputError(f"--size: {exc}") from None
     recognizer = recognizer_from(args)
-    source = open_source(
-        args.source,
-        size,
-        recognizer.table.bits,
-        retries=args.retries,
-        reconnect=not args.no_reconnect,
-        topic=args.topic,
-        max_pixels=max_pixels_from(args),
-    )
+    view = live_view_from(args)
+    with _closing(view):
+        source = open_source(
+            args.source,
+            size,
+            recognizer.table.bits,
+            retries=args.retries,
+            reconnect=not args.no_reconnect,
+            topic=args.topic,
+            max_pixels=max_pixels_from(args),
+        )
+        summary = _watch(args, source, recognizer, view)
+    if summary.interrupted:
+        return EXIT_INTERRUPTED
+    if summary.error:
+        print_error(summary.error)
+        return EXIT_BAD_INPUT
+    if summary.dropped:
+        first = summary.dropped[0]
+        print_error(
+            f"{summary.corrupt} frames could not be read; frame {first.index}: {first.reason}"
+        )
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
+def _watch(args, source, recognizer, view):
+    """Watch ``source``, printing each recognised frame, then the summary; the summary."""
     with open_output(args.out) as out:
 
         def on_result(frame, result, elapsed_ms) -> None:
@@ -130,18 +152,14 @@ def run(args: argparse.Namespace) -> int:
             every=args.every,
             max_frames=args.max_frames,
             on_result=on_result,
+            on_frame=None if view is None else view.on_frame,
+            realtime=args.realtime,
             progress=args.progress,
         )
         print(escape_lines(summary.format()), file=sys.stderr if args.json else out, flush=True)
-    if summary.interrupted:
-        return EXIT_INTERRUPTED
-    if summary.error:
-        print_error(summary.error)
-        return EXIT_BAD_INPUT
-    if summary.dropped:
-        first = summary.dropped[0]
-        print_error(
-            f"{summary.corrupt} frames could not be read; frame {first.index}: {first.reason}"
-        )
-        return EXIT_BAD_INPUT
-    return EXIT_OK
+    return summary
+
+
+def _closing(view):
+    """``view`` closed at the end of the block (nothing when None)."""
+    return contextlib.nullcontext() if view is None else contextlib.closing(view)

@@ -1,0 +1,345 @@
+"""The live view: a Foxglove WebSocket client on 127.0.0.1 sees the channels, their schemas and
+a message on each, and the server close; the Foxglove MCAP; the command line's --live,
+--live-record and --realtime; the one line without the extra."""
+
+import asyncio
+import json
+import math
+import socket
+import struct
+import sys
+import threading
+import time
+
+import pytest
+
+pytest.importorskip("foxglove")
+pytest.importorskip("rosbags")
+websockets = pytest.importorskip("websockets")
+
+from vislandmark.apps import watch  # noqa: E402
+from vislandmark.apps.live import PROTOCOL, LiveView  # noqa: E402
+from vislandmark.apps.pacing import Pacer, paced  # noqa: E402
+from vislandmark.apps.recording import record_drive  # noqa: E402
+from vislandmark.apps.track import map_recognizer, track  # noqa: E402
+from vislandmark.cli import main  # noqa: E402
+from vislandmark.sources.bags import read_odometry  # noqa: E402
+from vislandmark.synth.drive import simulate_drive  # noqa: E402
+
+TRACK_SCHEMAS = {
+    "/camera/image": "foxglove.CompressedImage",
+    "/camera/annotations": "foxglove.ImageAnnotations",
+    "/vislandmark/state": "foxglove.Log",
+    "/vislandmark/pose": "foxglove.PoseInFrame",
+    "/vislandmark/odometry": "foxglove.Odometry",
+    "/vislandmark/hypotheses": "foxglove.PosesInFrame",
+    "/vislandmark/uncertainty": "foxglove.SceneUpdate",
+    "/vislandmark/marks": "foxglove.SceneUpdate",
+    "/vislandmark/path": "foxglove.SceneUpdate",
+    "/tf": "foxglove.FrameTransform",
+}
+WATCH_SCHEMAS = {k: TRACK_SCHEMAS[k] for k in ("/camera/image", "/camera/annotations")}
+WATCH_SCHEMAS["/vislandmark/state"] = "foxglove.Log"
+JPEG = b"\xff\xd8\xff"
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory):
+    """A 3 s drive at 15 frames/s (45 frames) as a ROS 1 bag, and its map file."""
+    root = tmp_path_factory.mktemp("live")
+    d = simulate_drive(3.0, 15.0, seed=3)
+    record_drive(d, root / "raw.bag", "rosbag1")
+    d.mark_map().save(root / "map.yaml")
+    return d, root
+
+
+def _track(d, root, view):
+    path = root / "raw.bag"
+    return list(
+        track(
+            path,
+            d.mark_map(),
+            camera=d.camera,
+            odometry=read_odometry(path),
+            on_record=view.on_record,
+        )
+    )
+
+
+def _client(port: int, subscribed: threading.Event, out: dict) -> None:
+    """A Foxglove client: the advertised channels, every one subscribed, every message kept
+    as (topic, log time ns, payload) until the server closes."""
+
+    async def run():
+        url = f"ws://127.0.0.1:{port}"
+        async with websockets.connect(url, subprotocols=[PROTOCOL], open_timeout=5) as ws:
+            out["subprotocol"] = ws.subprotocol
+            channels = {}
+            while len(channels) < len(TRACK_SCHEMAS):
+                msg = json.loads(await asyncio.wait_for(ws.recv(), 5))
+                if msg["op"] == "advertise":
+                    channels.update({c["id"]: c for c in msg["channels"]})
+            out["channels"] = list(channels.values())
+            subs = [{"id": i, "channelId": c} for i, c in enumerate(channels)]
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+            topic_of = {i: channels[c]["topic"] for i, c in enumerate(channels)}
+            subscribed.set()
+            try:
+                while True:
+                    data = await asyncio.wait_for(ws.recv(), 10)
+                    if isinstance(data, bytes) and data[0] == 1:
+                        sub, log_time = struct.unpack_from("<IQ", data, 1)
+                        out["messages"].append((topic_of[sub], log_time, data[13:]))
+            except websockets.ConnectionClosed:
+                out["closed"] = True
+
+    try:
+        asyncio.run(run())
+    except Exception as exc:  # handed to the test, which fails on it
+        out["error"] = exc
+
+
+def _wait(condition, timeout=5.0):
+    end = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < end, "timed out"
+        time.sleep(0.01)
+
+
+def test_a_client_sees_every_channel_a_message_on_each_and_the_server_close(drive):
+    d, root = drive
+    view = LiveView(d.mark_map(), serve=("127.0.0.1", 0))
+    assert view.url == f"ws://127.0.0.1:{view.port}"
+    out = {"messages": [], "closed": False}
+    subscribed = threading.Event()
+    client = threading.Thread(target=_client, args=(view.port, subscribed, out), daemon=True)
+    client.start()
+    try:
+        assert subscribed.wait(5), out.get("error")
+        _wait(lambda: view.subscribed == set(TRACK_SCHEMAS))
+        records = _track(d, root, view)
+    finally:
+        view.close()
+    client.join(5)
+    assert not client.is_alive() and "error" not in out
+    assert out["subprotocol"] == PROTOCOL and out["closed"]
+    advertised = {c["topic"]: c["schemaName"] for c in out["channels"]}
+    assert advertised == TRACK_SCHEMAS
+    assert {c["encoding"] for c in out["channels"]} == {"protobuf"}
+    by_topic = {t: [(ns, p) for topic, ns, p in out["messages"] if topic == t] for t in advertised}
+    assert all(by_topic.values()), [t for t, m in by_topic.items() if not m]
+    # a message of each frame's state, stamped with the frame; the pose's of each claimed pose,
+    # carrying its x and y as protobuf doubles
+    stamps = [round(r.stamp * 1e9) for r in records]
+    assert [ns for ns, _ in by_topic["/vislandmark/state"]] == stamps
+    posed = [r for r in records if r.pose is not None]
+    assert len(posed) >= 5
+    poses = by_topic["/vislandmark/pose"]
+    assert [ns for ns, _ in poses] == [round(r.stamp * 1e9) for r in posed]
+    for (_, payload), r in zip(poses, posed):
+        assert struct.pack("<d", r.pose.x) in payload and struct.pack("<d", r.pose.y) in payload
+    assert all(JPEG in p for _, p in by_topic["/camera/image"])
+    marks = by_topic["/vislandmark/marks"][-1][1]
+    assert all(m.id.encode() in marks for m in d.mark_map().marks)
+    assert b"tracking" in by_topic["/vislandmark/state"][-1][1]
+    # images at most 10 a second of the recording's time
+    times = [ns for ns, _ in by_topic["/camera/image"]]
+    assert all(b - a >= 1e8 - 1 for a, b in zip(times, times[1:]))
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", view.port), timeout=1).close()
+
+
+def _mcap(path):
+    """{topic: (schema name, [(log time ns, payload)])} of an MCAP file with uncompressed
+    chunks, read from its records (the format's specification, not the writer)."""
+    data = path.read_bytes()
+    magic = b"\x89MCAP0\r\n"
+    assert data[:8] == magic and data[-8:] == magic
+    schemas, channels, messages = {}, {}, []
+
+    def string(buf, at):
+        (n,) = struct.unpack_from("<I", buf, at)
+        return buf[at + 4 : at + 4 + n].decode(), at + 4 + n
+
+    def records(buf):
+        at = 0
+        while at < len(buf):
+            op, n = struct.unpack_from("<BQ", buf, at)
+            yield op, buf[at + 9 : at + 9 + n]
+            at += 9 + n
+
+    def read(buf):
+        for op, body in records(buf):
+            if op == 0x03:
+                (sid,) = struct.unpack_from("<H", body)
+                schemas[sid], _ = string(body, 2)
+            elif op == 0x04:
+                cid, sid = struct.unpack_from("<HH", body)
+                channels[cid] = (string(body, 4)[0], sid)
+            elif op == 0x05:
+                cid, _, log_time = struct.unpack_from("<HIQ", body)
+                messages.append((cid, log_time, body[22:]))
+            elif op == 0x06:
+                compression, at = string(body, 28)
+                assert compression == ""
+                (n,) = struct.unpack_from("<Q", body, at)
+                read(body[at + 8 : at + 8 + n])
+            elif op == 0x02:
+                return
+
+    read(data[8:-8])
+    out = {topic: (schemas[sid], []) for topic, sid in channels.values()}
+    for cid, log_time, payload in messages:
+        out[channels[cid][0]][1].append((log_time, payload))
+    return out
+
+
+def test_live_record_writes_the_channels_as_a_foxglove_mcap(drive, tmp_path):
+    d, root = drive
+    path = tmp_path / "view.mcap"
+    with LiveView(d.mark_map(), serve=None, record=path) as view:
+        assert view.url is None
+        records = _track(d, root, view)
+    got = _mcap(path)
+    assert {t: s for t, (s, _) in got.items()} == TRACK_SCHEMAS
+    assert all(m for _, m in got.values())
+    assert len(got["/vislandmark/state"][1]) == len(records)
+    # at most 10 images a second of the recording, none left out beyond that: with frames
+    # 1/15 s apart, every second one
+    times = [ns / 1e9 for ns, _ in got["/camera/image"][1]]
+    gaps = [b - a for a, b in zip(times, times[1:])]
+    assert min(gaps) >= 0.1 - 1e-9 and max(gaps) <= 0.1 + 1 / 15 + 1e-6
+    assert len(times) == math.ceil(len(records) / 2)
+    assert [ns for ns, _ in got["/camera/annotations"][1]] == [
+        ns for ns, _ in got["/camera/image"][1]
+    ]
+    with pytest.raises(OSError, match="already exists"):
+        LiveView(d.mark_map(), serve=None, record=path)
+
+
+def test_watch_feeds_the_frame_channels(drive, tmp_path):
+    d, root = drive
+    path = tmp_path / "watch.mcap"
+    recognizer = map_recognizer(d.mark_map(), d.camera)
+    with LiveView(serve=None, record=path) as view:
+        summary = watch(root / "raw.bag", recognizer, every=3, on_frame=view.on_frame)
+        with pytest.raises(ValueError, match="mark_map"):
+            view.on_record(None, None)
+    got = _mcap(path)
+    assert {t: s for t, (s, _) in got.items()} == WATCH_SCHEMAS
+    assert len(got["/vislandmark/state"][1]) == summary.processed == 15
+    assert all(JPEG in p for _, p in got["/camera/image"][1])
+
+
+def test_the_pacer_holds_each_frame_to_its_stamp():
+    now = [100.0]
+    slept = []
+
+    def sleep(s):
+        slept.append(round(s, 6))
+        now[0] += s
+
+    pacer = Pacer(clock=lambda: now[0], sleep=sleep)
+    assert pacer.wait(5.0) == 0.0  # the first passes and sets the clock
+    assert pacer.wait(5.5) == pytest.approx(0.5)
+    now[0] += 2.0  # work slower than the recording: no wait, the clock kept
+    assert pacer.wait(6.0) == 0.0
+    assert pacer.wait(8.0) == pytest.approx(0.5)
+    assert pacer.wait(1.0) == 0.0  # the stamps start over: so does the clock
+    assert pacer.wait(1.25) == pytest.approx(0.25)
+    assert slept == [0.5, 0.5, 0.25]
+    with pytest.raises(ValueError, match="speed"):
+        Pacer(0)
+    frames = [type("F", (), {"timestamp": t})() for t in (0.0, 0.05, 0.1)]
+    start = time.perf_counter()
+    assert list(paced(frames)) == frames
+    assert time.perf_counter() - start >= 0.1 - 1e-3
+
+
+def _argv(root, *more):
+    return ["track", str(root / "raw.bag"), "--map", str(root / "map.yaml"), *more]
+
+
+def test_track_live_serves_records_and_stops_the_server(drive, tmp_path, capsys):
+    _, root = drive
+    path = tmp_path / "cli.mcap"
+    assert main(_argv(root, "--json", "--live", "127.0.0.1:0", "--live-record", str(path))) == 0
+    err = capsys.readouterr().err.splitlines()
+    served = next(line for line in err if "live view on ws://127.0.0.1:" in line)
+    port = int(served.split("ws://127.0.0.1:")[1].split()[0])
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", port), timeout=1).close()
+    assert len(_mcap(path)["/vislandmark/state"][1]) == 45
+
+
+def test_ctrl_c_ends_with_130_the_server_stopped_and_the_recording_whole(
+    drive, tmp_path, capsys, monkeypatch
+):
+    _, root = drive
+    path = tmp_path / "cut.mcap"
+    served = LiveView.on_record
+
+    def interrupted(self, record, frame):
+        served(self, record, frame)
+        if record.frame == 9:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(LiveView, "on_record", interrupted)
+    assert main(_argv(root, "--live", "0", "--live-record", str(path))) == 130
+    captured = capsys.readouterr()
+    port = int(captured.err.split("ws://127.0.0.1:")[1].split()[0])
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", port), timeout=1).close()
+    # stopped inside the tenth frame's view: nine frames printed, ten in the recording
+    assert "9 frames" in captured.out.splitlines()[-1]
+    assert len(_mcap(path)["/vislandmark/state"][1]) == 10
+
+
+def test_watch_realtime_plays_the_recording_at_its_rate(drive, capsys):
+    _, root = drive
+    start = time.perf_counter()
+    assert main(["watch", str(root / "raw.bag"), "--max-frames", "9", "--realtime"]) == 0
+    assert time.perf_counter() - start >= 8 / 15
+    assert "9 frames" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "more, says",
+    [
+        (["--live", "nowhere"], "--live: expected [HOST:]PORT"),
+        (["--live", "127.0.0.1:70000"], "--live: expected [HOST:]PORT"),
+        (["--live", "0", "--live-rate", "0"], "--live-rate must be more than 0"),
+        (["--live-record", "view.bag"], "--live-record: "),
+    ],
+)
+def test_bad_live_options_are_one_line(drive, more, says, capsys):
+    _, root = drive
+    assert main(_argv(root, *more)) == 2
+    err = capsys.readouterr().err
+    assert says in err and len(err.splitlines()) == 1
+
+
+def test_a_taken_port_and_an_existing_recording_are_one_line(drive, tmp_path, capsys):
+    _, root = drive
+    (tmp_path / "old.mcap").write_bytes(b"")
+    assert main(_argv(root, "--live-record", str(tmp_path / "old.mcap"))) == 2
+    err = capsys.readouterr().err
+    assert "--live-record: " in err and "already exists" in err and len(err.splitlines()) == 1
+    with LiveView(serve=("127.0.0.1", 0)) as taken:
+        port = taken.port
+        assert main(_argv(root, "--live", f"127.0.0.1:{port}")) == 2
+    err = capsys.readouterr().err
+    assert f"--live: cannot serve the live view on 127.0.0.1:{port}" in err
+    assert len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", ["track", "watch"])
+def test_without_the_extra_one_line_says_how_to_install_it(drive, command, capsys, monkeypatch):
+    _, root = drive
+    monkeypatch.setitem(sys.modules, "foxglove", None)
+    for name in ("vislandmark.apps.live", "vislandmark.apps.live_messages"):
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    argv = _argv(root, "--live", "0") if command == "track" else ["watch", "x", "--live", "0"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'vislandmark[live]'" in err and len(err.splitlines()) == 1
