@@ -11,6 +11,7 @@ import sys
 import threading
 import time
 
+import numpy as np
 import pytest
 
 pytest.importorskip("foxglove")
@@ -138,6 +139,11 @@ def test_a_client_sees_every_channel_a_message_on_each_and_the_server_close(driv
     assert [ns for ns, _ in poses] == [round(r.stamp * 1e9) for r in posed]
     for (_, payload), r in zip(poses, posed):
         assert struct.pack("<d", r.pose.x) in payload and struct.pack("<d", r.pose.y) in payload
+    # the odometry's 6 x 6 covariance (x, y, z, roll, pitch, yaw), as packed doubles
+    (_, odometry), last = by_topic["/vislandmark/odometry"][-1], posed[-1]
+    full = np.zeros((6, 6))
+    full[np.ix_([0, 1, 5], [0, 1, 5])] = last.pose.covariance
+    assert full.astype("<f8").tobytes() in odometry
     assert all(JPEG in p for _, p in by_topic["/camera/image"])
     marks = by_topic["/vislandmark/marks"][-1][1]
     assert all(m.id.encode() in marks for m in d.mark_map().marks)

@@ -53,6 +53,9 @@ COLOURS = {
 }
 """RGBA, 0-1, of each kind of detection, mark and line (README, "Live view")."""
 
+_XY_YAW = (np.array([0, 1, 5])[:, None] * 6 + np.array([0, 1, 5])).reshape(-1)
+"""Where x, y and yaw's 3 x 3 covariance goes in the flat 6 x 6 one."""
+
 _ELLIPSE_ANGLES = np.linspace(0.0, 2.0 * math.pi, 48, endpoint=False)
 
 
@@ -149,14 +152,14 @@ def pose_message(pose: Pose, ts: fm.Timestamp) -> fm.PoseInFrame:
 def odometry_message(pose: Pose, ts: fm.Timestamp) -> fm.Odometry:
     """The claimed pose with its covariance: x, y and yaw of the 6 x 6 row-major layout (x, y,
     z, roll, pitch, yaw; m^2, m rad, rad^2), the rest 0."""
-    cov = np.zeros((6, 6))
-    cov[np.ix_([0, 1, 5], [0, 1, 5])] = pose.covariance
+    cov = np.zeros(36)
+    cov[_XY_YAW] = np.asarray(pose.covariance).reshape(-1)
     return fm.Odometry(
         timestamp=ts,
         frame_id=MAP_FRAME,
         body_frame_id=BODY_FRAME,
         pose=_pose(pose.x, pose.y, 0, pose.heading),
-        pose_covariance=cov.reshape(-1).tolist(),
+        pose_covariance=cov.tolist(),
     )
 
 
