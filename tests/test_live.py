@@ -5,8 +5,11 @@ a message on each, and the server close; the Foxglove MCAP; the command line's -
 import asyncio
 import json
 import math
+import os
+import signal
 import socket
 import struct
+import subprocess
 import sys
 import threading
 import time
@@ -237,6 +240,17 @@ def test_watch_feeds_the_frame_channels(drive, tmp_path):
     assert all(JPEG in p for _, p in got["/camera/image"][1])
 
 
+def test_watch_live_record_on_the_command_line(drive, tmp_path, capsys):
+    _, root = drive
+    path = tmp_path / "watch.mcap"
+    argv = ["watch", str(root / "raw.bag"), "--every", "5", "--live-record", str(path)]
+    assert main(argv) == 0
+    assert f"recording the live view to {path}" in capsys.readouterr().err
+    got = _mcap(path)
+    assert {t: s for t, (s, _) in got.items()} == WATCH_SCHEMAS
+    assert len(got["/vislandmark/state"][1]) == 9
+
+
 def test_the_pacer_holds_each_frame_to_its_stamp():
     now = [100.0]
     slept = []
@@ -278,27 +292,34 @@ def test_track_live_serves_records_and_stops_the_server(drive, tmp_path, capsys)
     assert len(_mcap(path)["/vislandmark/state"][1]) == 45
 
 
-def test_ctrl_c_ends_with_130_the_server_stopped_and_the_recording_whole(
-    drive, tmp_path, capsys, monkeypatch
-):
+def test_ctrl_c_ends_with_130_the_server_stopped_and_the_recording_whole(drive, tmp_path):
     _, root = drive
-    path = tmp_path / "cut.mcap"
-    served = LiveView.on_record
-
-    def interrupted(self, record, frame):
-        served(self, record, frame)
-        if record.frame == 9:
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(LiveView, "on_record", interrupted)
-    assert main(_argv(root, "--live", "0", "--live-record", str(path))) == 130
-    captured = capsys.readouterr()
-    port = int(captured.err.split("ws://127.0.0.1:")[1].split()[0])
+    path, err = tmp_path / "cut.mcap", tmp_path / "err.txt"
+    argv = _argv(root, "--live", "0", "--realtime", "--live-record", str(path))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    with err.open("w") as stderr:
+        run = subprocess.Popen(
+            [sys.executable, "-m", "vislandmark.cli", *argv],
+            stdout=subprocess.PIPE,
+            stderr=stderr,
+            env=env,
+            text=True,
+        )
+        _wait(lambda: "ws://127.0.0.1:" in err.read_text(), timeout=30)
+        time.sleep(0.5)
+        run.send_signal(signal.SIGINT)
+        out, _ = run.communicate(timeout=20)
+    assert run.returncode == 130
+    lines = err.read_text().splitlines()
+    assert len(lines) == 2 and "recording the live view" in lines[1]
+    port = int(lines[0].split("ws://127.0.0.1:")[1].split()[0])
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.1", port), timeout=1).close()
-    # stopped inside the tenth frame's view: nine frames printed, ten in the recording
-    assert "9 frames" in captured.out.splitlines()[-1]
-    assert len(_mcap(path)["/vislandmark/state"][1]) == 10
+    # stopped part way at the recorded rate: the frames printed are those recorded
+    printed = [line for line in out.splitlines() if line.startswith("frame ")]
+    assert 0 < len(printed) < 45 and f"{len(printed)} frames" in out.splitlines()[-1]
+    states = _mcap(path)["/vislandmark/state"][1]
+    assert len(printed) <= len(states) <= len(printed) + 1
 
 
 def test_watch_realtime_plays_the_recording_at_its_rate(drive, capsys):
@@ -314,7 +335,7 @@ def test_watch_realtime_plays_the_recording_at_its_rate(drive, capsys):
     [
         (["--live", "nowhere"], "--live: expected [HOST:]PORT"),
         (["--live", "127.0.0.1:70000"], "--live: expected [HOST:]PORT"),
-        (["--live", "0", "--live-rate", "0"], "--live-rate must be more than 0"),
+        (["--live", "0", "--live-rate", "0"], "--live-rate must be a number more than 0"),
         (["--live-record", "view.bag"], "--live-record: "),
     ],
 )
@@ -327,6 +348,11 @@ def test_bad_live_options_are_one_line(drive, more, says, capsys):
 
 def test_a_taken_port_and_an_existing_recording_are_one_line(drive, tmp_path, capsys):
     _, root = drive
+    # a source that cannot be read is said before anything is served
+    argv = ["track", str(tmp_path / "none.bag"), "--map", str(root / "map.yaml"), "--live", "0"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "none.bag" in err and len(err.splitlines()) == 1
     (tmp_path / "old.mcap").write_bytes(b"")
     assert main(_argv(root, "--live-record", str(tmp_path / "old.mcap"))) == 2
     err = capsys.readouterr().err
@@ -345,7 +371,9 @@ def test_without_the_extra_one_line_says_how_to_install_it(drive, command, capsy
     monkeypatch.setitem(sys.modules, "foxglove", None)
     for name in ("vislandmark.apps.live", "vislandmark.apps.live_messages"):
         monkeypatch.delitem(sys.modules, name, raising=False)
-    argv = _argv(root, "--live", "0") if command == "track" else ["watch", "x", "--live", "0"]
+    argv = [command, str(root / "raw.bag"), "--live", "0"]
+    if command == "track":
+        argv += ["--map", str(root / "map.yaml")]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "pip install 'vislandmark[live]'" in err and len(err.splitlines()) == 1

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from ..sources.frames import SourceError
@@ -69,8 +70,8 @@ def live_view_from(args: argparse.Namespace, mark_map=None):
     if args.live is None and args.live_record is None:
         return None
     serve = parse_address(args.live) if args.live is not None else None
-    if not args.live_rate > 0:
-        raise InputError(f"--live-rate must be more than 0, got {args.live_rate:g}")
+    if not (0 < args.live_rate < math.inf):
+        raise InputError(f"--live-rate must be a number more than 0, got {args.live_rate:g}")
     try:
         from ..apps.live import LiveView
     except ImportError as exc:

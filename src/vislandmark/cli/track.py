@@ -132,12 +132,12 @@ def run(args: argparse.Namespace) -> int:
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
     if out_path is not None and os.path.exists(out_path):
         raise InputError(f"-o/--out {display_name(out_path)}: already exists")
-    view = live_view_from(args, mark_map)
+    source, bar = open_drive(args, recognizer.table.bits, max_pixels)
     try:
-        source, bar = open_drive(args, recognizer.table.bits, max_pixels)
+        view = live_view_from(args, mark_map)
     except BaseException:
-        if view is not None:
-            view.close()
+        bar.close()
+        source.close()
         raise
     counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()

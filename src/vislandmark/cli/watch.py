@@ -103,17 +103,21 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise InputError(f"--size: {exc}") from None
     recognizer = recognizer_from(args)
-    view = live_view_from(args)
+    source = open_source(
+        args.source,
+        size,
+        recognizer.table.bits,
+        retries=args.retries,
+        reconnect=not args.no_reconnect,
+        topic=args.topic,
+        max_pixels=max_pixels_from(args),
+    )
+    try:
+        view = live_view_from(args)
+    except BaseException:
+        source.close()
+        raise
     with _closing(view):
-        source = open_source(
-            args.source,
-            size,
-            recognizer.table.bits,
-            retries=args.retries,
-            reconnect=not args.no_reconnect,
-            topic=args.topic,
-            max_pixels=max_pixels_from(args),
-        )
         summary = _watch(args, source, recognizer, view)
     if summary.interrupted:
         return EXIT_INTERRUPTED
