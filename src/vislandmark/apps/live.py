@@ -8,20 +8,20 @@ that it sees what the tracker sees, frame by frame.
 
 The channels (README, "Live view"; docs/formats.md, "The live view's channels"):
 
-=========================== ======================== ======================================
-topic                       schema                   what
-=========================== ======================== ======================================
-``/camera/image``           foxglove.CompressedImage the frame, JPEG, at most ``image_rate``/s
-``/camera/annotations``     foxglove.ImageAnnotations its detections, with each image
-``/vislandmark/pose``       foxglove.PoseInFrame     the claimed pose
-``/vislandmark/odometry``   foxglove.Odometry        the claimed pose with its covariance
-``/vislandmark/hypotheses`` foxglove.PosesInFrame    the hypotheses while none is claimed
-``/vislandmark/uncertainty`` foxglove.SceneUpdate    99 % ellipse and protection radius
-``/vislandmark/marks``      foxglove.SceneUpdate     the map's marks, by when last used
-``/vislandmark/path``       foxglove.SceneUpdate     the claimed positions so far
-``/tf``                     foxglove.FrameTransform  ``map -> base_link``
-``/vislandmark/state``      foxglove.Log             the tracker's state as text
-=========================== ======================== ======================================
+============================ ========================= =================================
+topic                        schema                    what
+============================ ========================= =================================
+``/camera/image``            foxglove.CompressedImage  the frame, JPEG, ``image_rate``/s
+``/camera/annotations``      foxglove.ImageAnnotations its detections, with each image
+``/vislandmark/pose``        foxglove.PoseInFrame      the claimed pose
+``/vislandmark/odometry``    foxglove.Odometry         the pose with its covariance
+``/vislandmark/hypotheses``  foxglove.PosesInFrame     the poses while none is claimed
+``/vislandmark/uncertainty`` foxglove.SceneUpdate      99 % ellipse, protection radius
+``/vislandmark/marks``       foxglove.SceneUpdate      the marks, by when last used
+``/vislandmark/path``        foxglove.SceneUpdate      the claimed positions so far
+``/tf``                      foxglove.FrameTransform   ``map -> base_link``
+``/vislandmark/state``       foxglove.Log              the tracker's state as text
+============================ ========================= =================================
 
 Without a map (:func:`watch`), only the image, its annotations and the state are served.
 
