@@ -114,10 +114,13 @@ def record_labels(record: TrackRecord) -> list[str]:
 def annotations_message(
     detections, kinds: list[str], labels: list[str], ts: fm.Timestamp
 ) -> fm.ImageAnnotations:
-    """Each detection's box (pixels) outlined in its kind's colour, its label above it."""
+    """Each detection's extent (pixels: the union of its finds, else its box) outlined in its
+    kind's colour, its label above it."""
     boxes, texts = [], []
     for d, kind, label in zip(detections, kinds, labels):
-        x0, y0, x1, y1 = (float(v) for v in d.box)
+        x0, y0, x1, y1 = (float(v) for v in d.extent)
+        if not (x1 > x0 and y1 > y0):
+            x0, y0, x1, y1 = (float(v) for v in d.box)
         ink = colour(kind)
         corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
         boxes.append(
