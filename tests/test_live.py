@@ -142,6 +142,13 @@ def test_a_client_sees_every_channel_a_message_on_each_and_the_server_close(driv
     assert [ns for ns, _ in poses] == [round(r.stamp * 1e9) for r in posed]
     for (_, payload), r in zip(poses, posed):
         assert struct.pack("<d", r.pose.x) in payload and struct.pack("<d", r.pose.y) in payload
+    # while no pose is claimed, the hypotheses carried; none once one is
+    hypotheses = dict(by_topic["/vislandmark/hypotheses"])
+    carried = [r for r in records if r.pose is None and r.hypotheses]
+    assert carried
+    for r in carried:
+        assert all(struct.pack("<d", h.x) in hypotheses[round(r.stamp * 1e9)] for h in r.hypotheses)
+    assert all(struct.pack("<d", r.pose.x) not in hypotheses[round(r.stamp * 1e9)] for r in posed)
     # the odometry's 6 x 6 covariance (x, y, z, roll, pitch, yaw), as packed doubles
     (_, odometry), last = by_topic["/vislandmark/odometry"][-1], posed[-1]
     full = np.zeros((6, 6))
@@ -249,6 +256,25 @@ def test_watch_live_record_on_the_command_line(drive, tmp_path, capsys):
     got = _mcap(path)
     assert {t: s for t, (s, _) in got.items()} == WATCH_SCHEMAS
     assert len(got["/vislandmark/state"][1]) == 9
+
+
+def test_detections_and_marks_take_the_colours_the_readme_gives():
+    from types import SimpleNamespace as NS
+
+    from vislandmark.apps import live_messages as lm
+
+    dets = [NS(conflicts=()), NS(conflicts=()), NS(conflicts=(1,)), NS(conflicts=(0,))]
+    record = NS(detections=dets, marks=[NS(id="A"), None, None, NS(id="B")])
+    assert lm.detection_kinds(record) == ["used", "unused", "conflict", "used"]
+
+    def has(colour, rgba):
+        return all(struct.pack("<d", c) in colour.encode() for c in rgba if c)
+
+    green, yellow, gray = (0.10, 0.85, 0.25, 1.0), (0.95, 0.80, 0.10, 1.0), (0.55, 0.55, 0.60, 0.6)
+    assert has(lm.mark_colour(10.0, 10.0), green)
+    halfway = [g + (y - g) / 2 for g, y in zip(green, yellow)]
+    assert has(lm.mark_colour(7.5, 10.0), halfway)
+    assert has(lm.mark_colour(4.9, 10.0), gray) and has(lm.mark_colour(None, 10.0), gray)
 
 
 def test_the_pacer_holds_each_frame_to_its_stamp():
