@@ -195,7 +195,8 @@ class LiveView:
     @property
     def subscribed(self) -> set[str]:
         """The topics that at least one client subscribes to now."""
-        return {topic for topic, n in self._watchers.counts.items() if n > 0}
+        # a copy first: the server's thread updates the counts
+        return {topic for topic, n in list(self._watchers.counts.items()) if n > 0}
 
     @property
     def topics(self) -> dict[str, str]:
