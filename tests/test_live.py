@@ -237,10 +237,18 @@ def test_watch_feeds_the_frame_channels(drive, tmp_path):
     d, root = drive
     path = tmp_path / "watch.mcap"
     recognizer = map_recognizer(d.mark_map(), d.camera)
+    seen = []
     with LiveView(serve=None, record=path) as view:
-        summary = watch(root / "raw.bag", recognizer, every=3, on_frame=view.on_frame)
+
+        def on_frame(frame, recognition):
+            seen.append((frame.index, recognition is not None))
+            view.on_frame(frame, recognition)
+
+        summary = watch(root / "raw.bag", recognizer, every=3, on_frame=on_frame)
         with pytest.raises(ValueError, match="mark_map"):
             view.on_record(None, None)
+    # every frame comes to the hook, with its recognition on every third
+    assert seen == [(i, i % 3 == 0) for i in range(45)]
     got = _mcap(path)
     assert {t: s for t, (s, _) in got.items()} == WATCH_SCHEMAS
     assert len(got["/vislandmark/state"][1]) == summary.processed == 15
