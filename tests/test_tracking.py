@@ -287,14 +287,20 @@ def test_a_still_vehicle_whose_detections_change_keeps_each_frames_own_pairs():
 def test_an_ambiguous_record_lists_its_candidates_in_json():
     drive = _aisle("equal")
     records = _run(drive, _projected(drive))
-    r = next(r for r in records if r.state == "ambiguous")
-    line = json.loads(json.dumps(r.to_json()))
-    assert line["state"] == "ambiguous" and line["method"] == "ambiguous"
-    assert line["pose"] is None and line["marks"] == []
-    assert line["hypotheses"] == len(line["candidates"]) >= 2
-    assert math.isclose(sum(c["probability"] for c in line["candidates"]), 1.0, abs_tol=1e-3)
-    assert {"x", "y", "heading_deg", "std"} <= set(line["candidates"][0])
-    assert all(u["reason"].startswith("ambiguous") for u in line["unused"])
+    ambiguous = [r for r in records if r.state == "ambiguous"]
+    for r in (ambiguous[0], next(r for r in ambiguous if r.count is None)):
+        line = json.loads(json.dumps(r.to_json()))
+        assert line["state"] == "ambiguous" and line["method"] == "ambiguous"
+        assert line["pose"] is None and line["marks"] == []
+        listed = sum(c["probability"] for c in line["candidates"])
+        if r.count is None:  # the hypotheses, all listed
+            assert line["hypotheses"] == len(line["candidates"]) >= 2
+            assert math.isclose(listed, 1.0, abs_tol=1e-3)
+        else:  # the global search's poses, the best listed and all counted
+            assert line["hypotheses"] == r.count > len(line["candidates"]) >= 2
+            assert listed <= 1.0 + 1e-3
+        assert {"x", "y", "heading_deg", "std"} <= set(line["candidates"][0])
+        assert all(u["reason"].startswith("ambiguous") for u in line["unused"])
 
 
 def test_the_tracker_refuses_what_cannot_be_right():

@@ -39,8 +39,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from .._validate import check_type
-from ..pose import MarkMap, TrackRecord
+from ..pose import MarkMap
 from ..sources.frames import CapturedFrame, SourceError
+from ..tracking import TrackRecord
 
 INSTALL_HINT = (
     "the live view needs foxglove-sdk, which is not installed: pip install 'vislandmark[live]'"

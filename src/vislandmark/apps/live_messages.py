@@ -14,8 +14,9 @@ import cv2
 import numpy as np
 from foxglove import messages as fm
 
-from ..pose import Mark, MarkMap, Pose, TrackRecord
+from ..pose import Mark, MarkMap, Pose
 from ..sources.frames import CapturedFrame
+from ..tracking import TrackRecord
 
 MAP_FRAME = "map"
 """The floor frame of the mark map."""

@@ -304,29 +304,43 @@ def screen(
         score = miss_score(pd, axis=1)
         var_b = model.sigma**2 + (std / rho) ** 2 + hstd**2
         var_e = model.sigma_elevation**2 + (std * np.nan_to_num(dz) / rho**2) ** 2
-        for i, code in enumerate(codes):
-            if code < 0:
-                continue
-            same = (index.target[near] == code)[None, :] & (pd > 0)
-            nu_b = wrap_angle(sightings.bearing[i] - b)
-            d2 = nu_b**2 / var_b
-            logdet = np.log(var_b)
-            dim = np.zeros(rho.shape, dtype=np.int64)
-            if np.isfinite(sightings.elevation[i]):
-                known = np.isfinite(e)
-                nu_e = np.where(known, sightings.elevation[i] - np.nan_to_num(e), 0.0)
-                d2 = d2 + np.where(known, nu_e**2 / var_e, 0.0)
-                logdet = logdet + np.where(known, np.log(var_e), 0.0)
-                dim = known.astype(np.int64)
-            gain = pairing_gain(pd, dim + 1, logdet, log_false) - 0.5 * d2
-            gain = np.where(same, gain, -np.inf)
-            k = np.argmax(gain, axis=1)
-            top = gain[np.arange(len(group)), k]
-            score += np.maximum(top, 0.0)
-            marks[group, i] = np.where(np.isfinite(top), near[k], -1)
-            gains[group, i] = np.where(np.isfinite(top), top, 0.0)
+        mapped = np.flatnonzero(codes >= 0)
+        if len(mapped) == 0:
+            out[group] = score
+            continue
+        gain = _screen_gains(sightings, mapped, codes, index.target[near], b, e, pd, var_b, var_e)
+        gain = pairing_gain(pd[:, None, :], gain[1] + 1, gain[2], log_false) - 0.5 * gain[0]
+        gain = np.where(_pairable(codes[mapped], index.target[near], pd), gain, -np.inf)
+        k = np.argmax(gain, axis=2)
+        top = np.take_along_axis(gain, k[..., None], axis=2)[..., 0]
+        score += np.maximum(top, 0.0).sum(axis=1)
+        rows = group[:, None]
+        marks[rows, mapped] = np.where(np.isfinite(top), near[k], -1)
+        gains[rows, mapped] = np.where(np.isfinite(top), top, 0.0)
         out[group] = score
     return out, marks, gains
+
+
+def _pairable(codes, mark_targets, pd) -> np.ndarray:
+    """(P, N, K): whether detection n may pair mark k from pose p: the same target, and a
+    chance of being detected."""
+    return (codes[:, None] == mark_targets[None, :])[None, :, :] & (pd > 0)[:, None, :]
+
+
+def _screen_gains(sightings, mapped, codes, mark_targets, b, e, pd, var_b, var_e):
+    """The screen's (d2, elevation rows, log det R) of every mapped detection against every
+    mark from every pose: arrays (P, N, K) for the detections ``mapped``."""
+    nu_b = wrap_angle(sightings.bearing[mapped][None, :, None] - b[:, None, :])
+    d2 = nu_b**2 / var_b[:, None, :]
+    logdet = np.broadcast_to(np.log(var_b)[:, None, :], d2.shape)
+    elev = sightings.elevation[mapped]
+    has = np.isfinite(elev)[None, :, None] & np.isfinite(e)[:, None, :]
+    dim = has.astype(np.int64)
+    if has.any():
+        nu_e = np.where(has, elev[None, :, None] - np.nan_to_num(e)[:, None, :], 0.0)
+        d2 = d2 + np.where(has, nu_e**2 / var_e[:, None, :], 0.0)
+        logdet = logdet + np.where(has, np.log(var_e)[:, None, :], 0.0)
+    return d2, dim, logdet
 
 
 def _triples(sightings, index, on_map, model) -> list[Proposal]:

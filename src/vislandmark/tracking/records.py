@@ -46,6 +46,9 @@ class TrackRecord:
     reasons : tuple of Reason
         Per detection: empty when used, otherwise why not (each a ``str`` with its
         :class:`~vislandmark.tracking.states.Why` in ``.code``).
+    count : int or None
+        How many poses fit when more than ``hypotheses`` lists (the global search's); None:
+        as many as it lists.
     """
 
     frame: int
@@ -59,10 +62,21 @@ class TrackRecord:
     bearings: tuple[float, ...]
     marks: tuple[Mark | None, ...]
     reasons: tuple[str, ...]
+    count: int | None = None
 
     @classmethod
     def without_pose(
-        cls, frame, stamp, state, method, hypotheses, probabilities, detections, bearings, reason
+        cls,
+        frame,
+        stamp,
+        state,
+        method,
+        hypotheses,
+        probabilities,
+        detections,
+        bearings,
+        reason,
+        count=None,
     ) -> TrackRecord:
         """A record that claims no pose and uses no detection, each for ``reason``."""
         n = len(detections)
@@ -78,6 +92,7 @@ class TrackRecord:
             bearings,
             (None,) * n,
             (reason,) * n,
+            count,
         )
 
     @property
@@ -101,7 +116,7 @@ class TrackRecord:
             "state": str(self.state),
             "method": self.method,
             "pose": None if self.pose is None else self.pose.to_json(),
-            "hypotheses": len(self.hypotheses),
+            "hypotheses": len(self.hypotheses) if self.count is None else self.count,
             "candidates": [
                 {**p.to_json(), "probability": round(w, 4)}
                 for p, w in zip(self.hypotheses, self.probabilities)
@@ -118,13 +133,23 @@ class TrackRecord:
 
 
 def unclaimed_record(
-    frame, stamp, state, detections, sightings, hypotheses, probabilities, reason: Reason
+    frame, stamp, state, detections, sightings, hypotheses, probabilities, reason, count=None
 ) -> TrackRecord:
-    """The record of a frame that claims no pose: every detection unused, for ``reason``."""
+    """The record of a frame that claims no pose: every detection unused, for ``reason``;
+    ``count`` the poses that fit when ``hypotheses`` lists only some."""
     method = "ambiguous" if state is State.AMBIGUOUS else "none"
     bearings = tuple(float(b) for b in sightings.bearing)
     return TrackRecord.without_pose(
-        frame, stamp, state, method, hypotheses, probabilities, detections, bearings, reason
+        frame,
+        stamp,
+        state,
+        method,
+        hypotheses,
+        probabilities,
+        detections,
+        bearings,
+        reason,
+        count,
     )
 
 

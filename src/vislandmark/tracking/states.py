@@ -81,6 +81,9 @@ class Evidence:
         The best hypothesis, confirmed, has left the marks seen unexplained for too long.
     claimable : bool
         The best hypothesis is dominant, confirmed, and the hypotheses are complete.
+    candidates : int
+        Without hypotheses: the poses the global search still carries
+        (:class:`~vislandmark.tracking.search.PoseSearch`).
     """
 
     hypotheses: int
@@ -88,6 +91,7 @@ class Evidence:
     recovered: bool = False
     lost: bool = False
     claimable: bool = False
+    candidates: int = 0
 
 
 def next_state(state: State, evidence: Evidence) -> State:
@@ -95,7 +99,9 @@ def next_state(state: State, evidence: Evidence) -> State:
     if evidence.overflow:
         return State.STARTING
     if not evidence.hypotheses:
-        return State.LOST if state is State.LOST else State.STARTING
+        if state is State.LOST:
+            return state
+        return State.AMBIGUOUS if evidence.candidates > 1 else State.STARTING
     if evidence.recovered and state is State.LOST:
         state = State.AMBIGUOUS
     if evidence.lost:

@@ -44,10 +44,11 @@ from ..pose.index import MarkIndex
 from ..pose.marks import MarkMap
 from .association import AssociationModel, joint_associations
 from .filter import PoseFilter
-from .hypothesis_set import HypothesisSet, PoseHypothesis
+from .hypothesis_set import PRUNE, HypothesisSet, PoseHypothesis
 from .motion import MotionNoise, OdometryTrack, wander_covariance
-from .proposals import MAX_PROPOSALS, TooAmbiguous, propose, refine, verify
+from .proposals import MAX_PROPOSALS, Proposal, TooAmbiguous, propose, refine, screen, verify
 from .records import claimed_record, unclaimed_reason, unclaimed_record, why_no_start
+from .search import CLUSTER, PoseSearch
 from .sightings import Sightings
 from .states import Evidence, Reason, State, Why, next_state
 
@@ -67,6 +68,9 @@ for a frame's sightings to update the hypotheses and their weights."""
 ITERATE_STD = (0.25, math.radians(5.0))
 """Beyond this position (metres, root of the trace) or heading (radians) uncertainty, a
 hypothesis's update is relinearised; within, one step of the association's information."""
+
+LISTED = 10
+"""Most poses of the global search a record lists (its count says how many fit)."""
 
 RELOCALISE = math.log(1e2)
 """Weight below the best at which proposals made while tracking are born."""
@@ -143,6 +147,7 @@ class Tracker:
         self.adaptive = bool(adaptive)
         self.confidence = check_number(confidence, "confidence", low=0.5, high=1.0 - 1e-9)
         self.hypotheses_set = HypothesisSet(check_int(max_hypotheses, "max_hypotheses", low=1))
+        self.search = PoseSearch()
         self.confirm_frames = check_int(confirm_frames, "confirm_frames", low=0)
         self.lost_frames = check_int(lost_frames, "lost_frames", low=1)
         self.prior = prior
@@ -237,6 +242,7 @@ class Tracker:
         d, dturn = self.motion.between(last, stamp)
         for h in self.hypotheses_set:
             h.filter.predict(d, dturn, self._noise_of(h))
+        self.search.move(d, dturn)
         return (d, dturn)
 
     def _moved(self, increment) -> bool:
@@ -345,9 +351,12 @@ class Tracker:
         incomplete.
         """
         on_map = sum(self.index.target_code(t) >= 0 for t in sightings.targets)
-        if on_map < 2:
+        searching = explained is None and len(self.search) > 0
+        if on_map < 2 and not searching:
             return False
-        proposals = propose(sightings, self.index, camera, self.model)
+        proposals = propose(sightings, self.index, camera, self.model) if on_map >= 2 else []
+        if searching:
+            return self._search_step(sightings, camera, index, proposals)
         try:
             if len(proposals) > MAX_PROPOSALS:
                 raise TooAmbiguous(f"more than {MAX_PROPOSALS} proposals")
@@ -361,7 +370,8 @@ class Tracker:
                 limit=self.max_hypotheses,
             )
         except TooAmbiguous:
-            self._complete = explained is not None and self._complete
+            if explained is None:
+                return self._search_step(sightings, camera, index, proposals)
             return False
         if not found:
             return False
@@ -383,17 +393,55 @@ class Tracker:
                 h.pairs = v.pairs
                 births.append(h)
         if len(births) > self.max_hypotheses:
+            if explained is None:
+                return self._search_step(sightings, camera, index, proposals)
             births, complete = [], False
         self._complete = complete
         return hyps.prune(hyps.items + births) if births else False
+
+    def _search_step(self, sightings, camera, index: int, proposals) -> bool:
+        """Carry the frame's proposals as coarse candidates (:class:`~vislandmark.tracking.
+        search.PoseSearch`) and, once the poses they leave are few enough to follow, verify
+        each and bear it as a hypothesis; whether the hypotheses overflowed."""
+        poses = np.array([p.pose for p in proposals]).reshape(-1, 3)
+
+        def scored(candidates):
+            return screen(candidates, sightings, self.index, camera, self.model, self.recognized)[0]
+
+        self.search.update(poses, scored)
+        self._complete = False
+        heads, probs, _ = self.search.clusters()
+        alive = probs >= probs[0] * math.exp(-PRUNE) if len(probs) else probs > 0
+        if int(alive.sum()) > self.max_hypotheses or not len(probs):
+            return False
+        births = []
+        for head, prob in zip(heads[alive], probs[alive]):
+            for v in verify(
+                [Proposal(head, "search")],
+                sightings,
+                self.index,
+                camera,
+                self.model,
+                self.recognized,
+                limit=self.max_hypotheses,
+            ):
+                pose = refine(v.pose, v.pairs, sightings, self.index, camera, self.model)
+                if pose is not None:
+                    h = self._hypothesis(pose, math.log(prob), index, False)
+                    h.pairs = v.pairs
+                    births.append(h)
+        if not births:
+            return False
+        self._complete = not self.search.truncated
+        self.search.clear()
+        hyps = self.hypotheses_set
+        return hyps.prune(hyps.items + births)
 
     def _record(self, index, stamp, detections, sightings, camera, results):
         """Decide the state and what is claimed, and say why for every detection."""
         hyps = self.hypotheses_set
         if not hyps:
-            self.state = next_state(self.state, Evidence(0))
-            why = why_no_start(sightings, self.index)
-            return unclaimed_record(index, stamp, self.state, detections, sightings, (), (), why)
+            return self._search_record(index, stamp, detections, sightings)
         best = hyps.best
         if id(best) in results:
             result, assoc = results[id(best)]
@@ -414,6 +462,29 @@ class Tracker:
         self._claimed = True
         pairing = (self.index, result, assoc)
         return claimed_record(index, stamp, detections, sightings, poses, probs, pairing, first)
+
+    def _search_record(self, index, stamp, detections, sightings):
+        """The record of a frame without hypotheses: ambiguous among the global search's
+        poses, listing the best (:data:`LISTED`) and counting them all, or starting."""
+        heads, probs, _ = self.search.clusters()
+        self.state = next_state(self.state, Evidence(0, candidates=len(probs)))
+        if self.state is not State.AMBIGUOUS:
+            why = why_no_start(sightings, self.index)
+            return unclaimed_record(index, stamp, self.state, detections, sightings, (), (), why)
+        cov = np.diag([CLUSTER[0] ** 2, CLUSTER[0] ** 2, CLUSTER[1] ** 2])
+        poses = tuple(Pose(*p, cov) for p in heads[:LISTED])
+        why = unclaimed_reason(self.state, len(probs))
+        return unclaimed_record(
+            index,
+            stamp,
+            self.state,
+            detections,
+            sightings,
+            poses,
+            tuple(float(w) for w in probs[:LISTED]),
+            why,
+            count=len(probs),
+        )
 
     def _associate_best(self, sightings, camera):
         """The best hypothesis's association of a frame it was not associated with (born in
