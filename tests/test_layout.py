@@ -19,6 +19,7 @@ TIERS = [
     {"matching"},
     {"recognition"},
     {"pose"},
+    {"tracking"},
     {"mapping"},
     {"sources"},
     {"synth"},
