@@ -13,7 +13,7 @@ import vislandmark as vl
 PACKAGE = Path(vl.__file__).parent
 
 TIERS = [
-    {"_validate", "_yamlfile", "_resources", "_pchip", "_engine", "_progress", "_gray"},
+    {"_validate", "_yamlfile", "_resources", "_pchip", "_engine", "_progress", "_gray", "_stats"},
     {"targets"},
     {"extraction"},
     {"matching"},
