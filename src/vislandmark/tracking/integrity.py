@@ -33,8 +33,9 @@ import math
 import numpy as np
 
 from .._validate import check_int, check_number
+from ..pose.geometry import predict_sightings, sighting_noise, wrap_angle
 
-__all__ = ["DEFAULT_RISK", "gaussian_radius", "protection_radius"]
+__all__ = ["DEFAULT_RISK", "gaussian_radius", "left_out_solutions", "protection_radius"]
 
 DEFAULT_RISK = 1e-3
 """The integrity risk when none is given: the chance that the truth lies beyond the radius."""
@@ -218,3 +219,74 @@ def protection_radius(
         faults = separation + _k(share) * np.sqrt(np.maximum(_spread(sub_c), 0.0))
         radius = max(radius, float(faults.max()))
     return float(radius)
+
+
+def left_out_solutions(
+    mean,
+    covariance,
+    bearings,
+    marks_xy,
+    sigma: float,
+    *,
+    elevations=None,
+    heights=None,
+    camera_height=None,
+    sigma_elevation=None,
+    marks_cov=None,
+    height_std=None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sub-solutions of a pose fitted to its sightings: each with one mark's sightings
+    left out (its bearing and, where used, its elevation), to first order about the fit.
+
+    With the fit's information P0^-1 and mark k's rows H_k (Jacobian at the fit), R_k (their
+    noise, :func:`~vislandmark.pose.geometry.sighting_noise`) and residuals r_k at the fit,
+
+        P_k = (P0^-1 - H_k' R_k^-1 H_k)^-1,   x_k = x0 - P_k H_k' R_k^-1 r_k
+
+    Parameters
+    ----------
+    mean : array_like, shape (3,)
+        The fit: x, y (metres), heading (radians).
+    covariance : array_like, shape (3, 3)
+        Its covariance.
+    bearings : array_like, shape (K,)
+        The sightings' bearings, radians, one per mark.
+    marks_xy : array_like, shape (K, 2)
+        The marks they were paired with, metres.
+    sigma : float
+        Bearing noise, radians.
+    elevations, heights, camera_height, sigma_elevation, marks_cov, height_std : keyword only
+        As :meth:`~vislandmark.tracking.PoseFilter.update_many` takes them.
+
+    Returns
+    -------
+    means : ndarray, shape (K', 3)
+    covariances : ndarray, shape (K', 3, 3)
+        One per mark whose removal leaves the pose determined (K' <= K).
+    """
+    x0 = np.asarray(mean, dtype=float).reshape(3)
+    p0 = np.asarray(covariance, dtype=float).reshape(3, 3)
+    bearings = np.asarray(bearings, dtype=float).reshape(-1)
+    xy = np.asarray(marks_xy, dtype=float).reshape(-1, 2)
+    k = len(bearings)
+    nan = np.full(k, np.nan)
+    z = nan if heights is None else np.asarray(heights, dtype=float)
+    e_seen = nan if elevations is None else np.asarray(elevations, dtype=float)
+    b, e, hb, he, dz, _ = predict_sightings(x0, xy, z, camera_height)
+    se = sigma if sigma_elevation is None else sigma_elevation
+    r_bb, r_ee, r_be = sighting_noise(hb, he, dz, sigma, se, marks_cov, height_std)
+    info0 = np.linalg.inv(p0)
+    means, covs = [], []
+    for i in range(k):
+        use_e = np.isfinite(e_seen[i]) and np.isfinite(e[i])
+        h = np.array([hb[i], he[i]]) if use_e else hb[i][None, :]
+        r = np.array([[r_bb[i], r_be[i]], [r_be[i], r_ee[i]]]) if use_e else np.array([[r_bb[i]]])
+        res = np.array([wrap_angle(bearings[i] - b[i]), e_seen[i] - e[i]])[: len(h)]
+        r_inv = np.linalg.inv(r)
+        left = info0 - h.T @ r_inv @ h
+        if np.linalg.eigvalsh(0.5 * (left + left.T))[0] <= 1e-12 * np.trace(info0):
+            continue
+        p_k = np.linalg.inv(left)
+        means.append(x0 - p_k @ h.T @ r_inv @ res)
+        covs.append(0.5 * (p_k + p_k.T))
+    return np.array(means).reshape(-1, 3), np.array(covs).reshape(-1, 3, 3)

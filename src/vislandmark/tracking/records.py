@@ -49,6 +49,10 @@ class TrackRecord:
     count : int or None
         How many poses fit when more than ``hypotheses`` lists (the global search's); None:
         as many as it lists.
+    protection_m : float or None
+        With a claimed pose: the radius around it, metres, within which the true position
+        lies with probability 1 - the tracker's integrity risk, over the hypotheses and one
+        undetected wrong pairing (:func:`~vislandmark.tracking.integrity.protection_radius`).
     """
 
     frame: int
@@ -63,6 +67,7 @@ class TrackRecord:
     marks: tuple[Mark | None, ...]
     reasons: tuple[str, ...]
     count: int | None = None
+    protection_m: float | None = None
 
     @classmethod
     def without_pose(
@@ -95,6 +100,12 @@ class TrackRecord:
             count,
         )
 
+    def _pose_json(self) -> dict:
+        out = self.pose.to_json()
+        if self.protection_m is not None:
+            out["protection_m"] = round(self.protection_m, 4)
+        return out
+
     @property
     def used(self) -> tuple[int, ...]:
         """Indexes of the detections the pose used."""
@@ -115,7 +126,7 @@ class TrackRecord:
             "frame": self.frame,
             "state": str(self.state),
             "method": self.method,
-            "pose": None if self.pose is None else self.pose.to_json(),
+            "pose": None if self.pose is None else self._pose_json(),
             "hypotheses": len(self.hypotheses) if self.count is None else self.count,
             "candidates": [
                 {**p.to_json(), "probability": round(w, 4)}
@@ -154,13 +165,22 @@ def unclaimed_record(
 
 
 def claimed_record(
-    frame, stamp, detections, sightings, hypotheses, probabilities, pairing, first: bool
+    frame,
+    stamp,
+    detections,
+    sightings,
+    hypotheses,
+    probabilities,
+    pairing,
+    first: bool,
+    protection_m: float | None = None,
 ) -> TrackRecord:
     """The record of a frame whose best hypothesis is claimed.
 
     ``pairing`` is (the :class:`~vislandmark.pose.index.MarkIndex`, the best hypothesis's
     :class:`~vislandmark.tracking.association.JointResult` and the association it was updated
-    with); ``first``: no pose was claimed the frame before (the method is then ``"start"``).
+    with); ``first``: no pose was claimed the frame before (the method is then ``"start"``);
+    ``protection_m`` the claim's protection radius, metres.
     """
     index, result, assoc = pairing
     marks: list[Mark | None] = [None] * len(detections)
@@ -180,6 +200,8 @@ def claimed_record(
         tuple(float(b) for b in sightings.bearing),
         tuple(marks),
         tuple(reasons),
+        None,
+        protection_m,
     )
 
 

@@ -45,6 +45,7 @@ from ..pose.marks import MarkMap
 from .association import AssociationModel, joint_associations
 from .filter import PoseFilter
 from .hypothesis_set import PRUNE, HypothesisSet, PoseHypothesis
+from .integrity import DEFAULT_RISK, left_out_solutions, protection_radius
 from .motion import MotionNoise, OdometryTrack, wander_covariance
 from .proposals import MAX_PROPOSALS, Proposal, TooAmbiguous, propose, refine, screen, verify
 from .records import claimed_record, unclaimed_reason, unclaimed_record, why_no_start
@@ -108,6 +109,9 @@ class Tracker:
         Frames a hypothesis born from the data waits before its pose is claimed.
     lost_frames : int
         Frames of unexplained marks after which the tracker is lost and seeks proposals.
+    integrity_risk : float
+        The chance allowed that the true position lies beyond a claim's protection radius
+        (:attr:`TrackRecord.protection_m`), in (0, 1).
     """
 
     def __init__(
@@ -125,6 +129,7 @@ class Tracker:
         max_hypotheses: int = 24,
         confirm_frames: int = 3,
         lost_frames: int = 5,
+        integrity_risk: float = DEFAULT_RISK,
     ) -> None:
         check_type(mark_map, "mark_map", MarkMap)
         self.camera = check_type(camera, "camera", Camera)
@@ -150,6 +155,7 @@ class Tracker:
         self.search = PoseSearch()
         self.confirm_frames = check_int(confirm_frames, "confirm_frames", low=0)
         self.lost_frames = check_int(lost_frames, "lost_frames", low=1)
+        self.integrity_risk = check_number(integrity_risk, "integrity_risk", low=1e-12, high=0.5)
         self.prior = prior
         self._last_stamp: float | None = None
         self._claimed = False
@@ -461,7 +467,42 @@ class Tracker:
         first = not self._claimed
         self._claimed = True
         pairing = (self.index, result, assoc)
-        return claimed_record(index, stamp, detections, sightings, poses, probs, pairing, first)
+        protection = self._protection(best, sightings, camera)
+        return claimed_record(
+            index, stamp, detections, sightings, poses, probs, pairing, first, protection
+        )
+
+    def _protection(self, best: PoseHypothesis, sightings, camera) -> float:
+        """The claimed pose's protection radius, metres: the hypotheses' mixture and, for
+        each mark the frame's association pairs, the solution with it left out."""
+        hyps = self.hypotheses_set
+        probs = np.exp([h.weight for h in hyps])
+        subs = np.zeros((0, 3)), np.zeros((0, 3, 3))
+        if best.pairs:
+            dets = [d for d, _ in best.pairs]
+            marks = np.array([m for _, m in best.pairs])
+            ix = self.index
+            subs = left_out_solutions(
+                best.filter.mean,
+                best.filter.pose_covariance,
+                sightings.bearing[dets],
+                ix.xy[marks],
+                self.model.sigma,
+                elevations=sightings.elevation[dets],
+                heights=ix.z[marks],
+                camera_height=camera.mount_height,
+                sigma_elevation=self.model.sigma_elevation,
+                marks_cov=ix.cov[marks],
+                height_std=ix.z_std[marks],
+            )
+        return protection_radius(
+            hyps.means,
+            hyps.covariances,
+            probs,
+            sub_means=subs[0],
+            sub_covariances=subs[1],
+            risk=self.integrity_risk,
+        )
 
     def _search_record(self, index, stamp, detections, sightings):
         """The record of a frame without hypotheses: ambiguous among the global search's
