@@ -6,7 +6,8 @@ An identifier is a list of edges: the first is the *primary* edge; the second li
 ``distance`` on its ``side``; the third and later lie at a ``ratio`` of that distance (eq. 5-8).
 The format is described once, in :data:`SCHEMA`, which both validates files and exports the JSON
 Schema (:func:`target_schema`); :func:`load_target` reads a file, :func:`save_target` writes one
-(:func:`target_yaml`, its text).
+(:func:`target_yaml`, its text). Optional ``bands`` are identifiers that must all be found around
+a find, each with nothing else on its lines near its edges (:class:`Band`).
 """
 
 from __future__ import annotations
@@ -102,6 +103,28 @@ class Geometry:
 
 
 @dataclass(frozen=True)
+class Band:
+    """A band of the mark that a find must show, with nothing beside it (thesis §7.1.2, Fig. 7.3).
+
+    Attributes
+    ----------
+    axis : {"rows", "cols"}
+        Which lines cross the band.
+    identifier : Identifier
+        Its edge sequence; ``margin``: it is looked for in the horizontal find's box grown on
+        every side by this fraction of the box's width; ``min_lines``: lines that must carry it.
+    clear : float
+        A line carries the band when the identifier matches there and no other edge lies on
+        the line within ``clear`` times the horizontal find's width beyond its outermost
+        matched edges (``exclusive``, as for any identifier, rules out edges between them).
+    """
+
+    axis: str
+    identifier: Identifier
+    clear: float = 0.25
+
+
+@dataclass(frozen=True)
 class Target:
     """A target: what detections report as ``target``, and how to find it."""
 
@@ -115,6 +138,8 @@ class Target:
     """The mark's reference point (``Detection.center``) as fractions (fx, fy) of the width
     and height of the extent, the union of the horizontal and vertical finds' boxes, from its
     top-left corner."""
+    bands: tuple[Band, ...] = ()
+    """Every one must be found around a horizontal find for it to count (:class:`Band`)."""
 
 
 # The format, once. Each entry: key -> (kind, required, description). Kinds: "str", "bool",
@@ -173,6 +198,30 @@ SCHEMA = {
     "later": LATER_KEYS,
     "geometry": GEOMETRY_KEYS,
 }
+BAND_KEYS: dict[str, tuple[str, bool, str]] = {
+    "axis": ("axis", True, "rows or cols: the lines that cross the band"),
+    **{k: v for k, v in IDENTIFIER_KEYS.items() if k != "margin"},
+    "margin": (
+        "number>=0",
+        False,
+        "the band is looked for in the horizontal find grown on every side by this fraction "
+        "of its width (default 0.5)",
+    ),
+    "clear": (
+        "number>=0",
+        False,
+        "no other edge on a line of the band within this fraction of the horizontal find's "
+        "width beyond its outermost matched edges (default 0.25)",
+    ),
+}
+TOP_KEYS["bands"] = (
+    "bands",
+    False,
+    "identifiers that must all be found around the horizontal find, each with nothing else "
+    "beside its edges",
+)
+SCHEMA["band"] = BAND_KEYS
+AXES = ("rows", "cols")
 
 RANGE_LIMITS = {
     "contrast": (0.0, 255.0),
@@ -239,6 +288,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         geometry = Geometry(aspect=aspect)
     description = reader.string(data.get("description", ""), "description")
     anchor = reader.point(data["anchor"], "anchor") if "anchor" in data else (0.5, 0.5)
+    bands = reader.bands(data["bands"], "bands") if data.get("bands") is not None else ()
     return Target(
         name=name,
         horizontal=horizontal,
@@ -247,6 +297,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         description=description,
         source=source,
         anchor=anchor,
+        bands=bands,
     )
 
 
@@ -339,6 +390,8 @@ def target_schema() -> dict:
             ]
         },
         "geometry": {"$ref": "#/$defs/geometry"},
+        "axis": {"enum": list(AXES)},
+        "bands": {"type": "array", "minItems": 1, "items": {"$ref": "#/$defs/band"}},
         "point": {
             "type": "array",
             "items": {"type": "number", "minimum": -ANCHOR_LIMIT, "maximum": ANCHOR_LIMIT},
@@ -470,6 +523,27 @@ class _Reader:
             margin=self.number(value.get("margin", 0.5), f"{key}.margin"),
         )
 
+    def bands(self, value: Any, key: str) -> tuple[Band, ...]:
+        if not isinstance(value, list) or not value:
+            self.fail(key, f"a non-empty list of bands, got {value!r}")
+        out = []
+        for i, band in enumerate(value):
+            where = f"{key}[{i}]"
+            if not isinstance(band, dict):
+                self.fail(where, f"a band (a mapping with 'axis' and 'edges'), got {band!r}")
+            self.keys(band, BAND_KEYS, where)
+            if band["axis"] not in AXES:
+                self.fail(f"{where}.axis", f"rows or cols, got {band['axis']!r}")
+            identifier = {k: v for k, v in band.items() if k not in ("axis", "clear")}
+            out.append(
+                Band(
+                    band["axis"],
+                    self.identifier(identifier, where, vertical=True),
+                    self.number(band.get("clear", 0.25), f"{where}.clear"),
+                )
+            )
+        return tuple(out)
+
     def _bool(self, value: Any, key: str) -> bool:
         if not isinstance(value, bool):
             self.fail(key, f"true or false, got {value!r}")
@@ -529,6 +603,12 @@ def target_yaml(target: Target) -> str:
         lines += ["geometry:", f"  aspect: {_range(target.geometry.aspect)}"]
     if tuple(target.anchor) != (0.5, 0.5):
         lines.append(f"anchor: {_range(target.anchor)}")
+    if target.bands:
+        lines.append("bands:")
+        for band in target.bands:
+            body = _identifiers_yaml((band.identifier,), vertical=True)
+            lines += [f"  - axis: {band.axis}", f"    clear: {band.clear:g}"]
+            lines += ["  " + line for line in body]
     return "\n".join(lines) + "\n"
 
 

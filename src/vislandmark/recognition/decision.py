@@ -96,6 +96,7 @@ def decide(
     horizontal: Sequence[tuple[int, int]],
     *,
     pixel_aspect: float = THESIS_PIXEL_ASPECT,
+    rejected: frozenset[int] = frozenset(),
 ) -> list[Detection]:
     """The detections of one frame, best first: one per place and target.
 
@@ -115,6 +116,9 @@ def decide(
     pixel_aspect : float
         The camera's pixels' width over their height (fy / fx): how a roll of the mark
         shows in the image (the anchor of a rolled mark, :func:`_anchored`).
+    rejected : frozenset of int
+        Candidates that miss one of their target's bands
+        (:func:`~vislandmark.recognition.bands.failing_bands`): none of them is a detection.
 
     Returns
     -------
@@ -129,6 +133,8 @@ def decide(
     found: list[Detection] = []
     shared: list[tuple | None] = []  # (alternative, box) of each one's vertical find
     for k in range(len(ident)):
+        if k in rejected:
+            continue
         index, alternative = horizontal[ident[k]]
         target = targets[index]
         row = rows[k]

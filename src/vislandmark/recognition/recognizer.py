@@ -36,6 +36,7 @@ from ..extraction.edges import extract_edges
 from ..extraction.logtable import LogTable
 from ..matching.match import IdentifierTable, match_identifiers
 from ..targets import Target, parse_target
+from .bands import BandTables, failing_bands
 from .clustering import Candidates, ClusterParams, clusters, refine
 from .decision import THESIS_PIXEL_ASPECT, Detection, decide
 from .explain import Explanation, explain
@@ -173,6 +174,8 @@ class Recognizer:
             self._vertical_of.setdefault(index, []).append((j, alternative))
         # (vertical identifier, alternative) of each horizontal identifier's target
         self._vertical_of_ident = [self._vertical_of.get(t, []) for t, _ in self._horizontal]
+        bands = [BandTables(t.bands) if t.bands else None for t in targets]
+        self._bands_of_ident = [bands[t] for t, _ in self._horizontal]
 
     def explain(
         self, frame: np.ndarray, target: Target, box: Sequence[int] | None = None
@@ -249,6 +252,20 @@ class Recognizer:
             stamp=clock.stamp,
         )
         clock.stamp("vertical")
+        checks = [
+            (k, self._bands_of_ident[ident])
+            for k, ident in enumerate(candidates.ident)
+            if self._bands_of_ident[ident] is not None
+            and (k in vertical or not self._vertical_of_ident[ident])
+        ]
+        rejected = failing_bands(
+            log,
+            refined,
+            checks,
+            threshold=self.threshold,
+            min_contrast=self.min_contrast,
+            engine=engine,
+        )
         detections = decide(
             candidates,
             refined,
@@ -256,6 +273,7 @@ class Recognizer:
             self.targets,
             self._horizontal,
             pixel_aspect=self.pixel_aspect,
+            rejected=rejected,
         )
         clock.stamp("decision")
         return Recognition(detections, shape, dark, clock.timings())

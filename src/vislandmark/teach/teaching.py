@@ -36,6 +36,7 @@ from ..extraction.edges import extract_edges
 from ..extraction.logtable import LogTable
 from ..recognition.recognizer import Recognizer
 from ..targets import Geometry, Identifier, Target
+from .bands import ExampleBand, band_checks, example_bands
 from .candidates import TeachMargins, _Candidate, _candidates
 from .trials import CLUTTER_FRAMES, Trial, _anchored, _report, _score, _trial_frames
 
@@ -199,6 +200,49 @@ def teach(
     table = table if table is not None else LogTable.thesis()
     margins = margins if margins is not None else TeachMargins()
     clutter = check_int(clutter, "clutter", low=0, high=64)
+    checked = _checked(examples, name)
+    logs = [table.apply(frame) for frame, _ in checked]
+    rows, cols = (
+        [
+            extract_edges(log, axis=axis, threshold=threshold, min_contrast=min_contrast, roi=box)
+            for log, (_, box) in zip(logs, checked)
+        ]
+        for axis in ("rows", "cols")
+    )
+    horizontal = _candidates(rows, margins, min_lines=4)
+    x0, y0, x1, y1 = checked[0][1]
+    if not horizontal:
+        raise ValueError(
+            f"no edge sequence repeats on 3 or more rows of the box {(x0, y0, x1, y1)}: "
+            f"found {len(rows[0])} edges; draw the box across the mark, or lower --threshold"
+        )
+    verticals = _vertical_picks(_candidates(cols, margins, min_lines=3), checked[0][1])
+    options = []
+    for h in horizontal:
+        options.append((h, None))
+        options += [(h, v) for v in verticals]
+    bands = example_bands(rows[0], margins) + example_bands(cols[0], margins)
+    targets = [
+        _target(f"{name}#{i}", h, v, bands, description, checked[0][1])
+        for i, (h, v) in enumerate(options)
+    ]
+    trials = _trial_frames(checked, table, clutter)
+    recognizer = Recognizer(targets, table=table, threshold=threshold, min_contrast=min_contrast)
+    scores = _score(recognizer, [t.name for t in targets], trials)
+    best = _best(options, scores, x1 - x0)
+    chosen = _anchored(targets[best], name, scores[best])
+    final = Recognizer([chosen], table=table, threshold=threshold, min_contrast=min_contrast)
+    h, v = options[best]
+    offset = (
+        0.0 if v is None else (v.run[0] + v.run[1]) / 2 - (x0 + x1 - 1) / 2,
+        (h.run[0] + h.run[1]) / 2 - (y0 + y1 - 1) / 2,
+    )
+    unrejected = _unrejected(scores, best)
+    return Teaching(chosen, _report(final, trials), len(options), h.gap, offset, unrejected)
+
+
+def _checked(examples, name: str) -> list[tuple[np.ndarray, tuple[int, int, int, int]]]:
+    """The examples as (frame, box) pairs, checked, and the name checked."""
     if not isinstance(name, str) or not name.strip() or not name.isprintable():
         raise ValueError(
             f"The parameter `name` must be a non-empty string of printable characters, got {name!r}"
@@ -214,25 +258,14 @@ def teach(
             item[1], frame.shape, "box" if n == 0 else f"examples[{n}] box", min_size=MIN_BOX
         )
         checked.append((frame, tuple(int(v) for v in box)))
-    logs = [table.apply(frame) for frame, _ in checked]
-    rows = [
-        extract_edges(log, axis="rows", threshold=threshold, min_contrast=min_contrast, roi=box)
-        for log, (_, box) in zip(logs, checked)
-    ]
-    cols = [
-        extract_edges(log, axis="cols", threshold=threshold, min_contrast=min_contrast, roi=box)
-        for log, (_, box) in zip(logs, checked)
-    ]
+    return checked
 
-    horizontal = _candidates(rows, margins, min_lines=4)
-    if not horizontal:
-        x0, y0, x1, y1 = checked[0][1]
-        raise ValueError(
-            f"no edge sequence repeats on 3 or more rows of the box {(x0, y0, x1, y1)}: "
-            f"found {len(rows[0])} edges; draw the box across the mark, or lower --threshold"
-        )
-    verticals = _candidates(cols, margins, min_lines=3)
-    x0, y0, x1, y1 = checked[0][1]
+
+def _vertical_picks(verticals: list[_Candidate], box: tuple[int, int, int, int]):
+    """The vertical options: the longest well-repeated sequence, the most repeated one, one of
+    three edges, and the one whose columns are centred on the box (both of 3 or more edges and
+    of any), each once."""
+    x0, _, x1, _ = box
     middle = (x0 + x1 - 1) / 2
 
     def off_centre(v: _Candidate) -> float:
@@ -240,9 +273,6 @@ def teach(
         roll its extent moves by this times the sine of the angle."""
         return abs((v.run[0] + v.run[1]) / 2 - middle)
 
-    # the vertical options: the longest well-repeated sequence, the most repeated one, one of
-    # three edges, and the one whose columns are centred on the box (both of 3 or more edges
-    # and of any)
     picks = [
         max(verticals, key=lambda c: (c.lines * c.size**2, c.size), default=None),
         max(verticals, key=lambda c: (c.lines, c.size), default=None),
@@ -254,17 +284,13 @@ def teach(
             default=None,
         ),
     ]
-    chosen_verticals = [v for n, v in enumerate(picks) if v is not None and v not in picks[:n]]
-    options = []
-    for h in horizontal:
-        options.append((h, None))
-        options += [(h, v) for v in chosen_verticals]
-    targets = [
-        _target(f"{name}#{i}", h, v, description, checked[0][1]) for i, (h, v) in enumerate(options)
-    ]
-    trials = _trial_frames(checked, table, clutter)
-    recognizer = Recognizer(targets, table=table, threshold=threshold, min_contrast=min_contrast)
-    scores = _score(recognizer, [t.name for t in targets], trials)
+    return [v for n, v in enumerate(picks) if v is not None and v not in picks[:n]]
+
+
+def _best(options, scores, width: int) -> int:
+    """The option chosen: it finds its examples, fires least outside its near-misses, then
+    finds most, with bonuses for three or more edges, a vertical identifier and a span across
+    the box's ``width`` (pixels), and costs for the centre error and avoidable near-misses."""
     longer = any(s.own and h.size >= 3 for s, (h, _) in zip(scores, options))
     # a two-edge identifier is common: only when no longer one finds the examples, and only
     # when it stays off the clutter
@@ -273,8 +299,6 @@ def teach(
         for i, (h, _) in enumerate(options)
         if h.size >= 3 or (not longer and scores[i].clutter == 0)
     ] or list(range(len(options)))
-
-    width = x1 - x0
     avoidable = _avoidable_near_misses(scores)
 
     def rank(i: int):
@@ -288,16 +312,7 @@ def teach(
         cost = max(0.0, s.error - 1.0) + 0.5 * avoidable[i]
         return (s.own, -(s.false - sum(s.near.values())), s.finds + bonus - cost, h.size, h.lines)
 
-    best = max(eligible, key=rank)
-    chosen = _anchored(targets[best], name, scores[best])
-    final = Recognizer([chosen], table=table, threshold=threshold, min_contrast=min_contrast)
-    h, v = options[best]
-    offset = (
-        0.0 if v is None else (v.run[0] + v.run[1]) / 2 - middle,
-        (h.run[0] + h.run[1]) / 2 - (y0 + y1 - 1) / 2,
-    )
-    unrejected = _unrejected(scores, best)
-    return Teaching(chosen, _report(final, trials), len(options), h.gap, offset, unrejected)
+    return max(eligible, key=rank)
 
 
 NEAR_MISS_KINDS = ("inverted", "mirrored", "extra feature", "cut short")
@@ -368,11 +383,13 @@ def _target(
     name: str,
     horizontal: _Candidate,
     vertical: _Candidate | None,
+    bands: list[ExampleBand],
     description: str,
     box: tuple[int, int, int, int],
 ) -> Target:
-    """A candidate target: the horizontal identifier, and the vertical one with the local-area
-    margin that holds its finds around the horizontal find, +25%."""
+    """A candidate target: the horizontal identifier, the vertical one with the local-area
+    margin that holds its finds around the horizontal find, +25%, and the example's bands
+    around the horizontal find (:func:`.bands.band_checks`)."""
     verticals: tuple[Identifier, ...] = ()
     if vertical is not None:
         fx0, fx1, fy0, fy1 = horizontal.span
@@ -391,4 +408,5 @@ def _target(
         geometry=Geometry(),
         description=description or f"taught from a {x1 - x0} x {y1 - y0} px example",
         source="",
+        bands=band_checks(bands, horizontal.span),
     )
