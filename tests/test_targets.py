@@ -228,6 +228,7 @@ def test_schema_describes_every_key_and_forbids_others():
         "vertical",
         "geometry",
         "anchor",
+        "bands",
     }
     later = schema["$defs"]["later"]
     assert {"ratio", "slack", "side", "direction", "contrast", "level"} == set(later["properties"])

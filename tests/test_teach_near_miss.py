@@ -2,6 +2,8 @@
 and cut short; every built-in mark as a negative; copies of the mark in the example's frame as
 finds, not false ones."""
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -45,11 +47,10 @@ def test_the_table_shows_every_negative_with_its_false_count(taught):
     assert f"mark {PATTERN}" not in rows
 
 
-def test_the_taught_pattern_is_found_and_rejects_the_near_misses_that_cross_its_lines(taught):
+def test_the_taught_pattern_is_found_and_rejects_every_near_miss(taught):
     """The quick sweep of benchmarks/bench_teach.py --near-miss: found across distance, pan,
-    tilt and light; no detection of the inverted pattern, nor of the extra square beside the
-    row its identifier reads; the extra square beside the other row passes, as the note
-    says (a row of the mark's lines crosses one row of squares)."""
+    tilt and light; no detection of the inverted pattern, nor of the extra square beside
+    either row (the bands taught from the example's rows cross both rows of squares)."""
     recognizer = vl.Recognizer([taught.target])
     sweep = found_sweep(quick=True)
     found = 0
@@ -57,18 +58,23 @@ def test_the_taught_pattern_is_found_and_rejects_the_near_misses_that_cross_its_
         frame, box = render(PATTERN, *view, seed=i + 1)
         found += bool(near(recognizer.recognize(frame).detections, box))
     assert found >= 0.95 * len(sweep)
-    (note,) = [n for n in taught.unrejected if "extra feature" in n]
-    passes = "top" if "right-top, left-top" in note else "bottom"
-    assert f"right-{passes}, left-{passes}" in note and "no candidate rejects every" in note
     false = dict.fromkeys(NEAR_MISSES, 0)
     with near_misses_drawable():
         for i, (mark, *view) in enumerate(near_miss_sweep(quick=True)):
             frame, _ = render(mark, *view, seed=i + 1)
             false[mark] += len(recognizer.recognize(frame).detections)
-    inverted, top, bottom = NEAR_MISSES
-    assert false[inverted] == 0
-    assert false[bottom if passes == "top" else top] == 0
-    assert false[top if passes == "top" else bottom] > 0
+    assert false == dict.fromkeys(NEAR_MISSES, 0)
+    assert not [n for n in taught.unrejected if "extra feature" in n]
+
+
+def test_the_taught_bands_cross_both_rows_and_both_columns_of_squares(taught):
+    """The example's row bands and column bands: the rows across the top squares and those
+    across the bottom ones, the columns across the left squares and the right ones, each of
+    three or more edges, with a clearance beside them."""
+    bands = taught.target.bands
+    assert [b.axis for b in bands].count("rows") == 2
+    assert [b.axis for b in bands].count("cols") == 2
+    assert all(len(b.identifier.edges) >= 3 and b.clear > 0 for b in bands)
 
 
 def test_near_miss_frames_change_only_the_box_and_what_beside_it():
@@ -147,3 +153,17 @@ def test_a_second_copy_of_the_mark_in_the_example_is_a_find_not_a_false_one(tmp_
     out = capsys.readouterr().out
     assert code == 0, out
     assert "1 copy of the mark outside the box" in out
+
+
+def test_the_bands_are_what_rejects_an_extra_feature_beside_the_top_row(taught):
+    """The example with a dark block across the side of the box beside its top row of squares
+    (teach's own near-misses): the taught identifiers alone read the bottom row and fire on
+    it; the bands, on none of the near-misses."""
+    image, truth = render(PATTERN, 3.0)
+    box = box_round(truth)
+    without = vl.Recognizer([dataclasses.replace(taught.target, bands=())])
+    with_bands = vl.Recognizer([taught.target])
+    for n in near_miss_frames(image, box, vl.LogTable.thesis()):
+        assert with_bands.recognize(n.image).detections == [], n.label
+        if n.label in ("extra feature right-top", "extra feature left-top"):
+            assert len(without.recognize(n.image).detections) == 1, n.label

@@ -26,6 +26,9 @@ MAX_BANDS = 8
 """Most bands taught along each axis (those on the most lines)."""
 MIN_BAND_LINES = 3
 """Lines of the box a band needs, and lines a find of it needs."""
+MIN_BAND_EDGES = 3
+"""Edges a band needs: two edges on a line are the card's sides, which a roll of the mark
+soon crosses with its cells' edges."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,6 +47,8 @@ def example_bands(edges: Edges, margins: TeachMargins) -> list[ExampleBand]:
     groups = _groups(edges)
     out = []
     for directions, members in _merged(edges, groups):
+        if len(directions) < MIN_BAND_EDGES:
+            continue
         index = np.array(members)
         pos = edges.pos[index].astype(float)
         identifier = _identifier(
