@@ -88,3 +88,10 @@ def test_a_bad_band_names_its_key(band, key):
     data = {"name": "card", "horizontal": {"edges": EDGES}, "bands": [band]}
     with pytest.raises(TargetFileError, match=key.replace("[", r"\[").replace("]", r"\]")):
         parse_target(data, source="card.yaml")
+
+
+def test_explain_says_a_band_stopped_the_find():
+    recognizer = vl.Recognizer([target(True)], engine="numpy")
+    why = recognizer.explain(card(10), target(True))
+    assert why.stage == "geometry" and "band" in why.message
+    assert recognizer.explain(card(), target(True)).stage == "found"

@@ -35,6 +35,7 @@ from ..matching.criteria import CRITERIA as MATCHING_CRITERIA
 from ..matching.criteria import Criterion, edge_checks, primary_checks
 from ..matching.match import IdentifierTable, expand_ranges, match_identifier
 from ..targets import Identifier, Target
+from .bands import BandTables, passes_bands
 from .clustering import cluster_labels, clusters, refine
 from .decision import Detection
 from .vertical import local_areas
@@ -247,6 +248,21 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
             value=aspect,
             allowed=allowed,
             message=f"geometry.aspect {aspect:.2f} outside [{allowed[0]:g}, {allowed[1]:g}]",
+            **common,
+        )
+    if target.bands and not passes_bands(
+        log,
+        h_box,
+        BandTables(target.bands),
+        threshold=recognizer.threshold,
+        min_contrast=recognizer.min_contrast,
+        engine=engine,
+    ):
+        return Explanation(
+            target.name,
+            "geometry",
+            message="a band of the target is not found around the find, or another edge lies "
+            "beside it within its clearance",
             **common,
         )
     return Explanation(

@@ -5,9 +5,10 @@ choosing among candidate identifiers for finds and against false detections; see
 :mod:`.teaching` for the steps.
 
 Modules: ``teaching`` (:func:`teach`, :class:`Teaching`), ``candidates`` (candidate identifiers
-from the edges in the box), ``trials`` (the trial frames and the scoring), ``frames`` (dimmed,
-scaled, rolled, clutter and other marks' frames), ``near_misses`` (the example's near-misses,
-and copies of the mark in its frame). The taught target is written as any other, by
+from the edges in the box), ``bands`` (the example's row and column bands), ``trials`` (the
+trial frames and the scoring), ``frames`` (dimmed, scaled, rolled, clutter and other marks'
+frames), ``near_misses`` (the example's near-misses, and copies of the mark in its frame). The
+taught target is written as any other, by
 :func:`vislandmark.targets.save_target`.
 """
 

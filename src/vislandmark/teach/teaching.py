@@ -19,7 +19,11 @@ for discrimination, not only for repetition:
    wins, then the one found most often: three or more edges, a vertical identifier and a span
    across the box's width preferred;
 4. the vertical identifier comes from the columns of the box in the same way, and the
-   target's ``anchor`` puts the detection's centre at the box's centre.
+   target's ``anchor`` puts the detection's centre at the box's centre;
+5. every row band and column band of the box (the lines that carry one edge sequence at one
+   place: those across one row, or one column, of a pattern of cells) is one of every
+   candidate's ``bands`` (:mod:`.bands`), so that an extra feature beside any of them rejects
+   the find.
 
 :class:`Teaching` holds the target and its table of finds and false detections.
 """
