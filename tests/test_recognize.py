@@ -355,6 +355,8 @@ def test_one_detection_per_place_on_a_real_photograph():
     centres 9 to 40 px apart) are one detection per place, carrying the lines of all."""
     image = cv2.imread(str(DATA / "grace_hopper.jpg"), cv2.IMREAD_GRAYSCALE)
     run = load_target(DATA / "chess-run.yaml")
+    # without its share of columns (min_share), which keeps it off the flag
+    run = dataclasses.replace(run, vertical=(dataclasses.replace(run.vertical[0], min_share=0),))
     detections = Recognizer([run]).recognize(image).detections
     assert len(detections) == 2
     a, b = (d.extent for d in detections)

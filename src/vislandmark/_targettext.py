@@ -47,6 +47,8 @@ def _identifiers_yaml(idents: tuple[Identifier, ...], *, vertical: bool) -> list
         ]
         if vertical:
             keys.append(f"margin: {ident.margin:g}")
+            if ident.min_share:
+                keys.append(f"min_share: {ident.min_share:g}")
         keys.append("edges:")
         out.append(head + keys[0])
         out += [body + k for k in keys[1:]]

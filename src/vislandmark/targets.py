@@ -80,6 +80,10 @@ class Identifier:
         Vertical identifiers: the local area is the horizontal find's box grown on every side
         (left, right, above and below) by this fraction of its width, the span of its matched
         edges; see ``docs/formats.md``, *The target file*.
+    min_share : float
+        Vertical identifiers: lines a find needs besides ``min_lines``, as a fraction of the
+        horizontal find's width (a feature crossed down its columns carries as many columns
+        as it is wide, at any distance); 0 asks for none.
     """
 
     edges: tuple[EdgeSpec, ...]
@@ -87,6 +91,7 @@ class Identifier:
     min_lines: int = 4
     exclusive: bool = False
     margin: float = 0.5
+    min_share: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -201,7 +206,7 @@ SCHEMA = {
 }
 BAND_KEYS: dict[str, tuple[str, bool, str]] = {
     "axis": ("axis", True, "rows or cols: the lines that cross the band"),
-    **{k: v for k, v in IDENTIFIER_KEYS.items() if k != "margin"},
+    **{k: v for k, v in IDENTIFIER_KEYS.items() if k not in ("margin", "min_share")},
     "margin": (
         "number>=0",
         False,
@@ -215,6 +220,11 @@ BAND_KEYS: dict[str, tuple[str, bool, str]] = {
         "width beyond its outermost matched edges (default 0.25)",
     ),
 }
+IDENTIFIER_KEYS["min_share"] = (
+    "number>=0",
+    False,
+    "vertical only: lines a find needs, as a fraction of the horizontal find's width (default 0)",
+)
 TOP_KEYS["bands"] = (
     "bands",
     False,
@@ -508,8 +518,9 @@ class _Reader:
         if not isinstance(value, dict):
             self.fail(key, f"an identifier (a mapping with 'edges'), got {value!r}")
         self.keys(value, IDENTIFIER_KEYS, key)
-        if "margin" in value and not vertical:
-            self.fail(f"{key}.margin", "no such key on a horizontal identifier (vertical only)")
+        for only in ("margin", "min_share"):
+            if only in value and not vertical:
+                self.fail(f"{key}.{only}", "no such key on a horizontal identifier (vertical only)")
         edges = value["edges"]
         if not isinstance(edges, list) or not 2 <= len(edges) <= MAX_EDGES:
             self.fail(f"{key}.edges", f"a list of 2 to {MAX_EDGES} edges, got {edges!r}")
@@ -522,6 +533,7 @@ class _Reader:
             ),
             exclusive=self._bool(value.get("exclusive", False), f"{key}.exclusive"),
             margin=self.number(value.get("margin", 0.5), f"{key}.margin"),
+            min_share=self.number(value.get("min_share", 0.0), f"{key}.min_share"),
         )
 
     def bands(self, value: Any, key: str) -> tuple[Band, ...]:

@@ -30,6 +30,7 @@ horizontal:
 vertical:
   margin: 0.3
   min_lines: 3
+  min_share: 0.1              # columns over a third of a square's width (the run is three wide)
   exclusive: true
   edges:
     - direction: falling

@@ -88,7 +88,7 @@ def vertical_evidence(
     dict
         Candidate -> :data:`VerticalFind`, the find with the most lines among its
         identifiers' (the first on a tie), for the candidates whose find has at least the
-        identifier's ``min_lines`` lines.
+        identifier's ``min_lines`` lines, and its ``min_share`` of the candidate's width.
     """
     if not wanted:
         return {}
@@ -108,10 +108,14 @@ def vertical_evidence(
         ends = subpixel(log, spans[:, 5:7].ravel(), spans[:, 3:5].ravel(), "cols").reshape(-1, 2)
     best: dict[int, VerticalFind] = {}
     min_lines = table.min_lines.tolist()
+    share = [i.min_share for i in table.identifiers]
+    widths = (refined[:, 2] - refined[:, 0]).tolist()
     for (k, j, alternative), (n_lines, col0, col1, *_), (row0, row1) in zip(
         wanted, spans.tolist(), ends.tolist()
     ):
-        if n_lines < min_lines[j] or (k in best and n_lines <= best[k][0]):
+        if n_lines < max(min_lines[j], share[j] * widths[k]):
+            continue
+        if k in best and n_lines <= best[k][0]:
             continue
         best[k] = (n_lines, alternative, (col0 - 0.5, row0, col1 + 0.5, row1))
     return best
