@@ -204,33 +204,22 @@ SCHEMA = {
     "later": LATER_KEYS,
     "geometry": GEOMETRY_KEYS,
 }
-BAND_KEYS: dict[str, tuple[str, bool, str]] = {
-    "axis": ("axis", True, "rows or cols: the lines that cross the band"),
-    **{k: v for k, v in IDENTIFIER_KEYS.items() if k not in ("margin", "min_share")},
-    "margin": (
-        "number>=0",
-        False,
-        "the band is looked for in the horizontal find grown on every side by this fraction "
-        "of its width (default 0.5)",
-    ),
-    "clear": (
-        "number>=0",
-        False,
-        "no other edge on a line of the band within this fraction of the horizontal find's "
-        "width beyond its outermost matched edges (default 0.25)",
-    ),
-}
 IDENTIFIER_KEYS["min_share"] = (
     "number>=0",
     False,
-    "vertical only: lines a find needs, as a fraction of the horizontal find's width (default 0)",
+    "vertical only: lines a find needs per pixel of the horizontal find's width (default 0)",
 )
-TOP_KEYS["bands"] = (
-    "bands",
-    False,
-    "identifiers that must all be found around the horizontal find, each with nothing else "
-    "beside its edges",
-)
+BAND_KEYS: dict[str, tuple[str, bool, str]] = {
+    "axis": ("axis", True, "rows or cols: the lines that cross the band"),
+    **{k: v for k, v in IDENTIFIER_KEYS.items() if k not in ("margin", "min_share")},
+    "margin": ("number>=0", False, "its area: the horizontal find grown by this x its width"),
+    "clear": (
+        "number>=0",
+        False,
+        "no other edge within this x the horizontal find's width beyond the band (default 0.25)",
+    ),
+}
+TOP_KEYS["bands"] = ("bands", False, "identifiers, all found around a find, nothing beside")
 SCHEMA["band"] = BAND_KEYS
 AXES = ("rows", "cols")
 
