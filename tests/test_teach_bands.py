@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 import vislandmark as vl
+from vislandmark._engine import available
 from vislandmark.targets import TargetFileError, builtin_targets, parse_target, target_yaml
 
 EDGES = [
@@ -95,3 +96,13 @@ def test_explain_says_a_band_stopped_the_find():
     why = recognizer.explain(card(10), target(True))
     assert why.stage == "geometry" and "band" in why.message
     assert recognizer.explain(card(), target(True)).stage == "found"
+
+
+@pytest.mark.skipif(not available(), reason="no Numba")
+def test_both_engines_check_bands_alike():
+    for beside in (None, 10, 40):
+        numpy_found, numba_found = (
+            vl.Recognizer([target(True)], engine=engine).recognize(card(beside)).detections
+            for engine in ("numpy", "numba")
+        )
+        assert numpy_found == numba_found, beside
