@@ -17,8 +17,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..extraction.edges import extract_edges
-from ..matching.match import IdentifierTable, match_identifiers
+from ..extraction.edges import Edges, extract_edges
+from ..matching.match import IdentifierTable, Matches, match_identifiers
 from ..targets import AXES, Band
 
 
@@ -50,7 +50,7 @@ def passes_bands(
     min_contrast: float,
     engine: str,
 ) -> bool:
-    """Whether every band of a target is found around a horizontal find.
+    """Whether every band of a target is found around one horizontal find.
 
     Parameters
     ----------
@@ -69,56 +69,94 @@ def passes_bands(
     -------
     bool
         True when each band has at least its ``min_lines`` lines inside its area that carry
-        its edges and nothing else within its clearance of them.
+        its edges and nothing else within its clearance beyond them.
     """
+    boxes = np.asarray([box], np.float64)
+    found = bands_found(
+        log, boxes, tables, threshold=threshold, min_contrast=min_contrast, engine=engine
+    )
+    return bool(found[0])
+
+
+def bands_found(
+    log: np.ndarray,
+    boxes: np.ndarray,
+    tables: BandTables,
+    *,
+    threshold: int,
+    min_contrast: float,
+    engine: str,
+) -> np.ndarray:
+    """:func:`passes_bands` for several finds of one target, ``boxes`` of shape (N, 4): a
+    boolean per find. The edges along each axis are taken once over the rectangle around the
+    finds' areas when it is at most twice their pixels, else find by find."""
     height, width = log.shape
-    x0, y0, x1, y1 = (float(v) for v in box)
-    span = max(x1 - x0, 1.0)
+    found = np.ones(boxes.shape[0], bool)
     for axis, table, margin, clear in tables.axes:
-        grow = span * (margin + clear).max()
-        roi = (
-            max(0, int(np.floor(x0 - grow))),
-            max(0, int(np.floor(y0 - grow))),
-            min(width, int(np.ceil(x1 + grow)) + 1),
-            min(height, int(np.ceil(y1 + grow)) + 1),
-        )
-        if roi[2] - roi[0] < 2 or roi[3] - roi[1] < 2:
-            return False
-        edges = extract_edges(
-            log,
-            axis=axis,
-            threshold=threshold,
-            min_contrast=min_contrast,
-            roi=roi,
-            engine=engine,
-        )
-        matches = match_identifiers(edges, table, engine=engine)
-        # the band's area, along the lines and across them, per find
-        lo = np.array([x0, y0]) - span * margin[matches.ident, None]
-        hi = np.array([x1, y1]) + span * margin[matches.ident, None]
-        if axis == "cols":
-            lo, hi = lo[:, ::-1], hi[:, ::-1]
-        reach = np.ceil(span * clear[matches.ident]).astype(np.int64)
-        key = edges.key
-        base = matches.line.astype(np.int64) * (edges.line_length + 1)
-        beyond = np.minimum(matches.last + reach, edges.line_length)
-        before = np.maximum(matches.first - reach, 0)
-        around = np.searchsorted(key, base + beyond, side="right")
-        around -= np.searchsorted(key, base + before, side="left")
-        between = np.searchsorted(key, base + matches.last, side="right")
-        between -= np.searchsorted(key, base + matches.first, side="left")
-        holds = (
-            (matches.first >= lo[:, 0])
-            & (matches.last < hi[:, 0])
-            & (matches.line >= lo[:, 1])
-            & (matches.line < hi[:, 1])
-            & (around == between)
-        )
-        pairs = np.unique(matches.ident[holds].astype(np.int64) * (1 << 32) + matches.line[holds])
-        carried = np.bincount(pairs >> 32, minlength=len(table.identifiers))
-        if np.any(carried < table.min_lines):
-            return False
-    return True
+        grow = (np.maximum(boxes[:, 2] - boxes[:, 0], 1.0) * (margin + clear).max())[:, None]
+        low = np.maximum(0, np.floor(boxes[:, :2] - grow)).astype(np.int64)
+        high = np.minimum((width, height), np.ceil(boxes[:, 2:] + grow) + 1).astype(np.int64)
+        union = (*low.min(axis=0).tolist(), *high.max(axis=0).tolist())
+        pixels = np.prod(np.maximum(high - low, 0), axis=1).sum()
+        if (union[2] - union[0]) * (union[3] - union[1]) <= 2 * pixels:
+            parts = [(union, list(range(boxes.shape[0])))]
+        else:
+            parts = [((*low[i].tolist(), *high[i].tolist()), [i]) for i in range(len(low))]
+        for roi, which in parts:
+            if roi[2] - roi[0] < 2 or roi[3] - roi[1] < 2:
+                found[which] = False
+                continue
+            edges = extract_edges(
+                log,
+                axis=axis,
+                threshold=threshold,
+                min_contrast=min_contrast,
+                roi=roi,
+                engine=engine,
+            )
+            matches = match_identifiers(edges, table, engine=engine)
+            for i in which:
+                found[i] &= _carried(edges, matches, boxes[i], axis, table, margin, clear)
+    return found
+
+
+def _carried(
+    edges: Edges,
+    matches: Matches,
+    box: np.ndarray,
+    axis: str,
+    table: IdentifierTable,
+    margin: np.ndarray,
+    clear: np.ndarray,
+) -> bool:
+    """Whether each band of ``table`` has its ``min_lines`` lines around the find of ``box``:
+    finds inside the band's area with no other edge within its clearance beyond them."""
+    x0, y0, x1, y1 = box.tolist()
+    span = max(x1 - x0, 1.0)
+    # the band's area, along the lines and across them, per find
+    lo = np.array([x0, y0]) - span * margin[matches.ident, None]
+    hi = np.array([x1, y1]) + span * margin[matches.ident, None]
+    if axis == "cols":
+        lo, hi = lo[:, ::-1], hi[:, ::-1]
+    reach = np.ceil(span * clear[matches.ident]).astype(np.int64)
+    key = edges.key
+    base = matches.line.astype(np.int64) * (edges.line_length + 1)
+    beyond = np.minimum(matches.last + reach, edges.line_length)
+    before = np.maximum(matches.first - reach, 0)
+    around = np.searchsorted(key, base + beyond, side="right")
+    around -= np.searchsorted(key, base + before, side="left")
+    between = np.searchsorted(key, base + matches.last, side="right")
+    between -= np.searchsorted(key, base + matches.first, side="left")
+    holds = (
+        (matches.first >= lo[:, 0])
+        & (matches.last < hi[:, 0])
+        & (matches.line >= lo[:, 1])
+        & (matches.line < hi[:, 1])
+        & (around == between)
+    )
+    pairs = np.unique(matches.ident[holds].astype(np.int64) * (1 << 32) + matches.line[holds])
+    carried = np.bincount(pairs >> 32, minlength=len(table.identifiers))
+    return bool(np.all(carried >= table.min_lines))
 
 
 def failing_bands(
@@ -131,16 +169,20 @@ def failing_bands(
     engine: str,
 ) -> frozenset[int]:
     """The candidates, of ``checks`` (candidate, its target's bands), that miss a band
-    (:func:`passes_bands`); ``refined``'s first four columns are the candidates' boxes."""
-    return frozenset(
-        k
-        for k, tables in checks
-        if not passes_bands(
+    (:func:`bands_found`, the candidates of one target together); ``refined``'s first four
+    columns are the candidates' boxes."""
+    by_target: dict[int, tuple[BandTables, list[int]]] = {}
+    for k, tables in checks:
+        by_target.setdefault(id(tables), (tables, []))[1].append(k)
+    failing: list[int] = []
+    for tables, candidates in by_target.values():
+        found = bands_found(
             log,
-            refined[k, :4].tolist(),
+            refined[candidates, :4].astype(np.float64),
             tables,
             threshold=threshold,
             min_contrast=min_contrast,
             engine=engine,
         )
-    )
+        failing += [k for k, ok in zip(candidates, found.tolist()) if not ok]
+    return frozenset(failing)
