@@ -190,7 +190,6 @@ def test_the_warm_up_after_installing_compiles_every_kernel_a_frame_calls():
         for name, fn in vars(_engine.kernels(stage)).items()
         if hasattr(fn, "signatures")
         and not name.startswith("_")
-        and name != "first_at"  # the kernels' search helper, compiled into its callers
         and fn.py_func.__module__.endswith(f"{stage}._kernels")
     }
     assert set(dispatchers) == {

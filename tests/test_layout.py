@@ -13,7 +13,17 @@ import vislandmark as vl
 PACKAGE = Path(vl.__file__).parent
 
 TIERS = [
-    {"_validate", "_yamlfile", "_resources", "_pchip", "_engine", "_progress", "_gray", "_stats"},
+    {
+        "_validate",
+        "_yamlfile",
+        "_resources",
+        "_pchip",
+        "_engine",
+        "_progress",
+        "_gray",
+        "_stats",
+        "_kernels",
+    },
     {"targets"},
     {"extraction"},
     {"matching"},
@@ -99,6 +109,81 @@ def _wrong_imports(modules) -> list[str]:
             elif (own, top) in FORBIDDEN:
                 wrong.append(f"{name} imports {top}")
     return wrong
+
+
+def _imported_paths(rel: tuple[str, ...], node: ast.AST):
+    """The dotted paths in ``vislandmark`` (without it) that one import statement of the
+    module ``rel`` names: the module and the name for ``from M import name``, the module for
+    ``import M``."""
+    if isinstance(node, ast.ImportFrom):
+        if node.level:
+            package = rel[:-1]
+            if node.level - 1 > len(package):
+                return
+            base = list(package[: len(package) - (node.level - 1)])
+        elif (node.module or "").split(".")[0] == "vislandmark":
+            base = []
+        else:
+            return
+        parts = base + [p for p in (node.module or "").split(".") if p]
+        if not node.level:
+            parts = parts[1:]
+        for alias in node.names:
+            yield (*parts, alias.name)
+    elif isinstance(node, ast.Import):
+        for alias in node.names:
+            parts = alias.name.split(".")
+            if parts[0] == "vislandmark" and len(parts) > 1:
+                yield tuple(parts[1:])
+
+
+def _private_imports(modules) -> list[str]:
+    """Imports of a module or name that another package keeps private: a part of the path
+    after the package's own name that starts with ``_`` (the helpers at the bottom, such as
+    ``_validate``, are modules of their own, importable by all; their private names are
+    not)."""
+    wrong = []
+    for rel, text in modules:
+        for node in ast.walk(ast.parse(text)):
+            for path in _imported_paths(rel, node):
+                if not path or path[0] == rel[0]:
+                    continue
+                private = [p for p in path[1:] if p.startswith("_") and p != "__init__"]
+                if private:
+                    wrong.append(f"{'/'.join(rel)} imports {'.'.join(path)}, private to {path[0]}")
+    return wrong
+
+
+def test_no_module_imports_what_another_package_keeps_private():
+    wrong = _private_imports(_modules())
+    assert not wrong, wrong
+
+
+def test_a_private_import_from_another_package_is_caught():
+    """The check itself: a private module or name of another package fails, in every form of
+    import; the package's own private modules and the helpers' public names pass."""
+    modules = [
+        (("matching", "a"), "from ..extraction._kernels import first_at\n"),
+        (("matching", "b"), "from ..extraction.edges import _extract\n"),
+        (("matching", "c"), "from ..extraction import _kernels\n"),
+        (("pose", "d"), "import vislandmark.recognition._kernels\n"),
+        (("pose", "e"), "def f():\n    from vislandmark.mapping.graph import _result\n"),
+        (("viz", "f"), "from .._engine import _say\n"),
+        (
+            ("extraction", "ok"),
+            "from ._kernels import lookup\nfrom .edges import _extract\n"
+            "from .._engine import jit\nfrom .. import _validate\nimport numpy._core\n",
+        ),
+        (("cli", "ok"), "from ._options import add_out\n"),
+    ]
+    assert _private_imports(modules) == [
+        "matching/a imports extraction._kernels.first_at, private to extraction",
+        "matching/b imports extraction.edges._extract, private to extraction",
+        "matching/c imports extraction._kernels, private to extraction",
+        "pose/d imports recognition._kernels, private to recognition",
+        "pose/e imports mapping.graph._result, private to mapping",
+        "viz/f imports _engine._say, private to _engine",
+    ]
 
 
 def test_a_module_imports_only_its_own_package_the_helpers_or_lower_tiers():

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._engine import jit
+from .._kernels import first_at
 from .contrast import SIDE_FAR, SIDE_NEAR
 
 
@@ -215,15 +216,3 @@ def _edges_from_candidates(window, candidates, min_contrast, first_line, step, x
             levels[1, n] = low
             n += 1
     return _first_edges(places, directions, levels, n)
-
-
-@jit
-def first_at(pos, start, stop, value):
-    """The first index in [start, stop) whose sorted ``pos`` is >= value (stop if none)."""
-    while start < stop:
-        middle = (start + stop) // 2
-        if pos[middle] < value:
-            start = middle + 1
-        else:
-            stop = middle
-    return start

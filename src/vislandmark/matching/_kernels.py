@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._engine import jit
-from ..extraction._kernels import first_at
+from .._kernels import first_at
 
 
 @jit
