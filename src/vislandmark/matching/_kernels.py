@@ -42,6 +42,8 @@ def _match_into(
 ):
     """:func:`match`'s finds written into ``fields`` and ``index`` from column (row) ``start``
     on, as far as they have room; returns how many finds there are in all."""
+    # The search over the edges stays in this one function: a call that takes arrays costs
+    # their reference counts, which per edge would make the kernel several times slower.
     # in the order of matching.COUNT_FIELDS and matching.ALLOWANCE_FIELDS
     count, step, exclusive, near1, far1 = counts[0], counts[1], counts[2], counts[3], counts[4]
     t_direction, t_side = allowances[0], allowances[1]
@@ -51,17 +53,7 @@ def _match_into(
     width, n_ident = t_direction.shape
     contrast = high - low
     level = (high + low) * np.float32(0.5)
-    line_start = np.empty(n_edges, np.int64)
-    line_stop = np.empty(n_edges, np.int64)
-    s = 0
-    for e in range(n_edges):
-        if e > 0 and line[e] != line[e - 1]:
-            for f in range(s, e):
-                line_stop[f] = e
-            s = e
-        line_start[e] = s
-    for f in range(s, n_edges):
-        line_stop[f] = n_edges
+    line_start, line_stop = _line_spans(line)
     room = fields.shape[1] - start
     chosen = np.empty(width, np.intp)
     cursor = np.empty(width, np.int64)
@@ -83,11 +75,7 @@ def _match_into(
             pos_p = np.int64(pos[p])
             l1 = np.int64(0)
             k = 1
-            near, far = near1[ident], far1[ident]
-            if t_side[1, ident] > 0:
-                lo[1], hi[1] = pos_p + near, min(pos_p + far, length - 1)
-            else:
-                lo[1], hi[1] = max(pos_p - far, 0), pos_p - near
+            lo[1], hi[1] = _window(pos_p, near1[ident], far1[ident], t_side[1, ident], length)
             if window_start < line_start[p]:
                 window_start = line_start[p]
             while window_start < line_stop[p] and pos[window_start] < lo[1]:
@@ -131,33 +119,77 @@ def _match_into(
                 if k < last_k:
                     k += 1
                     near, far = near_k[k, ident, l1], far_k[k, ident, l1]
-                    if t_side[k, ident] > 0:
-                        lo[k], hi[k] = pos_p + near, min(pos_p + far, length - 1)
-                    else:
-                        lo[k], hi[k] = max(pos_p - far, 0), pos_p - near
+                    lo[k], hi[k] = _window(pos_p, near, far, t_side[k, ident], length)
                     cursor[k] = first_at(pos, line_start[p], line_stop[p], lo[k])
                     continue
-                first, last = pos[p], pos[p]
-                for j in range(1, k + 1):
-                    first = min(first, pos[chosen[j]])
-                    last = max(last, pos[chosen[j]])
+                first, last = _extent(pos, chosen, k)
                 if exclusive[ident]:
-                    inside = 0
-                    for e in range(line_start[p], line_stop[p]):
-                        if first <= pos[e] <= last:
-                            inside += 1
+                    inside = _edges_within(pos, line_start[p], line_stop[p], first, last)
                     if inside != count[ident]:
                         continue
                 if n < room:
-                    at = start + n
-                    fields[0, at] = line[p]
-                    fields[1, at] = first
-                    fields[2, at] = last
-                    fields[3, at] = l1
-                    fields[4, at] = ident
-                    index[at] = chosen
+                    _write_find(fields, index, start + n, line[p], first, last, l1, ident, chosen)
                 n += 1
     return n
+
+
+@jit
+def _line_spans(line):
+    """For each edge of ``line`` (sorted), where the edges of its line start and where they
+    stop (the index after the last)."""
+    n_edges = line.shape[0]
+    line_start = np.empty(n_edges, np.int64)
+    line_stop = np.empty(n_edges, np.int64)
+    s = 0
+    for e in range(n_edges):
+        if e > 0 and line[e] != line[e - 1]:
+            for f in range(s, e):
+                line_stop[f] = e
+            s = e
+        line_start[e] = s
+    for f in range(s, n_edges):
+        line_stop[f] = n_edges
+    return line_start, line_stop
+
+
+@jit
+def _window(pos_p, near, far, side, length):
+    """(lo, hi), the positions from ``near`` to ``far`` pixels on the ``side`` (> 0: right) of
+    the primary edge at ``pos_p``, within a line of ``length`` pixels."""
+    if side > 0:
+        return pos_p + near, min(pos_p + far, length - 1)
+    return max(pos_p - far, 0), pos_p - near
+
+
+@jit
+def _extent(pos, chosen, k):
+    """(first, last): the least and the greatest position of the edges ``chosen[: k + 1]``."""
+    first, last = pos[chosen[0]], pos[chosen[0]]
+    for j in range(1, k + 1):
+        first = min(first, pos[chosen[j]])
+        last = max(last, pos[chosen[j]])
+    return first, last
+
+
+@jit
+def _edges_within(pos, start, stop, first, last):
+    """How many of the edges ``start`` up to ``stop`` lie at positions [first, last]."""
+    inside = 0
+    for e in range(start, stop):
+        if first <= pos[e] <= last:
+            inside += 1
+    return inside
+
+
+@jit
+def _write_find(fields, index, at, line, first, last, l1, ident, chosen):
+    """One find into column (row) ``at`` of ``fields`` and ``index``."""
+    fields[0, at] = line
+    fields[1, at] = first
+    fields[2, at] = last
+    fields[3, at] = l1
+    fields[4, at] = ident
+    index[at] = chosen
 
 
 @jit
