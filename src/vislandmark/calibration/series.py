@@ -9,6 +9,7 @@ result and the constants). :func:`find_flat_areas` chooses the areas when none a
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -119,17 +120,68 @@ def response_from_series(
     check_choice(bits, "bits", (8, 10))
     step = check_number(step, "step", low=0.05, high=2.0)
     tolerance = check_number(tolerance, "tolerance", low=0.0)
-    top = 2**bits - 1
-    min_reading = (
-        floor * top / 255.0
-        if min_reading is None
-        else check_number(min_reading, "min_reading", low=0.0, high=top)
-    )
+    min_reading = _checked_min_reading(min_reading, floor, 2**bits - 1)
     stack, names = check_series(images, bits, names)
     log_light = check_apertures(apertures, len(stack))
     if areas is None:
         areas = find_flat_areas(stack[int(np.argmax(log_light))], bits=bits)
     boxes = check_areas(areas, stack.shape[1:], names[0])
+    series = _Series(stack, log_light, boxes, names, apertures)
+    return _calibration(series, bits, floor, ceiling, step, min_reading, tolerance, name)
+
+
+class _Series(NamedTuple):
+    """The images of a series, checked: ``stack`` (images, H, W), each image's log light,
+    the areas' boxes, and each image's name and aperture for the messages."""
+
+    stack: np.ndarray
+    log_light: np.ndarray
+    boxes: list
+    names: Sequence[str]
+    apertures: Sequence[float]
+
+
+def _calibration(
+    series: _Series,
+    bits: int,
+    floor: int,
+    ceiling: int,
+    step: float,
+    min_reading: float,
+    tolerance: float,
+    name: str,
+) -> ResponseCalibration:
+    """:func:`response_from_series` on a checked series (Notes, steps 1-5)."""
+    curves, offsets, warnings = _aligned_curves(series, bits)
+    x_top, grid = _row_lights(curves, offsets, min_reading, step)
+    rows, spread = _combined(curves, offsets, grid)
+    light = 255.0 * 10.0 ** (grid - x_top)
+    table = LogTable.from_response(
+        np.clip(rows, 0, 2**bits - 1), light, floor, ceiling, bits=bits, name=name
+    )
+    spread_levels = spread * _level_slope(table, rows, light)
+    area_curves = _area_results(curves, series.boxes, offsets, x_top)
+    warnings += _agreement_warnings(spread, spread_levels, rows, light, tolerance)
+    warnings += _smoothness_warnings(
+        curves, series.names, series.apertures, table, 2.0 * tolerance, min_reading
+    )
+    return ResponseCalibration(
+        table, light, rows, spread, spread_levels, area_curves, tuple(warnings)
+    )
+
+
+def _checked_min_reading(min_reading: float | None, floor: int, top: int) -> float:
+    """``min_reading`` checked, or the reading of the ``floor`` log level when it is None."""
+    if min_reading is None:
+        return floor * top / 255.0
+    return check_number(min_reading, "min_reading", low=0.0, high=top)
+
+
+def _aligned_curves(series: _Series, bits: int):
+    """The areas' curves (Notes, steps 1-3) with their offsets along log light, and the
+    warnings for the areas left out; refuses fewer than 3 usable readings."""
+    stack, log_light, boxes, names, apertures = series
+    top = 2**bits - 1
     means = _area_means(stack, boxes, names, apertures, top)
     curves, warnings = _area_curves(means, boxes, log_light, names, apertures, top / 255.0)
     offsets, dropped = _chain(curves)
@@ -143,14 +195,12 @@ def response_from_series(
             "too few usable readings: the areas give fewer than 3 readings between the dark "
             "limit and saturation"
         )
-    x_top, grid = _row_lights(curves, offsets, min_reading, step)
-    rows, spread = _combined(curves, offsets, grid)
-    light = 255.0 * 10.0 ** (grid - x_top)
-    table = LogTable.from_response(
-        np.clip(rows, 0, top), light, floor, ceiling, bits=bits, name=name
-    )
-    spread_levels = spread * _level_slope(table, rows, light)
-    area_curves = tuple(
+    return curves, offsets, warnings
+
+
+def _area_results(curves, boxes, offsets, x_top: float) -> tuple[AreaCurve, ...]:
+    """Each area's readings against the light of the combined curve (255 the brightest)."""
+    return tuple(
         AreaCurve(
             boxes[j],
             tuple(int(i) for i in order),
@@ -159,11 +209,6 @@ def response_from_series(
             float(offsets[j] / STOP),
         )
         for j, order, x, m in curves
-    )
-    warnings += _agreement_warnings(spread, spread_levels, rows, light, tolerance)
-    warnings += _smoothness_warnings(curves, names, apertures, table, 2.0 * tolerance, min_reading)
-    return ResponseCalibration(
-        table, light, rows, spread, spread_levels, area_curves, tuple(warnings)
     )
 
 
