@@ -201,6 +201,12 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
     common = {"alternative": best, "area": area, "box": area, "outcome": outcome}
     if not search.complete.any():
         return search.explanation(target, target.horizontal[best], "matching", "lines", **common)
+    return _after_matching(recognizer, log, edges, target, best, common)
+
+
+def _after_matching(recognizer, log, edges, target: Target, best: int, common) -> Explanation:
+    """Where recognition stops when horizontal identifier ``best`` matches on some line of
+    ``edges``: at the clustering, the vertical identifiers or the geometry."""
     engine = recognizer.engine
     ident = target.horizontal[best]
     table = IdentifierTable([ident])
@@ -230,7 +236,12 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
             failure = why if failure is None or why.progress > failure.progress else failure
         else:
             return failure.explanation
-    h_box = tuple(refined[k, :4])
+    return _geometry(target, tuple(refined[k, :4]), v_box, common)
+
+
+def _geometry(target: Target, h_box, v_box, common) -> Explanation:
+    """The geometry's explanation of the extent of the horizontal find's box ``h_box`` and the
+    vertical's ``v_box``: its aspect outside the allowed range, or every stage passed."""
     extent = (
         min(h_box[0], v_box[0]),
         min(h_box[1], v_box[1]),
