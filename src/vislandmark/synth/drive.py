@@ -240,19 +240,7 @@ def shuttle_path(t, *, leg: float = 5.0, near: float = 2.3, far: float = 4.3, sw
     return xy, np.arctan2(tangent[:, 1], tangent[:, 0]), forward
 
 
-def simulate_drive(
-    duration: float = 60.0,
-    fps: float = 25.0,
-    *,
-    scale_error: float = 0.03,
-    heading_drift: float = math.radians(3.0),
-    slip: float = 0.005,
-    turn_noise: float = 0.005,
-    drift_noise: float = 0.002,
-    odom_rate: float = 50.0,
-    noise: float = 1.0,
-    seed: int = 0,
-) -> Drive:
+def simulate_drive(duration: float = 60.0, fps: float = 25.0, **odometry_errors) -> Drive:
     """A drive along :func:`shuttle_path` through the lab scene, with drifting odometry.
 
     Parameters
@@ -261,41 +249,16 @@ def simulate_drive(
         Seconds (60: twelve legs, about 24 m driven).
     fps : float
         Frames per second, 1..120.
-    scale_error : float
-        Odometry distance scale error, fraction (0.03: it reads 3 % long).
-    heading_drift : float
-        Odometry heading bias, radians per metre driven in either direction (3°/m default).
-    slip : float
-        Random distance error, m / sqrt(m).
-    turn_noise : float
-        Random turn error, rad / sqrt(rad).
-    drift_noise : float
-        Random heading error per distance, rad / sqrt(m).
-    odom_rate : float
-        Odometry samples per second.
-    noise : float
-        Sensor noise of the frames, reading levels.
-    seed : int
-        Seed of the odometry's noise and of the frames' sensor noise.
+    **odometry_errors
+        ``scale_error``, ``heading_drift``, ``slip``, ``turn_noise``, ``drift_noise``,
+        ``odom_rate``, ``noise``, ``seed`` of :func:`drive_along` (by default, odometry that
+        reads 3 % long and turns 3° a metre).
 
     Returns
     -------
     Drive
     """
-    return drive_along(
-        lab_scene("lab")[0],
-        shuttle_path,
-        duration,
-        fps,
-        scale_error=scale_error,
-        heading_drift=heading_drift,
-        slip=slip,
-        turn_noise=turn_noise,
-        drift_noise=drift_noise,
-        odom_rate=odom_rate,
-        noise=noise,
-        seed=seed,
-    )
+    return drive_along(lab_scene("lab")[0], shuttle_path, duration, fps, **odometry_errors)
 
 
 def drive_along(
@@ -340,8 +303,22 @@ def drive_along(
     camera : Camera, keyword only
         The camera on the vehicle, with its pan, tilt and ``mount_height``; default the
         thesis camera at 1 m, looking ahead.
-    scale_error, heading_drift, slip, turn_noise, drift_noise, odom_rate, noise, seed
-        As for :func:`simulate_drive`.
+    scale_error : float, keyword only
+        Odometry distance scale error, fraction (0.03: it reads 3 % long), -0.5..0.5.
+    heading_drift : float, keyword only
+        Odometry heading bias, radians per metre driven in either direction (3°/m default).
+    slip : float, keyword only
+        Random distance error, m / sqrt(m).
+    turn_noise : float, keyword only
+        Random turn error, rad / sqrt(rad).
+    drift_noise : float, keyword only
+        Random heading error per distance, rad / sqrt(m).
+    odom_rate : float, keyword only
+        Odometry samples per second, 1..1000.
+    noise : float, keyword only
+        Sensor noise of the frames, reading levels.
+    seed : int, keyword only
+        Seed of the odometry's noise and of the frames' sensor noise.
     unmapped : tuple of str, keyword only
         Ids of marks to leave off :meth:`Drive.mark_map`.
     path_params : dict, keyword only
@@ -354,23 +331,68 @@ def drive_along(
     duration = check_number(duration, "duration", low=0.1, high=3600.0)
     fps = check_number(fps, "fps", low=1.0, high=120.0)
     odom_rate = check_number(odom_rate, "odom_rate", low=1.0, high=1000.0)
-    for name, value in (("slip", slip), ("turn_noise", turn_noise), ("drift_noise", drift_noise)):
-        check_number(value, name, low=0.0)
-    scale_error = check_number(scale_error, "scale_error", low=-0.5, high=0.5)
-    heading_drift = check_number(heading_drift, "heading_drift")
+    errors = _checked_errors(scale_error, heading_drift, slip, turn_noise, drift_noise)
     seed = check_int(seed, "seed", low=0)
     check_type(scene, "scene", Scene)
+    camera = _vehicle_camera(camera)
+    t_frames = np.arange(0.0, duration, 1.0 / fps)
+    xy, heading, _ = path(t_frames)
+    t_odom = np.arange(0.0, duration + 1.0 / odom_rate, 1.0 / odom_rate)
+    oxy, oheading, forward = path(t_odom)
+    true_poses = np.column_stack([oxy, oheading])
+    odometry = _drifting_odometry(true_poses, forward, START_STAMP + t_odom, seed, **errors)
+    return Drive(
+        scene,
+        START_STAMP + t_frames,
+        np.column_stack([xy, heading]),
+        odometry,
+        true_poses,
+        camera=camera,
+        noise=noise,
+        seed=seed,
+        params=dict(duration=duration, fps=fps, **errors, **(path_params or {})),
+        unmapped=tuple(unmapped),
+    )
+
+
+def _checked_errors(scale_error, heading_drift, slip, turn_noise, drift_noise) -> dict:
+    """The odometry's errors of :func:`drive_along`, checked, by name."""
+    for name, value in (("slip", slip), ("turn_noise", turn_noise), ("drift_noise", drift_noise)):
+        check_number(value, name, low=0.0)
+    return dict(
+        scale_error=check_number(scale_error, "scale_error", low=-0.5, high=0.5),
+        heading_drift=check_number(heading_drift, "heading_drift"),
+        slip=slip,
+        turn_noise=turn_noise,
+        drift_noise=drift_noise,
+    )
+
+
+def _vehicle_camera(camera: Camera | None) -> Camera:
+    """``camera`` checked, or the thesis camera at 1 m looking ahead when it is None."""
     if camera is None:
         camera = dataclasses.replace(Camera.thesis(), mount_height=1.0)
     check_type(camera, "camera", Camera)
     if camera.mount_height is None:
         raise ValueError("The parameter `camera` must have a mount_height (metres) to render from")
-    t_frames = np.arange(0.0, duration, 1.0 / fps)
-    xy, heading, _ = path(t_frames)
-    truth = np.column_stack([xy, heading])
-    t_odom = np.arange(0.0, duration + 1.0 / odom_rate, 1.0 / odom_rate)
-    oxy, oheading, forward = path(t_odom)
-    true_poses = np.column_stack([oxy, oheading])
+    return camera
+
+
+def _drifting_odometry(
+    true_poses: np.ndarray,
+    forward: np.ndarray,
+    stamps: np.ndarray,
+    seed: int,
+    *,
+    scale_error: float,
+    heading_drift: float,
+    slip: float,
+    turn_noise: float,
+    drift_noise: float,
+) -> Odometry:
+    """The odometry of a drive along ``true_poses`` (x, y metres, heading radians, at
+    ``stamps`` seconds, ``forward`` where it drives forward) with the errors of the module's
+    model, its noise drawn from ``seed``."""
     step, turn = increments(true_poses, forward)
     rng = np.random.default_rng(seed)
     d = (1 + scale_error) * step + rng.normal(size=step.size) * slip * np.sqrt(np.abs(step))
@@ -381,26 +403,4 @@ def drive_along(
         * np.sqrt(turn_noise**2 * np.abs(turn) + drift_noise**2 * np.abs(step))
     )
     odo = integrate((0.0, 0.0, 0.0), d, dturn)
-    odometry = Odometry(START_STAMP + t_odom, odo[:, 0], odo[:, 1], wrap_angle(odo[:, 2]))
-    params = dict(
-        duration=duration,
-        fps=fps,
-        scale_error=scale_error,
-        heading_drift=heading_drift,
-        slip=slip,
-        turn_noise=turn_noise,
-        drift_noise=drift_noise,
-        **(path_params or {}),
-    )
-    return Drive(
-        scene,
-        START_STAMP + t_frames,
-        truth,
-        odometry,
-        true_poses,
-        camera=camera,
-        noise=noise,
-        seed=seed,
-        params=params,
-        unmapped=tuple(unmapped),
-    )
+    return Odometry(stamps, odo[:, 0], odo[:, 1], wrap_angle(odo[:, 2]))
