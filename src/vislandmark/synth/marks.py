@@ -106,6 +106,30 @@ class MarkModel:
         return tuple(f.target for f in self.features)
 
 
+def _wall_plate(
+    name: str,
+    size: tuple[float, float],
+    openings: tuple[Patch, ...],
+    feature: tuple[float, float, float, float],
+    description: str,
+) -> MarkModel:
+    """An electrical wall plate, the switch plate's or the outlet's: reflectance 0.80, raised
+    6 mm from the wall with a 4 mm bevelled rim, its dark ``openings`` drawn on it and one
+    feature of the target of its ``name`` at ``feature`` (x0, y0, x1, y1), metres."""
+    width, height = size
+    return MarkModel(
+        name,
+        width,
+        height,
+        0.80,
+        openings,
+        (Feature(name, feature),),
+        depth=0.006,
+        rim=0.004,
+        description=description,
+    )
+
+
 S = 0.0508  # 2 inches
 
 MARKS: dict[str, MarkModel] = {
@@ -127,27 +151,19 @@ MARKS: dict[str, MarkModel] = {
         ),
         description="white 6-inch card with four 2-inch gray squares (thesis §4.3.2, Fig. 6.2)",
     ),
-    "switch-plate": MarkModel(
+    "switch-plate": _wall_plate(
         "switch-plate",
-        0.070,
-        0.115,
-        0.80,
+        (0.070, 0.115),
         (Patch((-0.012, -0.018, 0.012, 0.018), 0.10),),
-        (Feature("switch-plate", (-0.035, -0.018, 0.035, 0.018)),),
-        depth=0.006,
-        rim=0.004,
-        description="single toggle switch plate, raised 6 mm with a 4 mm bevelled rim (Fig. 6.6)",
+        (-0.035, -0.018, 0.035, 0.018),
+        "single toggle switch plate, raised 6 mm with a 4 mm bevelled rim (Fig. 6.6)",
     ),
-    "outlet": MarkModel(
+    "outlet": _wall_plate(
         "outlet",
-        0.160,
-        0.100,
-        0.80,
+        (0.160, 0.100),
         (Patch((-0.053, -0.022, -0.017, 0.022), 0.08), Patch((0.017, -0.022, 0.053, 0.022), 0.08)),
-        (Feature("outlet", (-0.080, -0.022, 0.080, 0.022)),),
-        depth=0.006,
-        rim=0.004,
-        description="duplex outlet with two plugs, mounted horizontally (Fig. 6.4, 6.5)",
+        (-0.080, -0.022, 0.080, 0.022),
+        "duplex outlet with two plugs, mounted horizontally (Fig. 6.4, 6.5)",
     ),
     "machine-label": MarkModel(
         "machine-label",
