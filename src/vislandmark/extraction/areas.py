@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._engine import kernels
-from .edges import Edges, _extract, context_margin
+from .edges import EdgeArrays, Edges, _extract, context_margin
 
 DIRECT_AREA_PIXELS = 12_000
 """Areas of up to this many pixels in all are differentiated pixel by pixel by the compiled
@@ -22,8 +22,8 @@ are the same either way)."""
 _EDGE_DTYPES = (np.int32, np.int32, np.int8, np.float32, np.float32)
 
 
-@dataclass(eq=False, slots=True)
-class AreaEdges:
+@dataclass(frozen=True, eq=False)
+class AreaEdges(EdgeArrays):
     """Edges along the columns of several areas, one area after the other.
 
     Attributes
@@ -39,17 +39,9 @@ class AreaEdges:
         Every ``step``-th column was scanned.
     """
 
-    line: np.ndarray
-    pos: np.ndarray
-    direction: np.ndarray
-    high: np.ndarray
-    low: np.ndarray
     bounds: np.ndarray
     shape: tuple[int, int]
     step: int
-
-    def __len__(self) -> int:
-        return int(self.pos.shape[0])
 
     def area(self, g: int) -> Edges:
         """Area g's edges."""

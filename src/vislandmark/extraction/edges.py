@@ -28,7 +28,23 @@ AXES = ("rows", "cols")
 
 
 @dataclass(frozen=True, eq=False)
-class Edges:
+class EdgeArrays:
+    """Arrays of edges, one entry an edge: ``line``, ``pos``, ``direction``, ``high`` and
+    ``low``, as :class:`Edges` describes them; what :class:`Edges` and
+    :class:`~vislandmark.extraction.areas.AreaEdges` both hold."""
+
+    line: np.ndarray
+    pos: np.ndarray
+    direction: np.ndarray
+    high: np.ndarray
+    low: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.pos.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Edges(EdgeArrays):
     """Edges found along the lines of one frame, sorted by (line, pos).
 
     Attributes
@@ -49,17 +65,9 @@ class Edges:
         Every ``step``-th line was scanned.
     """
 
-    line: np.ndarray
-    pos: np.ndarray
-    direction: np.ndarray
-    high: np.ndarray
-    low: np.ndarray
     axis: str = "rows"
     shape: tuple[int, int] = (0, 0)
     step: int = 1
-
-    def __len__(self) -> int:
-        return int(self.pos.shape[0])
 
     @cached_property
     def contrast(self) -> np.ndarray:
