@@ -14,11 +14,22 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .._stats import chi2_quantile
 from .._validate import check_int, check_number
+from .closed_form import (
+    _SINGULAR_TRIPLE,
+    COT_LIMIT,
+    MIN_RELATIVE_D,
+    _bearing_array,
+    _heading_from,
+    _inverse_information,
+    total_many,
+    triangulate3,
+)
 from .geometry import (
     DEFAULT_SIGMA,
     DegenerateGeometry,
@@ -27,83 +38,64 @@ from .geometry import (
     _jacobian,
     check_sigma,
     marks_array,
+    predict_bearings,
     wrap_angle,
 )
+
+__all__ = [
+    "COT_LIMIT",
+    "DEFAULT_ALPHA",
+    "DISTANCE_SIGMA_FRACTION",
+    "MAX_START_TRIPLES",
+    "MIN_IDENTIFIABLE",
+    "MIN_RELATIVE_D",
+    "MIN_AHEAD",
+    "MIN_STEP_FRACTION",
+    "SAME_SOLUTION",
+    "SINE_ROUNDING",
+    "START_SCORE",
+    "STEP_TOLERANCE",
+    "distance_from_size",
+    "resect",
+    "resect_distance",
+    "total_many",
+    "triangulate3",
+]
 
 DEFAULT_ALPHA = 1e-3
 """Default significance of the residual test: a consistent set of bearings fails it 1 in 1000."""
 
-COT_LIMIT = 1e8
-"""ToTal's bound on cot of a bearing difference (the difference is then below 1e-8 rad)."""
-
-MIN_RELATIVE_D = 1e-10
-"""ToTal's determinant D, relative to the squared circle centres, below which it is singular."""
-
 MAX_START_TRIPLES = 20
 """Most triples of marks whose closed-form solutions :func:`resect` compares for its start."""
 
+START_SCORE = 2.0
+"""A triple's closed form whose median absolute residual over every mark is below this many
+sigma is :func:`resect`'s start at once, without looking at the other triples."""
 
-def triangulate3(bearings, marks, *, sigma: float = DEFAULT_SIGMA) -> Pose:
-    """Pose from the bearings to three marks, closed form: the ToTal algorithm.
+MIN_IDENTIFIABLE = 5
+"""Fewest bearings among which the residual test can single out one wrong bearing: with four,
+every normalised residual is the same."""
 
-    With the marks relative to the second, x'_i = x_i - x_2, and T_ij = cot(beta_j - beta_i):
+DISTANCE_SIGMA_FRACTION = 0.05
+"""Default noise of a measured distance, as a fraction of the distance (5 %)."""
 
-        x'_12 = x'_1 + T_12 y'_1,   y'_12 = y'_1 - T_12 x'_1
-        x'_23 = x'_3 - T_23 y'_3,   y'_23 = y'_3 + T_23 x'_3
-        x'_31 = (x'_3 + x'_1) + T_31 (y'_3 - y'_1),   y'_31 = (y'_3 + y'_1) - T_31 (x'_3 - x'_1)
-        k'_31 = x'_1 x'_3 + y'_1 y'_3 + T_31 (x'_1 y'_3 - x'_3 y'_1)
-        D = (x'_12 - x'_23)(y'_23 - y'_31) - (y'_12 - y'_23)(x'_23 - x'_31)
-        x = x_2 + k'_31 (y'_12 - y'_23) / D,   y = y_2 + k'_31 (x'_23 - x'_12) / D
+STEP_TOLERANCE = 1e-9
+"""Gauss-Newton stops on a step below this: radians of heading, and of position relative to
+1 m plus the marks' extent."""
 
-    (x'_ij, y'_ij) are the centres of the circles through two marks and the vehicle, shifted;
-    D = 0 exactly when the vehicle is on the circle through the three marks (for collinear marks,
-    the line through them). The heading is the circular mean of atan2(y_i - y, x_i - x) - beta_i.
+MIN_STEP_FRACTION = 0.1
+"""The step halving stops once the step is shortened below this fraction of the full step."""
 
-    Parameters
-    ----------
-    bearings : array_like, shape (3,)
-        Bearings to the marks, radians, vehicle frame, counter-clockwise positive.
-    marks : array_like, shape (3, 2), or sequence of Mark
-        The marks' floor positions, metres. Any order; collinear marks are fine unless the
-        vehicle is on their line.
-    sigma : float, keyword only
-        Bearing noise, radians, for the covariance sigma^2 (J^T J)^-1 of the result.
+SINE_ROUNDING = 1e-12
+""":func:`resect_distance`: how far beyond +-1 the sine of its solution may be from rounding."""
 
-    Returns
-    -------
-    Pose
-        With ``chi2 = 0``, ``dof = 0``.
+MIN_AHEAD = 1e-12
+""":func:`resect_distance`: how far ahead of the vehicle, along its ray, the other mark must be,
+relative to the marks' separation."""
 
-    Raises
-    ------
-    DegenerateGeometry
-        The singular configuration (|D| below :data:`MIN_RELATIVE_D` of its terms), coinciding
-        marks, or bearings no pose reproduces (e.g. permuted so that a mark would be behind).
-
-    References
-    ----------
-    V. Pierlot and M. Van Droogenbroeck, "A New Three Object Triangulation Algorithm for Mobile
-    Robot Positioning", IEEE Trans. Robotics 30(3), 566-577, 2014. Thesis App. A, eqs. A-2..A-4.
-
-    Examples
-    --------
-    >>> p = triangulate3(np.radians([45.0, 135.0, -90.0]), [[1, 1], [-1, 1], [0, -1]])
-    >>> round(p.x, 12) + 0.0, round(p.y, 12) + 0.0, round(p.heading, 12) + 0.0
-    (0.0, 0.0, 0.0)
-    """
-    b = _bearing_array(bearings, "bearings", count=3)
-    xy = marks_array(marks, "marks", count=3)
-    sigma = check_sigma(sigma)
-    x, y = _total(b, xy)
-    heading = _heading_from(b, xy, x, y)
-    residual = np.abs(wrap_angle(b - (np.arctan2(xy[:, 1] - y, xy[:, 0] - x) - heading)))
-    if residual.max() > 1e-6:
-        raise DegenerateGeometry(
-            "no pose reproduces these bearings to these marks (a residual of "
-            f"{math.degrees(residual.max()):.3g}°); are the bearings in the marks' order?"
-        )
-    cov = _covariance(np.array([x, y, heading]), xy, sigma)
-    return Pose(x, y, heading, cov)
+SAME_SOLUTION = 1e-9
+""":func:`resect_distance`: two solutions nearer than this, relative to the marks' separation,
+are one."""
 
 
 def resect(
@@ -122,8 +114,8 @@ def resect(
 
     Gauss-Newton on the wrapped residuals r_i = wrap(beta_i - h_i(x, y, heading)), with
     dh_i/d(x, y, heading) = ((y_i - y) / rho_i^2, -(x_i - x) / rho_i^2, -1), started from the
-    closed form (:func:`triangulate3` on the first triple that is not singular) or from
-    ``prior``. The covariance is sigma^2 (J^T J)^-1 at the solution.
+    closed form (:func:`total_many` on the triple whose pose fits every bearing best, see
+    :data:`START_SCORE`) or from ``prior``. The covariance is sigma^2 (J^T J)^-1 at the solution.
 
     Residual test: chi^2 = sum (r_i / sigma)^2 is compared with the chi-square quantile of
     ``1 - alpha`` for N - 3 degrees of freedom. When it fails and five or more bearings are left,
@@ -179,51 +171,10 @@ def resect(
     max_iter = check_int(max_iter, "max_iter", low=1)
     dist = None
     if distance is not None:
-        distance_index = check_int(distance_index, "distance_index", low=0, high=len(b) - 1)
-        distance = check_number(distance, "distance", low=0.0)
-        if distance_sigma is None:
-            distance_sigma = 0.05 * distance
-        distance_sigma = check_number(distance_sigma, "distance_sigma")
-        if distance <= 0 or distance_sigma <= 0:
-            raise ValueError("The parameters `distance` and `distance_sigma` must be positive")
-        dist = (distance_index, distance, distance_sigma)
-    if len(b) < 2 or (len(b) < 3 and dist is None):
-        raise DegenerateGeometry(
-            f"{len(b)} bearing(s) leave the pose underdetermined: give three marks, a distance "
-            "(resect_distance), or fuse frames with PoseFilter"
-        )
-    _check_distinct(xy)
-    start = _prior_vector(prior)
-    active = list(range(len(b)))
-    fit = _fit_subset(b, xy, sigma, dist, active, start, max_iter)
-    rejected: list[int] = []
-    while fit.dof > 0 and fit.chi2 > chi2_quantile(1 - alpha, fit.dof):
-        if len(active) < 5:
-            raise InconsistentBearings(
-                f"the bearings do not fit one pose (chi2 = {fit.chi2:.3g} for {fit.dof} degree(s) "
-                f"of freedom, limit {chi2_quantile(1 - alpha, fit.dof):.3g}) and with "
-                f"{len(active)} marks the wrong one cannot be identified"
-            )
-        trials = []
-        for i in active:
-            rest = [j for j in active if j != i]
-            try:
-                trials.append((_fit_subset(b, xy, sigma, dist, rest, None, max_iter), i))
-            except DegenerateGeometry:
-                continue
-        trials.sort(key=lambda t: t[0].chi2)
-        passing = [t for t in trials if t[0].chi2 <= chi2_quantile(1 - alpha, t[0].dof)]
-        if len(passing) != 1:
-            raise InconsistentBearings(
-                f"the bearings do not fit one pose (chi2 = {fit.chi2:.3g}, {fit.dof} dof) and "
-                f"{len(passing)} different marks could be the wrong one"
-            )
-        fit, drop = passing[0]
-        active.remove(drop)
-        rejected.append(drop)
-    return Pose(
-        fit.params[0], fit.params[1], fit.params[2], fit.cov, tuple(rejected), fit.chi2, fit.dof
-    )
+        dist = _distance_measurement(distance, distance_index, distance_sigma, len(b))
+    _check_determined(b, xy, dist)
+    fit, rejected = _fit_rejecting(b, xy, sigma, dist, _prior_vector(prior), alpha, max_iter)
+    return fit.pose(rejected)
 
 
 def resect_distance(
@@ -289,51 +240,15 @@ def resect_distance(
     if distance <= 0:
         raise ValueError(f"The parameter `distance` must be positive (metres), got {distance}")
     sigma = check_sigma(sigma)
-    if distance_sigma is None:
-        distance_sigma = 0.05 * distance
-    distance_sigma = check_number(distance_sigma, "distance_sigma")
+    distance_sigma = _distance_sigma(distance, distance_sigma)
     if distance_sigma <= 0:
         raise ValueError(f"The parameter `distance_sigma` must be positive, got {distance_sigma}")
     _check_distinct(xy)
-    other = 1 - index
-    delta = xy[other] - xy[index]
-    sep = float(np.hypot(*delta))
-    g = math.atan2(delta[1], delta[0])
-    phi = float(b[other] - b[index])
-    q = -distance * math.sin(phi) / sep
-    if abs(q) > 1 + 1e-12:
-        raise InconsistentBearings(
-            f"no pose is {distance:.3g} m from mark {index} and sees the two marks "
-            f"{math.degrees(abs(wrap_angle(phi))):.3g}° apart ({sep:.3g} m between them)"
-        )
-    q = max(-1.0, min(1.0, q))
-    candidates = []
-    for psi in (g - phi + math.asin(q), g - phi + math.pi - math.asin(q)):
-        pos = xy[index] - distance * np.array([math.cos(psi), math.sin(psi)])
-        ahead = np.dot(xy[other] - pos, [math.cos(psi + phi), math.sin(psi + phi)])
-        if ahead > 1e-12 * sep:
-            params = np.array([pos[0], pos[1], wrap_angle(psi - b[index])])
-            if all(np.linalg.norm(params[:2] - c[:2]) > 1e-9 * sep for c in candidates):
-                candidates.append(params)
-    if not candidates:
-        raise InconsistentBearings("no pose in front of both marks fits the distance and bearings")
-    if len(candidates) == 2:
-        start = _prior_vector(prior)
-        if start is None:
-            a, c = candidates
-            raise DegenerateGeometry(
-                "two poses fit two bearings and the distance: "
-                f"({a[0]:.3f}, {a[1]:.3f}, {math.degrees(a[2]):.1f}°) and "
-                f"({c[0]:.3f}, {c[1]:.3f}, {math.degrees(c[2]):.1f}°); give a prior"
-            )
-        candidates.sort(key=lambda c: _pose_distance(c, start))
-    params = candidates[0]
-    jac, _ = _jacobian(params, xy)
-    rng = np.hypot(*(xy[index] - params[:2]))
-    drow = np.array([-(xy[index, 0] - params[0]) / rng, -(xy[index, 1] - params[1]) / rng, 0.0])
-    whitened = np.vstack([jac / sigma, drow / distance_sigma])
-    cov = _inverse_information(whitened.T @ whitened)
-    return Pose(params[0], params[1], params[2], cov)
+    params = _nearest(_distance_solutions(b, xy, distance, index), prior)
+    _, bearing_rows = _whitened(params, b, xy, sigma, None)
+    _, range_row = _ranges(params, xy[index, None])
+    whitened = np.vstack([bearing_rows, range_row / distance_sigma])
+    return Pose(params[0], params[1], params[2], _inverse_information(whitened.T @ whitened))
 
 
 def distance_from_size(size_m: float, size_px: float, focal_px: float) -> float:
@@ -362,6 +277,14 @@ def distance_from_size(size_m: float, size_px: float, focal_px: float) -> float:
     return focal_px * size_m / size_px
 
 
+class _Distance(NamedTuple):
+    """A measured distance: to mark ``index`` (of the bearings given), metres, and its noise."""
+
+    index: int
+    value: float
+    sigma: float
+
+
 @dataclass(frozen=True)
 class _Fit:
     """One least-squares fit: (x, y, heading), its covariance, chi^2 and its dof."""
@@ -371,14 +294,95 @@ class _Fit:
     chi2: float
     dof: int
 
+    def passes(self, alpha: float) -> bool:
+        """Whether chi^2 is within the quantile of ``1 - alpha`` for its dof."""
+        return self.chi2 <= chi2_quantile(1 - alpha, self.dof)
+
+    def pose(self, rejected: Sequence[int]) -> Pose:
+        """The fit as a Pose, with the bearings the residual test dropped."""
+        x, y, heading = self.params
+        return Pose(x, y, heading, self.cov, tuple(rejected), self.chi2, self.dof)
+
+
+def _distance_sigma(distance: float, distance_sigma: float | None) -> float:
+    """A distance's noise, metres: ``distance_sigma``, by default a fraction of the distance."""
+    if distance_sigma is None:
+        distance_sigma = DISTANCE_SIGMA_FRACTION * distance
+    return check_number(distance_sigma, "distance_sigma")
+
+
+def _distance_measurement(distance, index, distance_sigma, count: int) -> _Distance:
+    """:func:`resect`'s distance to mark ``index`` of ``count``, checked."""
+    index = check_int(index, "distance_index", low=0, high=count - 1)
+    distance = check_number(distance, "distance", low=0.0)
+    distance_sigma = _distance_sigma(distance, distance_sigma)
+    if distance <= 0 or distance_sigma <= 0:
+        raise ValueError("The parameters `distance` and `distance_sigma` must be positive")
+    return _Distance(index, distance, distance_sigma)
+
+
+def _check_determined(b: np.ndarray, xy: np.ndarray, dist: _Distance | None) -> None:
+    """Refuse too few measurements for the three unknowns, and coinciding marks."""
+    if len(b) < 2 or (len(b) < 3 and dist is None):
+        raise DegenerateGeometry(
+            f"{len(b)} bearing(s) leave the pose underdetermined: give three marks, a distance "
+            "(resect_distance), or fuse frames with PoseFilter"
+        )
+    _check_distinct(xy)
+
+
+def _fit_rejecting(b, xy, sigma, dist, start, alpha, max_iter) -> tuple[_Fit, list[int]]:
+    """The fit of every bearing, wrong ones dropped one at a time while the residual test fails.
+
+    Returns the final fit and the indexes of the dropped bearings, in the order dropped.
+    """
+    active = list(range(len(b)))
+    fit = _fit_subset(b, xy, sigma, dist, active, start, max_iter)
+    rejected: list[int] = []
+    while fit.dof > 0 and not fit.passes(alpha):
+        if len(active) < MIN_IDENTIFIABLE:
+            raise InconsistentBearings(
+                f"the bearings do not fit one pose (chi2 = {fit.chi2:.3g} for {fit.dof} degree(s) "
+                f"of freedom, limit {chi2_quantile(1 - alpha, fit.dof):.3g}) and with "
+                f"{len(active)} marks the wrong one cannot be identified"
+            )
+        failed = fit
+        fit, drop = _without_wrong(b, xy, sigma, dist, active, alpha, max_iter, failed)
+        active.remove(drop)
+        rejected.append(drop)
+    return fit, rejected
+
+
+def _without_wrong(b, xy, sigma, dist, active, alpha, max_iter, failed) -> tuple[_Fit, int]:
+    """The fit that passes with one bearing of ``active`` left out, and that bearing's index.
+
+    Raises InconsistentBearings unless exactly one removal passes (``failed`` is the fit of all
+    of ``active``, for the message).
+    """
+    trials = []
+    for i in active:
+        rest = [j for j in active if j != i]
+        try:
+            trials.append((_fit_subset(b, xy, sigma, dist, rest, None, max_iter), i))
+        except DegenerateGeometry:
+            continue
+    trials.sort(key=lambda t: t[0].chi2)
+    passing = [t for t in trials if t[0].passes(alpha)]
+    if len(passing) != 1:
+        raise InconsistentBearings(
+            f"the bearings do not fit one pose (chi2 = {failed.chi2:.3g}, {failed.dof} dof) and "
+            f"{len(passing)} different marks could be the wrong one"
+        )
+    return passing[0]
+
 
 def _fit_subset(b, xy, sigma, dist, active, start, max_iter) -> _Fit:
     """Gauss-Newton on the marks ``active`` (and the distance, if to one of them)."""
     idx = np.asarray(active)
     sub_b, sub_xy = b[idx], xy[idx]
     sub_dist = None
-    if dist is not None and dist[0] in active:
-        sub_dist = (active.index(dist[0]), dist[1], dist[2])
+    if dist is not None and dist.index in active:
+        sub_dist = dist._replace(index=active.index(dist.index))
     n_meas = len(idx) + (sub_dist is not None)
     if n_meas < 3:
         raise DegenerateGeometry(f"{n_meas} measurements leave the pose underdetermined")
@@ -395,35 +399,28 @@ def _closed_form_start(b, xy, dist, sigma) -> np.ndarray:
 
     Triples are scored by the median absolute residual over every mark (least median of
     squares), so that neither a near-singular triple nor one wrong bearing spoils the start; the
-    first triple scoring under 2 sigma is taken at once.
+    first triple, in the order of :func:`itertools.combinations`, scoring under
+    :data:`START_SCORE` sigma is taken, else the best.
     """
     if len(b) == 2:
-        k, d, ds = dist
-        return resect_distance(b, xy, d, k, distance_sigma=ds).vector
-    best, best_score, last = None, math.inf, None
-    for triple in itertools.islice(itertools.combinations(range(len(b)), 3), MAX_START_TRIPLES):
-        t = list(triple)
-        try:
-            x, y = _total(b[t], xy[t])
-        except DegenerateGeometry as exc:
-            last = exc
-            continue
-        params = np.array([x, y, _heading_from(b[t], xy[t], x, y)])
-        dx, dy = xy[:, 0] - x, xy[:, 1] - y
-        if len(b) == 3:
-            return params
-        score = float(np.median(np.abs(wrap_angle(b - np.arctan2(dy, dx) + params[2]))))
-        if score < 2 * sigma:
-            return params
-        if score < best_score:
-            best, best_score = params, score
-    if best is None:
-        raise DegenerateGeometry(f"every triple of marks is singular ({last})")
-    return best
+        return resect_distance(b, xy, dist.value, dist.index, distance_sigma=dist.sigma).vector
+    combos = itertools.combinations(range(len(b)), 3)
+    triples = np.array(list(itertools.islice(combos, MAX_START_TRIPLES)))
+    x, y, ok = total_many(b[triples], xy[triples])
+    if not ok.any():
+        raise DegenerateGeometry(f"every triple of marks is singular ({_SINGULAR_TRIPLE})")
+    headings = _heading_from(b[triples[ok]], xy[triples[ok]], x[ok], y[ok])
+    starts = np.column_stack([x[ok], y[ok], headings])
+    if len(b) == 3:
+        return starts[0]
+    score = np.median(np.abs(wrap_angle(b - predict_bearings(starts[:, None], xy))), axis=1)
+    good = np.flatnonzero(score < START_SCORE * sigma)
+    return starts[good[0] if len(good) else np.argmin(score)]
 
 
 def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
-    """Gauss-Newton from ``params`` with step halving; stops when the step is below 1e-9."""
+    """Gauss-Newton from ``params`` with step halving, until the step is below
+    :data:`STEP_TOLERANCE`."""
     scale = 1.0 + float(np.max(np.abs(xy)))
     r, j = _whitened(params, b, xy, sigma, dist)
     cost = float(r @ r)
@@ -432,7 +429,7 @@ def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
             step = np.linalg.solve(j.T @ j, j.T @ r)
         except np.linalg.LinAlgError:
             raise DegenerateGeometry("the normal equations are singular") from None
-        if math.hypot(step[0], step[1]) < 1e-9 * scale and abs(step[2]) < 1e-9:
+        if math.hypot(step[0], step[1]) < STEP_TOLERANCE * scale and abs(step[2]) < STEP_TOLERANCE:
             params = params + step
             params[2] = wrap_angle(params[2])
             break
@@ -442,7 +439,7 @@ def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
             trial[2] = wrap_angle(trial[2])
             r_new, j_new = _whitened(trial, b, xy, sigma, dist)
             new_cost = float(r_new @ r_new)
-            if new_cost <= cost or t < 0.1:
+            if new_cost <= cost or t < MIN_STEP_FRACTION:
                 break
             t *= 0.5
         if new_cost > cost:
@@ -451,8 +448,9 @@ def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
     return params
 
 
-def _whitened(params, b, xy, sigma, dist):
-    """Residuals (measured minus predicted) and the Jacobian of the prediction, over sigma."""
+def _whitened(params, b, xy, sigma, dist: _Distance | None):
+    """Residuals (measured minus predicted) and the Jacobian of the prediction, over their noise:
+    the bearings to ``xy``, then the distance when given."""
     jac, predicted = _jacobian(params, xy)
     r = wrap_angle(b - predicted) / sigma
     j = jac / sigma
@@ -465,95 +463,12 @@ def _whitened(params, b, xy, sigma, dist):
     return r, j
 
 
-def _covariance(params, xy, sigma) -> np.ndarray:
-    """sigma^2 (J^T J)^-1 of the bearings to ``xy`` at ``params``."""
-    jac, _ = _jacobian(params, xy)
-    return _inverse_information(jac.T @ jac / sigma**2)
-
-
-def _inverse_information(info: np.ndarray) -> np.ndarray:
-    """The covariance from the information matrix, refusing a singular one."""
-    d = np.sqrt(np.diag(info))
-    if not np.all(d > 0):
-        raise DegenerateGeometry("the measurements do not constrain every pose component")
-    corr = info / np.outer(d, d)
-    eig = np.linalg.eigvalsh(corr)
-    if eig[0] <= 1e-12 * eig[-1]:
-        raise DegenerateGeometry(
-            "the geometry is singular: the vehicle is (nearly) on the circle through the marks"
-        )
-    cov = np.linalg.inv(corr) / np.outer(d, d)
-    return 0.5 * (cov + cov.T)
-
-
-def _total(b: np.ndarray, xy: np.ndarray) -> tuple[float, float]:
-    """ToTal's position (Pierlot & Van Droogenbroeck 2014, Algorithm 1) for one triple."""
-    x, y, ok = total_many(b[None, :], xy[None, :, :])
-    if not ok[0]:
-        raise DegenerateGeometry(
-            "singular geometry: the vehicle is on the circle through the three marks (or on the "
-            "line through collinear marks); ToTal's determinant D vanishes"
-        )
-    return float(x[0]), float(y[0])
-
-
-def total_many(b: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ToTal for many triples at once: positions and which triples are not singular.
-
-    Parameters
-    ----------
-    b : ndarray, shape (T, 3)
-        Bearings to each triple's marks, radians.
-    xy : ndarray, shape (T, 3, 2)
-        The marks, metres.
-
-    Returns
-    -------
-    x, y : ndarray, shape (T,)
-        Positions, metres (NaN where singular).
-    ok : ndarray of bool, shape (T,)
-        False where D vanishes relative to the circle centres (:data:`MIN_RELATIVE_D`).
-    """
-    x1, y1 = xy[:, 0, 0], xy[:, 0, 1]
-    x2, y2 = xy[:, 1, 0], xy[:, 1, 1]
-    x3, y3 = xy[:, 2, 0], xy[:, 2, 1]
-    x1p, y1p, x3p, y3p = x1 - x2, y1 - y2, x3 - x2, y3 - y2
-    t12 = _cot_many(b[:, 1] - b[:, 0])
-    t23 = _cot_many(b[:, 2] - b[:, 1])
-    t31 = _cot_many(b[:, 0] - b[:, 2])
-    x12, y12 = x1p + t12 * y1p, y1p - t12 * x1p
-    x23, y23 = x3p - t23 * y3p, y3p + t23 * x3p
-    x31, y31 = (x3p + x1p) + t31 * (y3p - y1p), (y3p + y1p) - t31 * (x3p - x1p)
-    k31 = x1p * x3p + y1p * y3p + t31 * (x1p * y3p - x3p * y1p)
-    d = (x12 - x23) * (y23 - y31) - (y12 - y23) * (x23 - x31)
-    # On the singular circle the three centres coincide, so D is compared with their size.
-    size2 = np.maximum.reduce([x12 * x12 + y12 * y12, x23 * x23 + y23 * y23, x31 * x31 + y31 * y31])
-    ok = np.abs(d) > MIN_RELATIVE_D * size2
-    safe = np.where(ok, d, 1.0)
-    x = np.where(ok, x2 + k31 * (y12 - y23) / safe, np.nan)
-    y = np.where(ok, y2 + k31 * (x23 - x12) / safe, np.nan)
-    return x, y, ok
-
-
-def _cot_many(angle: np.ndarray) -> np.ndarray:
-    """cot of angles, bounded by :data:`COT_LIMIT`."""
-    s = np.sin(angle)
-    s = np.where(np.abs(s) < 1.0 / COT_LIMIT, np.copysign(1.0 / COT_LIMIT, s), s)
-    return np.cos(angle) / s
-
-
-def _cot(angle: float) -> float:
-    """cot(angle), bounded by :data:`COT_LIMIT`."""
-    s = math.sin(angle)
-    if abs(s) < 1.0 / COT_LIMIT:
-        s = math.copysign(1.0 / COT_LIMIT, s)
-    return math.cos(angle) / s
-
-
-def _heading_from(b, xy, x, y) -> float:
-    """The heading from (x, y): the circular mean of world direction minus bearing."""
-    world = np.arctan2(xy[:, 1] - y, xy[:, 0] - x)
-    return float(np.angle(np.sum(np.exp(1j * (world - b)))))
+def _ranges(params, xy) -> tuple[np.ndarray, np.ndarray]:
+    """The horizontal ranges from the pose ``params`` to the marks ``xy`` (K, 2), metres, and
+    their Jacobian d(range) / d(x, y, heading), shape (K, 3)."""
+    delta = xy - params[:2]
+    rng = np.hypot(delta[:, 0], delta[:, 1])
+    return rng, np.column_stack([-delta[:, 0] / rng, -delta[:, 1] / rng, np.zeros(len(rng))])
 
 
 def _check_distinct(xy: np.ndarray) -> None:
@@ -561,18 +476,6 @@ def _check_distinct(xy: np.ndarray) -> None:
     for i, j in itertools.combinations(range(len(xy)), 2):
         if np.array_equal(xy[i], xy[j]):
             raise DegenerateGeometry(f"marks {i} and {j} coincide at {tuple(xy[i].tolist())}")
-
-
-def _bearing_array(bearings, name: str, *, count: int | None = None) -> np.ndarray:
-    """Bearings as a finite 1-d array, radians, of ``count`` values when given."""
-    b = np.asarray(bearings, dtype=float)
-    if b.ndim != 1:
-        raise ValueError(f"The parameter `{name}` must be 1-dimensional, got shape {b.shape}")
-    if count is not None and len(b) != count:
-        raise ValueError(f"The parameter `{name}` must hold {count} bearings, got {len(b)}")
-    if not np.all(np.isfinite(b)):
-        raise ValueError(f"The parameter `{name}` must be finite, got {b}")
-    return b
 
 
 def _prior_vector(prior) -> np.ndarray | None:
@@ -590,6 +493,49 @@ def _prior_vector(prior) -> np.ndarray | None:
     if not np.all(np.isfinite(vec)):
         raise ValueError(f"The parameter `prior` must be finite, got {vec}")
     return vec
+
+
+def _distance_solutions(b, xy, distance: float, index: int) -> list[np.ndarray]:
+    """The poses (x, y, heading) at ``distance`` from mark ``index`` that see the two marks at
+    the bearings ``b`` with the other mark ahead: one or two (:func:`resect_distance`)."""
+    other = 1 - index
+    delta = xy[other] - xy[index]
+    sep = float(np.hypot(*delta))
+    g = math.atan2(delta[1], delta[0])
+    phi = float(b[other] - b[index])
+    q = -distance * math.sin(phi) / sep
+    if abs(q) > 1 + SINE_ROUNDING:
+        raise InconsistentBearings(
+            f"no pose is {distance:.3g} m from mark {index} and sees the two marks "
+            f"{math.degrees(abs(wrap_angle(phi))):.3g}° apart ({sep:.3g} m between them)"
+        )
+    q = max(-1.0, min(1.0, q))
+    solutions: list[np.ndarray] = []
+    for psi in (g - phi + math.asin(q), g - phi + math.pi - math.asin(q)):
+        pos = xy[index] - distance * np.array([math.cos(psi), math.sin(psi)])
+        ahead = np.dot(xy[other] - pos, [math.cos(psi + phi), math.sin(psi + phi)])
+        if ahead > MIN_AHEAD * sep:
+            params = np.array([pos[0], pos[1], wrap_angle(psi - b[index])])
+            if all(np.linalg.norm(params[:2] - c[:2]) > SAME_SOLUTION * sep for c in solutions):
+                solutions.append(params)
+    if not solutions:
+        raise InconsistentBearings("no pose in front of both marks fits the distance and bearings")
+    return solutions
+
+
+def _nearest(solutions: list[np.ndarray], prior) -> np.ndarray:
+    """The one solution, or of two the nearer to ``prior``; two and no prior raise."""
+    if len(solutions) == 1:
+        return solutions[0]
+    start = _prior_vector(prior)
+    if start is None:
+        a, c = solutions
+        raise DegenerateGeometry(
+            "two poses fit two bearings and the distance: "
+            f"({a[0]:.3f}, {a[1]:.3f}, {math.degrees(a[2]):.1f}°) and "
+            f"({c[0]:.3f}, {c[1]:.3f}, {math.degrees(c[2]):.1f}°); give a prior"
+        )
+    return min(solutions, key=lambda c: _pose_distance(c, start))
 
 
 def _pose_distance(params: np.ndarray, start: np.ndarray) -> float:
