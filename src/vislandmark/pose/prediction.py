@@ -25,6 +25,15 @@ from .geometry import (
     wrap_angle,
 )
 from .marks import Mark, MarkMap
+from .solvers import _ranges
+
+MAX_OFF_AXIS = math.radians(89)
+"""A search region's bearings are clipped to this angle from the camera's axis, radians, where
+the projection of a point is still finite."""
+
+NEAREST_RANGE_FRACTION = 0.1
+"""A search region's nearest range is at least this fraction of the predicted range, for a
+range's uncertainty as large as the range itself."""
 
 
 @dataclass(frozen=True)
@@ -111,37 +120,13 @@ def predict_marks(
         return ()
     bearing, _, jac, _, _, _ = predict_sightings(pose.vector, xy, np.full(len(xy), np.nan), None)
     b_std = np.sqrt(projected_variance(jac, pose.covariance) + sigma**2)
-    delta = xy - pose.vector[:2]
-    rng = np.hypot(delta[:, 0], delta[:, 1])
-    rjac = np.column_stack([-delta[:, 0] / rng, -delta[:, 1] / rng, np.zeros(len(rng))])
+    rng, rjac = _ranges(pose.vector, xy)
     r_std = np.sqrt(projected_variance(rjac, pose.covariance))
-    out = []
-    for k, mark in enumerate(mark_map.marks):
-        known = camera_height is not None and mark.height is not None
-        z, h = (mark.height, camera_height) if known else (0.0, 0.0)
-        centre = camera.project(_polar(bearing[k], rng[k], z), height=h)
-        u, v = float(centre[0]), float(centre[1]) if known else math.nan
-        faces = mark.faces(pose.x, pose.y)
-        on_image = bool(np.isfinite(u)) and bool(camera.in_image(u, v if known else camera.cy))
-        region = None
-        if faces:
-            region = _search_region(
-                camera,
-                bearing[k],
-                n_sigma * b_std[k],
-                rng[k],
-                n_sigma * r_std[k],
-                z,
-                h,
-                known,
-                margin,
-            )
-        out.append(
-            MarkPrediction(
-                mark, float(bearing[k]), float(b_std[k]), u, v, faces and on_image, region
-            )
-        )
-    return tuple(out)
+    spans = zip(bearing, b_std, n_sigma * b_std, rng, n_sigma * r_std)
+    return tuple(
+        _mark_prediction(camera, mark, pose, camera_height, span, margin)
+        for mark, span in zip(mark_map.marks, spans)
+    )
 
 
 def pan_to_view(camera: Camera, mark: Mark | Sequence[float], pose: Pose) -> float:
@@ -157,6 +142,25 @@ def pan_to_view(camera: Camera, mark: Mark | Sequence[float], pose: Pose) -> flo
     return float(pose.bearing_to(xy))
 
 
+def _mark_prediction(camera, mark, pose, camera_height, span, margin) -> MarkPrediction:
+    """One mark's prediction from its ``span``: the predicted bearing (radians), its standard
+    deviation and the region's half-width in bearing, the range (metres) and the region's
+    half-width in range."""
+    bearing, bearing_std, half_bearing, rng, half_range = span
+    known = camera_height is not None and mark.height is not None
+    z, h = (mark.height, camera_height) if known else (0.0, 0.0)
+    centre = camera.project(_polar(bearing, rng, z), height=h)
+    u, v = float(centre[0]), float(centre[1]) if known else math.nan
+    faces = mark.faces(pose.x, pose.y)
+    on_image = bool(np.isfinite(u)) and bool(camera.in_image(u, v if known else camera.cy))
+    region = None
+    if faces:
+        region = _search_region(camera, bearing, half_bearing, rng, half_range, z, h, known, margin)
+    return MarkPrediction(
+        mark, float(bearing), float(bearing_std), u, v, faces and on_image, region
+    )
+
+
 def _polar(bearing: float, rng: float, z: float) -> np.ndarray:
     """The vehicle-frame point at this bearing (radians), range and height (metres)."""
     return np.array([rng * math.cos(bearing), rng * math.sin(bearing), z])
@@ -166,10 +170,11 @@ def _search_region(camera, bearing, db, rng, dr, z, h, known, margin):
     """Bounding box of the projections of bearing +- db at range rng +- dr (rows if known)."""
     rel = camera.pan + np.clip(
         wrap_angle(np.array([bearing - db, bearing, bearing + db]) - camera.pan),
-        -math.radians(89),
-        math.radians(89),
+        -MAX_OFF_AXIS,
+        MAX_OFF_AXIS,
     )
-    ranges = np.array([max(rng - dr, 0.1 * rng), rng, rng + dr]) if known else np.array([rng])
+    nearest = max(rng - dr, NEAREST_RANGE_FRACTION * rng)
+    ranges = np.array([nearest, rng, rng + dr]) if known else np.array([rng])
     bb, rr = np.meshgrid(rel, ranges)
     pts = np.stack([rr * np.cos(bb), rr * np.sin(bb), np.full(bb.shape, z)], axis=-1)
     uv = camera.project(pts.reshape(-1, 3), height=h)
