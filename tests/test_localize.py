@@ -72,6 +72,20 @@ def circumcircle(xy):
     return centre, float(np.hypot(*(xy[0] - centre)))
 
 
+def numeric_jacobian(f, pose, xy, step=1e-6):
+    """d f(pose, xy) / d(x, y, heading) at ``pose`` by central differences, shape (K, 3)."""
+    cols = []
+    for i in range(3):
+        dp = np.zeros(3)
+        dp[i] = step
+        cols.append(wrap(f(np.asarray(pose) + dp, xy) - f(np.asarray(pose) - dp, xy)) / (2 * step))
+    return np.column_stack(cols)
+
+
+def true_ranges(pose, xy):
+    return np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1])
+
+
 # ------------------------------------------------------------------------------ closed form
 
 
@@ -140,6 +154,24 @@ def test_triangulate3_refuses_inconsistent_bearings_and_coinciding_marks():
     b[1] += math.pi
     with pytest.raises(DegenerateGeometry, match="no pose reproduces"):
         triangulate3(b, xy)
+
+
+def test_triangulate3_covariance_is_the_bearings_information_inverted():
+    rng = np.random.default_rng(17)
+    sigma = math.radians(0.3)
+    checked = 0
+    for _ in range(40):
+        truth, xy = random_configuration(rng)
+        xy = xy[:3]
+        centre, radius = circumcircle(xy)
+        if abs(np.hypot(*(truth[:2] - centre)) - radius) < 0.05 * radius:
+            continue
+        pose = triangulate3(true_bearings(truth, xy), xy, sigma=sigma)
+        jac = numeric_jacobian(true_bearings, truth, xy)
+        expected = sigma**2 * np.linalg.inv(jac.T @ jac)
+        np.testing.assert_allclose(pose.covariance, expected, rtol=1e-5, atol=1e-12)
+        checked += 1
+    assert checked > 30
 
 
 def test_closed_form_and_least_squares_agree():
@@ -296,6 +328,38 @@ def test_resect_distance_unique_when_marks_are_far_apart():
     assert dp < 1e-9 and dh < 1e-9
     with pytest.raises(InconsistentBearings):
         resect_distance(b, xy, 40.0, 0)
+
+
+def test_resect_distance_covariance_is_the_bearings_and_distance_information_inverted():
+    xy = np.array([[0.0, 4.0], [6.0, 1.0]])
+    truth = (0.5, 0.5, 0.6)
+    b = true_bearings(truth, xy)
+    sigma = math.radians(0.4)
+    d = math.hypot(*(xy[0] - truth[:2]))
+    j_b = numeric_jacobian(true_bearings, truth, xy) / sigma
+    j_d = numeric_jacobian(true_ranges, truth, xy[:1])
+    for distance_sigma, given in ((0.05 * d, None), (0.2, 0.2)):
+        pose = resect_distance(b, xy, d, 0, sigma=sigma, distance_sigma=given)
+        info = j_b.T @ j_b + j_d.T @ j_d / distance_sigma**2
+        np.testing.assert_allclose(pose.covariance, np.linalg.inv(info), rtol=1e-5)
+    # A tighter distance narrows the position along the ray to the mark.
+    tight = resect_distance(b, xy, d, 0, sigma=sigma, distance_sigma=0.001)
+    assert tight.position_std < pose.position_std
+
+
+def test_least_squares_with_a_distance_agrees_with_the_second_method():
+    xy = np.array([[0.0, 4.0], [6.0, 1.0]])
+    truth = (0.5, 0.5, 0.6)
+    rng = np.random.default_rng(8)
+    for index in (0, 1):
+        b = true_bearings(truth, xy) + rng.normal(0, math.radians(0.2), 2)
+        d = math.hypot(*(xy[index] - truth[:2])) + 0.01
+        closed = resect_distance(b, xy, d, index, distance_sigma=0.05)
+        ls = resect(b, xy, distance=d, distance_index=index, distance_sigma=0.05)
+        assert ls.dof == 0 and ls.chi2 < 1e-12
+        np.testing.assert_allclose(ls.vector, closed.vector, atol=1e-9)
+        np.testing.assert_allclose(ls.covariance, closed.covariance, rtol=1e-6, atol=1e-15)
+        assert pose_error(closed, truth)[0] < 0.1
 
 
 def test_distance_from_size():
@@ -493,6 +557,34 @@ def test_predict_marks_regions_contain_the_marks():
     loose = dataclasses.replace(pose, covariance=pose.covariance * 16)
     wide = predict_marks(camera, mark_map, loose, camera_height=0.8)[0].region
     assert wide[2] - wide[0] > x1 - x0
+
+
+def test_predict_marks_bearing_spread_is_the_pose_covariance_carried_plus_the_noise():
+    camera = Camera.thesis()
+    mark_map = MarkMap(
+        [
+            Mark("a", "plate", 5.0, 0.5, 1.2),
+            Mark("b", "plate", 6.0, -0.2),
+            Mark("c", "plate", 3.0, 0.2, 1.0, facing=0.0),  # its face points away
+        ]
+    )
+    cov = np.array([[0.04, 0.01, 0.002], [0.01, 0.09, -0.003], [0.002, -0.003, 0.001]])
+    pose = Pose(0.2, -0.3, 0.1, cov)
+    sigma = math.radians(0.7)
+    preds = predict_marks(camera, mark_map, pose, camera_height=0.8, sigma=sigma)
+    xy = mark_map.xy
+    truth = pose.vector
+    jac = numeric_jacobian(true_bearings, truth, xy)
+    np.testing.assert_allclose([p.bearing for p in preds], true_bearings(truth, xy), atol=1e-12)
+    expected = np.sqrt(np.einsum("ij,jk,ik->i", jac, cov, jac) + sigma**2)
+    np.testing.assert_allclose([p.bearing_std for p in preds], expected, rtol=1e-6)
+    a, b, c = preds
+    assert a.in_view and b.in_view and a.region is not None
+    assert not c.in_view and c.region is None
+    # Wider n_sigma, wider region; the same centre.
+    wide = predict_marks(camera, mark_map, pose, camera_height=0.8, sigma=sigma, n_sigma=6.0)[0]
+    assert wide.u == a.u and wide.region[2] - wide.region[0] > a.region[2] - a.region[0]
+    assert predict_marks(camera, MarkMap([]), pose) == ()
 
 
 def test_pan_to_view_centres_the_mark():
