@@ -19,6 +19,9 @@ from .association import AssociationModel
 from .states import Why
 from .tracker import Tracker
 
+LISTED = 100
+"""Most poses an ambiguous location lists, best first (its message says how many fit)."""
+
 
 @dataclass(frozen=True)
 class Location:
@@ -123,6 +126,7 @@ def locate(
         model=model,
         confidence=confidence,
         confirm_frames=0,
+        listed=LISTED,
     )
     rec = tracker.step(detections, 0.0)
     if not detections:
@@ -151,7 +155,8 @@ def _location(rec, method: str) -> Location:
     ambiguous = rec.state == "ambiguous"
     message = next((r for r in rec.reasons if r), "no pose")
     if ambiguous:
-        message = f"ambiguous: {len(rec.hypotheses)} poses fit the detections"
+        fit = len(rec.hypotheses) if rec.count is None else rec.count
+        message = f"ambiguous: {fit} poses fit the detections"
     return Location(
         None,
         rec.bearings,

@@ -71,7 +71,8 @@ ITERATE_STD = (0.25, math.radians(5.0))
 hypothesis's update is relinearised; within, one step of the association's information."""
 
 LISTED = 10
-"""Most poses of the global search a record lists (its count says how many fit)."""
+"""Most poses of the global search a record lists by default (its count says how many
+fit)."""
 
 RELOCALISE = math.log(1e2)
 """Weight below the best at which proposals made while tracking are born."""
@@ -112,6 +113,9 @@ class Tracker:
     integrity_risk : float
         The chance allowed that the true position lies beyond a claim's protection radius
         (:attr:`TrackRecord.protection_m`), in (0, 1).
+    listed : int
+        Most poses of the global search an ambiguous record lists (its ``count`` says how
+        many fit).
     """
 
     def __init__(
@@ -130,6 +134,7 @@ class Tracker:
         confirm_frames: int = 3,
         lost_frames: int = 5,
         integrity_risk: float = DEFAULT_RISK,
+        listed: int = LISTED,
     ) -> None:
         check_type(mark_map, "mark_map", MarkMap)
         self.camera = check_type(camera, "camera", Camera)
@@ -155,6 +160,7 @@ class Tracker:
         self.search = PoseSearch()
         self.confirm_frames = check_int(confirm_frames, "confirm_frames", low=0)
         self.lost_frames = check_int(lost_frames, "lost_frames", low=1)
+        self.listed = check_int(listed, "listed", low=1)
         self.integrity_risk = check_number(integrity_risk, "integrity_risk", low=1e-12, high=0.5)
         self.prior = prior
         self._last_stamp: float | None = None
@@ -513,7 +519,7 @@ class Tracker:
             why = why_no_start(sightings, self.index)
             return unclaimed_record(index, stamp, self.state, detections, sightings, (), (), why)
         cov = np.diag([CLUSTER[0] ** 2, CLUSTER[0] ** 2, CLUSTER[1] ** 2])
-        poses = tuple(Pose(*p, cov) for p in heads[:LISTED])
+        poses = tuple(Pose(*p, cov) for p in heads[: self.listed])
         why = unclaimed_reason(self.state, len(probs))
         return unclaimed_record(
             index,
@@ -522,7 +528,7 @@ class Tracker:
             detections,
             sightings,
             poses,
-            tuple(float(w) for w in probs[:LISTED]),
+            tuple(float(w) for w in probs[: self.listed]),
             why,
             count=len(probs),
         )
