@@ -15,7 +15,6 @@ from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.tracking import Tracker, locate
 from vislandmark.tracking.search import CLUSTER, PoseSearch
 
-
 TURN = math.radians(10.0)
 
 

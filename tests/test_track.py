@@ -90,8 +90,9 @@ def test_the_json_record_carries_the_locate_pose_object(records):
         "marks",
         "unused",
     }
-    assert set(out["pose"]) == {"x", "y", "heading_deg", "std"}
+    assert set(out["pose"]) == {"x", "y", "heading_deg", "std", "protection_m"}
     assert set(out["pose"]["std"]) == {"x", "y", "heading_deg"}
+    assert out["pose"]["protection_m"] >= 3 * max(out["pose"]["std"]["x"], out["pose"]["std"]["y"])
     assert out["pose"]["heading_deg"] == pytest.approx(math.degrees(rec.pose.heading), abs=1e-3)
     assert [m["id"] for m in out["marks"]] == [m.id for m in rec.marks if m is not None]
     assert all(u["reason"] for r in records for u in r.to_json()["unused"])
@@ -163,7 +164,12 @@ def test_write_track_reads_back(tmp_path, drive_bag, records, name):
     assert 2 * math.atan2(p.pose.pose.orientation.z, p.pose.pose.orientation.w) == pytest.approx(
         r.pose.heading
     )
-    assert p.pose.covariance.reshape(6, 6)[5, 5] == pytest.approx(r.pose.covariance[2, 2])
+    written = p.pose.covariance.reshape(6, 6)
+    assert written[5, 5] == pytest.approx(r.pose.covariance[2, 2])
+    # the position's covariance holds the protection radius: its 1 - 1e-3 circle covers it
+    smallest = np.linalg.eigvalsh(written[:2, :2])[0]
+    assert math.sqrt(-2 * math.log(1e-3) * smallest) >= r.protection_m * (1 - 1e-9)
+    assert np.all(np.linalg.eigvalsh(written[:2, :2] - r.pose.covariance[:2, :2]) >= -1e-12)
     stamp = p.header.stamp.sec + p.header.stamp.nanosec * 1e-9
     assert stamp == pytest.approx(r.stamp, abs=1e-6)
     assert len(marks) == sum(len(r.detections) for r in records)

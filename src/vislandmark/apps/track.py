@@ -30,6 +30,7 @@ from ..sources import MAX_PIXELS, CapturedFrame, SourceError, open_source
 from ..sources.bags import BagWriter, read_odometry
 from ..targets import builtin_targets
 from ..tracking import AssociationModel, MotionNoise, Odometry, Tracker, TrackRecord
+from ..tracking.integrity import DEFAULT_RISK, covering_covariance
 
 __all__ = [
     "DETECTIONS_TOPIC",
@@ -223,15 +224,18 @@ def write_track(
     *,
     frame_id: str = "map",
     camera_frame: str = "camera",
+    integrity_risk: float = DEFAULT_RISK,
 ) -> int:
     """Write tracked poses and detections as a bag for rviz2 or Foxglove to replay.
 
     ``/vislandmark/pose``: ``geometry_msgs/PoseWithCovarianceStamped`` in ``frame_id`` (z 0,
     yaw quaternion; covariance of x, y and yaw, m^2, m rad, rad^2, in the 6 x 6 row-major layout),
-    one per record with a pose. ``/vislandmark/detections``: one ``visualization_msgs/
-    ImageMarker`` per detection in ``camera_frame``, a CIRCLE at its centre (pixels) of the
-    box's half-width, ``ns`` ``"used"`` (green) or ``"unused"`` (red), ``id`` the detection's
-    index, lasting 0.1 s. Both stamped with the frame's stamp.
+    one per record with a pose; where the record has a protection radius, the position's
+    covariance is widened until its circle of probability 1 - ``integrity_risk`` holds it
+    (:func:`~vislandmark.tracking.integrity.covering_covariance`). ``/vislandmark/detections``:
+    one ``visualization_msgs/ImageMarker`` per detection in ``camera_frame``, a CIRCLE at its
+    centre (pixels) of the box's half-width, ``ns`` ``"used"`` (green) or ``"unused"`` (red),
+    ``id`` the detection's index, lasting 0.1 s. Both stamped with the frame's stamp.
 
     Parameters
     ----------
@@ -243,6 +247,8 @@ def write_track(
         with ``format="rosbag2"``).
     format : {"mcap", "rosbag2", "rosbag1"} or None
         None: from the name.
+    integrity_risk : float, keyword only
+        The risk the records' protection radii were computed for (the tracker's).
 
     Returns
     -------
@@ -255,16 +261,16 @@ def write_track(
             raise SourceError(str(path), "already exists: a bag is written only as new")
         folder = path.with_name(path.name + ".partial")
         try:
-            count = _write_track(records, folder, "mcap", frame_id, camera_frame)
+            count = _write_track(records, folder, "mcap", frame_id, camera_frame, integrity_risk)
             (inner,) = folder.glob("*.mcap")
             inner.replace(path)
         finally:
             shutil.rmtree(folder, ignore_errors=True)
         return count
-    return _write_track(records, path, format, frame_id, camera_frame)
+    return _write_track(records, path, format, frame_id, camera_frame, integrity_risk)
 
 
-def _write_track(records, path, format, frame_id, camera_frame) -> int:
+def _write_track(records, path, format, frame_id, camera_frame, integrity_risk) -> int:
     count = 0
     with BagWriter(path, format) as bag:
         t = {
@@ -294,7 +300,11 @@ def _write_track(records, path, format, frame_id, camera_frame) -> int:
                 p = rec.pose
                 cov = np.zeros((6, 6))
                 idx = [0, 1, 5]
-                cov[np.ix_(idx, idx)] = p.covariance
+                cov[np.ix_(idx, idx)] = (
+                    p.covariance
+                    if rec.protection_m is None
+                    else covering_covariance(p.covariance, rec.protection_m, integrity_risk)
+                )
                 msg = t["geometry_msgs/msg/PoseWithCovarianceStamped"](
                     header=bag.header(rec.stamp, frame_id),
                     pose=t["geometry_msgs/msg/PoseWithCovariance"](

@@ -237,30 +237,10 @@ def _after_matching(recognizer, log, edges, target: Target, best: int, common) -
             failure = why if failure is None or why.progress > failure.progress else failure
         else:
             return failure.explanation
-    return _geometry(target, tuple(refined[k, :4]), v_box, common)
-
-
-def _geometry(target: Target, h_box, v_box, common) -> Explanation:
-    """The geometry's explanation of the extent of the horizontal find's box ``h_box`` and the
-    vertical's ``v_box``: its aspect outside the allowed range, or every stage passed."""
-    extent = (
-        min(h_box[0], v_box[0]),
-        min(h_box[1], v_box[1]),
-        max(h_box[2], v_box[2]),
-        max(h_box[3], v_box[3]),
-    )
-    aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
-    allowed = target.geometry.aspect
-    if allowed is not None and not allowed[0] <= aspect <= allowed[1]:
-        return Explanation(
-            target.name,
-            "geometry",
-            "aspect",
-            value=aspect,
-            allowed=allowed,
-            message=f"geometry.aspect {aspect:.2f} outside [{allowed[0]:g}, {allowed[1]:g}]",
-            **common,
-        )
+    h_box = tuple(refined[k, :4])
+    failed = _geometry(target, h_box, v_box, common)
+    if failed is not None:
+        return failed
     if target.bands and not passes_bands(
         log,
         h_box,
@@ -283,6 +263,30 @@ def _geometry(target: Target, h_box, v_box, common) -> Explanation:
         "detection of the target covers it",
         **common,
     )
+
+
+def _geometry(target: Target, h_box, v_box, common) -> Explanation | None:
+    """The geometry's explanation of the extent of the horizontal find's box ``h_box`` and the
+    vertical's ``v_box`` when its aspect is outside the allowed range; None when it is in."""
+    extent = (
+        min(h_box[0], v_box[0]),
+        min(h_box[1], v_box[1]),
+        max(h_box[2], v_box[2]),
+        max(h_box[3], v_box[3]),
+    )
+    aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
+    allowed = target.geometry.aspect
+    if allowed is not None and not allowed[0] <= aspect <= allowed[1]:
+        return Explanation(
+            target.name,
+            "geometry",
+            "aspect",
+            value=aspect,
+            allowed=allowed,
+            message=f"geometry.aspect {aspect:.2f} outside [{allowed[0]:g}, {allowed[1]:g}]",
+            **common,
+        )
+    return None
 
 
 def _inside(center, box) -> bool:

@@ -35,7 +35,13 @@ import numpy as np
 from .._validate import check_int, check_number
 from ..pose.geometry import predict_sightings, sighting_noise, wrap_angle
 
-__all__ = ["DEFAULT_RISK", "gaussian_radius", "left_out_solutions", "protection_radius"]
+__all__ = [
+    "DEFAULT_RISK",
+    "covering_covariance",
+    "gaussian_radius",
+    "left_out_solutions",
+    "protection_radius",
+]
 
 DEFAULT_RISK = 1e-3
 """The integrity risk when none is given: the chance that the truth lies beyond the radius."""
@@ -290,3 +296,30 @@ def left_out_solutions(
         means.append(x0 - p_k @ h.T @ r_inv @ res)
         covs.append(0.5 * (p_k + p_k.T))
     return np.array(means).reshape(-1, 3), np.array(covs).reshape(-1, 3, 3)
+
+
+def covering_covariance(covariance, radius: float, risk: float = DEFAULT_RISK) -> np.ndarray:
+    """A pose covariance widened so that its position's circle of probability 1 - ``risk``
+    holds the protection radius: P + c I on the position block, c the least that makes its
+    smallest eigenvalue at least (radius / K(risk))^2 (for what is published beside a claim,
+    so that no reader of the covariance alone trusts it more than the radius allows).
+
+    Parameters
+    ----------
+    covariance : array_like, shape (3, 3)
+        Of x, y (m^2) and heading (rad^2).
+    radius : float
+        The protection radius, metres.
+    risk : float
+        The integrity risk it was computed for.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
+    cov = np.array(covariance, dtype=float).reshape(3, 3)
+    radius = check_number(radius, "radius", low=0.0)
+    floor = (radius / _k(_check_risk(risk))) ** 2
+    smallest = float(np.linalg.eigvalsh(cov[:2, :2])[0])
+    cov[:2, :2] += np.eye(2) * max(floor - smallest, 0.0)
+    return cov
