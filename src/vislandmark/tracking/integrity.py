@@ -46,8 +46,12 @@ __all__ = [
 DEFAULT_RISK = 1e-3
 """The integrity risk when none is given: the chance that the truth lies beyond the radius."""
 
-BISECTIONS = 80
-"""Halvings of the fault-free radius's bracket (far below a micrometre)."""
+GRID = 100
+"""Radii tried at once in each round of the fault-free radius's search."""
+
+REFINEMENTS = 3
+"""Rounds of that search, each within the last one's step: the radius to a millionth of its
+bracket (under a micrometre for a bracket of a metre)."""
 
 
 def _spread(covariances: np.ndarray) -> np.ndarray:
@@ -128,26 +132,26 @@ def gaussian_radius(offset: float, covariance, risk: float) -> float:
 
 
 def _mixture_radius(offsets: np.ndarray, spreads: np.ndarray, weights: np.ndarray, risk: float):
-    """The smallest R whose bound on the mixture's mass beyond R is at most ``risk``."""
+    """The smallest R whose bound on the mixture's mass beyond R is at most ``risk``, to
+    within a millionth of its bracket: :data:`REFINEMENTS` rounds of :data:`GRID` radii each."""
     sig = np.sqrt(np.maximum(spreads, 0.0))
+    safe = np.where(sig > 0, sig, 1.0)
 
-    def beyond(r: float) -> float:
-        gap = np.maximum(r - offsets, 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tail = np.where(sig > 0, np.exp(-0.5 * (gap / np.where(sig > 0, sig, 1.0)) ** 2), 0.0)
+    def beyond(radii: np.ndarray) -> np.ndarray:
+        gap = np.maximum(radii[:, None] - offsets[None, :], 0.0)
+        tail = np.where(sig > 0, np.exp(-0.5 * (gap / safe) ** 2), 0.0)
         tail = np.where((sig == 0) & (gap <= 0), 1.0, tail)
-        return float(weights @ tail)
+        return tail @ weights
 
     lo = 0.0
     hi = float(np.max(offsets + _k(risk) * sig)) + 1e-12
-    if beyond(lo) <= risk:
+    if beyond(np.array([lo]))[0] <= risk:
         return 0.0
-    for _ in range(BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if beyond(mid) <= risk:
-            hi = mid
-        else:
-            lo = mid
+    for _ in range(REFINEMENTS):
+        radii = np.linspace(lo, hi, GRID + 1)
+        inside = np.flatnonzero(beyond(radii) <= risk)
+        first = int(inside[0]) if len(inside) else GRID
+        lo, hi = float(radii[max(first - 1, 0)]), float(radii[first])
     return hi
 
 
