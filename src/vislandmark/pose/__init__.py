@@ -12,9 +12,10 @@ The modules, from the pixel to the pose:
     :class:`Pose` and the sighting model: the bearings and elevations a pose predicts, their
     Jacobians and noise; :data:`DEFAULT_SIGMA`, :data:`DEFAULT_GATE`; the errors
     :class:`DegenerateGeometry`, :class:`InconsistentBearings`.
-:mod:`~vislandmark.pose.solvers`
-    The pose from three or more bearings (:func:`triangulate3`, :func:`resect`) or two and a
-    distance (:func:`resect_distance`, :func:`distance_from_size`).
+:mod:`~vislandmark.pose.closed_form`, :mod:`~vislandmark.pose.solvers`
+    The pose from three bearings in closed form (:func:`triangulate3`, ToTal), from three or
+    more by least squares (:func:`resect`) or from two and a distance
+    (:func:`resect_distance`, :func:`distance_from_size`).
 :mod:`~vislandmark.pose.prediction`
     :func:`predict_marks`, :func:`pan_to_view`: where a mark will be in view.
 

@@ -14,8 +14,10 @@ It sits above :mod:`vislandmark.pose` (one pose from bearings) and below
     The marks predicted in view, each pairing gated alone; what a pairing and a miss score;
     joint compatibility, branch and bound; the frame associated jointly
     (:func:`associate`, :class:`AssociationModel`).
-:mod:`~vislandmark.tracking.proposals`
-    Poses proposed from a frame's triples of detections and elevation pairs, verified.
+:mod:`~vislandmark.tracking.proposals`, :mod:`~vislandmark.tracking.search`
+    Poses proposed from a frame's triples of detections and elevation pairs, verified; where
+    more fit than the hypotheses can carry, coarse candidates carried by the odometry until
+    few enough remain (global localisation).
 :mod:`~vislandmark.tracking.filter`
     :class:`PoseFilter`: a pose carried by the odometry and updated by the sightings,
     learning the odometry's drift and scale.
@@ -23,6 +25,9 @@ It sits above :mod:`vislandmark.pose` (one pose from bearings) and below
 :mod:`~vislandmark.tracking.tracker`, :mod:`~vislandmark.tracking.records`
     The pose hypotheses (split, merge, prune), the tracker's states and their transitions,
     :class:`Tracker`, one :class:`TrackRecord` a frame.
+:mod:`~vislandmark.tracking.integrity`
+    The protection radius of a claimed pose: the hypotheses and one undetected wrong pairing
+    (solution separation).
 :mod:`~vislandmark.tracking.locate`
     :func:`locate`: one frame's detections to a :class:`Location`, end to end.
 """
