@@ -25,7 +25,7 @@ import numpy as np
 from .._stats import chi2_cdf, chi2_quantile
 from .._validate import check_number, check_type
 from ..pose.camera import Camera
-from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
+from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose, predict_sightings, wrap_angle
 from ..pose.index import MarkIndex
 from ..pose.marks import Mark, MarkMap
 from .candidates import FrameCandidates, frame_candidates
@@ -65,6 +65,11 @@ class AssociationModel:
         visible.
     max_nodes : int
         Most search nodes for one frame; beyond, the search stops and says so.
+    cross_rate : float
+        Chance, per frame, that a mark in view also gives a find of another target at its
+        place (a card read as another card), in [0, 1): a systematic error of the recognizer,
+        far likelier there than ``false_rate`` spread over the image (see
+        :func:`cross_find_gains`); 0 treats every unpaired detection as clutter.
     """
 
     sigma: float = DEFAULT_SIGMA
@@ -76,6 +81,7 @@ class AssociationModel:
     false_rate: float = 0.05
     edge_margin: float = 0.08
     max_nodes: int = 4000
+    cross_rate: float = 0.3
     probability: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -99,6 +105,7 @@ class AssociationModel:
         check_number(self.detection_probability, "detection_probability", low=1e-3, high=0.999)
         check_number(self.false_rate, "false_rate", low=1e-6)
         check_number(self.edge_margin, "edge_margin", low=0.0, high=0.45)
+        check_number(self.cross_rate, "cross_rate", low=0.0, high=0.999)
 
     def quantile(self, dof: int) -> float:
         """The gate for ``dof`` measurements (chi-square quantile of :attr:`probability`)."""
@@ -180,6 +187,44 @@ def joint_associations(
         search.run()
         leaves = sorted(search.leaves, key=lambda x: -x.score)[:keep]
         out.append(JointResult(tuple(leaves), frame, h, search.truncated))
+    return out
+
+
+def cross_find_gains(
+    sightings: Sightings, index: MarkIndex, mean, cov, camera: Camera, model: AssociationModel
+) -> np.ndarray:
+    """What each detection of a mapped target gains, left unpaired, from being possibly a find
+    on a mapped mark of another target in view rather than only clutter.
+
+    A recognizer that reads one card as another does so frame after frame at that card's
+    place; against the clutter density ``false_rate / hfov`` (per radian), such a detection
+    has the density ``cross_rate N(beta; beta_k, H_k P H_k' + sigma^2)`` of the best mark k of
+    another target predicted inside the image and facing the pose (``mean``, ``cov``: x, y
+    metres, heading radians). An association that leaves the detection unpaired adds
+    max(0, log of their ratio).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Per detection, natural log units (0 for a target the map lacks, or without
+        ``cross_rate``).
+    """
+    out = np.zeros(len(sightings))
+    codes = index.codes_of(sightings.targets)
+    mean = np.asarray(mean, dtype=float)
+    near = index.near(mean[0], mean[1], model.max_range)
+    mapped = np.flatnonzero(codes >= 0)
+    if model.cross_rate <= 0 or not len(mapped) or not len(near):
+        return out
+    hfov = camera.fov[0]
+    b, _, hb, _, _, _ = predict_sightings(mean, index.xy[near], index.z[near], None)
+    var = np.einsum("ki,ij,kj->k", hb, np.asarray(cov, dtype=float), hb) + model.sigma**2
+    seen = (np.abs(b) <= 0.5 * hfov) & index.facing_from(near, mean[0], mean[1])
+    other = seen[None, :] & (index.target[near][None, :] != codes[mapped][:, None])
+    nu = wrap_angle(sightings.bearing[mapped][:, None] - b[None, :])
+    density = np.where(other, np.exp(-0.5 * nu**2 / var) / np.sqrt(2 * math.pi * var), 0.0)
+    ratio = model.cross_rate * density.max(axis=1) / (model.false_rate / hfov)
+    out[mapped] = np.log(np.maximum(ratio, 1.0))
     return out
 
 

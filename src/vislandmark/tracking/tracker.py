@@ -10,7 +10,11 @@ every pose hypothesis the data cannot yet tell apart, each an extended Kalman fi
    joint_associations`). Its best association updates it; an association nearly as likely that
    pairs the frame otherwise splits it in two. The weights add the associations' scores, so a
    hypothesis that sees marks where the map has none, or misses marks it should see, loses
-   weight frame by frame. Hypotheses that end at one pose merge; unlikely ones are dropped.
+   weight frame by frame; a detection it leaves unpaired at the place of a mark of another
+   target may be that mark read as another card (:func:`~vislandmark.tracking.association.
+   cross_find_gains`), and since the recognizer's errors persist while the view does, a frame
+   adds its scores in the share of :data:`DECORRELATE` the vehicle has moved. Hypotheses that
+   end at one pose merge; unlikely ones are dropped.
 3. Without a hypothesis (no prior yet, or lost), the frame's triples and elevation pairs
    propose poses (:mod:`~vislandmark.tracking.proposals`), each verified against the whole frame;
    a hypothesis born so waits ``confirm_frames`` frames before its pose is claimed, and the
@@ -34,6 +38,7 @@ function are in :mod:`~vislandmark.tracking.states`, the hypotheses in
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -42,7 +47,7 @@ from ..pose.camera import Camera
 from ..pose.geometry import Pose
 from ..pose.index import MarkIndex
 from ..pose.marks import MarkMap
-from .association import AssociationModel, joint_associations
+from .association import AssociationModel, cross_find_gains, joint_associations
 from .filter import PoseFilter
 from .hypothesis_set import PRUNE, HypothesisSet, PoseHypothesis
 from .integrity import DEFAULT_RISK, left_out_solutions, protection_radius
@@ -73,6 +78,13 @@ hypothesis's update is relinearised; within, one step of the association's infor
 LISTED = 10
 """Most poses of the global search a record lists by default (its count says how many
 fit)."""
+
+DECORRELATE = (0.05, 0.1)
+"""Travel (metres) or turn (radians) after which a frame's evidence between the hypotheses is
+independent of the last frame's. The recognizer's misses and false finds persist while the
+view stays nearly the same, so the weights take of a frame's scores the share of this the
+vehicle has moved since the last frame used (at most all): a false find seen again is not
+new evidence against the pose it does not fit."""
 
 RELOCALISE = math.log(1e2)
 """Weight below the best at which proposals made while tracking are born."""
@@ -169,6 +181,7 @@ class Tracker:
         self._complete = prior is not None
         self._fused_once = False
         self._travel = np.zeros(2)
+        self._share = 1.0
         self._frame = 0
         self.state = State.STARTING
 
@@ -261,6 +274,7 @@ class Tracker:
         """Whether the vehicle has moved enough since the last frame used (or the odometry
         cannot tell) for this frame to bring new information: a still camera sees the same
         errors again (the same pixels, the same light), which are not independent noise."""
+        self._share = 1.0
         if increment is None or not self._fused_once:
             self._fused_once = True
             self._travel = np.zeros(2)
@@ -268,6 +282,7 @@ class Tracker:
         self._travel += np.abs(increment)
         if self._travel[0] < MIN_TRAVEL[0] and self._travel[1] < MIN_TRAVEL[1]:
             return False
+        self._share = float(min(1.0, np.max(self._travel / DECORRELATE)))
         self._travel = np.zeros(2)
         return True
 
@@ -293,8 +308,8 @@ class Tracker:
             return {id(h): (result, result.best) for h, result in zip(hyps, found)}, False
         children, results = [], {}
         for h, result in zip(list(hyps), found):
-            for kid, assoc in hyps.split(h, result.associations):
-                kid.weight += assoc.score
+            for kid, assoc in hyps.split(h, self._with_cross_finds(h, result, sightings, camera)):
+                kid.weight += self._share * assoc.score
                 self._update(kid, assoc, sightings, camera)
                 children.append(kid)
                 results[id(kid)] = (result, assoc)
@@ -302,6 +317,21 @@ class Tracker:
             return {}, False
         overflow = hyps.prune(children)
         return {id(h): results[id(h)] for h in hyps if id(h) in results}, overflow
+
+    def _with_cross_finds(self, h: PoseHypothesis, result, sightings, camera) -> list:
+        """The associations of ``h``, each scored with its unpaired detections' chance of
+        being finds on another mapped mark (:func:`~vislandmark.tracking.association.
+        cross_find_gains`), best first."""
+        f = h.filter
+        gains = cross_find_gains(
+            sightings, self.index, f.mean, f.pose_covariance, camera, self.model
+        )
+        total = float(gains.sum())
+        scored = [
+            replace(a, score=a.score + total - sum(gains[d] for d, _ in a.pairs))
+            for a in result.associations
+        ]
+        return sorted(scored, key=lambda a: -a.score)
 
     def _update(self, h: PoseHypothesis, assoc, sightings, camera) -> None:
         """Update one hypothesis with its association's pairs: one step from the information
