@@ -14,6 +14,7 @@ from vislandmark.pose import Pose
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.tracking import Tracker, locate
 from vislandmark.tracking.search import CLUSTER, PoseSearch
+from vislandmark.tracking.states import Why
 
 TURN = math.radians(10.0)
 
@@ -40,9 +41,16 @@ def test_a_snapshot_among_identical_marks_is_ambiguous_with_the_truth_among_its_
         assert loc.method in ("ambiguous", "fix")
         if loc.method == "ambiguous":
             assert len(loc.hypotheses) >= 2 and loc.pose is None
-            assert "poses fit" in loc.message
+            assert loc.why is Why.AMBIGUOUS and loc.count >= len(loc.hypotheses)
+            assert f"{loc.count} poses fit" in loc.message
+        else:
+            assert loc.why is Why.USED and loc.protection_m > 0
         found += bool(_near([h.vector for h in loc.hypotheses], s.truth[i]).any())
     assert found >= 0.8 * len(events)
+    lone = locate(mrclam.detections(s, events[0], cam)[:1], cam, marks)
+    assert lone.pose is None and lone.method == "none" and lone.why is Why.UNDETERMINED
+    empty = locate([], cam, marks)
+    assert empty.why is Why.NO_DETECTIONS and empty.count == 0
 
 
 def test_the_search_carries_every_proposal_and_counts_the_poses_that_fit():

@@ -51,6 +51,14 @@ class Location:
         The poses that fit, most probable first (one when ``pose`` is claimed).
     probabilities : tuple of float
         Their probabilities.
+    count : int
+        How many poses fit (``hypotheses`` lists at most :data:`LISTED` of them); 0 when none.
+    why : Why
+        The outcome's code: ``Why.USED`` with a pose, ``Why.AMBIGUOUS`` when several fit,
+        otherwise why none (``NO_DETECTIONS``, ``NO_MAPPED_TARGET``, ``UNDETERMINED``, ...);
+        ``message`` says it in words.
+    protection_m : float or None
+        With a pose: its protection radius, metres (:attr:`TrackRecord.protection_m`).
     """
 
     pose: Pose | None
@@ -62,6 +70,9 @@ class Location:
     message: str = ""
     hypotheses: tuple[Pose, ...] = ()
     probabilities: tuple[float, ...] = ()
+    count: int = 0
+    why: Why = Why.NO_DETECTIONS
+    protection_m: float | None = None
 
     @property
     def used(self) -> tuple[int, ...]:
@@ -151,12 +162,17 @@ def _location(rec, method: str) -> Location:
             "",
             rec.hypotheses,
             rec.probabilities,
+            len(rec.hypotheses),
+            Why.USED,
+            rec.protection_m,
         )
     ambiguous = rec.state == "ambiguous"
-    message = next((r for r in rec.reasons if r), "no pose")
+    fit = len(rec.hypotheses) if rec.count is None else rec.count
+    reason = next((r for r in rec.reasons if r), None)
+    message = "no pose" if reason is None else str(reason)
+    why = Why.UNDETERMINED if reason is None else reason.code
     if ambiguous:
-        fit = len(rec.hypotheses) if rec.count is None else rec.count
-        message = f"ambiguous: {fit} poses fit the detections"
+        message, why = f"ambiguous: {fit} poses fit the detections", Why.AMBIGUOUS
     return Location(
         None,
         rec.bearings,
@@ -167,4 +183,6 @@ def _location(rec, method: str) -> Location:
         message,
         rec.hypotheses,
         rec.probabilities,
+        fit,
+        why,
     )
