@@ -62,6 +62,10 @@ SEPARATION_SLACK = 0.05
 """What the distance between two marks ranged by their elevations may differ from the map's
 beyond three of its standard deviations, metres (the marks' own placement)."""
 
+MAX_DETECTION_TRIPLES = 10
+"""Most triples of detections a frame proposes poses from (all of them up to five
+detections); of more, the most spread."""
+
 CELL_REACH = 1.75
 """The marks screened for a cell of proposals lie within this many ``max_range`` of its
 centre: the cell's half-diagonal (0.71) and the range itself, rounded up."""
@@ -344,49 +348,56 @@ def _screen_gains(sightings, mapped, codes, mark_targets, b, e, pd, var_b, var_e
 
 
 def _triples(sightings, index, on_map, model) -> list[Proposal]:
-    """ToTal on every triple of detections (left to right) and of marks in view together."""
+    """ToTal on triples of detections (left to right: every one, or the
+    :data:`MAX_DETECTION_TRIPLES` most spread of many) and of marks in view together."""
     b = sightings.bearing
-    dets = sorted(on_map, key=lambda i: -b[i])
     pairs = index.pairs_within(model.visible_range)
     if len(pairs) == 0:
         return []
     out = []
-    for ii in range(len(dets)):
-        for jj in range(ii + 1, len(dets)):
-            for kk in range(jj + 1, len(dets)):
-                i, j, k = dets[ii], dets[jj], dets[kk]
-                if (
-                    sightings.conflicts[i, j]
-                    or sightings.conflicts[j, k]
-                    or sightings.conflicts[i, k]
-                ):
-                    continue
-                triples = _mark_triples(
-                    index, pairs, sightings.targets, (i, j, k), model.visible_range
-                )
-                if len(triples) == 0:
-                    continue
-                bb = np.broadcast_to(b[[i, j, k]], (len(triples), 3))
-                x, y, ok = total_many(bb, index.xy[triples])
-                if not ok.any():
-                    continue
-                triples, x, y, bb = triples[ok], x[ok], y[ok], bb[ok]
-                world = np.arctan2(
-                    index.xy[triples, 1] - y[:, None], index.xy[triples, 0] - x[:, None]
-                )
-                heading = np.angle(np.sum(np.exp(1j * (world - bb)), axis=1))
-                residual = np.abs(wrap_angle(world - heading[:, None] - bb)).max(axis=1)
-                rho = np.hypot(index.xy[triples, 0] - x[:, None], index.xy[triples, 1] - y[:, None])
-                keep = (residual < 1e-6) & (rho.max(axis=1) <= model.max_range)
-                keep &= rho.min(axis=1) >= MIN_RANGE
-                keep &= index.facing_from(
-                    triples, np.asarray(x)[:, None], np.asarray(y)[:, None]
-                ).all(axis=1)
-                out += [
-                    Proposal(np.array([x[t], y[t], heading[t]]), "triple")
-                    for t in np.flatnonzero(keep)
-                ]
+    for i, j, k in _detection_triples(sightings, on_map):
+        triples = _mark_triples(index, pairs, sightings.targets, (i, j, k), model.visible_range)
+        if len(triples) == 0:
+            continue
+        bb = np.broadcast_to(b[[i, j, k]], (len(triples), 3))
+        x, y, ok = total_many(bb, index.xy[triples])
+        if not ok.any():
+            continue
+        triples, x, y, bb = triples[ok], x[ok], y[ok], bb[ok]
+        world = np.arctan2(index.xy[triples, 1] - y[:, None], index.xy[triples, 0] - x[:, None])
+        heading = np.angle(np.sum(np.exp(1j * (world - bb)), axis=1))
+        residual = np.abs(wrap_angle(world - heading[:, None] - bb)).max(axis=1)
+        rho = np.hypot(index.xy[triples, 0] - x[:, None], index.xy[triples, 1] - y[:, None])
+        keep = (residual < 1e-6) & (rho.max(axis=1) <= model.max_range)
+        keep &= rho.min(axis=1) >= MIN_RANGE
+        keep &= index.facing_from(triples, np.asarray(x)[:, None], np.asarray(y)[:, None]).all(
+            axis=1
+        )
+        out += [
+            Proposal(np.array([x[t], y[t], heading[t]]), "triple") for t in np.flatnonzero(keep)
+        ]
     return out
+
+
+def _detection_triples(sightings, on_map) -> list[tuple[int, int, int]]:
+    """The triples of detections (left to right, none two of one object) to propose from:
+    all of them, or of many the :data:`MAX_DETECTION_TRIPLES` whose bearings are most spread
+    (the least gap between neighbours largest: the best-conditioned resections)."""
+    b = sightings.bearing
+    dets = sorted(on_map, key=lambda i: -b[i])
+    conflicts = sightings.conflicts
+    triples = [
+        (i, j, k)
+        for ii, i in enumerate(dets)
+        for jj, j in enumerate(dets[ii + 1 :], ii + 1)
+        for k in dets[jj + 1 :]
+        if not (conflicts[i, j] or conflicts[j, k] or conflicts[i, k])
+    ]
+    if len(triples) <= MAX_DETECTION_TRIPLES:
+        return triples
+    spread = [min(b[i] - b[j], b[j] - b[k]) for i, j, k in triples]
+    best = np.argsort(-np.asarray(spread), kind="stable")[:MAX_DETECTION_TRIPLES]
+    return [triples[t] for t in sorted(best)]
 
 
 def _mark_triples(index, pairs, targets, dets, radius) -> np.ndarray:

@@ -47,6 +47,9 @@ ANCHOR_GROWTH = (0.1, math.radians(5.0))
 """How much the anchoring gate widens per metre driven since a candidate was last anchored:
 metres and radians."""
 
+MERGED = 256
+"""The best cells of candidates whose poses are merged into clusters one by one."""
+
 GRID = (0.05, math.radians(1.0))
 """Candidates in one cell of this size (metres, radians) are one; the best is kept."""
 
@@ -76,6 +79,7 @@ class PoseSearch:
         self.scores = np.zeros(0)
         self.travel = np.zeros(0)
         self.truncated = False
+        self._clusters = None
 
     def __len__(self) -> int:
         return len(self.scores)
@@ -85,6 +89,7 @@ class PoseSearch:
         if len(self):
             self.poses = step(self.poses, d, dturn)
             self.travel = self.travel + abs(d)
+            self._clusters = None
 
     def update(self, proposals: np.ndarray, scored) -> None:
         """Take a frame: re-anchor the candidates to its ``proposals`` (P, 3), add the new
@@ -132,10 +137,15 @@ class PoseSearch:
         self.truncated = int(alive.sum()) > self.limit
         alive[self.limit :] = False
         self.poses, self.scores, self.travel = poses[alive], scores[alive], travel[alive]
+        self._clusters = None
 
     def clusters(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The candidates gathered into poses: each cluster's best candidate, its probability
         and how many candidates it holds, most probable first.
+
+        The candidates are first gathered by cells of :data:`CLUSTER`'s size, then, among the
+        :data:`MERGED` best cells, a cell's best candidate within :data:`CLUSTER` of a better
+        one joins it (the cells beyond count one pose each).
 
         Returns
         -------
@@ -144,19 +154,38 @@ class PoseSearch:
             Summing to 1 over the clusters.
         sizes : ndarray of int, shape (C,)
         """
+        if self._clusters is None:
+            self._clusters = self._gather()
+        return self._clusters
+
+    def _gather(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not len(self):
             return np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
-        free = np.ones(len(self), dtype=bool)
+        key = np.column_stack(
+            [
+                np.floor(self.poses[:, :2] / CLUSTER[0]),
+                np.floor(wrap_angle(self.poses[:, 2]) / CLUSTER[1]),
+            ]
+        ).astype(np.int64)
+        _, first, cell = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        order = np.argsort(-self.scores[first], kind="stable")
+        cells = first[order]
+        counts = np.bincount(cell.reshape(-1), minlength=len(first))[order]
+        top = min(len(cells), MERGED)
+        poses = self.poses[cells[:top]]
+        free = np.ones(top, dtype=bool)
         heads, sizes = [], []
-        for i in range(len(self)):
-            if not free[i]:
+        for j in range(top):
+            if not free[j]:
                 continue
-            dxy = self.poses[:, :2] - self.poses[i, :2]
-            turn = np.abs(wrap_angle(self.poses[:, 2] - self.poses[i, 2]))
+            dxy = poses[:, :2] - poses[j, :2]
+            turn = np.abs(wrap_angle(poses[:, 2] - poses[j, 2]))
             member = free & (np.hypot(dxy[:, 0], dxy[:, 1]) <= CLUSTER[0]) & (turn <= CLUSTER[1])
             free &= ~member
-            heads.append(i)
-            sizes.append(int(member.sum()))
+            heads.append(cells[j])
+            sizes.append(int(counts[:top][member].sum()))
+        heads += cells[top:].tolist()
+        sizes += counts[top:].tolist()
         best = self.scores[heads]
         weights = np.exp(best - best.max())
         return self.poses[heads], weights / weights.sum(), np.array(sizes)
