@@ -26,9 +26,10 @@ from .factors import (
     mark_key,
     pose_key,
 )
+from .reasons import LeftOutReason
 from .result import LeftOut, MarkEstimate, Outlier, SurveyResult
 from .solver import Problem, SolveError, marginals, optimize
-from .triangulation import MEET_TOLERANCE, MIN_RAYS, parallax, triangulate
+from .triangulation import MIN_RAYS, meet_tolerance, parallax, triangulate
 
 OUTLIER_GATE = 3.0
 """A sighting whose bearing (or elevation) misses by more than this many sigmas is refused."""
@@ -100,7 +101,7 @@ class SurveyGraph:
         self.xy: dict[int, np.ndarray] = {}
         self.z: dict[int, float] = {}
         self.inlier = {j: np.ones(len(t.frames), dtype=bool) for j, t in enumerate(tracks)}
-        self.reason: dict[int, str] = {}
+        self.reason: dict[int, tuple[LeftOutReason, str]] = {}
         self.iterations = 0
         self.notes: list[str] = []
         for j, t in enumerate(tracks):
@@ -155,7 +156,7 @@ class SurveyGraph:
             np.concatenate(frames),
             np.concatenate(xy),
             np.concatenate(bearings),
-            max(3 * self.sigma, MEET_TOLERANCE),
+            meet_tolerance(self.sigma),
         )
         self.poses[found.lo : found.hi + 1] = found.poses
         return found.lo, found.hi
@@ -203,7 +204,7 @@ class SurveyGraph:
                 max_range=self.max_range,
             )
             if tri.xy is None:
-                self.reason[j] = tri.reason
+                self.reason[j] = (tri.code, tri.reason)
                 continue
             self.xy[j] = tri.xy
             self.inlier[j][sel[~tri.used]] = False
@@ -350,18 +351,20 @@ class SurveyGraph:
                 continue
             share = 1.0 - inlier.mean()
             spread = self._parallax(j, inlier)
-            reason = ""
+            reason = None
             if share > MAX_OUTLIER_SHARE:
                 reason = (
+                    LeftOutReason.OUTLYING,
                     f"its rays do not meet: {int((~inlier).sum())} of {len(inlier)} sightings "
-                    f"miss its estimate by more than {OUTLIER_GATE:g} sigma"
+                    f"miss its estimate by more than {OUTLIER_GATE:g} sigma",
                 )
             elif inlier.sum() < MIN_RAYS or spread < self.min_parallax:
                 reason = (
+                    LeftOutReason.LOW_PARALLAX_WITHOUT_OUTLIERS,
                     f"parallax {math.degrees(spread):.1f}° under "
-                    f"{math.degrees(self.min_parallax):.1f}° without its outliers"
+                    f"{math.degrees(self.min_parallax):.1f}° without its outliers",
                 )
-            if reason:
+            if reason is not None:
                 del self.xy[j]
                 self.z.pop(j, None)
                 self.reason[j] = reason
@@ -378,95 +381,122 @@ class SurveyGraph:
     # the result
 
     def _result(self, problem: Problem, values) -> SurveyResult:
+        """The result of the last solve: its estimates with the marginals' covariances."""
         try:
             marg = marginals(problem, values)
         except SolveError as exc:
             raise DegenerateGeometry(
                 f"the sightings and the odometry do not determine every pose and mark ({exc})"
             ) from None
-        covs = np.empty((self.n, 3, 3))
-        for i in range(self.n):
-            c, s = math.cos(self.poses[i, 2]), math.sin(self.poses[i, 2])
-            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            covs[i] = rot @ marg.marginalCovariance(pose_key(i)) @ rot.T
-        estimates, outliers = [], []
-        for j in problem.marks:
-            t = self.tracks[j]
-            inlier = self.inlier[j]
-            rb, re = self._residuals(j)
-            for k in np.flatnonzero(~inlier):
-                outliers.append(
-                    Outlier(
-                        int(t.index[k]),
-                        int(t.frames[k]),
-                        t.mark,
-                        float(rb[k]),
-                        None if np.isnan(re[k]) else float(re[k]),
-                    )
-                )
-            height = self.known[t.mark].height if t.known else self.z.get(j)
-            height_std = None
-            if j in problem.heights:
-                height_std = float(math.sqrt(marg.marginalCovariance(height_key(j))[0, 0]))
-            estimates.append(
-                MarkEstimate(
-                    t.mark,
-                    t.target,
-                    float(self.xy[j][0]),
-                    float(self.xy[j][1]),
-                    None if height is None else float(height),
-                    marg.marginalCovariance(mark_key(j)),
-                    height_std,
-                    self._parallax(j, inlier),
-                    tuple(int(f) for f in t.frames[inlier]),
-                    tuple(int(f) for f in t.frames[~inlier]),
-                    t.known,
-                )
-            )
-        left_out = [
-            LeftOut(
-                t.mark,
-                t.target,
-                self.reason.get(j, "not placed"),
-                self._parallax(j),
-                tuple(int(f) for f in t.frames),
-            )
-            for j, t in enumerate(self.tracks)
-            if not t.known and j not in self.xy
-        ]
-        calibration = None
-        if self.calibrate:
-            c_cov = marg.marginalCovariance(CALIBRATION_KEY)
-            calibration = {
-                "heading_drift": float(self.calibration[0]),
-                "heading_drift_std": float(math.sqrt(c_cov[0, 0])),
-                "scale": float(self.calibration[1]),
-                "scale_std": float(math.sqrt(c_cov[1, 1])),
-            }
+        estimates = [self._estimate(j, problem, marg) for j in problem.marks]
+        outliers = [o for j in problem.marks for o in self._outliers(j)]
+        outliers.sort(key=lambda o: o.sighting)
         placed_covariance = _joint_covariance(
             marg, [j for j in problem.marks if not self.tracks[j].known], problem.heights
         )
-        placed = [e.mark() for e in estimates if not e.known]
-        known_marks = self.known_map.marks if self.known_map is not None else ()
-        name = self.known_map.name if self.known_map is not None else ""
-        description = self.known_map.description if self.known_map is not None else ""
-        from_drive = MarkMap(tuple(known_marks) + tuple(placed), name, description)
-        outliers.sort(key=lambda o: o.sighting)
         return SurveyResult(
-            map=from_drive,
+            map=self._map(estimates),
             marks=tuple(estimates),
-            left_out=tuple(left_out),
+            left_out=tuple(self._left_out()),
             outliers=tuple(outliers),
             stamps=self.stamps,
             poses=self.poses.copy(),
-            pose_covariances=covs,
-            calibration=calibration,
+            pose_covariances=self._pose_covariances(marg),
+            calibration=self._calibration(marg),
             sigma=self.sigma,
             elevation_sigma=self.elevation_sigma,
             min_parallax=self.min_parallax,
             iterations=self.iterations,
             notes=tuple(self.notes),
             placed_covariance=placed_covariance,
+        )
+
+    def _pose_covariances(self, marg) -> np.ndarray:
+        """Every pose's covariance in the floor frame, (N, 3, 3) (GTSAM's is in the pose's)."""
+        covs = np.empty((self.n, 3, 3))
+        for i in range(self.n):
+            c, s = math.cos(self.poses[i, 2]), math.sin(self.poses[i, 2])
+            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            covs[i] = rot @ marg.marginalCovariance(pose_key(i)) @ rot.T
+        return covs
+
+    def _outliers(self, j: int) -> list[Outlier]:
+        """Mark j's sightings refused as outliers, with their residuals."""
+        t = self.tracks[j]
+        rb, re = self._residuals(j)
+        return [
+            Outlier(
+                int(t.index[k]),
+                int(t.frames[k]),
+                t.mark,
+                float(rb[k]),
+                None if np.isnan(re[k]) else float(re[k]),
+            )
+            for k in np.flatnonzero(~self.inlier[j])
+        ]
+
+    def _estimate(self, j: int, problem: Problem, marg) -> MarkEstimate:
+        """Mark j as solved, with its marginal covariance."""
+        t = self.tracks[j]
+        inlier = self.inlier[j]
+        height = self.known[t.mark].height if t.known else self.z.get(j)
+        height_std = None
+        if j in problem.heights:
+            height_std = float(math.sqrt(marg.marginalCovariance(height_key(j))[0, 0]))
+        return MarkEstimate(
+            t.mark,
+            t.target,
+            float(self.xy[j][0]),
+            float(self.xy[j][1]),
+            None if height is None else float(height),
+            marg.marginalCovariance(mark_key(j)),
+            height_std,
+            self._parallax(j, inlier),
+            tuple(int(f) for f in t.frames[inlier]),
+            tuple(int(f) for f in t.frames[~inlier]),
+            t.known,
+        )
+
+    def _left_out(self) -> list[LeftOut]:
+        """The new marks not placed, each with its reason."""
+        out = []
+        for j, t in enumerate(self.tracks):
+            if t.known or j in self.xy:
+                continue
+            code, reason = self.reason.get(j, (LeftOutReason.NOT_PLACED, "not placed"))
+            out.append(
+                LeftOut(
+                    t.mark,
+                    t.target,
+                    reason,
+                    self._parallax(j),
+                    tuple(int(f) for f in t.frames),
+                    code,
+                )
+            )
+        return out
+
+    def _calibration(self, marg) -> dict | None:
+        """The odometry's calibration as estimated, with its std; None when not estimated."""
+        if not self.calibrate:
+            return None
+        c_cov = marg.marginalCovariance(CALIBRATION_KEY)
+        return {
+            "heading_drift": float(self.calibration[0]),
+            "heading_drift_std": float(math.sqrt(c_cov[0, 0])),
+            "scale": float(self.calibration[1]),
+            "scale_std": float(math.sqrt(c_cov[1, 1])),
+        }
+
+    def _map(self, estimates: list[MarkEstimate]) -> MarkMap:
+        """The map to write: the known marks unchanged, then every placed mark."""
+        placed = [e.mark() for e in estimates if not e.known]
+        if self.known_map is None:
+            return MarkMap(tuple(placed), "", "")
+        return MarkMap(
+            tuple(self.known_map.marks) + tuple(placed),
+            self.known_map.name,
+            self.known_map.description,
         )
 
 

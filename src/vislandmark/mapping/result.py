@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..pose import Mark, MarkMap, Pose
+from .reasons import LeftOutReason
 
 AIM_PARALLAX = math.radians(10.0)
 """Parallax from which a placed mark is held to the survey's accuracy aims, radians."""
@@ -98,6 +99,8 @@ class LeftOut:
         The largest angle between its rays at the estimated poses, radians.
     frames : tuple of int
         The frames it was seen in.
+    code : LeftOutReason
+        The reason as a code.
     """
 
     mark: str
@@ -105,6 +108,7 @@ class LeftOut:
     reason: str
     parallax: float
     frames: tuple[int, ...]
+    code: LeftOutReason = LeftOutReason.NOT_PLACED
 
 
 @dataclass(frozen=True)
@@ -202,6 +206,7 @@ class SurveyResult:
         marks seen, the marks left out and why, the outliers and the odometry's errors."""
         placed, known = self.placed, [m for m in self.marks if m.known]
         low = [m for m in placed if m.parallax < AIM_PARALLAX]
+        aim = math.degrees(AIM_PARALLAX)
         lines = [
             f"survey: {len(self.poses)} frames; {len(placed)} marks placed, {len(known)} known "
             f"marks seen, {len(self.left_out)} left out, {len(self.outliers)} outlying "
@@ -223,7 +228,9 @@ class SurveyResult:
             sx, sy = m.file_std
             h = "-" if m.height is None else f"{m.height:.3f}"
             span = f"{m.frames[0]}-{m.frames[-1]}" if m.frames else "-"
-            tag = "  known" if m.known else ("  under 10°" if m.parallax < AIM_PARALLAX else "")
+            tag = (
+                "  known" if m.known else (f"  under {aim:g}°" if m.parallax < AIM_PARALLAX else "")
+            )
             lines.append(
                 f"  {m.id:<10} {m.target:<16} {m.x:8.3f} {m.y:8.3f} {h:>8} {100 * sx:8.1f} "
                 f"{100 * sy:8.1f} {len(m.frames):5d} {span:>11} "
@@ -231,7 +238,7 @@ class SurveyResult:
             )
         if low:
             lines.append(
-                f"{len(low)} placed marks seen from under 10° of parallax: their range along "
+                f"{len(low)} placed marks seen from under {aim:g}° of parallax: their range along "
                 "the rays is the least certain (see their std)"
             )
         for m in self.left_out:

@@ -16,6 +16,7 @@ import numpy as np
 from .._validate import check_int, check_number
 from ..pose import DEFAULT_SIGMA
 from ..pose.geometry import wrap_angle
+from .reasons import LeftOutReason
 
 MIN_PARALLAX = math.radians(5.0)
 """Least parallax (the largest angle between a mark's rays) to place a new mark, radians.
@@ -34,8 +35,26 @@ MAX_RANGE = 10.0
 
 MEET_TOLERANCE = math.radians(1.0)
 """Least root-mean-square angle by which rays may miss their meeting point, radians, before a
-mark's rays are said not to meet (the tolerance is the larger of this and 3 sigma): the poses
-the rays are cast from are estimates too."""
+mark's rays are said not to meet (the tolerance is the larger of this and :data:`MEET_SIGMAS`
+sigma): the poses the rays are cast from are estimates too."""
+
+MEET_SIGMAS = 3.0
+"""The bearing noise's share of the tolerance of rays that meet, in sigmas."""
+
+PARALLEL = 1e-9
+"""Rays whose directions spread less than this (radians) are parallel: they meet nowhere,
+whatever the least parallax asked."""
+
+ROUNDS = 3
+"""Rounds of the solve: of refusing the rays that point away or reach too far, and of
+reweighting the linear solve by the rays' ranges."""
+
+MAX_CONDITION = 1e12
+"""The condition number of the linear solve beyond which the rays are taken to meet nowhere."""
+
+MIN_RANGE = 1e-3
+"""The least range a ray's weight is computed from, metres: a ray through its meeting point
+does not weigh without bound."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +74,8 @@ class Triangulation:
         The rays used: those in front of the point and within range.
     reason : str
         Empty when placed; otherwise why not, e.g. ``"parallax 3.2° under 5.0°"``.
+    code : LeftOutReason or None
+        None when placed; otherwise ``reason`` as a code.
     """
 
     xy: np.ndarray | None
@@ -62,6 +83,13 @@ class Triangulation:
     rms: float
     used: np.ndarray
     reason: str = ""
+    code: LeftOutReason | None = None
+
+
+def meet_tolerance(sigma: float) -> float:
+    """The root-mean-square angle by which rays may miss their meeting point, radians: the
+    larger of :data:`MEET_SIGMAS` ``sigma`` and :data:`MEET_TOLERANCE`."""
+    return max(MEET_SIGMAS * sigma, MEET_TOLERANCE)
 
 
 def parallax(directions) -> float:
@@ -97,7 +125,7 @@ def triangulate(
     """The point where rays on the floor meet, least squares in angle, or why they do not.
 
     The point minimises sum_i ((n_i . (p - o_i)) / r_i)^2, n_i the normal of ray i and r_i its
-    range to p (the rays' angular misses, to first order), by two reweighted linear solves.
+    range to p (the rays' angular misses, to first order), by reweighted linear solves.
     Rays that point away from the point (behind the camera) or reach it beyond ``max_range``
     are refused, and the point found again from the rest.
 
@@ -122,8 +150,44 @@ def triangulate(
         ``reason`` is empty when placed, else one of: the parallax under ``min_parallax``;
         fewer than ``min_rays`` rays; more than half of the rays behind the camera or out of range
         (rays that do not meet); the rays missing their point by more than the tolerance
-        (the larger of 3 ``sigma`` and :data:`MEET_TOLERANCE`, root mean square).
+        (:func:`meet_tolerance`, root mean square). ``code`` says which.
     """
+    o, phi, sigma, min_parallax, max_range, min_rays = _checked(
+        origins, directions, sigma, min_parallax, max_range, min_rays
+    )
+    used = np.ones(len(phi), dtype=bool)
+    spread = parallax(phi)
+    if len(phi) < min_rays:
+        return _refused(
+            spread, used, LeftOutReason.FEW_RAYS, f"seen in fewer than {min_rays} frames"
+        )
+    if spread < max(min_parallax, PARALLEL):
+        return _refused(spread, used, *_low_parallax(spread, min_parallax))
+    xy, used, refusal = _in_front(o, phi, max_range, min_rays)
+    if refusal is not None:
+        return refusal
+    spread = parallax(phi[used])
+    if xy is None or spread < max(min_parallax, PARALLEL):
+        return _refused(spread, used, *_low_parallax(spread, min_parallax))
+    rel = xy - o[used]
+    miss = wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - phi[used])
+    rms = float(np.sqrt(np.mean(miss**2)))
+    tolerance = meet_tolerance(sigma)
+    if rms > tolerance:
+        return Triangulation(
+            None,
+            spread,
+            rms,
+            used,
+            f"its rays do not meet: they miss their meeting point by {math.degrees(rms):.2f}° "
+            f"(rms; tolerance {math.degrees(tolerance):.2f}°)",
+            LeftOutReason.RAYS_MISS,
+        )
+    return Triangulation(xy, spread, rms, used)
+
+
+def _checked(origins, directions, sigma, min_parallax, max_range, min_rays):
+    """The rays as arrays ((N, 2) origins, (N,) directions) and the options, checked."""
     o = np.asarray(origins, dtype=float).reshape(-1, 2)
     phi = np.asarray(directions, dtype=float).ravel()
     if len(o) != len(phi):
@@ -137,16 +201,18 @@ def triangulate(
     min_parallax = check_number(min_parallax, "min_parallax", low=0.0)
     max_range = check_number(max_range, "max_range", low=0.0)
     min_rays = check_int(min_rays, "min_rays", low=2)
-    used = np.ones(len(phi), dtype=bool)
-    spread = parallax(phi)
-    if len(phi) < min_rays:
-        return Triangulation(None, spread, math.nan, used, _few_reason(min_rays))
-    if spread < max(min_parallax, 1e-9):
-        return Triangulation(None, spread, math.nan, used, _parallax_reason(spread, min_parallax))
+    return o, phi, sigma, min_parallax, max_range, min_rays
+
+
+def _in_front(o: np.ndarray, phi: np.ndarray, max_range: float, min_rays: int):
+    """The rays' meeting point once the rays that point away from it or reach it beyond
+    ``max_range`` are refused (:data:`ROUNDS` rounds at most): (xy or None, the rays used,
+    None), or (None, the rays used, the refusal) when too few rays are left."""
     u = np.column_stack([np.cos(phi), np.sin(phi)])
     n = np.column_stack([-u[:, 1], u[:, 0]])
+    used = np.ones(len(phi), dtype=bool)
     xy = None
-    for _ in range(3):
+    for _ in range(ROUNDS):
         xy = _meet(o[used], n[used])
         if xy is None:
             break
@@ -157,52 +223,43 @@ def triangulate(
             break
         used &= ~bad
         if used.sum() * 2 < len(phi) or used.sum() < min_rays:
-            return Triangulation(
+            return (
                 None,
-                parallax(phi[used]),
-                math.nan,
                 used,
-                f"its rays do not meet: {int((~used).sum())} of {len(phi)} point away from "
-                f"their meeting point or reach it beyond {max_range:g} m",
+                _refused(
+                    parallax(phi[used]),
+                    used,
+                    LeftOutReason.RAYS_AWAY,
+                    f"its rays do not meet: {int((~used).sum())} of {len(phi)} point away from "
+                    f"their meeting point or reach it beyond {max_range:g} m",
+                ),
             )
-    spread = parallax(phi[used])
-    if xy is None or spread < max(min_parallax, 1e-9):
-        return Triangulation(None, spread, math.nan, used, _parallax_reason(spread, min_parallax))
-    rel = xy - o[used]
-    miss = wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - phi[used])
-    rms = float(np.sqrt(np.mean(miss**2)))
-    tolerance = max(3 * sigma, MEET_TOLERANCE)
-    if rms > tolerance:
-        return Triangulation(
-            None,
-            spread,
-            rms,
-            used,
-            f"its rays do not meet: they miss their meeting point by {math.degrees(rms):.2f}° "
-            f"(rms; tolerance {math.degrees(tolerance):.2f}°)",
-        )
-    return Triangulation(xy, spread, rms, used)
+    return xy, used, None
 
 
 def _meet(origins: np.ndarray, normals: np.ndarray) -> np.ndarray | None:
     """The point nearest in angle to lines through ``origins`` with ``normals``, or None."""
     weights = np.ones(len(origins))
     xy = None
-    for _ in range(3):
+    for _ in range(ROUNDS):
         a = normals * weights[:, None]
         lhs = a.T @ normals
         rhs = a.T @ np.einsum("ij,ij->i", normals, origins)
-        if np.linalg.cond(lhs) > 1e12:
+        if np.linalg.cond(lhs) > MAX_CONDITION:
             return None
         xy = np.linalg.solve(lhs, rhs)
         ranges2 = np.sum((xy - origins) ** 2, axis=1)
-        weights = 1.0 / np.maximum(ranges2, 1e-6)
+        weights = 1.0 / np.maximum(ranges2, MIN_RANGE**2)
     return xy
 
 
-def _few_reason(min_rays: int) -> str:
-    return f"seen in fewer than {min_rays} frames"
+def _refused(spread: float, used: np.ndarray, code: LeftOutReason, reason: str) -> Triangulation:
+    """The refusal of rays of parallax ``spread`` that were not met."""
+    return Triangulation(None, spread, math.nan, used, reason, code)
 
 
-def _parallax_reason(spread: float, min_parallax: float) -> str:
-    return f"parallax {math.degrees(spread):.1f}° under {math.degrees(min_parallax):.1f}°"
+def _low_parallax(spread: float, min_parallax: float) -> tuple[LeftOutReason, str]:
+    return (
+        LeftOutReason.LOW_PARALLAX,
+        f"parallax {math.degrees(spread):.1f}° under {math.degrees(min_parallax):.1f}°",
+    )
