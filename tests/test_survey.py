@@ -25,15 +25,26 @@ def _frames(drive):
     return [CapturedFrame(i, float(s), drive.image(i), "sim") for i, s in enumerate(drive.stamps)]
 
 
-@pytest.fixture(scope="module", params=["coded", "equal"])
-def aisle(request):
+def _aisle(heights: str):
     drive = aisle_drive(
-        aisle_scene(14, heights=request.param),
+        aisle_scene(14, heights=heights),
         AislePath(reverse_s=6.0),
         fps=10.0,
         camera_height=0.8,
     )
-    return request.param, drive, _frames(drive)
+    return drive, _frames(drive)
+
+
+@pytest.fixture(scope="module")
+def coded():
+    """An aisle of 14 identical marks at coded heights (the heights tell them apart)."""
+    return _aisle("coded")
+
+
+@pytest.fixture(scope="module")
+def equal():
+    """An aisle of 14 identical marks at one height."""
+    return _aisle("equal")
 
 
 def _known(drive, ids=KNOWN) -> MarkMap:
@@ -70,10 +81,8 @@ def _check_map(drive, result, known):
         assert m.target == r.target
 
 
-def test_three_known_marks_and_a_loose_start_place_the_rest_of_the_coded_aisle(aisle):
-    kind, drive, frames = aisle
-    if kind != "coded":
-        pytest.skip("the coded aisle")
+def test_three_known_marks_and_a_loose_start_place_the_rest_of_the_coded_aisle(coded):
+    drive, frames = coded
     known = _known(drive)
     start = _start(drive, 0.5, 10.0, offset=(0.3, -0.2, math.radians(6)))
     result = vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry, prior=start)
@@ -82,12 +91,10 @@ def test_three_known_marks_and_a_loose_start_place_the_rest_of_the_coded_aisle(a
     assert seen == set(KNOWN)
 
 
-def test_identical_marks_are_refused_when_the_start_cannot_tell_them_apart(aisle):
-    kind, drive, frames = aisle
+def test_identical_marks_are_refused_when_the_start_cannot_tell_them_apart(equal):
+    drive, frames = equal
     known = _known(drive)
     loose = _start(drive, 0.5, 10.0)
-    if kind == "coded":
-        pytest.skip("the heights tell the coded aisle's marks apart")
     with pytest.raises(ValueError, match="fit more than one of the marks the drive saw"):
         vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry, prior=loose)
     tight = _start(drive, 0.1, 2.0, offset=(0.05, 0.0, math.radians(1)))
@@ -95,10 +102,8 @@ def test_identical_marks_are_refused_when_the_start_cannot_tell_them_apart(aisle
     _check_map(drive, result, known)
 
 
-def test_tracking_on_the_surveyed_map_is_as_good_as_on_the_true_one(aisle):
-    kind, drive, frames = aisle
-    if kind != "coded":
-        pytest.skip("the coded aisle")
+def test_tracking_on_the_surveyed_map_is_as_good_as_on_the_true_one(coded):
+    drive, frames = coded
     known = _known(drive)
     start = _start(drive, 0.2, 4.0)
     surveyed = vl.survey(
@@ -142,18 +147,16 @@ def test_the_lab_drive_from_its_start_alone_places_no_phantom():
     assert len(set(ids)) == len(ids)
 
 
-def test_survey_needs_odometry_and_a_start_or_known_marks(aisle):
-    _, drive, frames = aisle
+def test_survey_needs_odometry_and_a_start_or_known_marks(coded):
+    drive, frames = coded
     with pytest.raises(ValueError, match="odometry"):
         vl.survey(frames[:5], _known(drive), camera=drive.camera)
     with pytest.raises(ValueError, match="start pose .*or known marks"):
         vl.survey(frames[:5], None, camera=drive.camera, odometry=drive.odometry)
 
 
-def test_the_command_surveys_a_recorded_drive(aisle, tmp_path, capsys):
-    kind, drive, _ = aisle
-    if kind != "coded":
-        pytest.skip("the coded aisle")
+def test_the_command_surveys_a_recorded_drive(coded, tmp_path, capsys):
+    drive, _ = coded
     pytest.importorskip("rosbags")
     from vislandmark.apps import record_drive
 

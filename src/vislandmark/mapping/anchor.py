@@ -27,8 +27,27 @@ HEADING_STEP = math.radians(2.0)
 DISTINCT = math.radians(5.0)
 """Two fitting start poses whose headings differ by more than this are two answers, radians."""
 
+DISTINCT_XY = 0.1
+"""Two fitting start poses whose positions are farther apart than this are two answers,
+metres."""
+
 MAX_TRIES = 50
 """Most stretches tried before giving up."""
+
+STRIDE = ALIGN_DISTANCE / 4
+"""Metres driven between the starts of two stretches tried."""
+
+REFINED = 8
+"""The headings, best first, whose start poses are refined by Gauss-Newton."""
+
+REFINE_STEPS = 10
+"""Most Gauss-Newton steps of a refinement."""
+
+DIFFERENCE_STEP = 1e-6
+"""The step of the numerical derivatives of the refinement, metres or radians."""
+
+CONVERGED = 1e-10
+"""A refinement stops when no step moves the pose by more than this, metres or radians."""
 
 
 @dataclass(frozen=True)
@@ -92,7 +111,7 @@ def anchor(dead_reckoning, driven, frames, marks_xy, bearings, tolerance: float)
             why = "no stretch of the drive sees two known marks"
             continue
         tried += 1
-        next_start = driven[f0] + ALIGN_DISTANCE / 4
+        next_start = driven[f0] + STRIDE
         local = relative(dead_reckoning[f0], dead_reckoning[frames[sel]])
         fits = _fits(local, marks_xy[sel], bearings[sel], tolerance)
         if len(fits) == 1:
@@ -119,13 +138,14 @@ def _fits(local, marks_xy, bearings, tolerance) -> list[tuple[np.ndarray, float]
         [_rms(_position(t, local, marks_xy, bearings), local, marks_xy, bearings) for t in thetas]
     )
     fits: list[tuple[np.ndarray, float]] = []
-    for k in np.argsort(rms)[:8]:
+    for k in np.argsort(rms)[:REFINED]:
         start = _refine(_position(thetas[k], local, marks_xy, bearings), local, marks_xy, bearings)
         err = _rms(start, local, marks_xy, bearings)
         if err > tolerance:
             continue
         if all(
-            abs(wrap_angle(start[2] - s[2])) > DISTINCT or np.hypot(*(start[:2] - s[:2])) > 0.1
+            abs(wrap_angle(start[2] - s[2])) > DISTINCT
+            or np.hypot(*(start[:2] - s[:2])) > DISTINCT_XY
             for s, _ in fits
         ):
             fits.append((start, err))
@@ -156,16 +176,16 @@ def _rms(start, local, marks_xy, bearings) -> float:
 def _refine(start, local, marks_xy, bearings) -> np.ndarray:
     """Gauss-Newton on the start pose (numerical derivatives), a few steps."""
     x = np.array(start, dtype=float)
-    for _ in range(10):
+    for _ in range(REFINE_STEPS):
         r = _residuals(x, local, marks_xy, bearings)
         jac = np.empty((len(r), 3))
         for k in range(3):
             dx = np.zeros(3)
-            dx[k] = 1e-6
-            jac[:, k] = (_residuals(x + dx, local, marks_xy, bearings) - r) / 1e-6
+            dx[k] = DIFFERENCE_STEP
+            jac[:, k] = (_residuals(x + dx, local, marks_xy, bearings) - r) / DIFFERENCE_STEP
         step, *_ = np.linalg.lstsq(jac, -r, rcond=None)
         x += step
-        if np.max(np.abs(step)) < 1e-10:
+        if np.max(np.abs(step)) < CONVERGED:
             break
     x[2] = wrap_angle(x[2])
     return x

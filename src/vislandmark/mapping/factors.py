@@ -41,6 +41,10 @@ def keys(letter: str, indices) -> list[int]:
     return ((ord(letter) << 56) + np.asarray(indices, dtype=np.int64)).tolist()
 
 
+SMALLEST_ROOT = 1e-300
+"""The least whitened residual Huber's slope is divided by: a residual on the threshold is
+zero there."""
+
 CALIBRATION_KEY = gtsam.symbol("c", 0)
 """The key of the odometry's calibration (b rad / m, c fraction)."""
 
@@ -60,7 +64,7 @@ def robust_whiten(r: np.ndarray, k: float | None) -> tuple[np.ndarray, np.ndarra
     slope = np.ones_like(r)
     root = np.sqrt(np.maximum(2 * k * np.abs(r[big]) - k * k, 0.0))
     e[big] = np.sign(r[big]) * root
-    slope[big] = k / np.maximum(root, 1e-300)
+    slope[big] = k / np.maximum(root, SMALLEST_ROOT)
     return e, slope
 
 

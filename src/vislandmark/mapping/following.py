@@ -29,7 +29,8 @@ TURN_UNKNOWN = math.radians(5.0)
 radians."""
 
 MAX_GAP = 5
-"""Frames a followed mark may go unseen before it is dropped."""
+"""A followed mark last seen this many frames ago is still followed, one seen longer ago is
+dropped: it may be missed in up to ``MAX_GAP - 1`` frames in a row."""
 
 
 @dataclass

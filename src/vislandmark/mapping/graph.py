@@ -28,6 +28,7 @@ from .factors import (
 )
 from .reasons import LeftOutReason
 from .result import LeftOut, MarkEstimate, Outlier, SurveyResult
+from .sightings import KNOWN_MARK_STD
 from .solver import Problem, SolveError, marginals, optimize
 from .triangulation import MIN_RAYS, meet_tolerance, parallax, triangulate
 
@@ -36,9 +37,6 @@ OUTLIER_GATE = 3.0
 
 HUBER_K = 1.345
 """Huber's k, in sigmas, of the loss of the solves before outliers are refused."""
-
-FIXED_STD = 1e-4
-"""The std, metres, of the prior that holds a known mark without ``std`` in place."""
 
 FIRST_STRETCH = 1.0
 """Metres driven in the first stretch solved from a start pose."""
@@ -262,7 +260,7 @@ class SurveyGraph:
             has_elevation = self.mount_height is not None and np.isfinite(measured).any()
             if t.known:
                 mark = self.known[t.mark]
-                std = mark.std if mark.std is not None else (FIXED_STD, FIXED_STD)
+                std = mark.std if mark.std is not None else (KNOWN_MARK_STD, KNOWN_MARK_STD)
                 graph.add(
                     gtsam.PriorFactorPoint2(
                         mark_key(j),

@@ -10,10 +10,12 @@ target) is compatible when the stacked differences of their positions, with the 
 and the drift) and the known marks' std, and of their heights, pass a chi-square gate. Each
 compatible set is scored by its log-likelihood against every placed mark being new: minus
 half its squared distance, plus :data:`PAIRING_GAIN` a pairing. The best set's pairings stand
-only where no rival contradicts them: a rival is a set within :data:`AMBIGUITY` of its score;
-a known mark a rival pairs otherwise is reported as ambiguous, and paired with nothing. Two
-placed marks never seen in one frame may
-both be one known mark (a mark followed twice, before and after a gap).
+only where no rival contradicts them: a rival is a set within
+:data:`~vislandmark.pose.association.AMBIGUITY` of its score (the odds at which one frame's
+association calls a rival hypothesis an alternative); a known mark a rival pairs otherwise is
+reported as ambiguous, and paired with nothing. Two placed marks never seen in one frame may
+both be one known mark (a mark followed twice, before and after a gap). A known mark without
+``std`` is taken as exact (:data:`~vislandmark.mapping.sightings.KNOWN_MARK_STD`).
 """
 
 from __future__ import annotations
@@ -24,14 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pose import MarkMap, chi2_quantile
+from ..pose.association import AMBIGUITY
 from ..pose.index import MARK_HEIGHT_STD
+from .sightings import KNOWN_MARK_STD
 
 GATE = 0.999
 """Probability of the chi-square gate on the joint distance."""
 
-AMBIGUITY = math.log(99.0)
-"""A set of pairings this close to the best (log-likelihood, i.e. half the squared distance)
-is as possible as the best: 1 % odds."""
 
 PAIRING_GAIN = math.log(20.0)
 """What pairing a placed mark with a known mark adds to a set's log-likelihood: a placed mark
@@ -40,9 +41,6 @@ that the known map lacks."""
 
 MAX_NODES = 200_000
 """Most nodes of the search before it gives up as ambiguous."""
-
-MARK_STD = 0.005
-"""The std, metres, credited to a known mark without ``std`` (surveyed by hand)."""
 
 
 @dataclass(frozen=True)
@@ -122,7 +120,7 @@ def _distance(js, ks, placed, cov, known_marks) -> tuple[float, int]:
     rows, nu, extra = [], [], []
     for j, k in zip(js, ks):
         p, m = placed[j], known_marks[k]
-        sx, sy = m.std if m.std is not None else (MARK_STD, MARK_STD)
+        sx, sy = m.std if m.std is not None else (KNOWN_MARK_STD, KNOWN_MARK_STD)
         rows += [3 * j, 3 * j + 1]
         nu += [m.x - p.x, m.y - p.y]
         extra += [sx * sx, sy * sy]

@@ -17,6 +17,11 @@ import numpy as np
 from .._validate import check_int, check_number
 from ..pose import MarkMap
 
+KNOWN_MARK_STD = 1e-4
+"""The std, metres, of a known mark's position when its map gives none: such a mark is taken
+as exact, held in place by a prior this tight (the graph's variables need a prior, not a
+constraint), and the drive's map is joined to it by the placed marks' covariance alone."""
+
 
 @dataclass(frozen=True)
 class Sighting:

@@ -19,8 +19,21 @@ from .factors import State
 MAX_ITERATIONS = 100
 """Most Levenberg-Marquardt iterations of one solve."""
 
-_LAMBDA = (1e-5, 1e-10, 1e6)
-"""Levenberg-Marquardt's damping: initial, least and greatest."""
+LAMBDA_START = 1e-5
+"""Levenberg-Marquardt's damping when an undamped step first fails."""
+
+LAMBDA_LEAST = 1e-10
+"""The least damping: below it, the step is undamped."""
+
+LAMBDA_MOST = 1e6
+"""The greatest damping tried before an iteration gives up."""
+
+LAMBDA_FACTOR = 10.0
+"""The damping grows by this after a failed step and shrinks by it after a success."""
+
+LEAST_COST = 1e-12
+"""A solve's decrease is measured against its cost, or against this when the cost is smaller
+(a graph that fits exactly stops)."""
 
 
 class SolveError(ArithmeticError):
@@ -104,8 +117,9 @@ def optimize(
     """Levenberg-Marquardt from ``problem.values`` to the least cost.
 
     Each iteration first tries the step of the last damping that worked, starting undamped
-    (Gauss-Newton); when a step raises the cost, lambda grows from 1e-5 by ten until one lowers
-    it, and after each success shrinks by ten (to none below 1e-10). It stops after
+    (Gauss-Newton); when a step raises the cost, lambda grows from :data:`LAMBDA_START` by
+    :data:`LAMBDA_FACTOR` until one lowers it, and after each success shrinks by as much (to
+    none below :data:`LAMBDA_LEAST`). It stops after
     ``max_iterations``, or when an iteration lowers the cost by less than ``tolerance`` times
     the cost.
 
@@ -127,7 +141,7 @@ def optimize(
         iterations += 1
         linear = problem.linearize(values)
         decrease = None
-        while lam <= _LAMBDA[2]:
+        while lam <= LAMBDA_MOST:
             damped = linear
             if lam > 0:
                 damped = linear.clone()
@@ -142,10 +156,10 @@ def optimize(
             if np.isfinite(trial_cost) and trial_cost <= cost:
                 decrease = cost - trial_cost
                 values, cost = trial, trial_cost
-                lam = lam / 10 if lam / 10 >= _LAMBDA[1] else 0.0
+                lam = lam / LAMBDA_FACTOR if lam / LAMBDA_FACTOR >= LAMBDA_LEAST else 0.0
                 break
-            lam = _LAMBDA[0] if lam == 0 else lam * 10
-        if decrease is None or decrease <= tolerance * max(cost, 1e-12):
+            lam = LAMBDA_START if lam == 0 else lam * LAMBDA_FACTOR
+        if decrease is None or decrease <= tolerance * max(cost, LEAST_COST):
             break
     return values, iterations
 
