@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -19,6 +20,9 @@ from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.tracking import Tracker
 
 KNOWN = ("Q3", "Q4", "Q7")
+
+FORWARD_FRAMES = 100
+"""The aisle's frames driving forwards (the drive then reverses)."""
 
 
 def _frames(drive):
@@ -89,6 +93,36 @@ def test_three_known_marks_and_a_loose_start_place_the_rest_of_the_coded_aisle(c
     _check_map(drive, result, known)
     seen = {m.id for m in result.marks if m.known}
     assert seen == set(KNOWN)
+
+
+def test_known_marks_named_as_the_survey_names_new_ones_keep_their_names(coded):
+    """A known mark is known by its type, not by how its id is spelled."""
+    drive, frames = coded
+    names = {"Q3": "m1", "Q4": "m2", "Q7": "N1"}
+    known = MarkMap(tuple(dataclasses.replace(m, id=names[m.id]) for m in _known(drive).marks))
+    start = _start(drive, 0.5, 10.0, offset=(0.3, -0.2, math.radians(6)))
+    result = vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry, prior=start)
+    assert result.map.marks[: len(known.marks)] == known.marks
+    assert {m.id for m in result.marks if m.known} == set(names.values())
+    assert not {m.id for m in result.placed} & set(names.values())
+    real = [_nearest(drive.mark_map(), m)[0].id for m in result.placed]
+    assert len(set(real)) == len(real) >= 4 and not set(real) & set(names)
+
+
+def test_without_a_start_the_tracker_over_the_known_marks_places_the_drive(coded):
+    drive, frames = coded
+    frames = frames[:FORWARD_FRAMES]
+    known = _known(drive)
+    result = vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry)
+    assert {m.id for m in result.marks if m.known} == set(KNOWN)
+    truth = drive.mark_map()
+    found = [_nearest(truth, m) for m in result.placed]
+    assert len(found) >= 4 and max(e for _, e in found) <= 0.15
+    real = [r.id for r, _ in found]
+    assert len(set(real)) == len(real) and not set(real) & set(KNOWN)
+    err = [math.hypot(*(result.poses[k, :2] - drive.truth[k, :2])) for k in range(len(frames))]
+    # placed among identical marks 0.7 m apart: a drive put one mark along would be 0.7 m off
+    assert np.median(err) <= 0.1
 
 
 def test_identical_marks_are_refused_when_the_start_cannot_tell_them_apart(equal):
