@@ -15,7 +15,7 @@ from vislandmark.mapping.keys import KnownKey, NewKey, keyed_sightings
 from vislandmark.mapping.merging import merge_placed
 from vislandmark.mapping.sightings import Sighting
 from vislandmark.pose import Camera, Mark, MarkMap
-from vislandmark.pose.sightings import Sightings
+from vislandmark.tracking.sightings import Sightings
 
 SIGMA = math.radians(0.5)
 

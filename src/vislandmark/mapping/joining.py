@@ -11,7 +11,7 @@ and the drift) and the known marks' std, and of their heights, pass a chi-square
 compatible set is scored by its log-likelihood against every placed mark being new: minus
 half its squared distance, plus :data:`PAIRING_GAIN` a pairing. The best set's pairings stand
 only where no rival contradicts them: a rival is a set within
-:data:`~vislandmark.pose.association.AMBIGUITY` of its score (the odds at which one frame's
+:data:`~vislandmark.tracking.association.AMBIGUITY` of its score (the odds at which one frame's
 association calls a rival hypothesis an alternative); a known mark a rival pairs otherwise is
 reported as ambiguous, and paired with nothing. Two placed marks never seen in one frame may
 both be one known mark (a mark followed twice, before and after a gap). A known mark without
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pose import MarkMap, chi2_quantile
-from ..pose.association import AMBIGUITY
 from ..pose.index import MARK_HEIGHT_STD
+from ..tracking.association import AMBIGUITY
 from .sightings import KNOWN_MARK_STD
 
 GATE = 0.999
