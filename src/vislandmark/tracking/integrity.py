@@ -37,6 +37,7 @@ from ..pose.geometry import predict_sightings, sighting_noise, wrap_angle
 
 __all__ = [
     "DEFAULT_RISK",
+    "claim_radius",
     "covering_covariance",
     "gaussian_radius",
     "left_out_solutions",
@@ -327,3 +328,43 @@ def covering_covariance(covariance, radius: float, risk: float = DEFAULT_RISK) -
     smallest = float(np.linalg.eigvalsh(cov[:2, :2])[0])
     cov[:2, :2] += np.eye(2) * max(floor - smallest, 0.0)
     return cov
+
+
+def claim_radius(mixture, fit, sightings, index, camera, model, risk: float) -> float:
+    """The protection radius of a tracker's claim, metres: its hypotheses' mixture and, for
+    each mark the frame's association pairs, the fit with that mark left out.
+
+    Parameters
+    ----------
+    mixture : (means (H, 3), covariances (H, 3, 3), probabilities (H,))
+        The hypotheses, the claimed one first.
+    fit : (mean (3,), covariance (3, 3), pairs)
+        The claimed hypothesis's pose and the frame's (detection, mark) pairs.
+    sightings : Sightings
+    index : MarkIndex
+    camera : Camera
+    model : AssociationModel
+    risk : float
+    """
+    mean, cov, pairs = fit
+    subs = np.zeros((0, 3)), np.zeros((0, 3, 3))
+    if pairs:
+        dets = [d for d, _ in pairs]
+        marks = np.array([m for _, m in pairs])
+        subs = left_out_solutions(
+            mean,
+            cov,
+            sightings.bearing[dets],
+            index.xy[marks],
+            model.sigma,
+            elevations=sightings.elevation[dets],
+            heights=index.z[marks],
+            camera_height=camera.mount_height,
+            sigma_elevation=model.sigma_elevation,
+            marks_cov=index.cov[marks],
+            height_std=index.z_std[marks],
+        )
+    means, covariances, probabilities = mixture
+    return protection_radius(
+        means, covariances, probabilities, sub_means=subs[0], sub_covariances=subs[1], risk=risk
+    )

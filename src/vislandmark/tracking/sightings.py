@@ -89,6 +89,18 @@ class Sightings:
             bearing = elevation = np.zeros(0)
         return cls(tuple(targets), uv, bearing, elevation, _conflicts(uv, boxes))
 
+    def left_unpaired(self, pairs, index) -> tuple[list[int], list[int], set[int]]:
+        """The detections of targets on the map (``index``, a
+        :class:`~vislandmark.pose.index.MarkIndex`), those of them that ``pairs`` ((detection,
+        mark) tuples) leave unpaired and that are not one object with a paired one, and the
+        paired ones."""
+        on_map = [i for i, t in enumerate(self.targets) if index.target_code(t) >= 0]
+        paired = {d for d, _ in pairs}
+        free = [
+            i for i in on_map if i not in paired and not any(self.conflicts[i, d] for d in paired)
+        ]
+        return on_map, free, paired
+
 
 def _conflicts(uv: np.ndarray, boxes: list) -> np.ndarray:
     """Pairs of detections that are one object: centres within :data:`CONFLICT_PX`, or the

@@ -50,7 +50,7 @@ from ..pose.marks import MarkMap
 from .association import AssociationModel, cross_find_gains, joint_associations
 from .filter import PoseFilter
 from .hypothesis_set import PRUNE, HypothesisSet, PoseHypothesis
-from .integrity import DEFAULT_RISK, left_out_solutions, protection_radius
+from .integrity import DEFAULT_RISK, claim_radius
 from .motion import MotionNoise, OdometryTrack, wander_covariance
 from .proposals import MAX_PROPOSALS, Proposal, TooAmbiguous, propose, refine, screen, verify
 from .records import claimed_record, unclaimed_reason, unclaimed_record, why_no_start
@@ -509,35 +509,13 @@ class Tracker:
         )
 
     def _protection(self, best: PoseHypothesis, sightings, camera) -> float:
-        """The claimed pose's protection radius, metres: the hypotheses' mixture and, for
-        each mark the frame's association pairs, the solution with it left out."""
+        """The claimed pose's protection radius, metres (:func:`~vislandmark.tracking.
+        integrity.claim_radius`)."""
         hyps = self.hypotheses_set
-        probs = np.exp([h.weight for h in hyps])
-        subs = np.zeros((0, 3)), np.zeros((0, 3, 3))
-        if best.pairs:
-            dets = [d for d, _ in best.pairs]
-            marks = np.array([m for _, m in best.pairs])
-            ix = self.index
-            subs = left_out_solutions(
-                best.filter.mean,
-                best.filter.pose_covariance,
-                sightings.bearing[dets],
-                ix.xy[marks],
-                self.model.sigma,
-                elevations=sightings.elevation[dets],
-                heights=ix.z[marks],
-                camera_height=camera.mount_height,
-                sigma_elevation=self.model.sigma_elevation,
-                marks_cov=ix.cov[marks],
-                height_std=ix.z_std[marks],
-            )
-        return protection_radius(
-            hyps.means,
-            hyps.covariances,
-            probs,
-            sub_means=subs[0],
-            sub_covariances=subs[1],
-            risk=self.integrity_risk,
+        mixture = (hyps.means, hyps.covariances, np.exp([h.weight for h in hyps]))
+        fit = (best.filter.mean, best.filter.pose_covariance, best.pairs)
+        return claim_radius(
+            mixture, fit, sightings, self.index, camera, self.model, self.integrity_risk
         )
 
     def _search_record(self, index, stamp, detections, sightings):
@@ -610,11 +588,4 @@ class Tracker:
     def _left_unpaired(self, h: PoseHypothesis, sightings) -> tuple[list[int], list[int], set[int]]:
         """The frame's detections of mapped targets, those of them hypothesis ``h`` leaves
         unpaired (and not one object with a paired one), and those it pairs."""
-        on_map = [i for i, t in enumerate(sightings.targets) if self.index.target_code(t) >= 0]
-        paired = {d for d, _ in h.pairs}
-        free = [
-            i
-            for i in on_map
-            if i not in paired and not any(sightings.conflicts[i, d] for d in paired)
-        ]
-        return on_map, free, paired
+        return sightings.left_unpaired(h.pairs, self.index)
