@@ -69,37 +69,6 @@ class TrackRecord:
     count: int | None = None
     protection_m: float | None = None
 
-    @classmethod
-    def without_pose(
-        cls,
-        frame,
-        stamp,
-        state,
-        method,
-        hypotheses,
-        probabilities,
-        detections,
-        bearings,
-        reason,
-        count=None,
-    ) -> TrackRecord:
-        """A record that claims no pose and uses no detection, each for ``reason``."""
-        n = len(detections)
-        return cls(
-            frame,
-            stamp,
-            state,
-            method,
-            None,
-            hypotheses,
-            probabilities,
-            detections,
-            bearings,
-            (None,) * n,
-            (reason,) * n,
-            count,
-        )
-
     def _pose_json(self) -> dict:
         out = self.pose.to_json()
         if self.protection_m is not None:
@@ -148,18 +117,19 @@ def unclaimed_record(
 ) -> TrackRecord:
     """The record of a frame that claims no pose: every detection unused, for ``reason``;
     ``count`` the poses that fit when ``hypotheses`` lists only some."""
-    method = "ambiguous" if state is State.AMBIGUOUS else "none"
-    bearings = tuple(float(b) for b in sightings.bearing)
-    return TrackRecord.without_pose(
+    n = len(detections)
+    return TrackRecord(
         frame,
         stamp,
         state,
-        method,
+        "ambiguous" if state is State.AMBIGUOUS else "none",
+        None,
         hypotheses,
         probabilities,
         detections,
-        bearings,
-        reason,
+        tuple(float(b) for b in sightings.bearing),
+        (None,) * n,
+        (reason,) * n,
         count,
     )
 
