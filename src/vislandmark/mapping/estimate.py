@@ -31,22 +31,12 @@ of the odometry's scale error), which the marks' std then carry.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
 from .._validate import check_number, check_type
 from ..pose import DEFAULT_SIGMA, Camera, MarkMap, Pose
-from ..tracking.motion import (
-    BIAS_STD,
-    DRIFT,
-    SCALE_STD,
-    SLIP,
-    SURVEY_NOISE,
-    TURN_SLIP,
-    frame_increments,
-    increment_covariance,
-)
+from ..tracking.motion import SURVEY_NOISE, MotionNoise, frame_increments, increment_covariance
 from .result import SurveyResult
 from .sightings import tracks_of
 from .triangulation import MAX_RANGE, MIN_PARALLAX
@@ -78,11 +68,7 @@ def estimate_map(
     min_parallax: float = MIN_PARALLAX,
     max_range: float = MAX_RANGE,
     calibrate: bool = True,
-    slip: float = SLIP,
-    turn_slip: float = TURN_SLIP,
-    drift: float = DRIFT,
-    bias_std: float = BIAS_STD,
-    scale_std: float = SCALE_STD,
+    noise: MotionNoise = SURVEY_NOISE,
     tolerance: float = RELATIVE_TOLERANCE,
 ) -> SurveyResult:
     """Survey the map from a drive: every frame's pose and every new mark, jointly.
@@ -113,10 +99,10 @@ def estimate_map(
         Farthest a ray may reach its mark, metres.
     calibrate : bool, keyword only
         Estimate the odometry's heading drift and distance scale (True), or take them as 0.
-    slip, turn_slip, drift : float, keyword only
-        The odometry's random errors: m / sqrt(m), rad / sqrt(rad), rad / sqrt(m).
-    bias_std, scale_std : float, keyword only
-        Prior std of the heading drift (rad / m) and the distance scale (fraction).
+    noise : MotionNoise, keyword only
+        The odometry's errors (:class:`~vislandmark.tracking.MotionNoise`): its random walk,
+        and the priors of the heading drift (rad / m) and the distance scale (fraction) that
+        ``calibrate`` estimates; default :data:`~vislandmark.tracking.motion.SURVEY_NOISE`.
     tolerance : float, keyword only
         A solve stops when an iteration lowers its cost by less than this fraction of it.
 
@@ -138,9 +124,9 @@ def estimate_map(
     _check_maps(known, prior, camera)
     options = _checked_options(sigma, elevation_sigma, min_parallax, max_range, calibrate)
     stamps, d, dturn = frame_increments(stamps, odometry)
-    noise = replace(SURVEY_NOISE, slip=slip, turn_slip=turn_slip, drift=drift)
+    check_type(noise, "noise", MotionNoise)
     cov = increment_covariance(d, dturn, noise)
-    prior_std = (bias_std, scale_std)
+    prior_std = (noise.bias_std, noise.scale_std)
     return _solved(
         stamps, d, dturn, cov, sightings, known, prior, camera, prior_std, tolerance, options
     )
