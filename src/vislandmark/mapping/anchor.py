@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pose.geometry import DegenerateGeometry, wrap_angle
+from ..pose.geometry import DegenerateGeometry, predict_bearings, wrap_angle
 from ..tracking.motion import compose, relative
 
 ALIGN_DISTANCE = 1.5
@@ -165,8 +165,7 @@ def _position(theta, local, marks_xy, bearings) -> np.ndarray:
 
 def _residuals(start, local, marks_xy, bearings) -> np.ndarray:
     poses = compose(start, local)
-    rel = marks_xy - poses[:, :2]
-    return wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - poses[:, 2] - bearings)
+    return wrap_angle(predict_bearings(poses, marks_xy) - bearings)
 
 
 def _rms(start, local, marks_xy, bearings) -> float:

@@ -15,7 +15,7 @@ import gtsam
 import numpy as np
 
 from ..pose import DegenerateGeometry, MarkMap
-from ..pose.geometry import wrap_angle
+from ..pose.geometry import predict_bearings, wrap_angle
 from ..tracking.motion import propagate
 from .anchor import anchor
 from .factors import (
@@ -324,7 +324,7 @@ class SurveyGraph:
         t = self.tracks[j]
         poses = self.poses[t.frames]
         rel = self.xy[j] - poses[:, :2]
-        bearing = wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - poses[:, 2] - t.bearings)
+        bearing = wrap_angle(predict_bearings(poses, self.xy[j]) - t.bearings)
         height = self.known[t.mark].height if t.known else self.z.get(j)
         elevation = np.full(len(t.frames), np.nan)
         if self.mount_height is not None and height is not None:
