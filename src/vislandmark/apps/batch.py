@@ -49,6 +49,7 @@ from .._progress import ProgressBar
 from .._validate import check_type
 from ..recognition.recognizer import Recognizer
 from ..sources import MAX_PIXELS, BagSource, is_bag, list_images
+from .interrupt import FrameInterrupt
 from .resume import drop_error_lines, scan_lines
 from .workers import Executor, RecognizerSpec
 
@@ -201,40 +202,45 @@ def run_batch(
     output = Path(output_jsonl)
     if topic is not None and not (isinstance(inputs, (str, os.PathLike)) and is_bag(inputs)):
         raise ValueError(f"topic {topic!r}: {inputs} is not a bag")
-    if isinstance(inputs, (str, os.PathLike)) and is_bag(inputs):
-        return _run_bag(inputs, built, output, resume, progress, stream, topic, max_pixels)
-    names = list_images(inputs)
+    with FrameInterrupt() as stop:
+        if isinstance(inputs, (str, os.PathLike)) and is_bag(inputs):
+            return _run_bag(
+                inputs, built, output, resume, progress, stream, topic, max_pixels, stop
+            )
+        work = _Work(spec, built, workers, dask, max_pixels, stop)
+        return _run_files(list_images(inputs), work, output, resume, progress, stream)
+
+
+@dataclass(frozen=True)
+class _Work:
+    """Who recognises the images: the recognizer (its spec, to build in each worker), the
+    most processes, the Dask cluster, the pixel limit, and the Ctrl-C of the run."""
+
+    spec: RecognizerSpec | None
+    built: Recognizer
+    workers: int
+    dask: Any
+    max_pixels: int
+    stop: FrameInterrupt
+
+
+def _run_files(names: list[str], work: _Work, output: Path, resume, progress, stream):
+    """The images ``names`` into the output, in order; those it already has skipped."""
     done, failed, repaired = scan_lines(output) if resume else (set(), set(), 0)
     todo = [n for n in names if n not in done]
     retry = {n for n in todo if n in failed}
     if retry:
         drop_error_lines(output, retry)
     skipped = len(names) - len(todo)
-
     bar, report = _progress(len(names), output, progress, stream)
     tally = _Tally()
     interrupted = False
     start = time.perf_counter()
     mode = "a" if resume and output.exists() else "w"
-
-    def on_line() -> None:
-        report(skipped + tally.written)
-
-    used = 1 if dask is None else workers
+    used = 1 if work.dask is None else work.workers
     try:
         with open(output, mode, encoding="utf-8") as out:
-            rest = todo
-            if dask is None and workers > 1:
-                probe, rest = todo[:PROBE_IMAGES], todo[PROBE_IMAGES:]
-                tick = time.perf_counter()
-                with Executor(spec, built, 1, None, max_pixels) as submit:
-                    _write_in_order(probe, submit, out, 1, tally, on_line)
-                per_image = (time.perf_counter() - tick) / max(len(probe), 1)
-                used = pool_size(workers, len(rest), per_image)
-            if rest:
-                window = 4 * max(used, 2) if dask is None else 256
-                with Executor(spec, built, used, dask, max_pixels) as submit:
-                    _write_in_order(rest, submit, out, window, tally, on_line)
+            used = _recognize_files(todo, work, out, tally, lambda: report(skipped + tally.written))
     except KeyboardInterrupt:
         interrupted = True
     except BrokenExecutor as exc:
@@ -247,6 +253,28 @@ def run_batch(
     return tally.summary(
         output, len(names), skipped, start, repaired, interrupted, len(retry), workers=used
     )
+
+
+def _recognize_files(todo: list[str], work: _Work, out, tally: _Tally, on_line) -> int:
+    """Write the line of each image of ``todo``; return the processes that recognised them.
+
+    Without Dask and with more than one worker allowed, the first :data:`PROBE_IMAGES` are
+    recognised in this process and timed, and the pool is sized to what remains
+    (:func:`pool_size`)."""
+    used = 1 if work.dask is None else work.workers
+    rest = todo
+    if work.dask is None and work.workers > 1:
+        probe, rest = todo[:PROBE_IMAGES], todo[PROBE_IMAGES:]
+        tick = time.perf_counter()
+        with Executor(work.spec, work.built, 1, None, work.max_pixels) as submit:
+            _write_in_order(probe, submit, out, 1, tally, on_line, work.stop)
+        per_image = (time.perf_counter() - tick) / max(len(probe), 1)
+        used = pool_size(work.workers, len(rest), per_image)
+    if rest:
+        window = 4 * max(used, 2) if work.dask is None else 256
+        with Executor(work.spec, work.built, used, work.dask, work.max_pixels) as submit:
+            _write_in_order(rest, submit, out, window, tally, on_line, work.stop)
+    return used
 
 
 def pool_size(workers: int, images: int, per_image_s: float) -> int:
@@ -266,7 +294,7 @@ def pool_size(workers: int, images: int, per_image_s: float) -> int:
     return max(1, min(workers, worth)) if worth >= 2 else 1
 
 
-def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixels):
+def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixels, stop):
     """The frames of a bag's image topic into the output, in this process."""
     source = BagSource(path, topic, max_pixels=max_pixels)
     name = os.fspath(path)
@@ -281,6 +309,7 @@ def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixe
     try:
         with source, open(output, mode, encoding="utf-8") as out:
             for frame in source:
+                stop.check()
                 if f"{name}#{frame.index}" in done:
                     skipped += 1
                     continue
@@ -303,7 +332,7 @@ def _run_bag(path, recognizer, output, resume, progress, stream, topic, max_pixe
         interrupted = True
     finally:
         bar.close()
-    frames = skipped + tally.written
+    frames = max(source.total or 0, skipped + tally.written)  # the topic's, not those read
     return tally.summary(output, frames, skipped, start, repaired, interrupted, len(retry))
 
 
@@ -360,8 +389,9 @@ class _Tally:
         )
 
 
-def _write_in_order(todo, submit, out, window: int, tally: _Tally, on_line) -> None:
-    """Keep ``window`` images in flight; write each line when every earlier one is written."""
+def _write_in_order(todo, submit, out, window: int, tally: _Tally, on_line, stop) -> None:
+    """Keep ``window`` images in flight; write each line when every earlier one is written;
+    stop between lines at Ctrl-C (``stop``, a :class:`FrameInterrupt`)."""
     pending: deque[tuple[str, Future]] = deque()
     queue = iter(todo)
     try:
@@ -379,6 +409,7 @@ def _write_in_order(todo, submit, out, window: int, tally: _Tally, on_line) -> N
             if name is not None:
                 pending.append((name, submit(name)))
             on_line()
+            stop.check()
     except KeyboardInterrupt:
         for _, future in pending:
             future.cancel()

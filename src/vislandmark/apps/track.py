@@ -14,9 +14,9 @@ says ``"ambiguous"`` and lists them.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
-import shutil
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -36,9 +36,9 @@ from ..pose import (
 )
 from ..pose.motion import BIAS_STD, BIAS_WALK, DRIFT, SCALE_STD, SLIP, TURN_SLIP, Odometry
 from ..recognition import Recognizer
-from ..sources import MAX_PIXELS, CapturedFrame, SourceError, open_source
+from ..sources import MAX_PIXELS, CapturedFrame, open_source
 from ..sources.bags import BagWriter, read_odometry
-from ..targets import builtin_targets
+from ..targets import builtin_targets, load_target
 
 __all__ = [
     "DETECTIONS_TOPIC",
@@ -58,25 +58,32 @@ DETECTIONS_TOPIC = "/vislandmark/detections"
 """Topic of :func:`write_track`'s detections."""
 
 
-def map_targets(mark_map: MarkMap, targets=None) -> list:
-    """The targets a map's marks use, from ``targets`` (default the built-in ones).
+def map_targets(mark_map: MarkMap, targets=None, *, folder=None) -> list:
+    """The targets a map's marks use: by name from ``targets`` (default the built-in ones), or,
+    for a mark whose ``target`` is a target file (``my-outlet.yaml``, relative to ``folder``,
+    the map file's folder), loaded from it under that name, which its detections then carry.
 
     Raises
     ------
     ValueError
-        A mark's target is none of ``targets``; the message names the mark, its target and
-        the known targets.
+        A mark's target is none of ``targets`` nor a readable target file; the message names
+        the mark, its target and the known targets.
     """
     known = list(builtin_targets() if targets is None else targets)
-    names = {t.name for t in known}
+    by_name = {t.name: t for t in known}
     for m in mark_map.marks:
-        if m.target not in names:
-            raise ValueError(
-                f"map mark {m.id!r} uses target {m.target!r}, which no target defines (known: "
-                f"{', '.join(sorted(names))}); give its target file with --target"
-            )
+        if m.target in by_name:
+            continue
+        if m.target.endswith((".yaml", ".yml")):
+            path = Path(folder or ".") / m.target
+            by_name[m.target] = dataclasses.replace(load_target(path), name=m.target)
+            continue
+        raise ValueError(
+            f"map mark {m.id!r} uses target {m.target!r}, which no target defines (known: "
+            f"{', '.join(sorted(by_name))}); give its target file with --target"
+        )
     wanted = {m.target for m in mark_map.marks}
-    return [t for t in known if t.name in wanted]
+    return [t for name, t in by_name.items() if name in wanted]
 
 
 def map_recognizer(mark_map: MarkMap, camera: Camera, targets=None) -> Recognizer:
@@ -254,7 +261,8 @@ def write_track(
         What to create, new: ``NAME.bag`` a ROS 1 bag file; ``NAME.mcap`` one MCAP file (ROS 2
         messages, as ``ros2 bag play NAME.mcap`` and Foxglove read it); any other name a ROS 2
         bag folder (:class:`~vislandmark.sources.bags.BagWriter`: MCAP storage, or sqlite3
-        with ``format="rosbag2"``).
+        with ``format="rosbag2"``). Written whole or not at all: records that end in an
+        exception (Ctrl-C included) leave no bag.
     format : {"mcap", "rosbag2", "rosbag1"} or None
         None: from the name.
 
@@ -263,19 +271,7 @@ def write_track(
     int
         Poses written.
     """
-    path = Path(path)
-    if path.suffix.lower() == ".mcap" and format in (None, "mcap"):
-        if path.exists():
-            raise SourceError(str(path), "already exists: a bag is written only as new")
-        folder = path.with_name(path.name + ".partial")
-        try:
-            count = _write_track(records, folder, "mcap", frame_id, camera_frame)
-            (inner,) = folder.glob("*.mcap")
-            inner.replace(path)
-        finally:
-            shutil.rmtree(folder, ignore_errors=True)
-        return count
-    return _write_track(records, path, format, frame_id, camera_frame)
+    return _write_track(records, Path(path), format, frame_id, camera_frame)
 
 
 def _write_track(records, path, format, frame_id, camera_frame) -> int:

@@ -71,14 +71,35 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the reader of our output went away (| head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
-    except (InputError, ValueError, TypeError, OSError, ImportError) as exc:
+    except (InputError, ValueError, TypeError, OSError, ImportError, SystemError) as exc:
         # ValueError covers the library's file errors (TargetFileError, ImageFileError),
         # OSError its SourceError and the files that cannot be opened or written
+        if _from_interrupt(exc):
+            return _interrupted()
+        if isinstance(exc, SystemError):
+            raise
         print_error(exc)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG}: interrupted\n")
-        return EXIT_INTERRUPTED
+        return _interrupted()
+
+
+def _interrupted() -> int:
+    sys.stderr.write(f"{PROG}: interrupted\n")
+    return EXIT_INTERRUPTED
+
+
+def _from_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised while a KeyboardInterrupt was being handled: a Ctrl-C inside
+    a compiled kernel surfaces as ``SystemError: CPUDispatcher(...) returned a result with an
+    exception set``, or inside NumPy as another error."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
+import importlib.util
+import os
+import re
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -57,6 +61,15 @@ def display_name(path: str | Path) -> str:
     return escape(path)
 
 
+def in_option_terms(error: object, options: dict[str, str]) -> str:
+    """A library error's message with each ``The parameter `NAME``` it names written as the
+    command-line option ``options[NAME]`` that gave it (``{"box": "--box"}``)."""
+    text = str(error)
+    for name, option in options.items():
+        text = text.replace(f"The parameter `{name}`", option)
+    return text
+
+
 def print_error(message: object) -> None:
     """Write ``vislandmark: error: MESSAGE`` on stderr as one escaped line."""
     sys.stderr.write(f"{PROG}: error: {escape(message)}\n")
@@ -70,11 +83,39 @@ def print_warning(message: object) -> None:
 
 
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr and exit status 2."""
+    """An argument parser whose errors are one line on stderr and exit status 2, and which
+    takes a value that starts like a negative number (``--prior -0.5,1,3``) as the value."""
 
     def error(self, message: str) -> None:  # noqa: D102
         print_error(f"{message} (see '{self.prog} --help')")
         sys.exit(EXIT_BAD_INPUT)
+
+    def parse_known_args(self, args=None, namespace=None):  # noqa: D102
+        words = sys.argv[1:] if args is None else list(args)
+        return super().parse_known_args(join_negative_values(words), namespace)
+
+
+NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.eE+-]*(,\s*-?\.?\d[\d.eE+-]*)*,?$")
+"""A word that is numbers separated by commas, the first negative (``-0.5,1,3``)."""
+
+
+def join_negative_values(words: list[str]) -> list[str]:
+    """``--opt -0.5,1,3`` written as ``--opt=-0.5,1,3``, which argparse would otherwise read as
+    an unknown option ``-0.5,1,3``; a lone negative number (``-3``) argparse already takes."""
+    joined: list[str] = []
+    for word in words:
+        previous = joined[-1] if joined else ""
+        if (
+            "," in word
+            and NEGATIVE_VALUE.match(word)
+            and previous.startswith("--")
+            and previous != "--"
+            and "=" not in previous
+        ):
+            joined[-1] = f"{previous}={word}"
+        else:
+            joined.append(word)
+    return joined
 
 
 # ---------------------------------------------------------------------------------------------
@@ -111,6 +152,7 @@ def add_recognition_options(p: argparse.ArgumentParser, *, targets: bool = True)
             help="a built-in target name or a target file (repeatable); default: every "
             "built-in target",
         )
+        add_added_target_option(group)
     group.add_argument(
         "--table",
         metavar="FILE",
@@ -138,20 +180,51 @@ def table_from(args: argparse.Namespace) -> LogTable:
     return LogTable.load(args.table) if args.table else LogTable.thesis()
 
 
+def add_added_target_option(group) -> None:
+    """--add-target FILE: a target looked for besides the built-in ones (or --target's)."""
+    group.add_argument(
+        "--add-target",
+        action="append",
+        metavar="NAME_OR_FILE",
+        default=None,
+        help="a target file (or built-in name) looked for besides the built-in targets, or "
+        "besides those of --target (repeatable)",
+    )
+
+
 def targets_from(args: argparse.Namespace) -> list[Target]:
-    """The targets of ``--target`` (every built-in one without it); two with one name refused."""
-    if not args.target:
+    """The targets of ``--target`` (every built-in one without it) and of ``--add-target``;
+    two with one name refused."""
+    given = list(args.target or ())
+    added = list(getattr(args, "add_target", None) or ())
+    if not given and not added:
         return builtin_targets()
-    targets = [resolve_target(t) for t in args.target]
+    options = [f"--target {t}" for t in given] + [f"--add-target {t}" for t in added]
+    chosen = [(option, resolve_target(t)) for option, t in zip(options, given + added)]
+    if not given:
+        chosen = [(f"the built-in target {t.name}", t) for t in builtin_targets()] + chosen
+    return _one_per_name(chosen)
+
+
+def targets_with_builtins(args: argparse.Namespace) -> list[Target]:
+    """The targets of ``--target`` and ``--add-target`` and every built-in one whose name
+    they do not take: what a map's marks may use (a map says which it wants)."""
+    given = targets_from(args) if args.target or getattr(args, "add_target", None) else []
+    names = {t.name for t in given}
+    return given + [t for t in builtin_targets() if t.name not in names]
+
+
+def _one_per_name(chosen: list[tuple[str, Target]]) -> list[Target]:
+    """The targets of (option, target) pairs; two with one name refused, naming both."""
     given: dict[str, str] = {}
-    for option, target in zip(args.target, targets):
+    for option, target in chosen:
         if target.name in given:
             raise InputError(
-                f"--target {option}: target name {target.name!r} is also given by "
-                f"--target {given[target.name]}; each target needs its own name"
+                f"{option}: target name {target.name!r} is also given by {given[target.name]}; "
+                "each target needs its own name"
             )
         given[target.name] = option
-    return targets
+    return [target for _, target in chosen]
 
 
 def recognizer_from(
@@ -193,23 +266,49 @@ def add_progress_option(p: argparse.ArgumentParser) -> None:
 
 
 def add_out_option(
-    p: argparse.ArgumentParser, metavar: str, help: str, *, default: str | None = None
+    p: argparse.ArgumentParser,
+    metavar: str,
+    help: str,
+    *,
+    default: str | None = None,
+    force: bool = True,
 ) -> None:
-    """-o/--out: where the command's output goes."""
+    """-o/--out: where the command's output goes; with ``force``, --force too (an output that
+    exists is refused without it, :func:`check_new_output`)."""
     p.add_argument("-o", "--out", metavar=metavar, default=default, help=help)
+    if force:
+        add_force_option(p)
+
+
+def add_force_option(p: argparse.ArgumentParser, what: str = "-o/--out") -> None:
+    """--force: replace an output that exists, which is otherwise refused."""
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help=f"replace {what} when it exists (without --force an existing output is refused)",
+    )
+
+
+def check_new_output(path: str | os.PathLike | None, force: bool, option: str = "-o/--out"):
+    """Refuse an output that exists unless ``force``: the one rule of every command's -o."""
+    if path is None or os.fspath(path) == "-" or force or not os.path.lexists(path):
+        return
+    raise InputError(f"{option} {display_name(path)}: already exists; give --force to replace it")
 
 
 def add_text_out_option(p: argparse.ArgumentParser) -> None:
-    """-o/--out FILE for a command that prints its results."""
+    """-o/--out FILE for a command that prints its results, and --force."""
     add_out_option(p, "FILE", "write what would be printed on stdout to FILE instead")
 
 
 @contextlib.contextmanager
-def open_output(path: str | None) -> Iterator[TextIO]:
-    """A text stream for ``-o/--out``: the file (created or emptied), or stdout without one."""
+def open_output(path: str | None, force: bool = False) -> Iterator[TextIO]:
+    """A text stream for ``-o/--out``: the file (created, or emptied with ``force``), or stdout
+    without one."""
     if path is None or path == "-":
         yield sys.stdout
         return
+    check_new_output(path, force)
     try:
         stream = open(path, "w", encoding="utf-8")  # noqa: SIM115
     except OSError as exc:
@@ -222,6 +321,8 @@ def open_output(path: str | None) -> Iterator[TextIO]:
 
 def make_folder(folder: Path, option: str) -> None:
     """Create an output folder, or say which option named one that cannot be made."""
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{option} {display_name(folder)}: is a file; expected a folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -318,15 +419,146 @@ def odometry_from(args: argparse.Namespace, *, required: bool = False):
 
 
 def open_drive(args: argparse.Namespace, bits: int, max_pixels: int):
-    """The recording ``args.source`` (``--topic``) opened, and its progress bar on stderr
-    (``--progress``)."""
-    source = open_source(args.source, bits=bits, topic=args.topic, max_pixels=max_pixels)
+    """The recording ``args.source`` (``--topic``, ``--fps``) opened, and its progress bar on
+    stderr (``--progress``)."""
+    fps = getattr(args, "fps", None)
+    if fps is not None and not 0 < fps < float("inf"):
+        raise InputError(f"--fps {fps}: expected frames per second > 0")
+    try:
+        source = open_source(
+            args.source, bits=bits, topic=args.topic, max_pixels=max_pixels, fps=fps
+        )
+    except OSError as exc:
+        if fps is not None and "fps is for image files" in str(exc):
+            raise InputError(
+                f"--fps: {display_name(args.source)} is not a folder of images; its frames "
+                "carry their own stamps"
+            ) from None
+        raise
     bar = ProgressBar(
         source.total,
         label=Path(source.name).name or source.name,
         enabled=args.progress,
         stream=sys.stderr,
     )
+    return source, bar
+
+
+def add_fps_option(p: argparse.ArgumentParser) -> None:
+    """--fps N: the frame rate of a folder of images, which carries no stamps."""
+    p.add_argument(
+        "--fps",
+        type=float,
+        metavar="N",
+        help="frames per second of a folder of images (image files carry no recording time): "
+        "frame i is stamped i / N seconds; without it a folder's frames are stamped with when "
+        "they are read",
+    )
+
+
+def check_drive_stamps(source, odometry, name: str) -> None:
+    """One warning line when the frames' stamps cannot be the recording's: a folder of images
+    without --fps (stamped with when each is read), or frames whose stamps lie outside the
+    odometry's time span."""
+    if source.kind == "images" and source.fps is None:
+        print_warning(
+            f"{display_name(name)}: image files carry no recording time, so each frame is "
+            "stamped with when it is read, not when it was taken; give --fps (the recording's "
+            "frame rate)"
+        )
+        return
+    if odometry is None or source.kind != "images" or not source.total:
+        return
+    first, last = 0.0, (source.total - 1) / source.fps
+    start, end = float(odometry.stamp[0]), float(odometry.stamp[-1])
+    if last < start or first > end:
+        print_warning(
+            f"{display_name(name)}: the frames' stamps ({first:g} to {last:g} s at --fps "
+            f"{source.fps:g}) lie outside the odometry's ({start:.3f} to {end:.3f} s): they "
+            "cannot be the recording's"
+        )
+
+
+CAMERA_BESIDE = "camera.yaml"
+"""The camera file ``track`` and ``survey`` use when it is beside the recording (``demo
+--drive`` writes it) and no --camera is given."""
+
+
+def drive_camera_from(args: argparse.Namespace) -> tuple[Camera, str | None]:
+    """The camera of --camera; without it, the :data:`CAMERA_BESIDE` file beside the
+    recording ``args.source`` (said in one line on stderr), or the thesis's; and what the
+    messages call it (None: the thesis's)."""
+    if args.camera:
+        return Camera.load(args.camera), f"--camera {display_name(args.camera)}"
+    beside = Path(args.source).parent / CAMERA_BESIDE
+    if not beside.is_file() or is_bag(beside):
+        return Camera.thesis(), None
+    camera = Camera.load(beside)
+    sys.stderr.write(
+        f"{PROG}: using the camera file {display_name(beside)} beside "
+        f"{display_name(args.source)} (--camera chooses another)\n"
+    )
+    return camera, f"the camera file {display_name(beside)}"
+
+
+def add_drive_options(p: argparse.ArgumentParser, *, prior: str, json: str) -> None:
+    """The options of a command over a recorded drive (``track``, ``survey``): --topic, the
+    odometry, --camera, --fps, --prior (``prior`` its help), --sigma, the recognition options,
+    --max-pixels, --json (``json`` its help), --progress and --force."""
+    add_topic_option(p)
+    add_odometry_options(p)
+    add_camera_option(p)
+    add_fps_option(p)
+    add_prior_option(p, prior)
+    add_sigma_option(p)
+    add_recognition_options(p)
+    add_max_pixels_option(p)
+    add_json_option(p, json)
+    add_progress_option(p)
+    add_force_option(p)
+
+
+@dataclasses.dataclass(frozen=True)
+class DriveArgs:
+    """What the options of :func:`add_drive_options` say, checked.
+
+    Attributes
+    ----------
+    camera : Camera
+        --camera's, the camera file beside the recording, or the thesis's.
+    camera_name : str
+        What the messages call it.
+    prior : Pose or None
+        The --prior pose.
+    sigma : float
+        The bearing noise, radians.
+    max_pixels : int
+    """
+
+    camera: Camera
+    camera_name: str
+    prior: Pose | None
+    sigma: float
+    max_pixels: int
+
+
+def drive_args(args: argparse.Namespace) -> DriveArgs:
+    """The checked values of the drive options (:func:`add_drive_options`)."""
+    camera, name = drive_camera_from(args)
+    return DriveArgs(
+        camera,
+        name or "the default (thesis) camera",
+        prior_from(args),
+        sigma_from(args),
+        max_pixels_from(args),
+    )
+
+
+def open_recording(args: argparse.Namespace, bits: int, max_pixels: int, odometry):
+    """:func:`open_drive`, then one warning line when the frames' stamps cannot be the
+    recording's (:func:`check_drive_stamps`)."""
+    source, bar = open_drive(args, bits, max_pixels)
+    check_drive_stamps(source, odometry, args.source)
     return source, bar
 
 
@@ -443,6 +675,22 @@ def parse_pair(text: str, option: str, form: str = "WxH", lo: int = 1, hi: int =
 def plot_size(text: str, option: str = "--plot-size") -> tuple[int, int]:
     """A figure's size ``WxH``, pixels, 100 to 8000 each."""
     return parse_pair(text, option, "WxH in pixels", 100, 8000)
+
+
+def require_plotting(option: str = "--plot") -> None:
+    """Refuse ``option`` before any work when matplotlib is not installed, with the hint."""
+    if importlib.util.find_spec("matplotlib") is None:
+        raise InputError(f"{option} needs matplotlib: pip install 'vislandmark[plot]'")
+
+
+def add_plot_options(p: argparse.ArgumentParser, help: str, size: str) -> None:
+    """--plot FILE (``help`` says what it draws) and --plot-size WxH (default ``size``)."""
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help=f"{help} (needs the plot extra: pip install 'vislandmark[plot]')",
+    )
+    add_plot_size_option(p, size)
 
 
 def add_plot_size_option(p: argparse.ArgumentParser, default: str) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..apps import RecognizerSpec, run_batch
+from ..targets import builtin_targets
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -48,7 +49,7 @@ def add_parser(sub) -> None:
         help="a folder or a glob pattern of images, or a bag (.bag, .mcap, .db3, a ROS 2 folder)",
     )
     add_topic_option(p)
-    add_out_option(p, "FILE", "the JSON-lines file to write (required)")
+    add_out_option(p, "FILE", "the JSON-lines file to write (required)", force=False)
     add_deprecated_alias(p, "--output", "-o/--out", "out")
     add_recognition_options(p)
     p.add_argument(
@@ -80,8 +81,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("-o/--out: required, the JSON-lines file to write")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be 1 or more, got {args.workers}")
-    targets_from(args)  # a doubled target name is refused naming its two --target options
-    spec = RecognizerSpec(tuple(args.target or ()), args.table, args.threshold, args.min_contrast)
+    targets_from(args)  # a doubled target name is refused naming its two options
+    names = tuple(args.target or ())
+    if args.add_target:
+        names = (names or tuple(t.name for t in builtin_targets())) + tuple(args.add_target)
+    spec = RecognizerSpec(names, args.table, args.threshold, args.min_contrast)
     summary = run_batch(
         args.inputs,
         spec,

@@ -18,6 +18,7 @@ from ._options import (
     InputError,
     Parser,
     add_out_option,
+    check_new_output,
     display_name,
     parse_box,
     parse_numbers,
@@ -211,6 +212,7 @@ def _add_intrinsics(steps) -> None:
 
 def run_response(args: argparse.Namespace) -> int:
     """Build the log table from a series of images or a written table; print and write it."""
+    check_new_output(args.out, args.force)
     images = apertures = None
     if args.table:
         if args.images or args.apertures or args.area or args.debevec:
@@ -279,6 +281,7 @@ def _print_response(result, source: str) -> None:
 
 def run_intrinsics(args: argparse.Namespace) -> int:
     """Calibrate the lens from chessboard photographs; print and write the camera."""
+    check_new_output(args.out, args.force)
     board = parse_pair(args.board, "--board", "COLSxROWS", 2, 100)
     images = read_series(args.images)
     result = calibrate_intrinsics(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,7 @@ from ..synth import FeatureTruth, MarkTruth
 from ..synth.drive import simulate_drive
 from ..targets import builtin_targets
 from ._options import (
+    CAMERA_BESIDE,
     EXIT_OK,
     InputError,
     add_out_option,
@@ -55,14 +57,17 @@ def add_parser(sub) -> None:
             "line-analysis figure and the scene's map into -o/--out. With --drive: simulates a "
             f"{DRIVE_SECONDS:g} s shuttle drive through the lab at {DRIVE_FPS:g} frames/s "
             "(a slow camera's rate, to keep rendering to about 25 s) with odometry 3%% long "
-            "and drifting 3°/m, writes it as drive/ (a ROS 2 MCAP bag) with map.yaml, runs "
+            "and drifting 3°/m, writes it as drive/ (a ROS 2 MCAP bag) with map.yaml and "
+            "camera.yaml (the camera, with its mount height), runs "
             "track on it and prints the error table against the truth, beside odometry alone."
         ),
     )
     add_out_option(
         p,
         "DIR",
-        "folder for frame.png, overlay.png, line.png and map.yaml (default ./demo-out)",
+        "folder for frame.png, overlay.png, line.png and map.yaml, with --drive drive/, "
+        "map.yaml and camera.yaml; its files are replaced, drive/ only with --force "
+        "(default ./demo-out)",
         default="demo-out",
     )
     p.add_argument(
@@ -169,11 +174,18 @@ def run_drive(args: argparse.Namespace, sigma: float) -> int:
     out = Path(args.out)
     make_folder(out, "-o/--out")
     bag = out / "drive"
-    if bag.exists():
-        raise InputError(f"-o/--out {display_name(out)}: holds a drive/ already; remove it")
+    if bag.exists() and not args.force:
+        raise InputError(
+            f"-o/--out {display_name(out)}: holds a drive/ already; give --force to replace it"
+        )
     drive = simulate_drive(DRIVE_SECONDS, DRIVE_FPS, seed=args.seed)
     mark_map = drive.mark_map()
     mark_map.save(out / "map.yaml")
+    drive.camera.save(out / CAMERA_BESIDE)
+    if bag.is_dir():
+        shutil.rmtree(bag)
+    elif bag.exists():
+        bag.unlink()
     p = drive.params
     print(
         f"simulated drive: {DRIVE_SECONDS:g} s at {DRIVE_FPS:g} frames/s ({len(drive)} frames), "
@@ -215,7 +227,11 @@ def run_drive(args: argparse.Namespace, sigma: float) -> int:
             f"  {name:<16} {np.median(d):9.2f} {np.percentile(d, 95):7.2f} {d.max():7.2f} "
             f"{np.median(h):16.3f} {np.percentile(h, 95):13.3f}"
         )
-    print(f"wrote {display_name(bag)} and {display_name(out / 'map.yaml')}")
+    print(
+        f"wrote {display_name(bag)}, {display_name(out / 'map.yaml')} and "
+        f"{display_name(out / CAMERA_BESIDE)} (the camera, which track and survey use beside "
+        "the drive)"
+    )
     return EXIT_OK
 
 

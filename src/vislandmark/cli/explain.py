@@ -14,15 +14,17 @@ from ._options import (
     EXIT_OK,
     InputError,
     add_json_option,
-    add_plot_size_option,
+    add_plot_options,
     add_recognition_options,
     add_text_out_option,
     display_name,
+    in_option_terms,
     open_output,
     parse_box,
     plot_size,
     print_error,
     recognizer_from,
+    require_plotting,
 )
 
 
@@ -49,13 +51,12 @@ def add_parser(sub) -> None:
         "one JSON object per image on its own line: image, target, stage, criterion, edge, "
         "value, allowed, message, axis, alternative, lines, area",
     )
-    p.add_argument(
-        "--plot",
-        metavar="FILE",
-        help="draw the box with each row coloured by the criterion that stopped the search "
-        "there, to a PNG (one image; needs the plot extra: pip install 'vislandmark[plot]')",
+    add_plot_options(
+        p,
+        "draw the box with each row coloured by the criterion that stopped the search there, "
+        "to a PNG (one image)",
+        "900x600",
     )
-    add_plot_size_option(p, "900x600")
     add_text_out_option(p)
     p.set_defaults(run=run)
 
@@ -65,19 +66,21 @@ def run(args: argparse.Namespace) -> int:
     if args.plot and len(args.images) > 1:
         raise InputError("--plot draws one image; give one IMAGE")
     size = plot_size(args.plot_size)
+    if args.plot:
+        require_plotting()
     if not args.target or len(args.target) != 1:
         raise InputError("explain takes one --target NAME_OR_FILE")
     target = resolve_target(args.target[0])
     recognizer = recognizer_from(args, frames=len(args.images))
     box = parse_box(args.box, "--box") if args.box else None
     failed = False
-    with open_output(args.out) as out:
+    with open_output(args.out, args.force) as out:
         for name in args.images:
             try:
                 frame = read_image(name, bits=recognizer.table.bits)
                 why = explain(recognizer, frame, target, box)
             except (ValueError, TypeError) as exc:
-                print_error(exc)
+                print_error(in_option_terms(exc, {"box": "--box"}))
                 failed = True
                 continue
             if args.json:

@@ -14,8 +14,10 @@ from ._options import (
     add_recognition_options,
     add_text_out_option,
     display_name,
+    in_option_terms,
     open_output,
     plot_size,
+    require_plotting,
     table_from,
 )
 
@@ -71,16 +73,21 @@ def run(args: argparse.Namespace) -> int:
     table = table_from(args)
     frame = read_image(args.image, bits=table.bits)
     axis, index = ("rows", args.row) if args.row is not None else ("cols", args.col)
-    analysis = analyse_line(
-        frame,
-        index,
-        axis=axis,
-        table=table,
-        threshold=args.threshold,
-        min_contrast=args.min_contrast,
-    )
+    if args.plot:
+        require_plotting()
+    try:
+        analysis = analyse_line(
+            frame,
+            index,
+            axis=axis,
+            table=table,
+            threshold=args.threshold,
+            min_contrast=args.min_contrast,
+        )
+    except ValueError as exc:
+        raise InputError(in_option_terms(exc, {"row": "--row", "col": "--col"})) from None
     span = line_span(args.start, args.stop, analysis.profile.shape[0])
-    with open_output(args.out) as out:
+    with open_output(args.out, args.force) as out:
         print(format_line(analysis, span), file=out)
         if args.plot:
             save_line_plot(analysis, args.plot, size, span)

@@ -78,10 +78,10 @@ def run(args: argparse.Namespace) -> int:
     prior = prior_from(args)
     sigma = sigma_from(args)
     max_pixels = max_pixels_from(args)
-    recognizer = recognizer_from(args, camera)
+    recognizer = recognizer_from(args, camera, frames=len(args.images))
     failed: list[str] = []
     said: set = set()
-    with open_output(args.out) as out:
+    with open_output(args.out, args.force) as out:
         for name, _, result, _ in recognize_each(args.images, recognizer, failed, max_pixels):
             height, width = result.shape
             fitted = camera_for_frame(camera, width, height, args.camera, said)

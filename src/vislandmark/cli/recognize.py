@@ -78,8 +78,10 @@ def run(args: argparse.Namespace) -> int:
     recognizer = recognizer_from(args, frames=None if bags else len(images))
     max_pixels = max_pixels_from(args)
     names = overlay_names(args.images) if args.overlay else {}
+    if args.overlay:
+        make_folder(Path(args.overlay), "--overlay")
     failed: list[str] = []
-    with open_output(args.out) as out:
+    with open_output(args.out, args.force) as out:
         for name in args.images:
             if is_bag(name):
                 found = _bag_frames(name, recognizer, args.topic, max_pixels, failed)

@@ -7,29 +7,23 @@ import json
 from pathlib import Path
 
 from ..apps.survey import survey
+from ..apps.track import map_targets
 from ..mapping import save_survey_plot
 from ..pose import MarkMap
 from ._options import (
     EXIT_OK,
     InputError,
-    add_camera_option,
-    add_json_option,
-    add_max_pixels_option,
-    add_odometry_options,
-    add_prior_option,
-    add_progress_option,
-    add_recognition_options,
-    add_sigma_option,
-    add_topic_option,
-    camera_from,
+    add_drive_options,
+    check_new_output,
     display_name,
-    max_pixels_from,
+    drive_args,
     odometry_from,
-    open_drive,
+    open_recording,
     print_warning,
-    prior_from,
     recognizer_from,
-    sigma_from,
+    require_plotting,
+    targets_from,
+    targets_with_builtins,
 )
 
 
@@ -63,51 +57,47 @@ def add_parser(sub) -> None:
         metavar="FILE",
         help="map file of the marks already surveyed (may be left out with --prior)",
     )
-    add_prior_option(p, "the drive's start pose (needed without --known)")
-    add_topic_option(p)
-    add_odometry_options(p)
-    add_camera_option(p)
-    add_sigma_option(p)
-    add_recognition_options(p)
-    add_max_pixels_option(p)
-    add_json_option(p, "the report as one JSON object")
+    add_drive_options(
+        p,
+        prior="the drive's start pose (needed without --known)",
+        json="the report as one JSON object",
+    )
     p.add_argument("-o", "--out", required=True, metavar="MAP", help="the map file to write (YAML)")
     p.add_argument(
         "--plot",
         metavar="FILE",
         help="also draw the path and the marks with their 2-sigma ellipses (PNG; the plot extra)",
     )
-    add_progress_option(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Survey the source and write the map."""
     known = MarkMap.load(args.known) if args.known else None
-    prior = prior_from(args)
-    if known is None and prior is None:
+    drive = drive_args(args)
+    if known is None and drive.prior is None:
         raise InputError("give --known (the marks already surveyed) or --prior (the start pose)")
     out = Path(args.out)
-    if out.exists():
-        raise InputError(f"-o/--out {display_name(out)}: already exists")
-    camera = camera_from(args)
-    recognizer = recognizer_from(args, camera)
+    check_new_output(out, args.force)
+    if args.plot:
+        require_plotting()
+    recognizer = recognizer_from(args, drive.camera, _survey_targets(args, known))
     odometry = odometry_from(args, required=True)
     if odometry is None:
         raise InputError(
             f"{display_name(args.source)}: a survey needs the drive's odometry "
             "(--odom-topic or --odom-csv)"
         )
-    source, bar = open_drive(args, recognizer.table.bits, max_pixels_from(args))
+    source, bar = open_recording(args, recognizer.table.bits, drive.max_pixels, odometry)
     try:
         result = survey(
             source,
             known,
-            camera=camera,
+            camera=drive.camera,
             recognizer=recognizer,
             odometry=odometry,
-            prior=prior,
-            sigma=sigma_from(args),
+            prior=drive.prior,
+            sigma=drive.sigma,
             on_note=print_warning,
             on_frame=lambda i: bar.update(i + 1),
         )
@@ -123,3 +113,17 @@ def run(args: argparse.Namespace) -> int:
         print(result.summary())
         print(f"wrote {display_name(out)}")
     return EXIT_OK
+
+
+def _survey_targets(args: argparse.Namespace, known: MarkMap | None) -> list:
+    """The targets looked for: --target's (every built-in one without it), --add-target's and
+    those of the known map's marks (a mark's target file, relative to the map's folder)."""
+    chosen = targets_from(args)
+    if known is None:
+        return chosen
+    try:
+        mapped = map_targets(known, targets_with_builtins(args), folder=Path(args.known).parent)
+    except ValueError as exc:
+        raise InputError(f"--known {display_name(args.known)}: {exc}") from None
+    names = {t.name for t in chosen}
+    return chosen + [t for t in mapped if t.name not in names]

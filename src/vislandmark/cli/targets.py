@@ -10,11 +10,12 @@ from ..viz import format_target, plot_target
 from ._options import (
     EXIT_OK,
     InputError,
-    add_plot_size_option,
+    add_plot_options,
     add_text_out_option,
     display_name,
     open_output,
     plot_size,
+    require_plotting,
 )
 
 
@@ -38,13 +39,9 @@ def add_parser(sub) -> None:
         "5.5): every edge's side, distance (pixels) or ratio, direction, contrast and level "
         "(log levels)",
     )
-    p.add_argument(
-        "--plot",
-        metavar="FILE",
-        help="with --show, draw the ideal profile with its tolerances to a PNG "
-        "(needs the plot extra: pip install 'vislandmark[plot]')",
+    add_plot_options(
+        p, "with --show, draw the ideal profile with its tolerances to a PNG", "900x500"
     )
-    add_plot_size_option(p, "900x500")
     add_text_out_option(p)
     p.set_defaults(run=run)
 
@@ -54,7 +51,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot and not args.show:
         raise InputError("--plot goes with --show NAME")
     size = plot_size(args.plot_size)
-    with open_output(args.out) as out:
+    if args.plot:
+        require_plotting()
+    with open_output(args.out, args.force) as out:
         if args.schema:
             print(json.dumps(target_schema(), indent=2, ensure_ascii=False), file=out)
         elif args.show:

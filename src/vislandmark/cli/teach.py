@@ -14,6 +14,7 @@ from ._options import (
     InputError,
     add_out_option,
     add_recognition_options,
+    check_new_output,
     display_name,
     parse_box,
     print_error,
@@ -96,6 +97,9 @@ def run(args: argparse.Namespace) -> int:
     examples."""
     table = table_from(args)
     named = examples_from(args, table.bits)
+    out = Path(args.out or args.alternative or f"{args.name}.yaml")
+    if args.out or not args.alternative:  # --alternative alone updates its own file
+        check_new_output(out, args.force, "-o/--out" if args.out else "the target file")
     examples = [(read_image(image, bits=table.bits), box) for image, box in named]
     teaching = teach(
         examples, args.name, table=table, threshold=args.threshold, min_contrast=args.min_contrast
@@ -104,9 +108,6 @@ def run(args: argparse.Namespace) -> int:
     if args.alternative:
         base = load_target(args.alternative)
         taught = dataclasses.replace(base, horizontal=base.horizontal + taught.horizontal)
-        out = Path(args.out or args.alternative)
-    else:
-        out = Path(args.out or f"{args.name}.yaml")
     try:
         save_target(taught, out)
     except OSError as exc:

@@ -10,34 +10,24 @@ import sys
 import time
 from pathlib import Path
 
+from ..apps.interrupt import FrameInterrupt
 from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
-from ..targets import builtin_targets
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
     EXIT_OK,
     InputError,
-    add_camera_option,
-    add_json_option,
-    add_max_pixels_option,
-    add_odometry_options,
-    add_prior_option,
-    add_progress_option,
-    add_recognition_options,
-    add_sigma_option,
-    add_topic_option,
-    camera_from,
+    add_drive_options,
+    check_new_output,
     display_name,
-    max_pixels_from,
+    drive_args,
     odometry_from,
-    open_drive,
+    open_recording,
     print_error,
     print_warning,
-    prior_from,
     recognizer_from,
-    sigma_from,
-    targets_from,
+    targets_with_builtins,
 )
 
 
@@ -79,14 +69,11 @@ def add_parser(sub) -> None:
         metavar="FILE",
         help="YAML map of the marks (see docs/formats.md, 'The map file')",
     )
-    add_topic_option(p)
-    add_odometry_options(p)
-    add_camera_option(p)
-    add_prior_option(p, "start pose (default: found from the frames)")
-    add_sigma_option(p)
-    add_recognition_options(p)
-    add_max_pixels_option(p)
-    add_json_option(p, "one JSON object per frame on its own line")
+    add_drive_options(
+        p,
+        prior="start pose (default: found from the frames)",
+        json="one JSON object per frame on its own line",
+    )
     p.add_argument(
         "-o",
         "--out",
@@ -95,9 +82,8 @@ def add_parser(sub) -> None:
         "file; NAME.db3 a ROS 2 bag folder NAME with sqlite3 storage; any other NAME a ROS 2 "
         "bag folder of that name with MCAP storage; with geometry_msgs/"
         "PoseWithCovarianceStamped on /vislandmark/pose and visualization_msgs/ImageMarker "
-        "on /vislandmark/detections",
+        "on /vislandmark/detections; written whole when the drive ends or Ctrl-C stops it",
     )
-    add_progress_option(p)
     p.set_defaults(run=run)
 
 
@@ -115,36 +101,31 @@ def _out_format(path: str) -> tuple[str, str | None]:
 def run(args: argparse.Namespace) -> int:
     """Track the source to its end and print a line per frame."""
     mark_map = MarkMap.load(args.map)
-    camera = camera_from(args)
-    prior = prior_from(args)
-    sigma = sigma_from(args)
-    max_pixels = max_pixels_from(args)
-    known = targets_from(args) if args.target else builtin_targets()
+    drive = drive_args(args)
     try:
-        targets = map_targets(mark_map, known)
+        targets = map_targets(mark_map, targets_with_builtins(args), folder=Path(args.map).parent)
     except ValueError as exc:
         raise InputError(f"--map {display_name(args.map)}: {exc}") from None
-    recognizer = recognizer_from(args, camera, targets)
+    recognizer = recognizer_from(args, drive.camera, targets)
     odometry = odometry_from(args)
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
-    if out_path is not None and os.path.exists(out_path):
-        raise InputError(f"-o/--out {display_name(out_path)}: already exists")
-    source, bar = open_drive(args, recognizer.table.bits, max_pixels)
+    check_new_output(out_path, args.force)
+    source, bar = open_recording(args, recognizer.table.bits, drive.max_pixels, odometry)
     counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()
-    camera_name = f"--camera {display_name(args.camera)}" if args.camera else None
+    stop = FrameInterrupt()
 
     def records():
         for rec in track(
             source,
             mark_map,
-            camera=camera,
+            camera=drive.camera,
             recognizer=recognizer,
             odometry=odometry,
-            prior=prior,
-            sigma=sigma,
+            prior=drive.prior,
+            sigma=drive.sigma,
             on_note=print_warning,
-            camera_name=camera_name or "the default (thesis) camera",
+            camera_name=drive.camera_name,
         ):
             counts["frames"] += 1
             counts["posed"] += rec.pose is not None
@@ -155,31 +136,29 @@ def run(args: argparse.Namespace) -> int:
                 print(format_record(rec), flush=True)
             bar.update(rec.frame + 1)
             yield rec
+            if stop.requested:
+                return
 
-    interrupted = False
+    written = False
     try:
-        if out_path is not None:
-            write_track(records(), out_path, out_format)
-        else:
-            for _ in records():
-                pass
-    except KeyboardInterrupt:
-        interrupted = True
+        with stop:
+            if out_path is not None:
+                write_track(records(), out_path, out_format)
+                written = True
+            else:
+                for _ in records():
+                    pass
+    except KeyboardInterrupt:  # a second Ctrl-C: the bag, if any, is not written
+        stop.requested = True
     finally:
         bar.close()
         source.close()
-    elapsed = time.perf_counter() - start
-    rate = counts["frames"] / elapsed if elapsed > 0 else 0.0
-    without = counts["frames"] - counts["posed"] - counts["ambiguous"]
-    summary = (
-        f"{display_name(args.source)}: {counts['frames']} frames, {counts['posed']} with a pose, "
-        f"{counts['ambiguous']} ambiguous, {without} without, in {elapsed:.2f} s "
-        f"({rate:.0f} frames/s)"
+    print(
+        _summary(args, counts, time.perf_counter() - start, stop.requested, written, out_path),
+        file=sys.stderr if args.json else sys.stdout,
+        flush=True,
     )
-    if out_path is not None:
-        summary += f"; wrote {display_name(out_path)}"
-    print(summary, file=sys.stderr if args.json else sys.stdout, flush=True)
-    if interrupted:
+    if stop.requested:
         return EXIT_INTERRUPTED
     if source.dropped:
         first = source.dropped[0]
@@ -189,6 +168,24 @@ def run(args: argparse.Namespace) -> int:
         )
         return EXIT_BAD_INPUT
     return EXIT_OK
+
+
+def _summary(args, counts: dict, elapsed: float, interrupted: bool, written: bool, out_path):
+    """The last line: frames with a pose, ambiguous, without; the speed; the bag written."""
+    rate = counts["frames"] / elapsed if elapsed > 0 else 0.0
+    without = counts["frames"] - counts["posed"] - counts["ambiguous"]
+    summary = (
+        f"{display_name(args.source)}: {counts['frames']} frames, {counts['posed']} with a pose, "
+        f"{counts['ambiguous']} ambiguous, {without} without, in {elapsed:.2f} s "
+        f"({rate:.0f} frames/s)"
+    )
+    if interrupted:
+        summary += "; stopped by Ctrl-C"
+    if written:
+        summary += f"; wrote {display_name(out_path)}"
+    elif out_path is not None:
+        summary += f"; {display_name(out_path)} not written"
+    return summary
 
 
 def format_record(rec) -> str:

@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         topic=args.topic,
         max_pixels=max_pixels_from(args),
     )
-    with open_output(args.out) as out:
+    with open_output(args.out, args.force) as out:
 
         def on_result(frame, result, elapsed_ms) -> None:
             if args.json:

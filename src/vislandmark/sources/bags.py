@@ -11,10 +11,12 @@ record, with one warning naming what was lost.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import functools
 import math
 import os
+import shutil
 import struct
 import warnings
 from collections.abc import Iterator
@@ -430,11 +432,16 @@ BAG_FORMATS = ("mcap", "rosbag2", "rosbag1")
 class BagWriter:
     """A new bag to write messages into, through ``rosbags``; a context manager.
 
+    The bag is written beside ``path`` under a hidden name (``.NAME.partial``) and moved to
+    ``path`` when it is closed; a ``with`` block left by an exception (Ctrl-C included)
+    removes it, so that ``path`` holds a whole bag or nothing.
+
     Parameters
     ----------
     path : str or path
-        Must not exist. ``"rosbag1"`` writes this file (named ``*.bag``); ``"mcap"`` and
-        ``"rosbag2"`` write a ROS 2 bag folder of this name (readers open the folder).
+        Must not exist. ``"rosbag1"`` writes this file (named ``*.bag``); ``"mcap"`` writes one
+        MCAP file when the name ends ``.mcap``, otherwise a ROS 2 bag folder of this name;
+        ``"rosbag2"`` a ROS 2 bag folder with sqlite3 storage (readers open the folder).
     format : {"mcap", "rosbag2", "rosbag1"} or None
         None: ``"rosbag1"`` for a path ending ``.bag``, otherwise ``"mcap"``.
 
@@ -458,35 +465,66 @@ class BagWriter:
             format = "rosbag1" if self.path.suffix.lower() == ".bag" else "mcap"
         if format not in BAG_FORMATS:
             raise ValueError(f"The parameter `format` must be one of {BAG_FORMATS}, got {format!r}")
-        if self.path.exists():
+        if os.path.lexists(self.path):
             raise SourceError(str(self.path), "already exists: a bag is written only as new")
         self.format = format
+        self._single = format == "mcap" and self.path.suffix.lower() == ".mcap"
+        self._staging = self.path.with_name(f".{self.path.name}.partial")
+        inner = self._staging / (self.path.stem if self._single else self.path.name)
+        try:
+            shutil.rmtree(self._staging, ignore_errors=True)
+            self._staging.mkdir()
+        except OSError as exc:
+            raise SourceError(str(self.path), f"cannot write the bag: {exc}") from None
+        self._written = inner
         if format == "rosbag1":
             self.typestore = get_typestore(Stores.ROS1_NOETIC)
-            self._writer = Writer1(self.path)
+            self._writer = Writer1(inner)
             self._serialize = self.typestore.serialize_ros1
         else:
             self.typestore = get_typestore(Stores.LATEST)
             plugin = StoragePlugin.MCAP if format == "mcap" else StoragePlugin.SQLITE3
-            self._writer = Writer2(self.path, version=9, storage_plugin=plugin)
+            self._writer = Writer2(inner, version=9, storage_plugin=plugin)
             self._serialize = self.typestore.serialize_cdr
         self._connections: dict[str, object] = {}
         try:
             self._writer.open()
         except Exception as exc:  # rosbags writer errors and OSError
+            self._discard()
             raise SourceError(str(self.path), f"cannot write the bag: {exc}") from None
 
     def __enter__(self) -> BagWriter:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self._discard()
 
     def close(self) -> None:
-        """Finish the bag (its index and metadata)."""
-        if self._writer is not None:
+        """Finish the bag (its index and metadata) and move it to :attr:`path`."""
+        if self._writer is None:
+            return
+        try:
             self._writer.close()
             self._writer = None
+            written = self._written
+            if self._single:
+                (written,) = written.glob("*.mcap")
+            if os.path.lexists(self.path):
+                raise SourceError(str(self.path), "appeared while the bag was written; kept it")
+            os.replace(written, self.path)
+        finally:
+            self._discard()
+
+    def _discard(self) -> None:
+        """Stop writing and remove what was written under the hidden name."""
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            with contextlib.suppress(Exception):
+                writer.close()
+        shutil.rmtree(self._staging, ignore_errors=True)
 
     def type(self, msgtype: str):
         """The message class of ``msgtype`` (``"sensor_msgs/msg/Image"``)."""

@@ -46,6 +46,7 @@ import numpy as np
 
 from .._gray import to_gray
 from .._validate import check_image
+from .files import quiet_opencv
 from .frames import CapturedFrame, CaptureFactory, Source, SourceError, check_size
 
 MAX_DEVICE_INDEX = 4095
@@ -100,7 +101,8 @@ class DeviceSource(Source):
         super().close()
 
     def _open(self) -> None:
-        cap = self._factory(self._target, cv2.CAP_V4L2)
+        with quiet_opencv():
+            cap = self._factory(self._target, cv2.CAP_V4L2)
         if not cap.isOpened():
             cap.release()
             raise SourceError(self.name, _device_trouble(self.name))

@@ -11,6 +11,7 @@ resizing).
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import math
 import os
@@ -163,17 +164,32 @@ def png_problem(data: np.ndarray) -> str:
     return f"a truncated PNG: it ends after its {kind} chunk ({total} bytes, no IEND chunk)"
 
 
+FFMPEG_QUIET = "-8"
+"""FFmpeg's log level AV_LOG_QUIET, given to OpenCV's FFmpeg backend through
+``OPENCV_FFMPEG_LOGLEVEL`` unless the environment sets one."""
+
+
+@contextlib.contextmanager
+def quiet_opencv() -> Iterator[None]:
+    """Hold back OpenCV's own log lines (``[ WARN:0@0.4] global cap.cpp:212 ...``) and FFmpeg's
+    (``moov atom not found``) while a file or camera is opened or decoded: the caller says
+    what is wrong in one line, naming the file."""
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", FFMPEG_QUIET)
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        yield
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+
+
 def decode(data: np.ndarray, flags: int) -> np.ndarray | None:
     """``cv2.imdecode`` of encoded data, None for empty or undecodable data, with OpenCV's own
     log lines held back (the caller says what is wrong, naming the file)."""
     if not data.size:
         return None
-    level = cv2.utils.logging.getLogLevel()
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
-    try:
+    with quiet_opencv():
         return cv2.imdecode(data, flags)
-    finally:
-        cv2.utils.logging.setLogLevel(level)
 
 
 def encoded_size(head: bytes) -> tuple[int, int] | None:
@@ -290,7 +306,11 @@ def list_images(spec: str | os.PathLike | Sequence[str | os.PathLike]) -> list[s
 
 
 class ImageSource(Source):
-    """Image files in a fixed order; an unreadable file is dropped with its index."""
+    """Image files in a fixed order; an unreadable file is dropped with its index.
+
+    Image files carry no recording time: with ``fps``, frame ``i`` is stamped ``i / fps``
+    seconds; without it, with the time since the source was opened when it was read.
+    """
 
     kind = "images"
 
@@ -302,11 +322,15 @@ class ImageSource(Source):
         bits: int,
         on_drop,
         max_pixels: int = MAX_PIXELS,
+        fps: float | None = None,
     ) -> None:
         super().__init__(name, bits=bits, on_drop=on_drop)
         self.max_pixels = check_max_pixels(max_pixels)
         self.files = list(files)
         self.total = len(self.files)
+        if fps is not None and not (isinstance(fps, (int, float)) and 0 < fps < math.inf):
+            raise ValueError(f"The parameter `fps` must be frames per second > 0, got {fps!r}")
+        self.fps = None if fps is None else float(fps)
 
     def _frames(self) -> Iterator[CapturedFrame]:
         for index, path in enumerate(self.files):
@@ -317,7 +341,8 @@ class ImageSource(Source):
             except ImageFileError as exc:
                 self._drop(index, str(exc))
                 continue
-            yield CapturedFrame(index, self._since_open(), image, str(path))
+            stamp = index / self.fps if self.fps else self._since_open()
+            yield CapturedFrame(index, stamp, image, str(path))
 
 
 class VideoSource(Source):
@@ -331,7 +356,8 @@ class VideoSource(Source):
 
     def __init__(self, name: str, *, factory: CaptureFactory, bits: int, on_drop) -> None:
         super().__init__(name, bits=bits, on_drop=on_drop)
-        self._cap = factory(name, cv2.CAP_FFMPEG)
+        with quiet_opencv():
+            self._cap = factory(name, cv2.CAP_FFMPEG)
         if not self._cap.isOpened():
             self._cap.release()
             raise SourceError(name, "not a readable video (unknown format, or corrupt)")

@@ -27,6 +27,8 @@ from .device import DeviceSource, device_path
 from .files import MAX_PIXELS, ImageSource, VideoSource, check_max_pixels, image_files
 from .frames import FRAME_SIZE, CaptureFactory, Dropped, Source, SourceError, check_size
 
+_OWN_STAMPS = "fps is for image files, which carry no stamps; this source has its own"
+
 
 def open_source(
     spec: int | str | os.PathLike,
@@ -41,6 +43,7 @@ def open_source(
     sleep: Callable[[float], None] = time.sleep,
     topic: str | None = None,
     max_pixels: int = MAX_PIXELS,
+    fps: float | None = None,
 ) -> Source:
     """Open a camera, a bag, a video file, a folder or glob of images as a source of gray frames.
 
@@ -73,6 +76,10 @@ def open_source(
         topic); refused for other sources.
     max_pixels : int
         Image files and bag messages declaring more pixels are dropped before decoding.
+    fps : float, optional
+        Frames per second of a folder, pattern or image file: frame ``i`` is stamped
+        ``i / fps`` seconds (image files carry no recording time; without it, a frame is
+        stamped with when it was read). Refused for the other sources, which have their own.
 
     Returns
     -------
@@ -102,11 +109,15 @@ def open_source(
     max_pixels = check_max_pixels(max_pixels)
     factory = capture_factory if capture_factory is not None else cv2.VideoCapture
     options = dict(on_drop=on_drop, bits=bits)
+    if isinstance(spec, (str, os.PathLike)) and is_bag(spec) and fps is not None:
+        raise SourceError(os.fspath(spec), _OWN_STAMPS)
     if isinstance(spec, (str, os.PathLike)) and is_bag(spec):
         return BagSource(spec, topic, max_pixels=max_pixels, on_drop=on_drop)
     if topic is not None:
         raise SourceError(os.fspath(spec), f"not a bag, so it has no topic {topic!r}")
     device = device_path(spec)
+    if device is not None and fps is not None:
+        raise SourceError(str(device), _OWN_STAMPS)
     if device is not None:
         return DeviceSource(
             device,
@@ -121,7 +132,9 @@ def open_source(
     text = os.fspath(spec)
     files = image_files(text)
     if files is not None:
-        return ImageSource(text, files, max_pixels=max_pixels, **options)
+        return ImageSource(text, files, max_pixels=max_pixels, fps=fps, **options)
     if not Path(text).exists():
         raise SourceError(text, "no such file, folder or device")
+    if fps is not None:
+        raise SourceError(text, _OWN_STAMPS)
     return VideoSource(text, factory=factory, **options)
