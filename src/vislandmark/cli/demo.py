@@ -21,8 +21,8 @@ from ..sources import read_odometry
 from ..synth import FeatureTruth, MarkTruth
 from ..synth.drive import simulate_drive
 from ..targets import builtin_targets
+from ._drive import CAMERA_BESIDE
 from ._options import (
-    CAMERA_BESIDE,
     EXIT_OK,
     InputError,
     add_out_option,

@@ -10,15 +10,12 @@ from ..apps.survey import survey
 from ..apps.track import map_targets
 from ..mapping import save_survey_plot
 from ..pose import MarkMap
+from ._drive import add_drive_options, drive_args, odometry_from, open_recording
 from ._options import (
     EXIT_OK,
     InputError,
-    add_drive_options,
     check_new_output,
     display_name,
-    drive_args,
-    odometry_from,
-    open_recording,
     print_warning,
     recognizer_from,
     require_plotting,

@@ -13,17 +13,14 @@ from pathlib import Path
 from ..apps.interrupt import FrameInterrupt
 from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
+from ._drive import add_drive_options, drive_args, odometry_from, open_recording
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
     EXIT_OK,
     InputError,
-    add_drive_options,
     check_new_output,
     display_name,
-    drive_args,
-    odometry_from,
-    open_recording,
     print_error,
     print_warning,
     recognizer_from,
