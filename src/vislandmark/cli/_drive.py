@@ -109,24 +109,27 @@ def add_fps_option(p: argparse.ArgumentParser) -> None:
 
 def check_drive_stamps(source, odometry, name: str) -> None:
     """One warning line when the frames' stamps cannot be the recording's: a folder of images
-    without --fps (stamped with when each is read), or frames whose stamps lie outside the
-    odometry's time span."""
-    if source.kind == "images" and source.fps is None:
+    stamped with when each is read (no --fps, no stamps for names), or frames whose stamps lie
+    outside the odometry's time span."""
+    if source.kind != "images":
+        return
+    if source.stamps is None:
         print_warning(
             f"{display_name(name)}: image files carry no recording time, so each frame is "
             "stamped with when it is read, not when it was taken; give --fps (the recording's "
-            "frame rate)"
+            "frame rate), or name the files by their stamps in seconds"
         )
         return
-    if odometry is None or source.kind != "images" or not source.total:
+    if odometry is None or not source.stamps:
         return
-    first, last = 0.0, (source.total - 1) / source.fps
+    first, last = min(source.stamps), max(source.stamps)
     start, end = float(odometry.stamp[0]), float(odometry.stamp[-1])
     if last < start or first > end:
+        how = f"at --fps {source.fps:g}" if source.fps else "from the file names"
         print_warning(
-            f"{display_name(name)}: the frames' stamps ({first:g} to {last:g} s at --fps "
-            f"{source.fps:g}) lie outside the odometry's ({start:.3f} to {end:.3f} s): they "
-            "cannot be the recording's"
+            f"{display_name(name)}: the frames' stamps ({first:.3f} to {last:.3f} s, {how}) lie "
+            f"outside the odometry's ({start:.3f} to {end:.3f} s): they cannot be the "
+            "recording's"
         )
 
 

@@ -29,6 +29,8 @@ from ._options import (
     recognize_each,
     recognizer_from,
     sigma_from,
+    targets_from,
+    with_map_targets,
 )
 
 __all__ = ["PRIOR_COVARIANCE", "add_parser", "format_location", "location_json", "run"]
@@ -78,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     prior = prior_from(args)
     sigma = sigma_from(args)
     max_pixels = max_pixels_from(args)
-    recognizer = recognizer_from(args, camera, frames=len(args.images))
+    targets = with_map_targets(targets_from(args), mark_map, args.map, "--map")
+    recognizer = recognizer_from(args, camera, targets, frames=len(args.images))
     failed: list[str] = []
     said: set = set()
     with open_output(args.out, args.force) as out:

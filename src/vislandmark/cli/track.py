@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -107,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
     odometry = odometry_from(args)
     out_path, out_format = _out_format(args.out) if args.out else (None, None)
     check_new_output(out_path, args.force)
+    if out_path is not None and args.force:
+        _remove(Path(out_path))
     source, bar = open_recording(args, recognizer.table.bits, drive.max_pixels, odometry)
     counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()
@@ -165,6 +168,14 @@ def run(args: argparse.Namespace) -> int:
         )
         return EXIT_BAD_INPUT
     return EXIT_OK
+
+
+def _remove(path: Path) -> None:
+    """Remove the output --force replaces: a bag file, or a bag folder."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    elif os.path.lexists(path):
+        path.unlink()
 
 
 def _summary(args, counts: dict, elapsed: float, interrupted: bool, written: bool, out_path):

@@ -305,11 +305,33 @@ def list_images(spec: str | os.PathLike | Sequence[str | os.PathLike]) -> list[s
     return [str(p) for p in files]
 
 
+def stamps_from_names(files: Sequence[str | os.PathLike]) -> tuple[float, ...] | None:
+    """The stamps, seconds, that the files' names are (``1700000000.125.png`` is 1700000000.125
+    s), when every name is a number of seconds >= 0 and they increase; else None."""
+    try:
+        stamps = tuple(float(Path(f).stem) for f in files)
+    except ValueError:
+        return None
+    if not stamps or not all(math.isfinite(t) and t >= 0 for t in stamps):
+        return None
+    if any(b <= a for a, b in zip(stamps, stamps[1:])):
+        return None
+    return stamps
+
+
 class ImageSource(Source):
     """Image files in a fixed order; an unreadable file is dropped with its index.
 
-    Image files carry no recording time: with ``fps``, frame ``i`` is stamped ``i / fps``
-    seconds; without it, with the time since the source was opened when it was read.
+    Image files carry no recording time. Frame ``i`` is stamped, with ``fps``, ``i / fps``
+    seconds; without it, with the number its file is named (``1700000000.125.png``: seconds)
+    when every file of the source is so named (:func:`stamps_from_names`); else with the time
+    since the source was opened when it was read.
+
+    Attributes
+    ----------
+    stamps : tuple of float or None
+        Each file's stamp, seconds, when ``fps`` or the names give them; None when the frames
+        are stamped with when they are read.
     """
 
     kind = "images"
@@ -331,6 +353,10 @@ class ImageSource(Source):
         if fps is not None and not (isinstance(fps, (int, float)) and 0 < fps < math.inf):
             raise ValueError(f"The parameter `fps` must be frames per second > 0, got {fps!r}")
         self.fps = None if fps is None else float(fps)
+        if self.fps is not None:
+            self.stamps = tuple(i / self.fps for i in range(self.total))
+        else:
+            self.stamps = stamps_from_names(self.files)
 
     def _frames(self) -> Iterator[CapturedFrame]:
         for index, path in enumerate(self.files):
@@ -341,7 +367,7 @@ class ImageSource(Source):
             except ImageFileError as exc:
                 self._drop(index, str(exc))
                 continue
-            stamp = index / self.fps if self.fps else self._since_open()
+            stamp = self.stamps[index] if self.stamps is not None else self._since_open()
             yield CapturedFrame(index, stamp, image, str(path))
 
 
