@@ -79,6 +79,30 @@ def test_unreadable_image_gives_an_error_line_and_the_batch_goes_on(folder, tmp_
     assert "error:" in summary.format()
 
 
+def test_ctrl_c_inside_an_image_lets_its_line_be_written_and_stops(folder, full_run, tmp_path):
+    import os
+    import signal
+
+    recognizer = SPEC.build()
+    real = type(recognizer).recognize
+    calls = []
+
+    class Interrupted(type(recognizer)):
+        def recognize(self, frame):
+            calls.append(1)
+            if len(calls) == 2:
+                os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C inside a kernel: mid-image
+            return real(self, frame)
+
+    recognizer.__class__ = Interrupted
+    out = tmp_path / "out.jsonl"
+    summary = run_batch(folder, recognizer, out, workers=1)
+    done = summary.processed
+    assert summary.interrupted and 1 <= done < len(SCENES)
+    assert f"interrupted with {len(SCENES) - done} images to go" in summary.format()
+    assert without_elapsed(out.read_text()) == without_elapsed(full_run[1])[:done]
+
+
 def test_interrupted_run_resumes_to_the_same_file(folder, full_run, tmp_path):
     out = tmp_path / "out.jsonl"
 

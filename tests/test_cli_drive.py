@@ -359,3 +359,26 @@ def test_the_target_file_of_a_map_mark_must_be_readable(drive_dir, tmp_path, cap
     err = capsys.readouterr().err
     assert status == EXIT_BAD_INPUT and err.count("\n") == 1
     assert f"--map {tmp_path / 'map.yaml'}:" in err and "missing.yaml" in err
+
+
+def test_ctrl_c_inside_a_frame_lets_the_frame_finish(drive_dir, tmp_path, monkeypatch, capsys):
+    import vislandmark as vl
+
+    drive, folder = drive_dir
+    real = vl.Recognizer.recognize
+    calls = []
+
+    def recognize(self, frame):
+        calls.append(1)
+        if len(calls) == 4:
+            os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C inside a kernel: mid-frame
+        return real(self, frame)
+
+    monkeypatch.setattr(vl.Recognizer, "recognize", recognize)
+    out = tmp_path / "t.mcap"
+    argv = ["track", str(folder / "drive"), "--map", str(folder / "map.yaml"), "--json"]
+    status = main([*argv, "--camera", str(_camera_file(drive, tmp_path)), "-o", str(out)])
+    captured = capsys.readouterr()
+    assert status == EXIT_INTERRUPTED and "Traceback" not in captured.err
+    assert [r["frame"] for r in _json_lines(captured.out)] == [0, 1, 2, 3]
+    assert out.is_file() and captured.err.strip().endswith(f"stopped by Ctrl-C; wrote {out}")
