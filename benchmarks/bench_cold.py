@@ -9,7 +9,9 @@ imports NumPy and OpenCV alone (the floor the package adds to):
 * ``python -c pass``; ``import numpy, cv2``; ``import vislandmark``;
 * ``vislandmark recognize one.png`` of one 512 x 480 frame (the engine as installed: NumPy for
   so small a job), and the same with ``VISLANDMARK_ENGINE=numba`` (Numba imported and the
-  frame's kernels loaded from the cache) and ``=numpy``.
+  frame's kernels loaded from the cache) and ``=numpy``;
+* ``vislandmark locate one.png --map map.yaml``, the frame's pose from the lab scene's map (the
+  engine as installed, NumPy for one image, as ``recognize``).
 
     python benchmarks/bench_cold.py [--runs N]
 """
@@ -28,6 +30,8 @@ from pathlib import Path
 import cv2
 from _common import lab_frame, print_table
 
+from vislandmark import synth
+
 SCRIPT = Path(sys.executable).with_name("vislandmark")
 VISLANDMARK = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "vislandmark.cli"]
 """The console script beside this interpreter (or the package's command line module)."""
@@ -40,6 +44,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         image = str(Path(folder) / "one.png")
         cv2.imwrite(image, lab_frame())
+        mark_map = str(Path(folder) / "map.yaml")
+        synth.lab_scene("lab")[0].mark_map().save(mark_map)
         cleared = ("VISLANDMARK_ENGINE", "PYTHONDONTWRITEBYTECODE")
         env = {k: v for k, v in os.environ.items() if k not in cleared}
         commands = {
@@ -55,6 +61,7 @@ def main() -> None:
                 [*VISLANDMARK, "recognize", image],
                 env | {"VISLANDMARK_ENGINE": "numpy"},
             ),
+            "locate one.png": ([*VISLANDMARK, "locate", image, "--map", mark_map], env),
         }
         times: dict[str, list[float]] = {name: [] for name in commands}
         for run in range(args.runs + 1):
