@@ -78,7 +78,7 @@ def test_image_without_marks_is_processed_with_no_detection(capsys, tmp_path):
         ),
         (None, ["recognize", "{img}", "--target", "nosuch"], "no built-in target named"),
         (None, ["recognize", "{img}", "--table", "{tmp}/none.yaml"], "none.yaml: no such file"),
-        (None, ["recognize", "{img}", "--threshold", "-3"], "`threshold` must be in"),
+        (None, ["recognize", "{img}", "--threshold", "-3"], "--threshold must be in"),
         (None, ["recognize"], "required: IMAGE"),
         (None, ["frobnicate"], "invalid choice"),
     ],

@@ -215,7 +215,7 @@ def test_junk_without_a_command_exits_0_or_2(argv, capsys):
         (["recognize", "truncated.jpg"], "truncated.jpg: not a readable image"),
         (["recognize", "a\x00b"], r"a\\x00b: no such file"),
         (["watch", "99999999999999999999"], "a device index must be from 0 to 4095"),
-        (["recognize", "good.png", "--threshold", "999"], "`threshold` must be in"),
+        (["recognize", "good.png", "--threshold", "999"], "--threshold must be in"),
     ],
 )
 def test_bad_input_is_one_line_on_stderr_and_status_2(argv, message, scratch, monkeypatch, capsys):

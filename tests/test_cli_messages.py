@@ -136,3 +136,16 @@ def test_locate_of_one_image_does_not_load_the_kernels(lab, tmp_path):
     )
     status, numba_loaded, _ = done.stderr.split()[-3:]
     assert status == "0" and numba_loaded == "False", done.stderr
+
+
+def test_the_librarys_parameters_are_named_as_the_command_lines_options(lab, tmp_path, capsys):
+    frame, _ = lab
+    argv = ["teach", str(frame), "--box", "500,400,600,500", "--name", "x"]
+    assert main([*argv, "-o", str(tmp_path / "x.yaml")]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.startswith("vislandmark: error: --box = (500, 400, 600, 500) reaches outside"), err
+    assert main(["recognize", str(frame), "--threshold", "999"]) == EXIT_BAD_INPUT
+    assert capsys.readouterr().err.startswith("vislandmark: error: --threshold must be in [0, ")
+    argv = ["calibrate", "response", str(frame), str(frame), "--apertures", "1.4,2"]
+    assert main(argv) == EXIT_BAD_INPUT
+    assert capsys.readouterr().err.startswith("vislandmark: error: IMAGE has 2 images")

@@ -156,7 +156,7 @@ def test_inspect_refuses_bad_lines(tmp_path, capsys):
     path = tmp_path / "img.png"
     cv2.imwrite(str(path), np.zeros((20, 30), np.uint8))
     assert main(["inspect", str(path), "--row", "20"]) == 2
-    assert "`row` must be in [0, 19]" in capsys.readouterr().err
+    assert "--row must be in [0, 19]" in capsys.readouterr().err
     assert main(["inspect", str(path), "--col", "3", "--from", "10", "--to", "5"]) == 2
     assert "--from 10 --to 5" in capsys.readouterr().err
 

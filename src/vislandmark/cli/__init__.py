@@ -20,6 +20,7 @@ from ._options import (
     InputError,
     Parser,
     display_name,
+    in_option_terms,
     print_error,
     print_warning,
 )
@@ -78,10 +79,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _interrupted()
         if isinstance(exc, SystemError):
             raise
-        print_error(exc)
+        print_error(in_option_terms(exc, option_names(parser)))
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return _interrupted()
+
+
+def option_names(parser: argparse.ArgumentParser) -> dict[str, str]:
+    """Each destination of the parser's options (its commands' included) and how the command
+    line writes it: ``{"box": "--box", "images": "IMAGE"}``, for the library's messages that
+    name their parameter."""
+    names: dict[str, str] = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                names.update(option_names(child))
+        elif action.option_strings:
+            names.setdefault(action.dest, max(action.option_strings, key=len))
+        elif action.dest not in (argparse.SUPPRESS, "help"):
+            names.setdefault(action.dest, action.metavar or action.dest.upper())
+    return names
 
 
 def _interrupted() -> int:
