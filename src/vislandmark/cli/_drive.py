@@ -138,21 +138,16 @@ CAMERA_BESIDE = "camera.yaml"
 --drive`` writes it) and no --camera is given."""
 
 
-def drive_camera_from(args: argparse.Namespace) -> tuple[Camera, str | None]:
+def drive_camera_from(args: argparse.Namespace) -> tuple[Camera, str | None, bool]:
     """The camera of --camera; without it, the :data:`CAMERA_BESIDE` file beside the
-    recording ``args.source`` (said in one line on stderr), or the thesis's; and what the
-    messages call it (None: the thesis's)."""
+    recording ``args.source``, or the thesis's; what the messages call it (None: the
+    thesis's); and whether it is the file beside the recording."""
     if args.camera:
-        return Camera.load(args.camera), f"--camera {display_name(args.camera)}"
+        return Camera.load(args.camera), f"--camera {display_name(args.camera)}", False
     beside = Path(args.source).parent / CAMERA_BESIDE
     if not beside.is_file() or is_bag(beside):
-        return Camera.thesis(), None
-    camera = Camera.load(beside)
-    sys.stderr.write(
-        f"{PROG}: using the camera file {display_name(beside)} beside "
-        f"{display_name(args.source)} (--camera chooses another)\n"
-    )
-    return camera, f"the camera file {display_name(beside)}"
+        return Camera.thesis(), None, False
+    return Camera.load(beside), f"the camera file {display_name(beside)}", True
 
 
 def add_drive_options(p: argparse.ArgumentParser, *, prior: str, json: str) -> None:
@@ -182,6 +177,8 @@ class DriveArgs:
         --camera's, the camera file beside the recording, or the thesis's.
     camera_name : str
         What the messages call it.
+    camera_beside : bool
+        The camera is the file beside the recording.
     prior : Pose or None
         The --prior pose.
     sigma : float
@@ -194,23 +191,31 @@ class DriveArgs:
     prior: Pose | None
     sigma: float
     max_pixels: int
+    camera_beside: bool = False
 
 
 def drive_args(args: argparse.Namespace) -> DriveArgs:
     """The checked values of the drive options (:func:`add_drive_options`)."""
-    camera, name = drive_camera_from(args)
+    camera, name, beside = drive_camera_from(args)
     return DriveArgs(
         camera,
         name or "the default (thesis) camera",
         prior_from(args),
         sigma_from(args),
         max_pixels_from(args),
+        beside,
     )
 
 
-def open_recording(args: argparse.Namespace, bits: int, max_pixels: int, odometry):
-    """:func:`open_drive`, then one warning line when the frames' stamps cannot be the
+def open_recording(args: argparse.Namespace, drive: DriveArgs, bits: int, odometry):
+    """:func:`open_drive`, saying in one line on stderr that the camera is the file beside the
+    recording (when it is), and one warning line when the frames' stamps cannot be the
     recording's (:func:`check_drive_stamps`)."""
-    source, bar = open_drive(args, bits, max_pixels)
+    source, bar = open_drive(args, bits, drive.max_pixels)
+    if drive.camera_beside:
+        sys.stderr.write(
+            f"{PROG}: using {drive.camera_name} beside {display_name(args.source)} (--camera "
+            "chooses another)\n"
+        )
     check_drive_stamps(source, odometry, args.source)
     return source, bar

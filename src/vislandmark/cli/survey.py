@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
             f"{display_name(args.source)}: a survey needs the drive's odometry "
             "(--odom-topic or --odom-csv)"
         )
-    source, bar = open_recording(args, recognizer.table.bits, drive.max_pixels, odometry)
+    source, bar = open_recording(args, drive, recognizer.table.bits, odometry)
     try:
         result = survey(
             source,

@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     check_new_output(out_path, args.force)
     if out_path is not None and args.force:
         _remove(Path(out_path))
-    source, bar = open_recording(args, recognizer.table.bits, drive.max_pixels, odometry)
+    source, bar = open_recording(args, drive, recognizer.table.bits, odometry)
     counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()
     stop = FrameInterrupt()
