@@ -193,6 +193,18 @@ class DriveArgs:
     max_pixels: int
     camera_beside: bool = False
 
+    def run_options(self, recognizer, odometry) -> dict:
+        """The keywords ``track`` and ``survey`` take alike: camera, recognizer, odometry,
+        prior, sigma, and the notes as warning lines."""
+        return dict(
+            camera=self.camera,
+            recognizer=recognizer,
+            odometry=odometry,
+            prior=self.prior,
+            sigma=self.sigma,
+            on_note=print_warning,
+        )
+
 
 def drive_args(args: argparse.Namespace) -> DriveArgs:
     """The checked values of the drive options (:func:`add_drive_options`)."""

@@ -16,7 +16,6 @@ from ._options import (
     InputError,
     check_new_output,
     display_name,
-    print_warning,
     recognizer_from,
     require_plotting,
     targets_from,
@@ -87,17 +86,8 @@ def run(args: argparse.Namespace) -> int:
         )
     source, bar = open_recording(args, drive, recognizer.table.bits, odometry)
     try:
-        result = survey(
-            source,
-            known,
-            camera=drive.camera,
-            recognizer=recognizer,
-            odometry=odometry,
-            prior=drive.prior,
-            sigma=drive.sigma,
-            on_note=print_warning,
-            on_frame=lambda i: bar.update(i + 1),
-        )
+        options = drive.run_options(recognizer, odometry)
+        result = survey(source, known, **options, on_frame=lambda i: bar.update(i + 1))
     finally:
         bar.close()
         source.close()

@@ -23,7 +23,6 @@ from ._options import (
     check_new_output,
     display_name,
     print_error,
-    print_warning,
     recognizer_from,
     targets_with_builtins,
 )
@@ -116,17 +115,8 @@ def run(args: argparse.Namespace) -> int:
     stop = FrameInterrupt()
 
     def records():
-        for rec in track(
-            source,
-            mark_map,
-            camera=drive.camera,
-            recognizer=recognizer,
-            odometry=odometry,
-            prior=drive.prior,
-            sigma=drive.sigma,
-            on_note=print_warning,
-            camera_name=drive.camera_name,
-        ):
+        options = drive.run_options(recognizer, odometry)
+        for rec in track(source, mark_map, **options, camera_name=drive.camera_name):
             counts["frames"] += 1
             counts["posed"] += rec.pose is not None
             counts["ambiguous"] += rec.state == "ambiguous"
