@@ -27,8 +27,6 @@ from .device import DeviceSource, device_path
 from .files import MAX_PIXELS, ImageSource, VideoSource, check_max_pixels, image_files
 from .frames import FRAME_SIZE, CaptureFactory, Dropped, Source, SourceError, check_size
 
-_OWN_STAMPS = "fps is for image files, which carry no stamps; this source has its own"
-
 
 def open_source(
     spec: int | str | os.PathLike,
@@ -77,9 +75,8 @@ def open_source(
     max_pixels : int
         Image files and bag messages declaring more pixels are dropped before decoding.
     fps : float, optional
-        Frames per second of a folder, pattern or image file: frame ``i`` is stamped
-        ``i / fps`` seconds (image files carry no recording time; without it, a frame is
-        stamped with when it was read). Refused for the other sources, which have their own.
+        Frames per second of image files, which carry no recording time: frame ``i`` is
+        stamped ``i / fps`` seconds (see :class:`ImageSource`); refused for other sources.
 
     Returns
     -------
@@ -100,25 +97,18 @@ def open_source(
     ...         result = recognizer.recognize(frame.image)
     """
     size = check_size(size)
-    if bits not in (8, 10):
-        raise ValueError(f"The parameter `bits` must be 8 or 10, got {bits!r}")
-    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
-        raise ValueError(f"The parameter `retries` must be an integer >= 0, got {retries!r}")
-    if not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff >= 0):
-        raise ValueError(f"The parameter `backoff` must be seconds >= 0, got {backoff!r}")
+    _check_options(bits, retries, backoff)
     max_pixels = check_max_pixels(max_pixels)
     factory = capture_factory if capture_factory is not None else cv2.VideoCapture
     options = dict(on_drop=on_drop, bits=bits)
-    if isinstance(spec, (str, os.PathLike)) and is_bag(spec) and fps is not None:
-        raise SourceError(os.fspath(spec), _OWN_STAMPS)
     if isinstance(spec, (str, os.PathLike)) and is_bag(spec):
+        _no_fps(fps, os.fspath(spec))
         return BagSource(spec, topic, max_pixels=max_pixels, on_drop=on_drop)
     if topic is not None:
         raise SourceError(os.fspath(spec), f"not a bag, so it has no topic {topic!r}")
     device = device_path(spec)
-    if device is not None and fps is not None:
-        raise SourceError(str(device), _OWN_STAMPS)
     if device is not None:
+        _no_fps(fps, str(device))
         return DeviceSource(
             device,
             size,
@@ -135,6 +125,21 @@ def open_source(
         return ImageSource(text, files, max_pixels=max_pixels, fps=fps, **options)
     if not Path(text).exists():
         raise SourceError(text, "no such file, folder or device")
-    if fps is not None:
-        raise SourceError(text, _OWN_STAMPS)
+    _no_fps(fps, text)
     return VideoSource(text, factory=factory, **options)
+
+
+def _check_options(bits, retries, backoff) -> None:
+    """Refuse ``bits``, ``retries`` or ``backoff`` out of range (see :func:`open_source`)."""
+    if bits not in (8, 10):
+        raise ValueError(f"The parameter `bits` must be 8 or 10, got {bits!r}")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise ValueError(f"The parameter `retries` must be an integer >= 0, got {retries!r}")
+    if not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff >= 0):
+        raise ValueError(f"The parameter `backoff` must be seconds >= 0, got {backoff!r}")
+
+
+def _no_fps(fps, name: str) -> None:
+    """Refuse ``fps`` for a source with stamps of its own (a bag, a camera, a video)."""
+    if fps is not None:
+        raise SourceError(name, "fps is for image files, which carry no stamps; it has its own")
