@@ -15,10 +15,11 @@ import math
 import numpy as np
 import pytest
 
-from vislandmark.pose import Mark, MarkMap, Pose, Tracker
-from vislandmark.pose.motion import Odometry
+from vislandmark.pose import Mark, MarkMap, Pose
 from vislandmark.synth import simulate_drive
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
+from vislandmark.tracking import Tracker
+from vislandmark.tracking.motion import Odometry
 
 CHI2_3_95 = 7.815
 """The chi-square 95 % quantile for 3 degrees of freedom."""
@@ -271,23 +272,35 @@ def test_a_still_vehicle_whose_detections_change_keeps_each_frames_own_pairs():
     still = Odometry(stamps, np.zeros(6), np.zeros(6), np.zeros(6))
     tracker = Tracker(drive.mark_map(), drive.camera, odometry=still, prior=_prior(drive, 0.3, 5))
     odd = dataclasses.replace(many[0], center=(20.0, 20.0), box=(10.0, 10.0, 30.0, 30.0))
+    used = 0
     for k, s in enumerate(stamps):
         shown = [odd, *many] if k % 2 == 0 else [odd, many[0]]
         r = tracker.step(shown, s, frame=k)
         assert len(r.marks) == len(r.reasons) == len(shown)
+        assert r.marks[0] is None and r.reasons[0]
+        for d, m in zip(shown[1:], r.marks[1:]):
+            assert m is None or m.id == d.mark, (k, d.mark, m.id)
+        used += len(r.used)
+    assert used >= len(many)
 
 
 def test_an_ambiguous_record_lists_its_candidates_in_json():
     drive = _aisle("equal")
     records = _run(drive, _projected(drive))
-    r = next(r for r in records if r.state == "ambiguous")
-    line = json.loads(json.dumps(r.to_json()))
-    assert line["state"] == "ambiguous" and line["method"] == "ambiguous"
-    assert line["pose"] is None and line["marks"] == []
-    assert line["hypotheses"] == len(line["candidates"]) >= 2
-    assert math.isclose(sum(c["probability"] for c in line["candidates"]), 1.0, abs_tol=1e-3)
-    assert {"x", "y", "heading_deg", "std"} <= set(line["candidates"][0])
-    assert all(u["reason"].startswith("ambiguous") for u in line["unused"])
+    ambiguous = [r for r in records if r.state == "ambiguous"]
+    for r in (ambiguous[0], next(r for r in ambiguous if r.count is None)):
+        line = json.loads(json.dumps(r.to_json()))
+        assert line["state"] == "ambiguous" and line["method"] == "ambiguous"
+        assert line["pose"] is None and line["marks"] == []
+        listed = sum(c["probability"] for c in line["candidates"])
+        if r.count is None:  # the hypotheses, all listed
+            assert line["hypotheses"] == len(line["candidates"]) >= 2
+            assert math.isclose(listed, 1.0, abs_tol=1e-3)
+        else:  # the global search's poses, the best listed and all counted
+            assert line["hypotheses"] == r.count > len(line["candidates"]) >= 2
+            assert listed <= 1.0 + 1e-3
+        assert {"x", "y", "heading_deg", "std"} <= set(line["candidates"][0])
+        assert all(u["reason"].startswith("ambiguous") for u in line["unused"])
 
 
 def test_the_tracker_refuses_what_cannot_be_right():

@@ -6,7 +6,8 @@ An identifier is a list of edges: the first is the *primary* edge; the second li
 ``distance`` on its ``side``; the third and later lie at a ``ratio`` of that distance (eq. 5-8).
 The format is described once, in :data:`SCHEMA`, which both validates files and exports the JSON
 Schema (:func:`target_schema`); :func:`load_target` reads a file, :func:`save_target` writes one
-(:func:`target_yaml`, its text).
+(:func:`target_yaml`, its text). Optional ``bands`` are identifiers that must all be found around
+a find, each with nothing else on its lines near its edges (:class:`Band`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 import yaml
 
 from ._resources import data_dir
+from ._targettext import target_yaml
 from ._yamlfile import read_yaml_mapping
 
 MAX_TARGET_FILE_BYTES = 256_000
@@ -78,6 +80,10 @@ class Identifier:
         Vertical identifiers: the local area is the horizontal find's box grown on every side
         (left, right, above and below) by this fraction of its width, the span of its matched
         edges; see ``docs/formats.md``, *The target file*.
+    min_share : float
+        Vertical identifiers: lines a find needs besides ``min_lines``, as a fraction of the
+        horizontal find's width (a feature crossed down its columns carries as many columns
+        as it is wide, at any distance); 0 asks for none.
     """
 
     edges: tuple[EdgeSpec, ...]
@@ -85,6 +91,7 @@ class Identifier:
     min_lines: int = 4
     exclusive: bool = False
     margin: float = 0.5
+    min_share: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -102,6 +109,28 @@ class Geometry:
 
 
 @dataclass(frozen=True)
+class Band:
+    """A band of the mark that a find must show, with nothing beside it (thesis §7.1.2, Fig. 7.3).
+
+    Attributes
+    ----------
+    axis : {"rows", "cols"}
+        Which lines cross the band.
+    identifier : Identifier
+        Its edge sequence; ``margin``: it is looked for in the horizontal find's box grown on
+        every side by this fraction of the box's width; ``min_lines``: lines that must carry it.
+    clear : float
+        A line carries the band when the identifier matches there and no other edge lies on
+        the line within ``clear`` times the horizontal find's width beyond its outermost
+        matched edges (``exclusive``, as for any identifier, rules out edges between them).
+    """
+
+    axis: str
+    identifier: Identifier
+    clear: float = 0.25
+
+
+@dataclass(frozen=True)
 class Target:
     """A target: what detections report as ``target``, and how to find it."""
 
@@ -115,6 +144,8 @@ class Target:
     """The mark's reference point (``Detection.center``) as fractions (fx, fy) of the width
     and height of the extent, the union of the horizontal and vertical finds' boxes, from its
     top-left corner."""
+    bands: tuple[Band, ...] = ()
+    """Every one must be found around a horizontal find for it to count (:class:`Band`)."""
 
 
 # The format, once. Each entry: key -> (kind, required, description). Kinds: "str", "bool",
@@ -173,6 +204,24 @@ SCHEMA = {
     "later": LATER_KEYS,
     "geometry": GEOMETRY_KEYS,
 }
+IDENTIFIER_KEYS["min_share"] = (
+    "number>=0",
+    False,
+    "vertical only: lines a find needs per pixel of the horizontal find's width (default 0)",
+)
+BAND_KEYS: dict[str, tuple[str, bool, str]] = {
+    "axis": ("axis", True, "rows or cols: the lines that cross the band"),
+    **{k: v for k, v in IDENTIFIER_KEYS.items() if k not in ("margin", "min_share")},
+    "margin": ("number>=0", False, "its area: the horizontal find grown by this x its width"),
+    "clear": (
+        "number>=0",
+        False,
+        "no other edge within this x the horizontal find's width beyond the band (default 0.25)",
+    ),
+}
+TOP_KEYS["bands"] = ("bands", False, "identifiers, all found around a find, nothing beside")
+SCHEMA["band"] = BAND_KEYS
+AXES = ("rows", "cols")
 
 RANGE_LIMITS = {
     "contrast": (0.0, 255.0),
@@ -239,6 +288,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         geometry = Geometry(aspect=aspect)
     description = reader.string(data.get("description", ""), "description")
     anchor = reader.point(data["anchor"], "anchor") if "anchor" in data else (0.5, 0.5)
+    bands = reader.bands(data["bands"], "bands") if data.get("bands") is not None else ()
     return Target(
         name=name,
         horizontal=horizontal,
@@ -247,6 +297,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         description=description,
         source=source,
         anchor=anchor,
+        bands=bands,
     )
 
 
@@ -339,6 +390,8 @@ def target_schema() -> dict:
             ]
         },
         "geometry": {"$ref": "#/$defs/geometry"},
+        "axis": {"enum": list(AXES)},
+        "bands": {"type": "array", "minItems": 1, "items": {"$ref": "#/$defs/band"}},
         "point": {
             "type": "array",
             "items": {"type": "number", "minimum": -ANCHOR_LIMIT, "maximum": ANCHOR_LIMIT},
@@ -454,8 +507,9 @@ class _Reader:
         if not isinstance(value, dict):
             self.fail(key, f"an identifier (a mapping with 'edges'), got {value!r}")
         self.keys(value, IDENTIFIER_KEYS, key)
-        if "margin" in value and not vertical:
-            self.fail(f"{key}.margin", "no such key on a horizontal identifier (vertical only)")
+        for only in ("margin", "min_share"):
+            if only in value and not vertical:
+                self.fail(f"{key}.{only}", "no such key on a horizontal identifier (vertical only)")
         edges = value["edges"]
         if not isinstance(edges, list) or not 2 <= len(edges) <= MAX_EDGES:
             self.fail(f"{key}.edges", f"a list of 2 to {MAX_EDGES} edges, got {edges!r}")
@@ -468,7 +522,29 @@ class _Reader:
             ),
             exclusive=self._bool(value.get("exclusive", False), f"{key}.exclusive"),
             margin=self.number(value.get("margin", 0.5), f"{key}.margin"),
+            min_share=self.number(value.get("min_share", 0.0), f"{key}.min_share"),
         )
+
+    def bands(self, value: Any, key: str) -> tuple[Band, ...]:
+        if not isinstance(value, list) or not value:
+            self.fail(key, f"a non-empty list of bands, got {value!r}")
+        out = []
+        for i, band in enumerate(value):
+            where = f"{key}[{i}]"
+            if not isinstance(band, dict):
+                self.fail(where, f"a band (a mapping with 'axis' and 'edges'), got {band!r}")
+            self.keys(band, BAND_KEYS, where)
+            if band["axis"] not in AXES:
+                self.fail(f"{where}.axis", f"rows or cols, got {band['axis']!r}")
+            identifier = {k: v for k, v in band.items() if k not in ("axis", "clear")}
+            out.append(
+                Band(
+                    band["axis"],
+                    self.identifier(identifier, where, vertical=True),
+                    self.number(band.get("clear", 0.25), f"{where}.clear"),
+                )
+            )
+        return tuple(out)
 
     def _bool(self, value: Any, key: str) -> bool:
         if not isinstance(value, bool):
@@ -513,63 +589,3 @@ class _Reader:
             spec["ratio"] = self.range(value["ratio"], f"{key}.ratio")
             spec["slack"] = self.number(value.get("slack", 0.0), f"{key}.slack")
         return EdgeSpec(**spec)
-
-
-def target_yaml(target: Target) -> str:
-    """The target as the text of a target file (see ``docs/formats.md``, *The target file*)."""
-    lines = [f"name: {target.name}"]
-    if target.description:
-        lines.append(f"description: {_quote(target.description)}")
-    lines.append("horizontal:")
-    lines += _identifiers_yaml(target.horizontal, vertical=False)
-    if target.vertical:
-        lines.append("vertical:")
-        lines += _identifiers_yaml(target.vertical, vertical=True)
-    if target.geometry.aspect is not None:
-        lines += ["geometry:", f"  aspect: {_range(target.geometry.aspect)}"]
-    if tuple(target.anchor) != (0.5, 0.5):
-        lines.append(f"anchor: {_range(target.anchor)}")
-    return "\n".join(lines) + "\n"
-
-
-def _identifiers_yaml(idents: tuple[Identifier, ...], *, vertical: bool) -> list[str]:
-    out = []
-    many = len(idents) > 1
-    for ident in idents:
-        head = "  - " if many else "  "
-        body = "    " if many else "  "
-        keys = [
-            f"step: {ident.step}",
-            f"min_lines: {ident.min_lines}",
-            f"exclusive: {'true' if ident.exclusive else 'false'}",
-        ]
-        if vertical:
-            keys.append(f"margin: {ident.margin:g}")
-        keys.append("edges:")
-        out.append(head + keys[0])
-        out += [body + k for k in keys[1:]]
-        for rank, spec in enumerate(ident.edges):
-            fields = []
-            if spec.side is not None:
-                fields.append(f"side: {'right' if spec.side > 0 else 'left'}")
-            if spec.distance is not None:
-                fields.append(f"distance: {_range(spec.distance)}")
-            if spec.ratio is not None:
-                fields.append(f"ratio: {_range(spec.ratio)}")
-                fields.append(f"slack: {spec.slack:g}")
-            fields.append(f"direction: {'rising' if spec.direction > 0 else 'falling'}")
-            fields.append(f"contrast: {_range(spec.contrast)}")
-            if spec.level is not None:
-                fields.append(f"level: {_range(spec.level)}")
-            comment = "  # the primary edge" if rank == 0 else ""
-            out.append(f"{body}  - {fields[0]}{comment}")
-            out += [f"{body}    {f}" for f in fields[1:]]
-    return out
-
-
-def _range(values) -> str:
-    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
-
-
-def _quote(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'

@@ -12,9 +12,11 @@ import time
 from pathlib import Path
 
 from ..apps.interrupt import FrameInterrupt
+from ..apps.pacing import paced
 from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
 from ._drive import add_drive_options, drive_args, odometry_from, open_recording
+from ._live import add_live_options, live_view_from
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -81,6 +83,7 @@ def add_parser(sub) -> None:
         "PoseWithCovarianceStamped on /vislandmark/pose and visualization_msgs/ImageMarker "
         "on /vislandmark/detections; written whole when the drive ends or Ctrl-C stops it",
     )
+    add_live_options(p)
     p.set_defaults(run=run)
 
 
@@ -110,13 +113,23 @@ def run(args: argparse.Namespace) -> int:
     if out_path is not None and args.force:
         _remove(Path(out_path))
     source, bar = open_recording(args, drive, recognizer.table.bits, odometry)
+    try:
+        view = live_view_from(args, mark_map)
+    except BaseException:
+        bar.close()
+        source.close()
+        raise
     counts = {"frames": 0, "posed": 0, "ambiguous": 0}
     start = time.perf_counter()
     stop = FrameInterrupt()
 
     def records():
         options = drive.run_options(recognizer, odometry)
-        for rec in track(source, mark_map, **options, camera_name=drive.camera_name):
+        frames = paced(source) if args.realtime else source
+        on_record = None if view is None else view.on_record
+        for rec in track(
+            frames, mark_map, **options, camera_name=drive.camera_name, on_record=on_record
+        ):
             counts["frames"] += 1
             counts["posed"] += rec.pose is not None
             counts["ambiguous"] += rec.state == "ambiguous"
@@ -143,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
         source.close()
+        if view is not None:
+            view.close()
     print(
         _summary(args, counts, time.perf_counter() - start, stop.requested, written, out_path),
         file=sys.stderr if args.json else sys.stdout,

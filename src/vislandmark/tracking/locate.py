@@ -1,6 +1,6 @@
 """One frame end to end: detections to bearings, marks and a pose.
 
-:func:`locate` is one step of a :class:`~vislandmark.pose.tracker.Tracker` without motion: with
+:func:`locate` is one step of a :class:`~vislandmark.tracking.tracker.Tracker` without motion: with
 a prior, the frame is associated jointly from it and updates it; without one, the frame's
 triples and elevation pairs propose poses, each verified against every detection. Where
 several poses fit equally (repeated marks), no pose is claimed: the location is ambiguous and
@@ -12,10 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .._validate import check_type
+from ..pose.camera import Camera
+from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
+from ..pose.marks import Mark, MarkMap
 from .association import AssociationModel
-from .camera import Camera
-from .geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
-from .marks import Mark, MarkMap
+from .states import Why
 from .tracker import Tracker
 
 
@@ -37,8 +38,10 @@ class Location:
     reasons : tuple of str
         Per detection: empty when used, otherwise why not.
     method : str
-        ``"resect"`` (three or more marks fix the pose), ``"update"`` (the prior refined by
-        one or two), ``"ambiguous"`` (several poses fit: see ``hypotheses``) or ``"none"``.
+        ``"fix"`` (without a prior: the pose proposed from the frame's triples of detections or
+        pairs with elevations, verified against every detection and refined), ``"update"``
+        (the prior refined by the frame's detections), ``"ambiguous"`` (several poses fit:
+        see ``hypotheses``) or ``"none"``.
     message : str
         Empty when a pose was found; otherwise why none.
     hypotheses : tuple of Pose
@@ -122,41 +125,41 @@ def locate(
         confirm_frames=0,
     )
     rec = tracker.step(detections, 0.0)
-    bearings = rec.bearings
     if not detections:
         return Location(None, (), (), (), (), "none", "no detections")
-    status = []
-    for m, why in zip(rec.marks, rec.reasons):
-        if m is not None:
-            status.append("used")
-        elif why.startswith("refused"):
-            status.append("rejected")
-        else:
-            status.append("unassociated")
-    if rec.pose is None:
-        message = next((r for r in rec.reasons if r), "no pose")
-        if rec.state == "ambiguous":
-            message = f"ambiguous: {len(rec.hypotheses)} poses fit the detections"
+    return _location(rec, "fix" if prior is None else "update")
+
+
+def _location(rec, method: str) -> Location:
+    """The :class:`Location` of the record of one frame; ``method`` when it claims a pose."""
+    status = tuple(
+        "used" if m is not None else "rejected" if why.code is Why.REFUSED else "unassociated"
+        for m, why in zip(rec.marks, rec.reasons)
+    )
+    if rec.pose is not None:
         return Location(
-            None,
-            bearings,
-            (None,) * len(detections),
-            tuple("unassociated" if s == "used" else s for s in status),
+            rec.pose,
+            rec.bearings,
+            rec.marks,
+            status,
             rec.reasons,
-            "ambiguous" if rec.state == "ambiguous" else "none",
-            message,
+            method,
+            "",
             rec.hypotheses,
             rec.probabilities,
         )
-    method = "resect" if len(rec.used) >= 3 else "update"
+    ambiguous = rec.state == "ambiguous"
+    message = next((r for r in rec.reasons if r), "no pose")
+    if ambiguous:
+        message = f"ambiguous: {len(rec.hypotheses)} poses fit the detections"
     return Location(
-        rec.pose,
-        bearings,
-        rec.marks,
-        tuple(status),
+        None,
+        rec.bearings,
+        (None,) * len(rec.marks),
+        tuple("unassociated" if s == "used" else s for s in status),
         rec.reasons,
-        method,
-        "",
+        "ambiguous" if ambiguous else "none",
+        message,
         rec.hypotheses,
         rec.probabilities,
     )

@@ -5,14 +5,14 @@ predicts in view (Neira & Tardós 2001, joint compatibility branch and bound): t
 is shared by every pairing, so two neighbours that each fit alone do not both fit a single
 pose. A hypothesis pairs each detection with one mark of its target or with none, uses each
 mark once, keeps the bearings' left-to-right order, and uses at most one of the detections
-that are one object (:class:`~vislandmark.pose.sightings.Sightings`). Hypotheses are scored by
+that are one object (:class:`~vislandmark.tracking.sightings.Sightings`). Hypotheses are scored by
 their likelihood against "every detection false": each pairing earns its detection
 probability and its joint Gaussian density over the false-detection density, and each mark
 that should have been seen but was not costs ``log(1 - detection_probability)``. The search
 keeps every jointly compatible hypothesis within one pairing of the largest, so that the caller
 can tell a clear winner from an honest ambiguity.
 
-:func:`associate` is the one-frame entry; :func:`joint_hypotheses` the one the tracker uses.
+:func:`associate` is the one-frame entry; :func:`joint_associations` the one the tracker uses.
 """
 
 from __future__ import annotations
@@ -22,15 +22,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._stats import chi2_cdf, chi2_quantile
 from .._validate import check_number, check_type
-from ._stats import chi2_cdf, chi2_quantile
-from .camera import Camera
+from ..pose.camera import Camera
+from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
+from ..pose.index import MarkIndex
+from ..pose.marks import Mark, MarkMap
 from .candidates import FrameCandidates, frame_candidates
-from .geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
-from .index import MarkIndex
-from .jcbb import FrameLists, Hypothesis, Search
-from .marks import Mark, MarkMap
+from .jcbb import FrameLists, JointAssociation, Search
+from .score import false_log_density
 from .sightings import Sightings
+from .states import Reason, Why
 
 
 @dataclass(frozen=True)
@@ -109,7 +111,7 @@ class JointResult:
 
     Attributes
     ----------
-    hypotheses : tuple of Hypothesis
+    associations : tuple of JointAssociation
         Jointly compatible associations within one pairing of the largest, best score first;
         the empty association is always among them when nothing better exists.
     frame : FrameCandidates
@@ -120,18 +122,18 @@ class JointResult:
         The search stopped at :attr:`AssociationModel.max_nodes`.
     """
 
-    hypotheses: tuple[Hypothesis, ...]
+    associations: tuple[JointAssociation, ...]
     frame: FrameCandidates
     h: int
     truncated: bool
 
     @property
-    def best(self) -> Hypothesis:
-        """The best-scoring hypothesis."""
-        return self.hypotheses[0]
+    def best(self) -> JointAssociation:
+        """The best-scoring association."""
+        return self.associations[0]
 
 
-def joint_hypotheses(
+def joint_associations(
     sightings: Sightings,
     index: MarkIndex,
     means,
@@ -159,7 +161,7 @@ def joint_hypotheses(
     recognized : frozenset of str, optional
         The targets the recognizer looks for (only their marks count as missed).
     slack : int, keyword only
-        Hypotheses with this many pairings fewer than the largest are kept too.
+        Associations with this many pairings fewer than the largest are kept too.
     keep : int, keyword only
         Most associations returned per hypothesis.
 
@@ -171,7 +173,7 @@ def joint_hypotheses(
     means = np.asarray(means, dtype=float).reshape(-1, 3)
     covs = np.asarray(covs, dtype=float).reshape(-1, 3, 3)
     frame = frame_candidates(sightings, index, means, covs, camera, model, recognized)
-    lists = FrameLists(frame, sightings, camera, model, covs)
+    lists = FrameLists(frame, sightings, false_log_density(camera, model.false_rate), model, covs)
     out = []
     for h in range(len(means)):
         search = Search(lists, h, slack)
@@ -228,7 +230,7 @@ def associate(
 ) -> tuple[Association, ...]:
     """Associate one frame's detections with mapped marks jointly, from a pose estimate.
 
-    The hypotheses of :func:`joint_hypotheses` are ranked; a detection is associated with its
+    The hypotheses of :func:`joint_associations` are ranked; a detection is associated with its
     mark in the best one unless another hypothesis within :data:`AMBIGUITY` of its score pairs
     it otherwise (then it is ambiguous, and left unassociated rather than guessed).
 
@@ -262,7 +264,7 @@ def associate(
     )
     model = AssociationModel(sigma=sigma, gate=gate) if model is None else model
     sightings = Sightings.from_detections(detections, camera)
-    (result,) = joint_hypotheses(sightings, index, pose.vector, pose.covariance, camera, model)
+    (result,) = joint_associations(sightings, index, pose.vector, pose.covariance, camera, model)
     chosen, reasons = settle(result, sightings, index)
     frame = result.frame
     out = []
@@ -300,7 +302,7 @@ def settle(result: JointResult, sightings: Sightings, index: MarkIndex):
         Per detection: empty when paired, else why not.
     """
     best = result.best
-    rivals = [h for h in result.hypotheses if h.score >= best.score - AMBIGUITY]
+    rivals = [h for h in result.associations if h.score >= best.score - AMBIGUITY]
     chosen = {}
     reasons = unpaired_reasons(best, result, sightings, index)
     for i, k in best.marks.items():
@@ -311,47 +313,63 @@ def settle(result: JointResult, sightings: Sightings, index: MarkIndex):
         ids = sorted(index.ids[m] for m in others if m is not None)
         owners = sorted({d for h in rivals for d, m in h.pairs if m == k})
         if len(owners) > 1 and len(others - {None}) <= 1:
-            reasons[i] = f"detections {owners} all fit mark {index.ids[k]!r}"
+            reasons[i] = Reason(
+                Why.SHARED_MARK, f"detections {owners} all fit mark {index.ids[k]!r}"
+            )
         else:
-            reasons[i] = f"ambiguous: marks {', '.join(repr(s) for s in ids)} all fit"
+            reasons[i] = Reason(
+                Why.AMBIGUOUS, f"ambiguous: marks {', '.join(map(repr, ids))} all fit"
+            )
     for i in range(len(sightings)):
         if i in chosen or i in best.marks:
             continue
         others = sorted({index.ids[h.marks[i]] for h in rivals if i in h.marks})
         if others:
-            reasons[i] = f"ambiguous: marks {', '.join(repr(s) for s in others)} all fit"
+            reasons[i] = Reason(
+                Why.AMBIGUOUS, f"ambiguous: marks {', '.join(map(repr, others))} all fit"
+            )
     return chosen, reasons
 
 
 def unpaired_reasons(
-    hypothesis: Hypothesis, result: JointResult, sightings: Sightings, index: MarkIndex
-) -> list[str]:
-    """Why each detection the hypothesis leaves unpaired is unpaired (empty when paired)."""
-    paired = hypothesis.marks
+    association: JointAssociation, result: JointResult, sightings: Sightings, index: MarkIndex
+) -> list[Reason]:
+    """Why each detection the association leaves unpaired is unpaired (empty when paired)."""
+    paired = association.marks
     frame, h = result.frame, result.h
     out = []
     for i, target in enumerate(sightings.targets):
         if i in paired:
-            out.append("")
+            out.append(Reason(Why.USED))
             continue
         code = index.target_code(target)
         if code < 0:
-            out.append(f"target {target!r} is not on the map")
+            out.append(Reason(Why.OFF_MAP, f"target {target!r} is not on the map"))
             continue
         same = [d for d in paired if sightings.conflicts[i, d]]
         if same:
-            out.append(f"one object with detection {same[0]}, which is used")
+            out.append(
+                Reason(Why.SAME_OBJECT, f"one object with detection {same[0]}, which is used")
+            )
             continue
         if frame.fits(h, i):
-            out.append("refused: it does not fit one pose with the frame's other detections")
+            out.append(
+                Reason(
+                    Why.REFUSED,
+                    "refused: it does not fit one pose with the frame's other detections",
+                )
+            )
             continue
         near = frame.nearest(h, i)
         if near is None:
-            out.append(f"no mark of target {target!r} is predicted in view")
+            out.append(
+                Reason(Why.NOT_IN_VIEW, f"no mark of target {target!r} is predicted in view")
+            )
         else:
             k, d2 = near
-            out.append(
+            text = (
                 f"no mark of target {target!r} within the gate (nearest {index.ids[k]!r} at "
                 f"{math.sqrt(d2):.1f} sigma)"
             )
+            out.append(Reason(Why.OUTSIDE_GATE, text))
     return out

@@ -2,7 +2,7 @@
 
 Without a pose estimate, the marks a frame shows could be any marks of their targets. Rather
 than trying every assignment, small sets of sightings propose poses in closed form, and each
-proposal is verified by associating the whole frame from it (:func:`joint_hypotheses`):
+proposal is verified by associating the whole frame from it (:func:`joint_associations`):
 
 - three detections and three marks of their targets that can be in view together: ToTal's
   closed form (:func:`~vislandmark.pose.solvers.total_many`), for every such triple at once;
@@ -22,14 +22,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..pose.camera import Camera
+from ..pose.geometry import Pose, predict_bearings, predict_sightings, wrap_angle
+from ..pose.index import MarkIndex
+from ..pose.solvers import total_many
 from .association import AssociationModel
-from .camera import Camera
 from .candidates import detection_chance
 from .filter import PoseFilter
-from .geometry import Pose, predict_sightings, wrap_angle
-from .index import MarkIndex
+from .score import false_log_density, miss_score, pairing_gain
 from .sightings import Sightings
-from .solvers import total_many
 
 MAX_PROPOSALS = 400
 """Most proposals one frame verifies; beyond, the frame is too ambiguous to start from."""
@@ -53,7 +54,17 @@ SCREEN_STD = (0.1, math.radians(1.5))
 proposal solves some of the frame's sightings exactly, so it is off by their noise, and a
 looser one would pair two detections with one mark."""
 
-LOG_2PI = math.log(2 * math.pi)
+
+SAME_PROPOSAL = (0.05, math.radians(1.0))
+"""Proposals within this of each other (metres, radians: one grid cell) are one."""
+
+SEPARATION_SLACK = 0.05
+"""What the distance between two marks ranged by their elevations may differ from the map's
+beyond three of its standard deviations, metres (the marks' own placement)."""
+
+CELL_REACH = 1.75
+"""The marks screened for a cell of proposals lie within this many ``max_range`` of its
+centre: the cell's half-diagonal (0.71) and the range itself, rounded up."""
 
 
 class TooAmbiguous(ValueError):
@@ -154,7 +165,8 @@ def verify(
     if not proposals:
         return []
     poses = np.array([p.pose for p in proposals])
-    key = np.column_stack([np.round(poses[:, :2] / 0.05), np.round(np.degrees(poses[:, 2]))])
+    cell_xy, cell_turn = SAME_PROPOSAL
+    key = np.column_stack([np.round(poses[:, :2] / cell_xy), np.round(poses[:, 2] / cell_turn)])
     _, first = np.unique(key, axis=0, return_index=True)
     poses = poses[np.sort(first)]
     scores, marks, gains = screen(poses, sightings, index, camera, model, recognized)
@@ -209,7 +221,6 @@ def refine(
         sigma_elevation=model.sigma_elevation,
         marks_cov=index.cov[marks],
         height_std=index.z_std[marks],
-        gated=False,
     )
     use_e = np.isfinite(elevations) & np.isfinite(heights) & (camera.mount_height is not None)
     b, e, *_ = predict_sightings(
@@ -255,7 +266,7 @@ def screen(
     -------
     scores : ndarray, shape (P,)
         Log-likelihoods against every detection false (see
-        :mod:`~vislandmark.pose.association`), pairings taken independently.
+        :mod:`~vislandmark.tracking.association`), pairings taken independently.
     marks : ndarray of int, shape (P, N)
         Each detection's likeliest mark (index into the :class:`MarkIndex`), -1 for none.
     gains : ndarray, shape (P, N)
@@ -269,63 +280,67 @@ def screen(
     gains = np.zeros((len(poses), n))
     codes = index.codes_of(sightings.targets)
     std, hstd = SCREEN_STD
-    hfov, vfov = camera.fov
-    log_false = np.array(
-        [math.log(model.false_rate / hfov), math.log(model.false_rate / (hfov * vfov))]
-    )
+    log_false = false_log_density(camera, model.false_rate)
     cells = np.floor(poses[:, :2] / model.max_range).astype(np.int64)
     for cell in np.unique(cells, axis=0):
         group = np.flatnonzero((cells == cell).all(axis=1))
         centre = (cell + 0.5) * model.max_range
-        near = index.near(centre[0], centre[1], model.max_range * 1.75)
+        near = index.near(centre[0], centre[1], model.max_range * CELL_REACH)
         if len(near) == 0:
             continue
         p = poses[group]
         dx = index.xy[near, 0][None, :] - p[:, 0, None]
         dy = index.xy[near, 1][None, :] - p[:, 1, None]
         rho = np.maximum(np.hypot(dx, dy), 1e-6)
-        b = wrap_angle(np.arctan2(dy, dx) - p[:, 2, None])
+        b = predict_bearings(p[:, None, :], index.xy[near])
         if camera.mount_height is not None:
             dz = index.z[near][None, :] - camera.mount_height
             e = np.arctan2(dz, rho)
         else:
             dz = np.full(rho.shape, np.nan)
             e = np.full(rho.shape, np.nan)
-        facing = (index.facing[near, 0] * -dx + index.facing[near, 1] * -dy > 0) | (
-            ~index.facing[near].any(axis=1)
-        )
+        facing = index.facing_from(near, p[:, :1], p[:, 1:2])
         pd = detection_chance(camera, index, near, b, e, rho, model, recognized) * facing
-        score = np.log1p(-pd).sum(axis=1)
+        score = miss_score(pd, axis=1)
         var_b = model.sigma**2 + (std / rho) ** 2 + hstd**2
         var_e = model.sigma_elevation**2 + (std * np.nan_to_num(dz) / rho**2) ** 2
-        for i, code in enumerate(codes):
-            if code < 0:
-                continue
-            same = (index.target[near] == code)[None, :] & (pd > 0)
-            nu_b = wrap_angle(sightings.bearing[i] - b)
-            d2 = nu_b**2 / var_b
-            logdet = np.log(var_b)
-            dim = np.zeros(rho.shape, dtype=np.int64)
-            if np.isfinite(sightings.elevation[i]):
-                known = np.isfinite(e)
-                nu_e = np.where(known, sightings.elevation[i] - np.nan_to_num(e), 0.0)
-                d2 = d2 + np.where(known, nu_e**2 / var_e, 0.0)
-                logdet = logdet + np.where(known, np.log(var_e), 0.0)
-                dim = known.astype(np.int64)
-            gain = (
-                np.log(np.maximum(pd, 0.05))
-                - np.log1p(-pd)
-                - log_false[dim]
-                - 0.5 * (d2 + logdet + (dim + 1) * LOG_2PI)
-            )
-            gain = np.where(same, gain, -np.inf)
-            k = np.argmax(gain, axis=1)
-            top = gain[np.arange(len(group)), k]
-            score += np.maximum(top, 0.0)
-            marks[group, i] = np.where(np.isfinite(top), near[k], -1)
-            gains[group, i] = np.where(np.isfinite(top), top, 0.0)
+        mapped = np.flatnonzero(codes >= 0)
+        if len(mapped) == 0:
+            out[group] = score
+            continue
+        gain = _screen_gains(sightings, mapped, codes, index.target[near], b, e, pd, var_b, var_e)
+        gain = pairing_gain(pd[:, None, :], gain[1] + 1, gain[2], log_false) - 0.5 * gain[0]
+        gain = np.where(_pairable(codes[mapped], index.target[near], pd), gain, -np.inf)
+        k = np.argmax(gain, axis=2)
+        top = np.take_along_axis(gain, k[..., None], axis=2)[..., 0]
+        score += np.maximum(top, 0.0).sum(axis=1)
+        rows = group[:, None]
+        marks[rows, mapped] = np.where(np.isfinite(top), near[k], -1)
+        gains[rows, mapped] = np.where(np.isfinite(top), top, 0.0)
         out[group] = score
     return out, marks, gains
+
+
+def _pairable(codes, mark_targets, pd) -> np.ndarray:
+    """(P, N, K): whether detection n may pair mark k from pose p: the same target, and a
+    chance of being detected."""
+    return (codes[:, None] == mark_targets[None, :])[None, :, :] & (pd > 0)[:, None, :]
+
+
+def _screen_gains(sightings, mapped, codes, mark_targets, b, e, pd, var_b, var_e):
+    """The screen's (d2, elevation rows, log det R) of every mapped detection against every
+    mark from every pose: arrays (P, N, K) for the detections ``mapped``."""
+    nu_b = wrap_angle(sightings.bearing[mapped][None, :, None] - b[:, None, :])
+    d2 = nu_b**2 / var_b[:, None, :]
+    logdet = np.broadcast_to(np.log(var_b)[:, None, :], d2.shape)
+    elev = sightings.elevation[mapped]
+    has = np.isfinite(elev)[None, :, None] & np.isfinite(e)[:, None, :]
+    dim = has.astype(np.int64)
+    if has.any():
+        nu_e = np.where(has, elev[None, :, None] - np.nan_to_num(e)[:, None, :], 0.0)
+        d2 = d2 + np.where(has, nu_e**2 / var_e[:, None, :], 0.0)
+        logdet = logdet + np.where(has, np.log(var_e)[:, None, :], 0.0)
+    return d2, dim, logdet
 
 
 def _triples(sightings, index, on_map, model) -> list[Proposal]:
@@ -364,7 +379,9 @@ def _triples(sightings, index, on_map, model) -> list[Proposal]:
                 rho = np.hypot(index.xy[triples, 0] - x[:, None], index.xy[triples, 1] - y[:, None])
                 keep = (residual < 1e-6) & (rho.max(axis=1) <= model.max_range)
                 keep &= rho.min(axis=1) >= MIN_RANGE
-                keep &= _faces(index, triples, x, y)
+                keep &= index.facing_from(
+                    triples, np.asarray(x)[:, None], np.asarray(y)[:, None]
+                ).all(axis=1)
                 out += [
                     Proposal(np.array([x[t], y[t], heading[t]]), "triple")
                     for t in np.flatnonzero(keep)
@@ -420,19 +437,10 @@ def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[Pro
             sa = rho_a**2 * model.sigma_elevation / np.abs(z[sel[:, 0]] - camera_height)
             sb = rho_b**2 * model.sigma_elevation / np.abs(z[sel[:, 1]] - camera_height)
             poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
-            keep = sep_err <= 3 * np.hypot(sa, sb) + 0.05
-            keep &= _faces(index, sel, poses[:, 0], poses[:, 1])
+            keep = sep_err <= 3 * np.hypot(sa, sb) + SEPARATION_SLACK
+            keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
             out += [Proposal(poses[t], "elevations") for t in np.flatnonzero(keep)]
     return out
-
-
-def _faces(index, marks, x, y) -> np.ndarray:
-    """Whether every mark of each row of ``marks`` (R, k) faces the point (x[r], y[r])."""
-    dx = np.asarray(x)[:, None] - index.xy[marks, 0]
-    dy = np.asarray(y)[:, None] - index.xy[marks, 1]
-    f = index.facing[marks]
-    unknown = (f[..., 0] == 0) & (f[..., 1] == 0)
-    return (unknown | (f[..., 0] * dx + f[..., 1] * dy > 0)).all(axis=1)
 
 
 def _range_from_elevation(dz: np.ndarray, elevation: float, model) -> np.ndarray:
