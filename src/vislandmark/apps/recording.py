@@ -40,7 +40,9 @@ def record_drive(
     ----------
     drive : Drive
     path : str or path
-        The bag to create (see :class:`~vislandmark.sources.bags.BagWriter`).
+        The bag to create, written whole or not at all (see
+        :class:`~vislandmark.sources.bags.BagWriter`): with ``"mcap"``, ``NAME.mcap`` one MCAP
+        file, any other name a ROS 2 bag folder.
     format : {"mcap", "rosbag2", "rosbag1"}
     compressed : bool, keyword only
         Frames as ``sensor_msgs/CompressedImage`` PNG on ``topic + "/compressed"`` instead of
