@@ -382,3 +382,44 @@ def test_ctrl_c_inside_a_frame_lets_the_frame_finish(drive_dir, tmp_path, monkey
     assert status == EXIT_INTERRUPTED and "Traceback" not in captured.err
     assert [r["frame"] for r in _json_lines(captured.out)] == [0, 1, 2, 3]
     assert out.is_file() and captured.err.strip().endswith(f"stopped by Ctrl-C; wrote {out}")
+
+
+def test_ctrl_c_to_the_command_in_its_own_process(drive_dir, tmp_path):
+    """A real SIGINT to ``vislandmark track --realtime -o t.mcap`` as it runs: exit 130, no
+    traceback, and the bag holds a pose for every frame printed with one."""
+    import subprocess
+    import sys
+    import time
+
+    import vislandmark
+
+    drive, folder = drive_dir
+    out = tmp_path / "t.mcap"
+    argv = ["track", str(folder / "drive"), "--map", str(folder / "map.yaml"), "--json"]
+    argv += ["--camera", str(_camera_file(drive, tmp_path)), "--realtime", "-o", str(out)]
+    environment = {
+        **os.environ,
+        "PYTHONPATH": str(Path(vislandmark.__file__).parents[1]),
+        "VISLANDMARK_ENGINE": "numpy",
+    }
+    process = subprocess.Popen(
+        [sys.executable, "-m", "vislandmark.cli", *argv],
+        env=environment,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    printed = [process.stdout.readline() for _ in range(3)]
+    assert all(line.startswith("{") for line in printed), printed
+    time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    rest, err = process.communicate(timeout=60)
+    lines = _json_lines("".join(printed) + rest)
+    assert process.returncode == EXIT_INTERRUPTED, err
+    assert "Traceback" not in err and err.strip().endswith(f"stopped by Ctrl-C; wrote {out}")
+    assert len(lines) < len(drive)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([out]) as reader:
+        poses = [c for c in reader.connections if c.topic == "/vislandmark/pose"]
+        assert sum(1 for _ in reader.messages(poses)) == sum(r["pose"] is not None for r in lines)
