@@ -16,7 +16,6 @@ import csv
 import functools
 import math
 import os
-import shutil
 import struct
 import warnings
 from collections.abc import Iterator
@@ -429,6 +428,22 @@ BAG_FORMATS = ("mcap", "rosbag2", "rosbag1")
 ``.bag`` file."""
 
 
+def _remove_tree(folder: Path) -> None:
+    """Remove ``folder`` and what it holds, if it is there (a bag being written: a few files,
+    no links), without importing ``shutil`` at start-up."""
+    if not folder.is_dir():
+        return
+    for root, folders, files in os.walk(folder, topdown=False):
+        for name in files:
+            with contextlib.suppress(OSError):
+                os.unlink(os.path.join(root, name))
+        for name in folders:
+            with contextlib.suppress(OSError):
+                os.rmdir(os.path.join(root, name))
+    with contextlib.suppress(OSError):
+        os.rmdir(folder)
+
+
 class BagWriter:
     """A new bag to write messages into, through ``rosbags``; a context manager.
 
@@ -472,7 +487,7 @@ class BagWriter:
         self._staging = self.path.with_name(f".{self.path.name}.partial")
         inner = self._staging / (self.path.stem if self._single else self.path.name)
         try:
-            shutil.rmtree(self._staging, ignore_errors=True)
+            _remove_tree(self._staging)
             self._staging.mkdir()
         except OSError as exc:
             raise SourceError(str(self.path), f"cannot write the bag: {exc}") from None
@@ -524,7 +539,7 @@ class BagWriter:
         if writer is not None:
             with contextlib.suppress(Exception):
                 writer.close()
-        shutil.rmtree(self._staging, ignore_errors=True)
+        _remove_tree(self._staging)
 
     def type(self, msgtype: str):
         """The message class of ``msgtype`` (``"sensor_msgs/msg/Image"``)."""
