@@ -423,3 +423,16 @@ def test_ctrl_c_to_the_command_in_its_own_process(drive_dir, tmp_path):
     with AnyReader([out]) as reader:
         poses = [c for c in reader.connections if c.topic == "/vislandmark/pose"]
         assert sum(1 for _ in reader.messages(poses)) == sum(r["pose"] is not None for r in lines)
+
+
+def test_only_names_that_are_seconds_with_a_decimal_point_are_stamps():
+    from vislandmark.sources.files import stamps_from_names
+
+    assert stamps_from_names(["run/1700000000.125.png", "run/1700000000.2.png"]) == (
+        1700000000.125,
+        1700000000.2,
+    )
+    assert stamps_from_names(["0001.png", "0002.png"]) is None  # frame numbers
+    assert stamps_from_names(["f1.5.png", "2.5.png"]) is None
+    assert stamps_from_names(["2.5.png", "1.5.png"]) is None  # not increasing
+    assert stamps_from_names([]) is None

@@ -305,16 +305,19 @@ def list_images(spec: str | os.PathLike | Sequence[str | os.PathLike]) -> list[s
     return [str(p) for p in files]
 
 
+DECIMAL_STAMP = re.compile(r"\d+\.\d+")
+"""A file name (without its suffix) that is a stamp: seconds with a decimal point."""
+
+
 def stamps_from_names(files: Sequence[str | os.PathLike]) -> tuple[float, ...] | None:
     """The stamps, seconds, that the files' names are (``1700000000.125.png`` is 1700000000.125
-    s), when every name is a number of seconds >= 0 and they increase; else None."""
-    try:
-        stamps = tuple(float(Path(f).stem) for f in files)
-    except ValueError:
+    s), when every name is a number of seconds with a decimal point and they increase;
+    else None (``0001.png``, a frame's number, is no stamp)."""
+    names = [Path(f).stem for f in files]
+    if not all(DECIMAL_STAMP.fullmatch(name) for name in names):
         return None
-    if not stamps or not all(math.isfinite(t) and t >= 0 for t in stamps):
-        return None
-    if any(b <= a for a, b in zip(stamps, stamps[1:])):
+    stamps = tuple(float(name) for name in names)
+    if not stamps or any(b <= a for a, b in zip(stamps, stamps[1:])):
         return None
     return stamps
 
