@@ -436,3 +436,38 @@ def test_only_names_that_are_seconds_with_a_decimal_point_are_stamps():
     assert stamps_from_names(["f1.5.png", "2.5.png"]) is None
     assert stamps_from_names(["2.5.png", "1.5.png"]) is None  # not increasing
     assert stamps_from_names([]) is None
+
+
+def test_locate_recognises_a_map_mark_by_its_target_file(tmp_path, capsys):
+    from vislandmark import synth
+
+    image = tmp_path / "frame.png"
+    cv2.imwrite(str(image), synth.render_lab("lab").image)
+    scene, _, _ = synth.lab_scene("lab")
+    original = scene.mark_map()
+    assert any(m.target == "outlet" for m in original.marks)
+    original.save(tmp_path / "by-name.yaml")
+    (tmp_path / "maps").mkdir()
+    _renamed_outlet(tmp_path / "maps")
+    marks = tuple(
+        Mark(
+            m.id,
+            "my-outlet.yaml" if m.target == "outlet" else m.target,
+            m.x,
+            m.y,
+            m.height,
+            m.facing,
+        )
+        for m in original.marks
+    )
+    MarkMap(marks).save(tmp_path / "maps" / "by-file.yaml")
+    results = []
+    for path in (tmp_path / "by-name.yaml", tmp_path / "maps" / "by-file.yaml"):
+        assert main(["locate", str(image), "--map", str(path), "--json"]) == EXIT_OK
+        results.append(json.loads(capsys.readouterr().out))
+    by_name, by_file = results
+    assert by_file["pose"] == by_name["pose"] and by_file["pose"] is not None
+    outlet = [d["mark"] for d in by_file["detections"] if d["target"] == "my-outlet.yaml"]
+    assert outlet and outlet == [
+        d["mark"] for d in by_name["detections"] if d["target"] == "outlet"
+    ]

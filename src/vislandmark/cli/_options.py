@@ -15,9 +15,8 @@ from typing import TextIO
 import numpy as np
 
 from .._engine import engine_for
-from ..apps.track import map_targets
 from ..extraction.logtable import LogTable
-from ..pose import DEFAULT_SIGMA, Camera, MarkMap, Pose
+from ..pose import DEFAULT_SIGMA, Camera, Pose
 from ..recognition.recognizer import Recognition, Recognizer
 from ..sources import MAX_PIXELS, read_image
 from ..targets import Target, builtin_targets, resolve_target
@@ -223,23 +222,6 @@ def _one_per_name(chosen: list[tuple[str, Target]]) -> list[Target]:
             )
         given[target.name] = option
     return [target for _, target in chosen]
-
-
-def with_map_targets(targets: list[Target], mark_map, map_file: str, option: str) -> list[Target]:
-    """``targets`` and the targets of the marks of ``mark_map`` (read from ``map_file``, the
-    file ``option`` names) whose ``target`` is a target file, read relative to the map's folder
-    (:func:`~vislandmark.apps.track.map_targets`)."""
-    files = [m for m in mark_map.marks if m.target.endswith((".yaml", ".yml"))]
-    names = {t.name for t in targets}
-    if not files:
-        return targets
-    try:
-        mapped = map_targets(
-            MarkMap(tuple(files)), targets + builtin_targets(), folder=Path(map_file).parent
-        )
-    except ValueError as exc:
-        raise InputError(f"{option} {display_name(map_file)}: {exc}") from None
-    return targets + [t for t in mapped if t.name not in names]
 
 
 def recognizer_from(

@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 
+from ..apps.track import map_targets
 from ..pose import MarkMap
 from ..recognition.recognizer import Recognition
+from ..targets import Target, builtin_targets
 from ..tracking import Location, locate
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_OK,
     PRIOR_COVARIANCE,
+    InputError,
     add_camera_option,
     add_json_option,
     add_max_pixels_option,
@@ -31,7 +35,6 @@ from ._options import (
     recognizer_from,
     sigma_from,
     targets_from,
-    with_map_targets,
 )
 
 __all__ = ["PRIOR_COVARIANCE", "add_parser", "format_location", "location_json", "run"]
@@ -95,6 +98,23 @@ def run(args: argparse.Namespace) -> int:
             else:
                 print(format_location(name, result, location), file=out, flush=True)
     return EXIT_BAD_INPUT if failed else EXIT_OK
+
+
+def with_map_targets(targets: list[Target], mark_map, map_file: str, option: str) -> list[Target]:
+    """``targets`` and the targets of the marks of ``mark_map`` (read from ``map_file``, the
+    file ``option`` names) whose ``target`` is a target file, read relative to the map's folder
+    (:func:`~vislandmark.apps.track.map_targets`)."""
+    files = [m for m in mark_map.marks if m.target.endswith((".yaml", ".yml"))]
+    names = {t.name for t in targets}
+    if not files:
+        return targets
+    try:
+        mapped = map_targets(
+            MarkMap(tuple(files)), targets + builtin_targets(), folder=Path(map_file).parent
+        )
+    except ValueError as exc:
+        raise InputError(f"{option} {display_name(map_file)}: {exc}") from None
+    return targets + [t for t in mapped if t.name not in names]
 
 
 def location_json(image: str, result: Recognition, location: Location) -> dict:
