@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -20,20 +21,34 @@ from vislandmark.tracking import Tracker
 
 KNOWN = ("Q3", "Q4", "Q7")
 
+FORWARD_FRAMES = 100
+"""The aisle's frames driving forwards (the drive then reverses)."""
+
 
 def _frames(drive):
     return [CapturedFrame(i, float(s), drive.image(i), "sim") for i, s in enumerate(drive.stamps)]
 
 
-@pytest.fixture(scope="module", params=["coded", "equal"])
-def aisle(request):
+def _aisle(heights: str):
     drive = aisle_drive(
-        aisle_scene(14, heights=request.param),
+        aisle_scene(14, heights=heights),
         AislePath(reverse_s=6.0),
         fps=10.0,
         camera_height=0.8,
     )
-    return request.param, drive, _frames(drive)
+    return drive, _frames(drive)
+
+
+@pytest.fixture(scope="module")
+def coded():
+    """An aisle of 14 identical marks at coded heights (the heights tell them apart)."""
+    return _aisle("coded")
+
+
+@pytest.fixture(scope="module")
+def equal():
+    """An aisle of 14 identical marks at one height."""
+    return _aisle("equal")
 
 
 def _known(drive, ids=KNOWN) -> MarkMap:
@@ -70,10 +85,8 @@ def _check_map(drive, result, known):
         assert m.target == r.target
 
 
-def test_three_known_marks_and_a_loose_start_place_the_rest_of_the_coded_aisle(aisle):
-    kind, drive, frames = aisle
-    if kind != "coded":
-        pytest.skip("the coded aisle")
+def test_three_known_marks_and_a_loose_start_place_the_rest_of_the_coded_aisle(coded):
+    drive, frames = coded
     known = _known(drive)
     start = _start(drive, 0.5, 10.0, offset=(0.3, -0.2, math.radians(6)))
     result = vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry, prior=start)
@@ -82,12 +95,40 @@ def test_three_known_marks_and_a_loose_start_place_the_rest_of_the_coded_aisle(a
     assert seen == set(KNOWN)
 
 
-def test_identical_marks_are_refused_when_the_start_cannot_tell_them_apart(aisle):
-    kind, drive, frames = aisle
+def test_known_marks_named_as_the_survey_names_new_ones_keep_their_names(coded):
+    """A known mark is known by its type, not by how its id is spelled."""
+    drive, frames = coded
+    names = {"Q3": "m1", "Q4": "m2", "Q7": "N1"}
+    known = MarkMap(tuple(dataclasses.replace(m, id=names[m.id]) for m in _known(drive).marks))
+    start = _start(drive, 0.5, 10.0, offset=(0.3, -0.2, math.radians(6)))
+    result = vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry, prior=start)
+    assert result.map.marks[: len(known.marks)] == known.marks
+    assert {m.id for m in result.marks if m.known} == set(names.values())
+    assert not {m.id for m in result.placed} & set(names.values())
+    real = [_nearest(drive.mark_map(), m)[0].id for m in result.placed]
+    assert len(set(real)) == len(real) >= 4 and not set(real) & set(names)
+
+
+def test_without_a_start_the_tracker_over_the_known_marks_places_the_drive(coded):
+    drive, frames = coded
+    frames = frames[:FORWARD_FRAMES]
+    known = _known(drive)
+    result = vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry)
+    assert {m.id for m in result.marks if m.known} == set(KNOWN)
+    truth = drive.mark_map()
+    found = [_nearest(truth, m) for m in result.placed]
+    assert len(found) >= 4 and max(e for _, e in found) <= 0.15
+    real = [r.id for r, _ in found]
+    assert len(set(real)) == len(real) and not set(real) & set(KNOWN)
+    err = [math.hypot(*(result.poses[k, :2] - drive.truth[k, :2])) for k in range(len(frames))]
+    # placed among identical marks 0.7 m apart: a drive put one mark along would be 0.7 m off
+    assert np.median(err) <= 0.1
+
+
+def test_identical_marks_are_refused_when_the_start_cannot_tell_them_apart(equal):
+    drive, frames = equal
     known = _known(drive)
     loose = _start(drive, 0.5, 10.0)
-    if kind == "coded":
-        pytest.skip("the heights tell the coded aisle's marks apart")
     with pytest.raises(ValueError, match="fit more than one of the marks the drive saw"):
         vl.survey(frames, known, camera=drive.camera, odometry=drive.odometry, prior=loose)
     tight = _start(drive, 0.1, 2.0, offset=(0.05, 0.0, math.radians(1)))
@@ -95,10 +136,8 @@ def test_identical_marks_are_refused_when_the_start_cannot_tell_them_apart(aisle
     _check_map(drive, result, known)
 
 
-def test_tracking_on_the_surveyed_map_is_as_good_as_on_the_true_one(aisle):
-    kind, drive, frames = aisle
-    if kind != "coded":
-        pytest.skip("the coded aisle")
+def test_tracking_on_the_surveyed_map_is_as_good_as_on_the_true_one(coded):
+    drive, frames = coded
     known = _known(drive)
     start = _start(drive, 0.2, 4.0)
     surveyed = vl.survey(
@@ -142,18 +181,16 @@ def test_the_lab_drive_from_its_start_alone_places_no_phantom():
     assert len(set(ids)) == len(ids)
 
 
-def test_survey_needs_odometry_and_a_start_or_known_marks(aisle):
-    _, drive, frames = aisle
+def test_survey_needs_odometry_and_a_start_or_known_marks(coded):
+    drive, frames = coded
     with pytest.raises(ValueError, match="odometry"):
         vl.survey(frames[:5], _known(drive), camera=drive.camera)
     with pytest.raises(ValueError, match="start pose .*or known marks"):
         vl.survey(frames[:5], None, camera=drive.camera, odometry=drive.odometry)
 
 
-def test_the_command_surveys_a_recorded_drive(aisle, tmp_path, capsys):
-    kind, drive, _ = aisle
-    if kind != "coded":
-        pytest.skip("the coded aisle")
+def test_the_command_surveys_a_recorded_drive(coded, tmp_path, capsys):
+    drive, _ = coded
     pytest.importorskip("rosbags")
     from vislandmark.apps import record_drive
 

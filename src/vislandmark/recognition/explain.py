@@ -202,6 +202,12 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
     common = {"alternative": best, "area": area, "box": area, "outcome": outcome}
     if not search.complete.any():
         return search.explanation(target, target.horizontal[best], "matching", "lines", **common)
+    return _after_matching(recognizer, log, edges, target, best, common)
+
+
+def _after_matching(recognizer, log, edges, target: Target, best: int, common) -> Explanation:
+    """Where recognition stops when horizontal identifier ``best`` matches on some line of
+    ``edges``: at the clustering, the vertical identifiers or the geometry."""
     engine = recognizer.engine
     ident = target.horizontal[best]
     table = IdentifierTable([ident])
@@ -232,24 +238,9 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
         else:
             return failure.explanation
     h_box = tuple(refined[k, :4])
-    extent = (
-        min(h_box[0], v_box[0]),
-        min(h_box[1], v_box[1]),
-        max(h_box[2], v_box[2]),
-        max(h_box[3], v_box[3]),
-    )
-    aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
-    allowed = target.geometry.aspect
-    if allowed is not None and not allowed[0] <= aspect <= allowed[1]:
-        return Explanation(
-            target.name,
-            "geometry",
-            "aspect",
-            value=aspect,
-            allowed=allowed,
-            message=f"geometry.aspect {aspect:.2f} outside [{allowed[0]:g}, {allowed[1]:g}]",
-            **common,
-        )
+    failed = _geometry(target, h_box, v_box, common)
+    if failed is not None:
+        return failed
     if target.bands and not passes_bands(
         log,
         h_box,
@@ -272,6 +263,30 @@ def explain(recognizer, frame: np.ndarray, target: Target, box=None) -> Explanat
         "detection of the target covers it",
         **common,
     )
+
+
+def _geometry(target: Target, h_box, v_box, common) -> Explanation | None:
+    """The geometry's explanation of the extent of the horizontal find's box ``h_box`` and the
+    vertical's ``v_box`` when its aspect is outside the allowed range; None when it is in."""
+    extent = (
+        min(h_box[0], v_box[0]),
+        min(h_box[1], v_box[1]),
+        max(h_box[2], v_box[2]),
+        max(h_box[3], v_box[3]),
+    )
+    aspect = (extent[3] - extent[1]) / max(extent[2] - extent[0], 1e-9)
+    allowed = target.geometry.aspect
+    if allowed is not None and not allowed[0] <= aspect <= allowed[1]:
+        return Explanation(
+            target.name,
+            "geometry",
+            "aspect",
+            value=aspect,
+            allowed=allowed,
+            message=f"geometry.aspect {aspect:.2f} outside [{allowed[0]:g}, {allowed[1]:g}]",
+            **common,
+        )
+    return None
 
 
 def _inside(center, box) -> bool:
