@@ -20,6 +20,7 @@ from ._options import (
     InputError,
     Parser,
     display_name,
+    in_option_terms,
     print_error,
     print_warning,
 )
@@ -71,14 +72,51 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the reader of our output went away (| head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
-    except (InputError, ValueError, TypeError, OSError, ImportError) as exc:
+    except (InputError, ValueError, TypeError, OSError, ImportError, SystemError) as exc:
         # ValueError covers the library's file errors (TargetFileError, ImageFileError),
         # OSError its SourceError and the files that cannot be opened or written
-        print_error(exc)
+        if _from_interrupt(exc):
+            return _interrupted()
+        if isinstance(exc, SystemError):
+            raise
+        print_error(in_option_terms(exc, option_names(parser)))
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG}: interrupted\n")
-        return EXIT_INTERRUPTED
+        return _interrupted()
+
+
+def option_names(parser: argparse.ArgumentParser) -> dict[str, str]:
+    """Each destination of the parser's options (its commands' included) and how the command
+    line writes it: ``{"box": "--box", "images": "IMAGE"}``, for the library's messages that
+    name their parameter."""
+    names: dict[str, str] = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                names.update(option_names(child))
+        elif action.option_strings:
+            names.setdefault(action.dest, max(action.option_strings, key=len))
+        elif action.dest not in (argparse.SUPPRESS, "help"):
+            names.setdefault(action.dest, action.metavar or action.dest.upper())
+    return names
+
+
+def _interrupted() -> int:
+    sys.stderr.write(f"{PROG}: interrupted\n")
+    return EXIT_INTERRUPTED
+
+
+def _from_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised while a KeyboardInterrupt was being handled: a Ctrl-C inside
+    a compiled kernel surfaces as ``SystemError: CPUDispatcher(...) returned a result with an
+    exception set``, or inside NumPy as another error."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
+import re
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -13,11 +15,10 @@ from typing import TextIO
 import numpy as np
 
 from .._engine import engine_for
-from .._progress import ProgressBar
 from ..extraction.logtable import LogTable
 from ..pose import DEFAULT_SIGMA, Camera, Pose
 from ..recognition.recognizer import Recognition, Recognizer
-from ..sources import MAX_PIXELS, is_bag, open_source, read_image, read_odometry
+from ..sources import MAX_PIXELS, read_image
 from ..targets import Target, builtin_targets, resolve_target
 
 EXIT_OK = 0
@@ -57,6 +58,15 @@ def display_name(path: str | Path) -> str:
     return escape(path)
 
 
+def in_option_terms(error: object, options: dict[str, str]) -> str:
+    """A library error's message with each ``The parameter `NAME``` it names written as the
+    command-line option ``options[NAME]`` that gave it (``{"box": "--box"}``)."""
+    text = str(error)
+    for name, option in options.items():
+        text = text.replace(f"The parameter `{name}`", option)
+    return text
+
+
 def print_error(message: object) -> None:
     """Write ``vislandmark: error: MESSAGE`` on stderr as one escaped line."""
     sys.stderr.write(f"{PROG}: error: {escape(message)}\n")
@@ -70,11 +80,39 @@ def print_warning(message: object) -> None:
 
 
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr and exit status 2."""
+    """An argument parser whose errors are one line on stderr and exit status 2, and which
+    takes a value that starts like a negative number (``--prior -0.5,1,3``) as the value."""
 
     def error(self, message: str) -> None:  # noqa: D102
         print_error(f"{message} (see '{self.prog} --help')")
         sys.exit(EXIT_BAD_INPUT)
+
+    def parse_known_args(self, args=None, namespace=None):  # noqa: D102
+        words = sys.argv[1:] if args is None else list(args)
+        return super().parse_known_args(join_negative_values(words), namespace)
+
+
+NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.eE+-]*(,\s*-?\.?\d[\d.eE+-]*)*,?$")
+"""A word that is numbers separated by commas, the first negative (``-0.5,1,3``)."""
+
+
+def join_negative_values(words: list[str]) -> list[str]:
+    """``--opt -0.5,1,3`` written as ``--opt=-0.5,1,3``, which argparse would otherwise read as
+    an unknown option ``-0.5,1,3``; a lone negative number (``-3``) argparse already takes."""
+    joined: list[str] = []
+    for word in words:
+        previous = joined[-1] if joined else ""
+        if (
+            "," in word
+            and NEGATIVE_VALUE.match(word)
+            and previous.startswith("--")
+            and previous != "--"
+            and "=" not in previous
+        ):
+            joined[-1] = f"{previous}={word}"
+        else:
+            joined.append(word)
+    return joined
 
 
 # ---------------------------------------------------------------------------------------------
@@ -111,6 +149,7 @@ def add_recognition_options(p: argparse.ArgumentParser, *, targets: bool = True)
             help="a built-in target name or a target file (repeatable); default: every "
             "built-in target",
         )
+        add_added_target_option(group)
     group.add_argument(
         "--table",
         metavar="FILE",
@@ -138,20 +177,51 @@ def table_from(args: argparse.Namespace) -> LogTable:
     return LogTable.load(args.table) if args.table else LogTable.thesis()
 
 
+def add_added_target_option(group) -> None:
+    """--add-target FILE: a target looked for besides the built-in ones (or --target's)."""
+    group.add_argument(
+        "--add-target",
+        action="append",
+        metavar="NAME_OR_FILE",
+        default=None,
+        help="a target file (or built-in name) looked for besides the built-in targets, or "
+        "besides those of --target (repeatable)",
+    )
+
+
 def targets_from(args: argparse.Namespace) -> list[Target]:
-    """The targets of ``--target`` (every built-in one without it); two with one name refused."""
-    if not args.target:
+    """The targets of ``--target`` (every built-in one without it) and of ``--add-target``;
+    two with one name refused."""
+    given = list(args.target or ())
+    added = list(getattr(args, "add_target", None) or ())
+    if not given and not added:
         return builtin_targets()
-    targets = [resolve_target(t) for t in args.target]
+    options = [f"--target {t}" for t in given] + [f"--add-target {t}" for t in added]
+    chosen = [(option, resolve_target(t)) for option, t in zip(options, given + added)]
+    if not given:
+        chosen = [(f"the built-in target {t.name}", t) for t in builtin_targets()] + chosen
+    return _one_per_name(chosen)
+
+
+def targets_with_builtins(args: argparse.Namespace) -> list[Target]:
+    """The targets of ``--target`` and ``--add-target`` and every built-in one whose name
+    they do not take: what a map's marks may use (a map says which it wants)."""
+    given = targets_from(args) if args.target or getattr(args, "add_target", None) else []
+    names = {t.name for t in given}
+    return given + [t for t in builtin_targets() if t.name not in names]
+
+
+def _one_per_name(chosen: list[tuple[str, Target]]) -> list[Target]:
+    """The targets of (option, target) pairs; two with one name refused, naming both."""
     given: dict[str, str] = {}
-    for option, target in zip(args.target, targets):
+    for option, target in chosen:
         if target.name in given:
             raise InputError(
-                f"--target {option}: target name {target.name!r} is also given by "
-                f"--target {given[target.name]}; each target needs its own name"
+                f"{option}: target name {target.name!r} is also given by {given[target.name]}; "
+                "each target needs its own name"
             )
         given[target.name] = option
-    return targets
+    return [target for _, target in chosen]
 
 
 def recognizer_from(
@@ -193,23 +263,49 @@ def add_progress_option(p: argparse.ArgumentParser) -> None:
 
 
 def add_out_option(
-    p: argparse.ArgumentParser, metavar: str, help: str, *, default: str | None = None
+    p: argparse.ArgumentParser,
+    metavar: str,
+    help: str,
+    *,
+    default: str | None = None,
+    force: bool = True,
 ) -> None:
-    """-o/--out: where the command's output goes."""
+    """-o/--out: where the command's output goes; with ``force``, --force too (an output that
+    exists is refused without it, :func:`check_new_output`)."""
     p.add_argument("-o", "--out", metavar=metavar, default=default, help=help)
+    if force:
+        add_force_option(p)
+
+
+def add_force_option(p: argparse.ArgumentParser, what: str = "-o/--out") -> None:
+    """--force: replace an output that exists, which is otherwise refused."""
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help=f"replace {what} when it exists (without --force an existing output is refused)",
+    )
+
+
+def check_new_output(path: str | os.PathLike | None, force: bool, option: str = "-o/--out"):
+    """Refuse an output that exists unless ``force``: the one rule of every command's -o."""
+    if path is None or os.fspath(path) == "-" or force or not os.path.lexists(path):
+        return
+    raise InputError(f"{option} {display_name(path)}: already exists; give --force to replace it")
 
 
 def add_text_out_option(p: argparse.ArgumentParser) -> None:
-    """-o/--out FILE for a command that prints its results."""
+    """-o/--out FILE for a command that prints its results, and --force."""
     add_out_option(p, "FILE", "write what would be printed on stdout to FILE instead")
 
 
 @contextlib.contextmanager
-def open_output(path: str | None) -> Iterator[TextIO]:
-    """A text stream for ``-o/--out``: the file (created or emptied), or stdout without one."""
+def open_output(path: str | None, force: bool = False) -> Iterator[TextIO]:
+    """A text stream for ``-o/--out``: the file (created, or emptied with ``force``), or stdout
+    without one."""
     if path is None or path == "-":
         yield sys.stdout
         return
+    check_new_output(path, force)
     try:
         stream = open(path, "w", encoding="utf-8")  # noqa: SIM115
     except OSError as exc:
@@ -222,6 +318,8 @@ def open_output(path: str | None) -> Iterator[TextIO]:
 
 def make_folder(folder: Path, option: str) -> None:
     """Create an output folder, or say which option named one that cannot be made."""
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{option} {display_name(folder)}: is a file; expected a folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -277,57 +375,6 @@ def sigma_from(args: argparse.Namespace) -> float:
     if not 0 < args.sigma <= 45:
         raise InputError(f"--sigma {args.sigma}: expected a bearing noise in (0, 45] degrees")
     return float(np.radians(args.sigma))
-
-
-def add_odometry_options(p: argparse.ArgumentParser) -> None:
-    """--odom-topic T | --odom-csv FILE: where the drive's odometry is."""
-    odom = p.add_mutually_exclusive_group()
-    odom.add_argument(
-        "--odom-topic",
-        metavar="T",
-        help="the bag's nav_msgs/Odometry topic (default: its only one; none: no odometry)",
-    )
-    odom.add_argument(
-        "--odom-csv",
-        metavar="FILE",
-        help="odometry as CSV: header stamp,x,y,heading (seconds, metres, metres, degrees)",
-    )
-
-
-def odometry_from(args: argparse.Namespace, *, required: bool = False):
-    """The odometry ``--odom-csv`` or ``--odom-topic`` name for ``args.source``, or None (a
-    bag without an odometry topic is said in one line, unless ``required``)."""
-    if args.odom_csv:
-        return read_odometry(args.odom_csv)
-    if args.odom_topic == "none":
-        return None
-    if not is_bag(args.source):
-        if args.odom_topic:
-            raise InputError(
-                f"--odom-topic {args.odom_topic}: {display_name(args.source)} is not a bag "
-                "(give --odom-csv, or --odom-topic none)"
-            )
-        return None
-    try:
-        return read_odometry(args.source, args.odom_topic)
-    except OSError as exc:
-        if args.odom_topic is None and "no odometry topic" in str(exc) and not required:
-            print_warning(f"{display_name(args.source)}: no odometry topic; going without")
-            return None
-        raise
-
-
-def open_drive(args: argparse.Namespace, bits: int, max_pixels: int):
-    """The recording ``args.source`` (``--topic``) opened, and its progress bar on stderr
-    (``--progress``)."""
-    source = open_source(args.source, bits=bits, topic=args.topic, max_pixels=max_pixels)
-    bar = ProgressBar(
-        source.total,
-        label=Path(source.name).name or source.name,
-        enabled=args.progress,
-        stream=sys.stderr,
-    )
-    return source, bar
 
 
 def add_camera_option(p: argparse.ArgumentParser) -> None:
@@ -443,6 +490,24 @@ def parse_pair(text: str, option: str, form: str = "WxH", lo: int = 1, hi: int =
 def plot_size(text: str, option: str = "--plot-size") -> tuple[int, int]:
     """A figure's size ``WxH``, pixels, 100 to 8000 each."""
     return parse_pair(text, option, "WxH in pixels", 100, 8000)
+
+
+def require_plotting(option: str = "--plot") -> None:
+    """Refuse ``option`` before any work when matplotlib cannot be imported, with the hint."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise InputError(f"{option} needs matplotlib: pip install 'vislandmark[plot]'") from None
+
+
+def add_plot_options(p: argparse.ArgumentParser, help: str, size: str) -> None:
+    """--plot FILE (``help`` says what it draws) and --plot-size WxH (default ``size``)."""
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help=f"{help} (needs the plot extra: pip install 'vislandmark[plot]')",
+    )
+    add_plot_size_option(p, size)
 
 
 def add_plot_size_option(p: argparse.ArgumentParser, default: str) -> None:

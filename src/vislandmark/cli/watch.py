@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _watch(args, source, recognizer, view):
     """Watch ``source``, printing each recognised frame, then the summary; the summary."""
-    with open_output(args.out) as out:
+    with open_output(args.out, args.force) as out:
 
         def on_result(frame, result, elapsed_ms) -> None:
             if args.json:

@@ -11,6 +11,7 @@ resizing).
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import math
 import os
@@ -163,17 +164,32 @@ def png_problem(data: np.ndarray) -> str:
     return f"a truncated PNG: it ends after its {kind} chunk ({total} bytes, no IEND chunk)"
 
 
+FFMPEG_QUIET = "-8"
+"""FFmpeg's log level AV_LOG_QUIET, given to OpenCV's FFmpeg backend through
+``OPENCV_FFMPEG_LOGLEVEL`` unless the environment sets one."""
+
+
+@contextlib.contextmanager
+def quiet_opencv() -> Iterator[None]:
+    """Hold back OpenCV's own log lines (``[ WARN:0@0.4] global cap.cpp:212 ...``) and FFmpeg's
+    (``moov atom not found``) while a file or camera is opened or decoded: the caller says
+    what is wrong in one line, naming the file."""
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", FFMPEG_QUIET)
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        yield
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+
+
 def decode(data: np.ndarray, flags: int) -> np.ndarray | None:
     """``cv2.imdecode`` of encoded data, None for empty or undecodable data, with OpenCV's own
     log lines held back (the caller says what is wrong, naming the file)."""
     if not data.size:
         return None
-    level = cv2.utils.logging.getLogLevel()
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
-    try:
+    with quiet_opencv():
         return cv2.imdecode(data, flags)
-    finally:
-        cv2.utils.logging.setLogLevel(level)
 
 
 def encoded_size(head: bytes) -> tuple[int, int] | None:
@@ -289,8 +305,37 @@ def list_images(spec: str | os.PathLike | Sequence[str | os.PathLike]) -> list[s
     return [str(p) for p in files]
 
 
+DECIMAL_STAMP = re.compile(r"\d+\.\d+")
+"""A file name (without its suffix) that is a stamp: seconds with a decimal point."""
+
+
+def stamps_from_names(files: Sequence[str | os.PathLike]) -> tuple[float, ...] | None:
+    """The stamps, seconds, that the files' names are (``1700000000.125.png`` is 1700000000.125
+    s), when every name is a number of seconds with a decimal point and they increase;
+    else None (``0001.png``, a frame's number, is no stamp)."""
+    names = [Path(f).stem for f in files]
+    if not all(DECIMAL_STAMP.fullmatch(name) for name in names):
+        return None
+    stamps = tuple(float(name) for name in names)
+    if not stamps or any(b <= a for a, b in zip(stamps, stamps[1:])):
+        return None
+    return stamps
+
+
 class ImageSource(Source):
-    """Image files in a fixed order; an unreadable file is dropped with its index."""
+    """Image files in a fixed order; an unreadable file is dropped with its index.
+
+    Image files carry no recording time. Frame ``i`` is stamped, with ``fps``, ``i / fps``
+    seconds; without it, with the number its file is named (``1700000000.125.png``: seconds)
+    when every file of the source is so named (:func:`stamps_from_names`); else with the time
+    since the source was opened when it was read.
+
+    Attributes
+    ----------
+    stamps : tuple of float or None
+        Each file's stamp, seconds, when ``fps`` or the names give them; None when the frames
+        are stamped with when they are read.
+    """
 
     kind = "images"
 
@@ -302,11 +347,19 @@ class ImageSource(Source):
         bits: int,
         on_drop,
         max_pixels: int = MAX_PIXELS,
+        fps: float | None = None,
     ) -> None:
         super().__init__(name, bits=bits, on_drop=on_drop)
         self.max_pixels = check_max_pixels(max_pixels)
         self.files = list(files)
         self.total = len(self.files)
+        if fps is not None and not (isinstance(fps, (int, float)) and 0 < fps < math.inf):
+            raise ValueError(f"The parameter `fps` must be frames per second > 0, got {fps!r}")
+        self.fps = None if fps is None else float(fps)
+        if self.fps is not None:
+            self.stamps = tuple(i / self.fps for i in range(self.total))
+        else:
+            self.stamps = stamps_from_names(self.files)
 
     def _frames(self) -> Iterator[CapturedFrame]:
         for index, path in enumerate(self.files):
@@ -317,7 +370,8 @@ class ImageSource(Source):
             except ImageFileError as exc:
                 self._drop(index, str(exc))
                 continue
-            yield CapturedFrame(index, self._since_open(), image, str(path))
+            stamp = self.stamps[index] if self.stamps is not None else self._since_open()
+            yield CapturedFrame(index, stamp, image, str(path))
 
 
 class VideoSource(Source):
@@ -331,7 +385,8 @@ class VideoSource(Source):
 
     def __init__(self, name: str, *, factory: CaptureFactory, bits: int, on_drop) -> None:
         super().__init__(name, bits=bits, on_drop=on_drop)
-        self._cap = factory(name, cv2.CAP_FFMPEG)
+        with quiet_opencv():
+            self._cap = factory(name, cv2.CAP_FFMPEG)
         if not self._cap.isOpened():
             self._cap.release()
             raise SourceError(name, "not a readable video (unknown format, or corrupt)")

@@ -41,6 +41,7 @@ def open_source(
     sleep: Callable[[float], None] = time.sleep,
     topic: str | None = None,
     max_pixels: int = MAX_PIXELS,
+    fps: float | None = None,
 ) -> Source:
     """Open a camera, a bag, a video file, a folder or glob of images as a source of gray frames.
 
@@ -73,6 +74,9 @@ def open_source(
         topic); refused for other sources.
     max_pixels : int
         Image files and bag messages declaring more pixels are dropped before decoding.
+    fps : float, optional
+        Frames per second of image files, which carry no recording time: frame ``i`` is
+        stamped ``i / fps`` seconds (see :class:`ImageSource`); refused for other sources.
 
     Returns
     -------
@@ -93,21 +97,18 @@ def open_source(
     ...         result = recognizer.recognize(frame.image)
     """
     size = check_size(size)
-    if bits not in (8, 10):
-        raise ValueError(f"The parameter `bits` must be 8 or 10, got {bits!r}")
-    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
-        raise ValueError(f"The parameter `retries` must be an integer >= 0, got {retries!r}")
-    if not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff >= 0):
-        raise ValueError(f"The parameter `backoff` must be seconds >= 0, got {backoff!r}")
+    _check_options(bits, retries, backoff)
     max_pixels = check_max_pixels(max_pixels)
     factory = capture_factory if capture_factory is not None else cv2.VideoCapture
     options = dict(on_drop=on_drop, bits=bits)
     if isinstance(spec, (str, os.PathLike)) and is_bag(spec):
+        _no_fps(fps, os.fspath(spec))
         return BagSource(spec, topic, max_pixels=max_pixels, on_drop=on_drop)
     if topic is not None:
         raise SourceError(os.fspath(spec), f"not a bag, so it has no topic {topic!r}")
     device = device_path(spec)
     if device is not None:
+        _no_fps(fps, str(device))
         return DeviceSource(
             device,
             size,
@@ -121,7 +122,24 @@ def open_source(
     text = os.fspath(spec)
     files = image_files(text)
     if files is not None:
-        return ImageSource(text, files, max_pixels=max_pixels, **options)
+        return ImageSource(text, files, max_pixels=max_pixels, fps=fps, **options)
     if not Path(text).exists():
         raise SourceError(text, "no such file, folder or device")
+    _no_fps(fps, text)
     return VideoSource(text, factory=factory, **options)
+
+
+def _check_options(bits, retries, backoff) -> None:
+    """Refuse ``bits``, ``retries`` or ``backoff`` out of range (see :func:`open_source`)."""
+    if bits not in (8, 10):
+        raise ValueError(f"The parameter `bits` must be 8 or 10, got {bits!r}")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise ValueError(f"The parameter `retries` must be an integer >= 0, got {retries!r}")
+    if not (isinstance(backoff, (int, float)) and math.isfinite(backoff) and backoff >= 0):
+        raise ValueError(f"The parameter `backoff` must be seconds >= 0, got {backoff!r}")
+
+
+def _no_fps(fps, name: str) -> None:
+    """Refuse ``fps`` for a source with stamps of its own (a bag, a camera, a video)."""
+    if fps is not None:
+        raise SourceError(name, "fps is for image files, which carry no stamps; it has its own")
