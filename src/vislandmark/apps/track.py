@@ -29,7 +29,7 @@ from ..recognition import Recognizer
 from ..sources import MAX_PIXELS, CapturedFrame, open_source
 from ..sources.bags import BagWriter, read_odometry
 from ..targets import builtin_targets, load_target
-from ..tracking import AssociationModel, MotionNoise, Odometry, Tracker, TrackRecord
+from ..tracking import AssociationModel, Odometry, Tracker, TrackRecord
 from ..tracking.integrity import DEFAULT_RISK, covering_covariance
 
 __all__ = [
@@ -125,15 +125,12 @@ def track(
     prior: Pose | None = None,
     sigma: float = DEFAULT_SIGMA,
     gate: float = DEFAULT_GATE,
-    model: AssociationModel | None = None,
-    noise: MotionNoise | None = None,
-    adaptive: bool = True,
-    confidence: float = 0.99,
     topic: str | None = None,
     max_pixels: int = MAX_PIXELS,
     on_note: Callable[[str], None] | None = None,
     camera_name: str | None = None,
     on_record: Callable[[TrackRecord, CapturedFrame], None] | None = None,
+    **tracker_options,
 ) -> Iterator[TrackRecord]:
     """Track the vehicle through a sequence of frames: one :class:`TrackRecord` per frame.
 
@@ -144,29 +141,18 @@ def track(
         open_source`), or a bag, video, folder or pattern to open.
     mark_map : MarkMap
     camera : Camera, keyword only
-        Default :meth:`Camera.thesis`. Frames of its size are used as they are; of another
-        size with the same aspect ratio, through :meth:`Camera.scaled` (said once through
-        ``on_note``); of another aspect ratio, refused. With its ``mount_height``, the marks'
-        heights tell them apart and carry range.
+        Default :meth:`Camera.thesis`. Frames of another size with its aspect ratio are used
+        through :meth:`Camera.scaled` (said once through ``on_note``), of another aspect
+        refused. With its ``mount_height``, the marks' heights tell them apart.
     recognizer : Recognizer, keyword only
         Default :func:`map_recognizer`: the built-in targets the map uses.
     odometry : Odometry, str or path, keyword only
         Odometry poses (:func:`~vislandmark.sources.bags.read_odometry`, or a file it reads).
     prior : Pose, keyword only
         Start pose and covariance; without it the tracker starts from the data.
-    sigma : float, keyword only
-        Bearing noise, radians (:data:`~vislandmark.pose.DEFAULT_SIGMA`).
-    gate : float, keyword only
-        Association gate, chi-square for one degree of freedom.
-    model : AssociationModel, keyword only
-        Every association parameter at once; overrides ``sigma`` and ``gate``.
-    noise : MotionNoise, keyword only
-        The odometry's errors (:class:`~vislandmark.tracking.MotionNoise`: the base motion
-        noise, and the priors of the heading drift and scale the filters learn).
-    adaptive : bool, keyword only
-        Scale the motion noise by the innovations.
-    confidence : float, keyword only
-        The probability one hypothesis must hold for its pose to be claimed.
+    sigma, gate : float, keyword only
+        Bearing noise, radians (:data:`~vislandmark.pose.DEFAULT_SIGMA`), and the association
+        gate, chi-square for one degree of freedom (a ``model`` overrides both).
     topic : str, keyword only
         The image topic when ``frames`` names a bag.
     max_pixels : int, keyword only
@@ -177,9 +163,10 @@ def track(
     camera_name : str, keyword only
         What messages call the camera (its file); default ``the camera (NAME)``.
     on_record : callable, keyword only
-        ``on_record(record, frame)`` with each record and the frame it is of, before the record
-        is yielded: a view of the drive (:class:`~vislandmark.apps.live.LiveView`) or the
-        vehicle's own consumer.
+        Called with each record and its frame before the record is yielded (a live view).
+    **tracker_options
+        The rest of :class:`~vislandmark.tracking.Tracker`'s keywords: ``model``, ``noise``,
+        ``adaptive``, ``confidence``, ``integrity_risk``, ``listed``, ...
 
     Yields
     ------
@@ -189,30 +176,13 @@ def track(
     Raises
     ------
     ValueError
-        A frame whose aspect ratio is not the camera's; a map target the recognizer does not
-        look for.
+        A frame of another aspect ratio than the camera's; a map target not recognised.
     """
     check_type(mark_map, "mark_map", MarkMap)
     camera = Camera.thesis() if camera is None else check_type(camera, "camera", Camera)
-    check_type(prior, "prior", Pose, optional=True)
-    if recognizer is None:
-        recognizer = map_recognizer(mark_map, camera)
-    names = getattr(recognizer, "targets", None)
-    recognized = [t.name for t in names] if names is not None else None
-    if isinstance(odometry, (str, os.PathLike)):
-        odometry = read_odometry(odometry)
-    model = AssociationModel(sigma=sigma, gate=gate) if model is None else model
-    tracker = Tracker(
-        mark_map,
-        camera,
-        odometry=odometry,
-        prior=prior,
-        model=model,
-        recognized=recognized,
-        noise=noise,
-        adaptive=adaptive,
-        confidence=confidence,
-    )
+    recognizer = map_recognizer(mark_map, camera) if recognizer is None else recognizer
+    tracker_options.setdefault("model", AssociationModel(sigma=sigma, gate=gate))
+    tracker = _tracker(mark_map, camera, recognizer, odometry, prior, tracker_options)
     note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=4))
     for frame, fitted in fitted_frames(
         frames, camera, topic=topic, max_pixels=max_pixels, note=note, camera_name=camera_name
@@ -222,6 +192,18 @@ def track(
         if on_record is not None:
             on_record(record, frame)
         yield record
+
+
+def _tracker(mark_map, camera, recognizer, odometry, prior, options) -> Tracker:
+    """The tracker of :func:`track`: the odometry read where it names a file, the
+    recognizer's targets the recognised ones."""
+    if isinstance(odometry, (str, os.PathLike)):
+        odometry = read_odometry(odometry)
+    names = getattr(recognizer, "targets", None)
+    recognized = [t.name for t in names] if names is not None else None
+    return Tracker(
+        mark_map, camera, odometry=odometry, prior=prior, recognized=recognized, **options
+    )
 
 
 def write_track(
