@@ -61,9 +61,17 @@ def test_locate_command_on_the_demo_frame(tmp_path, capsys):
     )
     obj = json.loads(capsys.readouterr().out)
     view = synth.lab_scene("lab")[1]
-    assert status == 0 and obj["method"] == "fix"
-    assert math.hypot(obj["pose"]["x"] - view.x, obj["pose"]["y"] - view.y) < 0.05
+    assert status == 0 and obj["method"] == "fix" and obj["reason"] == "used"
+    error = math.hypot(obj["pose"]["x"] - view.x, obj["pose"]["y"] - view.y)
+    assert error < 0.05 and error <= obj["pose"]["protection_m"]
+    assert obj["poses_fit"] >= 1
     assert sum(d["status"] == "used" for d in obj["detections"]) >= 3
+    status = main(
+        ["locate", str(tmp_path / "frame.png"), "--map", str(tmp_path / "map.yaml")]
+        + ["--sigma", "0.05", "--json", "--integrity-risk", "1e-6"]
+    )
+    strict = json.loads(capsys.readouterr().out)
+    assert status == 0 and strict["pose"]["protection_m"] > obj["pose"]["protection_m"]
 
 
 @pytest.mark.parametrize(
@@ -73,6 +81,7 @@ def test_locate_command_on_the_demo_frame(tmp_path, capsys):
         (["--map", "{tmp}/map.yaml", "--prior", "1,2"], "--prior '1,2': expected X,Y,HEADING"),
         (["--map", "{tmp}/map.yaml", "--camera", "{tmp}/map.yaml"], "map.yaml"),
         (["--map", "{tmp}/map.yaml", "--sigma", "0"], "--sigma 0.0"),
+        (["--map", "{tmp}/map.yaml", "--integrity-risk", "2"], "--integrity-risk 2.0"),
     ],
 )
 def test_locate_bad_input_exits_2(tmp_path, capsys, argv, message):

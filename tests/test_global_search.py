@@ -117,3 +117,24 @@ def test_every_claim_holds_its_protection_radius(heights):
             )
             assert r.to_json()["pose"]["protection_m"] == round(r.protection_m, 4)
         assert claims > 50
+
+
+def test_the_track_line_states_the_protection_radius_and_the_poses_that_fit():
+    from vislandmark.cli.track import format_record
+
+    path = AislePath(start=2.0, end=9.5, forward_s=16.0, reverse_s=6.0, back=7.0)
+    drive = aisle_drive(aisle_scene(14), path)
+    tracker = Tracker(drive.mark_map(), drive.camera, odometry=drive.odometry)
+    lines = {}
+    for i, stamp in enumerate(drive.stamps[:60]):
+        r = tracker.step(drive.truth_detections(i), stamp)
+        lines.setdefault(str(r.state), (r, format_record(r)))
+    r, line = lines["ambiguous"]
+    assert f"no pose: {r.count or len(r.hypotheses)} poses fit" in line
+    tracked = Tracker(
+        drive.mark_map(),
+        drive.camera,
+        odometry=drive.odometry,
+        prior=Pose(*drive.truth[0], np.diag([0.01, 0.01, math.radians(2) ** 2])),
+    ).step(drive.truth_detections(0), drive.stamps[0])
+    assert f"within {tracked.protection_m:.3f} m" in format_record(tracked)

@@ -11,6 +11,7 @@ from pathlib import Path
 from .._progress import ProgressBar
 from ..pose import Camera, Pose
 from ..sources import is_bag, open_source, read_odometry
+from ..tracking.integrity import DEFAULT_RISK
 from ._options import (
     PROG,
     InputError,
@@ -231,3 +232,24 @@ def open_recording(args: argparse.Namespace, drive: DriveArgs, bits: int, odomet
         )
     check_drive_stamps(source, odometry, args.source)
     return source, bar
+
+
+def add_integrity_option(p: argparse.ArgumentParser) -> None:
+    """--integrity-risk P: the chance allowed beyond a claim's protection radius."""
+    p.add_argument(
+        "--integrity-risk",
+        type=float,
+        default=DEFAULT_RISK,
+        metavar="P",
+        help=f"the chance allowed that the true position lies beyond a claimed pose's "
+        f"protection radius (protection_m), in (0, 0.5] (default {DEFAULT_RISK:g})",
+    )
+
+
+def integrity_risk_from(args: argparse.Namespace) -> float:
+    """The --integrity-risk value, checked."""
+    if not 0 < args.integrity_risk <= 0.5:
+        raise InputError(
+            f"--integrity-risk {args.integrity_risk}: expected a probability in (0, 0.5]"
+        )
+    return float(args.integrity_risk)

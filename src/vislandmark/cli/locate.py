@@ -13,6 +13,7 @@ from ..pose import MarkMap
 from ..recognition.recognizer import Recognition
 from ..targets import Target, builtin_targets
 from ..tracking import Location, locate
+from ._drive import add_integrity_option, integrity_risk_from
 from ._options import (
     EXIT_BAD_INPUT,
     EXIT_OK,
@@ -70,6 +71,7 @@ def add_parser(sub) -> None:
         "one- or two-mark updates)",
     )
     add_sigma_option(p)
+    add_integrity_option(p)
     add_max_pixels_option(p)
     add_recognition_options(p)
     add_json_option(p, "print one JSON object per image on its own line")
@@ -83,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
     camera = camera_from(args)
     prior = prior_from(args)
     sigma = sigma_from(args)
+    risk = integrity_risk_from(args)
     max_pixels = max_pixels_from(args)
     targets = with_map_targets(targets_from(args), mark_map, args.map, "--map")
     recognizer = recognizer_from(args, camera, targets, frames=len(args.images))
@@ -92,7 +95,9 @@ def run(args: argparse.Namespace) -> int:
         for name, _, result, _ in recognize_each(args.images, recognizer, failed, max_pixels):
             height, width = result.shape
             fitted = camera_for_frame(camera, width, height, args.camera, said)
-            location = locate(result.detections, fitted, mark_map, prior=prior, sigma=sigma)
+            location = locate(
+                result.detections, fitted, mark_map, prior=prior, sigma=sigma, integrity_risk=risk
+            )
             if args.json:
                 print(json.dumps(location_json(name, result, location)), file=out, flush=True)
             else:
@@ -119,11 +124,16 @@ def with_map_targets(targets: list[Target], mark_map, map_file: str, option: str
 
 def location_json(image: str, result: Recognition, location: Location) -> dict:
     """One image's pose (metres, degrees) and the use made of each detection, as JSON."""
+    pose = None if location.pose is None else location.pose.to_json()
+    if pose is not None and location.protection_m is not None:
+        pose["protection_m"] = round(location.protection_m, 4)
     out: dict = {
         "image": str(image),
-        "pose": None if location.pose is None else location.pose.to_json(),
+        "pose": pose,
         "method": location.method,
+        "reason": location.why.value,
         "message": location.message,
+        "poses_fit": location.count,
         "candidates": [
             {**p.to_json(), "probability": round(w, 4)}
             for p, w in zip(location.hypotheses, location.probabilities)

@@ -15,7 +15,14 @@ from ..apps.interrupt import FrameInterrupt
 from ..apps.pacing import paced
 from ..apps.track import map_targets, track, write_track
 from ..pose import MarkMap
-from ._drive import add_drive_options, drive_args, odometry_from, open_recording
+from ._drive import (
+    add_drive_options,
+    add_integrity_option,
+    drive_args,
+    integrity_risk_from,
+    odometry_from,
+    open_recording,
+)
 from ._live import add_live_options, live_view_from
 from ._options import (
     EXIT_BAD_INPUT,
@@ -83,6 +90,7 @@ def add_parser(sub) -> None:
         "PoseWithCovarianceStamped on /vislandmark/pose and visualization_msgs/ImageMarker "
         "on /vislandmark/detections; written whole when the drive ends or Ctrl-C stops it",
     )
+    add_integrity_option(p)
     add_live_options(p)
     p.set_defaults(run=run)
 
@@ -102,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     """Track the source to its end and print a line per frame."""
     mark_map = MarkMap.load(args.map)
     drive = drive_args(args)
+    risk = integrity_risk_from(args)
     try:
         targets = map_targets(mark_map, targets_with_builtins(args), folder=Path(args.map).parent)
     except ValueError as exc:
@@ -128,7 +137,12 @@ def run(args: argparse.Namespace) -> int:
         frames = paced(source) if args.realtime else source
         on_record = None if view is None else view.on_record
         for rec in track(
-            frames, mark_map, **options, camera_name=drive.camera_name, on_record=on_record
+            frames,
+            mark_map,
+            **options,
+            camera_name=drive.camera_name,
+            on_record=on_record,
+            integrity_risk=risk,
         ):
             counts["frames"] += 1
             counts["posed"] += rec.pose is not None
@@ -146,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with stop:
             if out_path is not None:
-                write_track(records(), out_path, out_format)
+                write_track(records(), out_path, out_format, integrity_risk=risk)
                 written = True
             else:
                 for _ in records():
@@ -206,8 +220,9 @@ def format_record(rec) -> str:
     head = f"frame {rec.frame} ({rec.stamp:.3f} s) {rec.method:<9}"
     if rec.pose is None and rec.state == "ambiguous":
         best = rec.hypotheses[0]
+        fit = len(rec.hypotheses) if rec.count is None else rec.count
         return (
-            f"{head} no pose: {len(rec.hypotheses)} poses fit; the likeliest "
+            f"{head} no pose: {fit} poses fit; the likeliest "
             f"(p {rec.probabilities[0]:.2f}) x {best.x:.3f} m, y {best.y:.3f} m, heading "
             f"{math.degrees(best.heading):.2f}°"
         )
@@ -218,8 +233,9 @@ def format_record(rec) -> str:
     sx, sy, sh = p.std
     used = ", ".join(m.id for m in rec.marks if m is not None) or "-"
     unused = len(rec.detections) - len(rec.used)
+    protection = "" if rec.protection_m is None else f", within {rec.protection_m:.3f} m"
     return (
-        f"{head} x {p.x:.3f} ± {sx:.3f} m, y {p.y:.3f} ± {sy:.3f} m, heading "
+        f"{head} x {p.x:.3f} ± {sx:.3f} m, y {p.y:.3f} ± {sy:.3f} m{protection}, heading "
         f"{math.degrees(p.heading):.2f} ± {math.degrees(sh):.2f}°; marks {used}"
         + (f" ({unused} detections unused)" if unused else "")
     )

@@ -16,6 +16,7 @@ from ..pose.camera import Camera
 from ..pose.geometry import DEFAULT_GATE, DEFAULT_SIGMA, Pose
 from ..pose.marks import Mark, MarkMap
 from .association import AssociationModel
+from .integrity import DEFAULT_RISK
 from .states import Why
 from .tracker import Tracker
 
@@ -100,6 +101,7 @@ def locate(
     gate: float = DEFAULT_GATE,
     model: AssociationModel | None = None,
     confidence: float = 0.99,
+    integrity_risk: float = DEFAULT_RISK,
 ) -> Location:
     """The vehicle pose from one frame's detections.
 
@@ -120,6 +122,8 @@ def locate(
         Every association parameter at once; overrides ``sigma`` and ``gate``.
     confidence : float, keyword only
         The probability one pose must hold to be claimed.
+    integrity_risk : float, keyword only
+        The chance allowed beyond the pose's protection radius (``protection_m``).
 
     Returns
     -------
@@ -138,6 +142,7 @@ def locate(
         confidence=confidence,
         confirm_frames=0,
         listed=LISTED,
+        integrity_risk=integrity_risk,
     )
     rec = tracker.step(detections, 0.0)
     if not detections:
