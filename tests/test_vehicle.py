@@ -109,7 +109,7 @@ def test_track_writes_a_bag_whose_poses_follow_the_truth(drive, tmp_path, capsys
         "unused",
     }
     assert lines[-1]["state"] == "tracking" and lines[-1]["hypotheses"] >= 1
-    assert set(lines[-1]["pose"]) == {"x", "y", "heading_deg", "std"}
+    assert set(lines[-1]["pose"]) == {"x", "y", "heading_deg", "std", "protection_m"}
     assert "frames/s" in captured.err
 
     from rosbags.highlevel import AnyReader

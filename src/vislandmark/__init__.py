@@ -43,7 +43,6 @@ from .targets import (
     save_target,
     target_schema,
 )
-from .tracking import Association, Location, PoseFilter, Tracker, TrackRecord, associate, locate
 
 __version__ = "0.3.0"
 
@@ -105,7 +104,23 @@ __all__ = [
 LAZY_MODULES = ("synth", "mapping")
 """Subpackages imported on first use as attributes of the package."""
 
-LAZY_NAMES = {"track": "apps.track", "write_track": "apps.track", "survey": "apps.survey"}
+LAZY_NAMES = {
+    "track": "apps.track",
+    "write_track": "apps.track",
+    "survey": "apps.survey",
+    **{
+        name: "tracking"
+        for name in (
+            "Association",
+            "Location",
+            "PoseFilter",
+            "Tracker",
+            "TrackRecord",
+            "associate",
+            "locate",
+        )
+    },
+}
 """Names of the applications that import rosbags or GTSAM, imported on first use."""
 
 

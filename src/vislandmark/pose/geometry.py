@@ -36,7 +36,7 @@ DEFAULT_SIGMA = math.radians(0.5)
 """Default bearing noise, radians (1 sigma): half a degree, about 8 pixels of the thesis camera.
 
 It is the one default of ``locate``, ``track`` and ``demo`` (``--sigma`` in degrees overrides
-it) and of :func:`~vislandmark.tracking.locate`, :func:`~vislandmark.pose.resect`,
+it) and of :func:`~vislandmark.tracking.location.locate`, :func:`~vislandmark.pose.resect`,
 :func:`~vislandmark.pose.associate` and :class:`~vislandmark.pose.PoseFilter`. It stands for
 everything that moves a bearing from the truth: the detection's centre jitter, the
 calibration's error (focal length, principal point, distortion), the mount's pan and the

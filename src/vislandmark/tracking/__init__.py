@@ -28,29 +28,39 @@ It sits above :mod:`vislandmark.pose` (one pose from bearings) and below
 :mod:`~vislandmark.tracking.integrity`
     The protection radius of a claimed pose: the hypotheses and one undetected wrong pairing
     (solution separation).
-:mod:`~vislandmark.tracking.locate`
+:mod:`~vislandmark.tracking.location`
     :func:`locate`: one frame's detections to a :class:`Location`, end to end.
 """
 
-from .association import Association, AssociationModel, associate
-from .filter import Innovation, PoseFilter
-from .locate import Location, locate
-from .motion import MotionNoise, Odometry, OdometryTrack
-from .records import STATES, TrackRecord
-from .tracker import Tracker
+import importlib
 
-__all__ = [
-    "STATES",
-    "Association",
-    "AssociationModel",
-    "Innovation",
-    "Location",
-    "MotionNoise",
-    "Odometry",
-    "OdometryTrack",
-    "PoseFilter",
-    "TrackRecord",
-    "Tracker",
-    "associate",
-    "locate",
-]
+LAZY_NAMES = {
+    "Association": "association",
+    "AssociationModel": "association",
+    "associate": "association",
+    "Innovation": "filter",
+    "PoseFilter": "filter",
+    "Location": "location",
+    "locate": "location",
+    "MotionNoise": "motion",
+    "Odometry": "motion",
+    "OdometryTrack": "motion",
+    "STATES": "records",
+    "TrackRecord": "records",
+    "Tracker": "tracker",
+}
+"""Name -> the module of this package that defines it, imported on first use (the sources
+need the odometry's type without the tracker)."""
+
+__all__ = sorted(LAZY_NAMES)
+
+
+def __getattr__(name: str):
+    module = LAZY_NAMES.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{module}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(LAZY_NAMES))
