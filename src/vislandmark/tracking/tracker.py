@@ -402,15 +402,7 @@ class Tracker:
         try:
             if len(proposals) > MAX_PROPOSALS:
                 raise TooAmbiguous(f"more than {MAX_PROPOSALS} proposals")
-            found = verify(
-                proposals,
-                sightings,
-                self.index,
-                camera,
-                self.model,
-                self.recognized,
-                limit=self.max_hypotheses,
-            )
+            found = self._verify(proposals, sightings, camera)
         except TooAmbiguous:
             if explained is None:
                 return self._search_step(sightings, camera, index, proposals)
@@ -441,6 +433,19 @@ class Tracker:
         self._complete = complete
         return hyps.prune(hyps.items + births) if births else False
 
+    def _verify(self, proposals, sightings, camera):
+        """The proposals the frame supports (:func:`~vislandmark.tracking.proposals.verify`),
+        at most as many as the hypotheses carried."""
+        return verify(
+            proposals,
+            sightings,
+            self.index,
+            camera,
+            self.model,
+            self.recognized,
+            limit=self.max_hypotheses,
+        )
+
     def _search_step(self, sightings, camera, index: int, proposals) -> bool:
         """Carry the frame's proposals as coarse candidates (:class:`~vislandmark.tracking.
         search.PoseSearch`) and, once the poses they leave are few enough to follow, verify
@@ -458,15 +463,7 @@ class Tracker:
             return False
         births = []
         for head, prob in zip(heads[alive], probs[alive]):
-            for v in verify(
-                [Proposal(head, "search")],
-                sightings,
-                self.index,
-                camera,
-                self.model,
-                self.recognized,
-                limit=self.max_hypotheses,
-            ):
+            for v in self._verify([Proposal(head, "search")], sightings, camera):
                 pose = refine(v.pose, v.pairs, sightings, self.index, camera, self.model)
                 if pose is not None:
                     h = self._hypothesis(pose, math.log(prob), index, False)
