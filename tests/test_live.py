@@ -411,3 +411,30 @@ def test_without_the_extra_one_line_says_how_to_install_it(drive, command, capsy
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "pip install 'vislandmark[live]'" in err and len(err.splitlines()) == 1
+
+
+def test_a_claim_draws_its_protection_radius_and_says_it():
+    import math
+
+    import numpy as np
+
+    from vislandmark.apps import live_messages as lm
+    from vislandmark.pose import Pose
+    from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
+    from vislandmark.tracking import Tracker
+
+    d = aisle_drive(aisle_scene(14, heights="coded"), AislePath())
+    prior = Pose(*d.truth[0], np.diag([0.01, 0.01, math.radians(2) ** 2]))
+    record = Tracker(d.mark_map(), d.camera, odometry=d.odometry, prior=prior).step(
+        d.truth_detections(0), d.stamps[0]
+    )
+    assert record.protection_m is not None
+    ts, _ = lm.timestamp(record.stamp)
+    import dataclasses
+    import struct
+
+    drawn = lm.uncertainty_message(record, ts).encode()
+    plain = lm.uncertainty_message(dataclasses.replace(record, protection_m=None), ts).encode()
+    east = struct.pack("<d", record.pose.x + record.protection_m)  # the circle's point at 0°
+    assert east in drawn and east not in plain and len(drawn) > len(plain)
+    assert f"protection {record.protection_m:.2f} m" in lm.record_text(record)

@@ -295,7 +295,7 @@ class LiveView:
         if self._wants("hypotheses"):
             self._log("hypotheses", lm.hypotheses_message(record, ts), ns)
         if self._wants("uncertainty"):
-            self._log("uncertainty", lm.uncertainty_message(pose, ts), ns)
+            self._log("uncertainty", lm.uncertainty_message(record, ts), ns)
         if due and self._wants("marks"):
             self._log("marks", lm.marks_message(self.mark_map, self._last_seen, stamp, ts), ns)
         if due and self._wants("path"):

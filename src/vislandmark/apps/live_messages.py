@@ -188,11 +188,6 @@ def transform_message(pose: Pose, ts: fm.Timestamp) -> fm.FrameTransform:
     )
 
 
-def protection_radius(pose: Pose) -> float | None:
-    """The radius, metres, that the pose states holds its true position (its
-    ``protection_m``), or None when it states none."""
-    radius = getattr(pose, "protection_m", None)
-    return None if radius is None else float(radius)
 
 
 def _circle_points(x: float, y: float, axes: np.ndarray) -> list[fm.Point3]:
@@ -201,9 +196,10 @@ def _circle_points(x: float, y: float, axes: np.ndarray) -> list[fm.Point3]:
     return [fm.Point3(x=x + u, y=y + v, z=0.01) for u, v in ring.T.tolist()]
 
 
-def uncertainty_message(pose: Pose | None, ts: fm.Timestamp) -> fm.SceneUpdate:
-    """The claimed position's 99 % ellipse and its protection radius (when it states one), as
+def uncertainty_message(record: TrackRecord, ts: fm.Timestamp) -> fm.SceneUpdate:
+    """The claimed position's 99 % ellipse and its protection radius (``protection_m``), as
     the entity ``uncertainty``; without a pose, the entity deleted."""
+    pose = record.pose
     if pose is None:
         gone = fm.SceneEntityDeletion(
             timestamp=ts, type=fm.SceneEntityDeletionType.MatchingId, id="uncertainty"
@@ -220,7 +216,7 @@ def uncertainty_message(pose: Pose | None, ts: fm.Timestamp) -> fm.SceneUpdate:
             color=colour("ellipse"),
         )
     ]
-    radius = protection_radius(pose)
+    radius = record.protection_m
     if radius is not None:
         lines.append(
             fm.LinePrimitive(
@@ -317,7 +313,7 @@ def record_text(record: TrackRecord) -> str:
     sx, sy, sh = p.std
     used = ", ".join(m.id for m in record.marks if m is not None) or "none"
     unused = len(record.detections) - len(record.used)
-    radius = protection_radius(p)
+    radius = record.protection_m
     return (
         f"{head}: x {p.x:.3f} ± {sx:.3f} m, y {p.y:.3f} ± {sy:.3f} m, heading "
         f"{math.degrees(p.heading):.1f} ± {math.degrees(sh):.1f}°"
