@@ -10,7 +10,7 @@ same results; the kernels are several times faster on a frame. The environment v
 ``VISLANDMARK_ENGINE`` (``numpy`` or ``numba``) sets what ``"auto"`` means, for the command
 line and for code that does not choose.
 
-The first process after installing compiles the kernels (about 20 s on two cores): one line on
+The first process after installing compiles the kernels (30-60 s on two cores): one line on
 stderr says so as soon as Numba has had to compile the first, and another how long it took.
 Later processes load each kernel from Numba's cache as it is first called (about 0.2 s for
 the first, a few milliseconds for each further one), and say nothing.
@@ -147,7 +147,7 @@ def warm_up(engine: str, probe: Callable[[], None], load: Callable[[], None]) ->
     try:
         probe()
         if watch.compiles > before:
-            _say("compiling the kernels, once after installing (about 20 s); later runs load them")
+            _say("compiling the kernels, once after installing (30-60 s); later runs load them")
             load()
     except BaseException:
         _warmed.discard(load)
