@@ -188,8 +188,6 @@ def transform_message(pose: Pose, ts: fm.Timestamp) -> fm.FrameTransform:
     )
 
 
-
-
 def _circle_points(x: float, y: float, axes: np.ndarray) -> list[fm.Point3]:
     """Points of the ellipse ``(x, y) + axes @ (cos t, sin t)``, on the floor."""
     ring = axes @ np.stack([np.cos(_ELLIPSE_ANGLES), np.sin(_ELLIPSE_ANGLES)])
