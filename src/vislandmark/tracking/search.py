@@ -173,14 +173,15 @@ class PoseSearch:
         counts = np.bincount(cell.reshape(-1), minlength=len(first))[order]
         top = min(len(cells), MERGED)
         poses = self.poses[cells[:top]]
+        dxy = poses[:, None, :2] - poses[None, :, :2]
+        turn = np.abs(wrap_angle(poses[:, None, 2] - poses[None, :, 2]))
+        near = (np.hypot(dxy[..., 0], dxy[..., 1]) <= CLUSTER[0]) & (turn <= CLUSTER[1])
         free = np.ones(top, dtype=bool)
         heads, sizes = [], []
         for j in range(top):
             if not free[j]:
                 continue
-            dxy = poses[:, :2] - poses[j, :2]
-            turn = np.abs(wrap_angle(poses[:, 2] - poses[j, 2]))
-            member = free & (np.hypot(dxy[:, 0], dxy[:, 1]) <= CLUSTER[0]) & (turn <= CLUSTER[1])
+            member = free & near[j]
             free &= ~member
             heads.append(cells[j])
             sizes.append(int(counts[:top][member].sum()))
