@@ -108,9 +108,12 @@ def resect(
     distance: float | None = None,
     distance_index: int = 0,
     distance_sigma: float | None = None,
+    ranges=None,
+    range_sigma: float = DISTANCE_SIGMA_FRACTION,
     max_iter: int = 30,
 ) -> Pose:
-    """Least-squares pose from the bearings to three or more marks, with an outlier test.
+    """Least-squares pose from the bearings to three or more marks (or two, with a range),
+    with an outlier test.
 
     Gauss-Newton on the wrapped residuals r_i = wrap(beta_i - h_i(x, y, heading)), with
     dh_i/d(x, y, heading) = ((y_i - y) / rho_i^2, -(x_i - x) / rho_i^2, -1), started from the
@@ -143,6 +146,13 @@ def resect(
         Which mark the distance is to.
     distance_sigma : float, keyword only
         Its noise, metres; default 5 % of ``distance``.
+    ranges : array_like, shape (N,), keyword only
+        Measured horizontal ranges to the marks, metres, NaN where none is (as data that come
+        as bearings and ranges give them; from a mark's size, :func:`distance_from_size`); each
+        adds one measurement, dropped with its mark's bearing by the residual test. Not with
+        ``distance``.
+    range_sigma : float, keyword only
+        The ranges' noise as a fraction of each range (default 5 %).
     max_iter : int, keyword only
         Gauss-Newton iterations at most.
 
@@ -169,9 +179,13 @@ def resect(
     sigma = check_sigma(sigma)
     alpha = check_number(alpha, "alpha", low=1e-15, high=0.5)
     max_iter = check_int(max_iter, "max_iter", low=1)
+    if distance is not None and ranges is not None:
+        raise ValueError("The parameters `distance` and `ranges` exclude each other: give ranges")
     dist = None
     if distance is not None:
         dist = _distance_measurement(distance, distance_index, distance_sigma, len(b))
+    elif ranges is not None:
+        dist = _range_measurements(ranges, range_sigma, len(b))
     _check_determined(b, xy, dist)
     fit, rejected = _fit_rejecting(b, xy, sigma, dist, _prior_vector(prior), alpha, max_iter)
     return fit.pose(rejected)
@@ -278,11 +292,23 @@ def distance_from_size(size_m: float, size_px: float, focal_px: float) -> float:
 
 
 class _Distance(NamedTuple):
-    """A measured distance: to mark ``index`` (of the bearings given), metres, and its noise."""
+    """Measured distances: to the marks ``index`` (of the bearings given), metres, and their
+    noise, metres."""
 
-    index: int
-    value: float
-    sigma: float
+    index: tuple[int, ...]
+    value: tuple[float, ...]
+    sigma: tuple[float, ...]
+
+    def within(self, active: list[int]) -> _Distance | None:
+        """The distances to the marks ``active``, indexed into it; None when none is."""
+        kept = [k for k, i in enumerate(self.index) if i in active]
+        if not kept:
+            return None
+        return _Distance(
+            tuple(active.index(self.index[k]) for k in kept),
+            tuple(self.value[k] for k in kept),
+            tuple(self.sigma[k] for k in kept),
+        )
 
 
 @dataclass(frozen=True)
@@ -318,7 +344,37 @@ def _distance_measurement(distance, index, distance_sigma, count: int) -> _Dista
     distance_sigma = _distance_sigma(distance, distance_sigma)
     if distance <= 0 or distance_sigma <= 0:
         raise ValueError("The parameters `distance` and `distance_sigma` must be positive")
-    return _Distance(index, distance, distance_sigma)
+    return _Distance((index,), (distance,), (distance_sigma,))
+
+
+def _range_measurements(ranges, range_sigma, count: int) -> _Distance | None:
+    """:func:`resect`'s ranges (one a mark, NaN where none is measured), checked, with their
+    noise ``range_sigma`` times each range; None when none is measured."""
+    try:
+        values = np.asarray(ranges, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(
+            "The parameter `ranges` must be numbers, metres (NaN: not measured)"
+        ) from None
+    if len(values) != count:
+        raise ValueError(
+            f"The parameter `ranges` must hold {count} values (one a mark), got {len(values)}"
+        )
+    fraction = check_number(range_sigma, "range_sigma")
+    if fraction <= 0:
+        raise ValueError(
+            f"The parameter `range_sigma` must be positive (a fraction), got {fraction}"
+        )
+    measured = np.flatnonzero(np.isfinite(values))
+    if np.any(values[measured] <= 0):
+        raise ValueError("The parameter `ranges` must be positive where measured (metres)")
+    if not len(measured):
+        return None
+    return _Distance(
+        tuple(int(i) for i in measured),
+        tuple(float(values[i]) for i in measured),
+        tuple(float(fraction * values[i]) for i in measured),
+    )
 
 
 def _check_determined(b: np.ndarray, xy: np.ndarray, dist: _Distance | None) -> None:
@@ -380,10 +436,8 @@ def _fit_subset(b, xy, sigma, dist, active, start, max_iter) -> _Fit:
     """Gauss-Newton on the marks ``active`` (and the distance, if to one of them)."""
     idx = np.asarray(active)
     sub_b, sub_xy = b[idx], xy[idx]
-    sub_dist = None
-    if dist is not None and dist.index in active:
-        sub_dist = dist._replace(index=active.index(dist.index))
-    n_meas = len(idx) + (sub_dist is not None)
+    sub_dist = None if dist is None else dist.within(active)
+    n_meas = len(idx) + (0 if sub_dist is None else len(sub_dist.index))
     if n_meas < 3:
         raise DegenerateGeometry(f"{n_meas} measurements leave the pose underdetermined")
     if start is None:
@@ -403,7 +457,13 @@ def _closed_form_start(b, xy, dist, sigma) -> np.ndarray:
     :data:`START_SCORE` sigma is taken, else the best.
     """
     if len(b) == 2:
-        return resect_distance(b, xy, dist.value, dist.index, distance_sigma=dist.sigma).vector
+        if len(dist.index) == 1:
+            return resect_distance(
+                b, xy, dist.value[0], dist.index[0], distance_sigma=dist.sigma[0]
+            ).vector
+        solutions = _distance_solutions(b, xy, dist.value[0], dist.index[0])
+        costs = [float(np.sum(_whitened(p, b, xy, sigma, dist)[0] ** 2)) for p in solutions]
+        return solutions[int(np.argmin(costs))]
     combos = itertools.combinations(range(len(b)), 3)
     triples = np.array(list(itertools.islice(combos, MAX_START_TRIPLES)))
     x, y, ok = total_many(b[triples], xy[triples])
@@ -455,11 +515,14 @@ def _whitened(params, b, xy, sigma, dist: _Distance | None):
     r = wrap_angle(b - predicted) / sigma
     j = jac / sigma
     if dist is not None:
-        k, d, ds = dist
-        delta = xy[k] - params[:2]
-        rng = math.hypot(delta[0], delta[1])
-        r = np.append(r, (d - rng) / ds)
-        j = np.vstack([j, [-delta[0] / rng / ds, -delta[1] / rng / ds, 0.0]])
+        rows, jac_rows = [], []
+        for k, d, ds in zip(*dist):
+            delta = xy[k] - params[:2]
+            rng = math.hypot(delta[0], delta[1])
+            rows.append((d - rng) / ds)
+            jac_rows.append([-delta[0] / rng / ds, -delta[1] / rng / ds, 0.0])
+        r = np.append(r, rows)
+        j = np.vstack([j, jac_rows])
     return r, j
 
 
