@@ -121,7 +121,8 @@ LAZY_NAMES = {
         )
     },
 }
-"""Names of the applications that import rosbags or GTSAM, imported on first use."""
+"""Names of the applications that import rosbags or GTSAM, and the tracking names
+(:mod:`vislandmark.tracking`), imported on first use."""
 
 
 def __getattr__(name: str):

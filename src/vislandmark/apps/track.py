@@ -1,7 +1,7 @@
 """A pose for every frame of a recorded drive: recognition, then the tracker.
 
 :func:`track` runs each frame through the recognizer and hands its detections to one
-:class:`~vislandmark.pose.Tracker` (thesis App. A and §7.2): the odometry moves its pose
+:class:`~vislandmark.tracking.Tracker` (thesis App. A and §7.2): the odometry moves its pose
 hypotheses between frames, each frame's detections are associated with the map jointly, and a
 pose is claimed only while one hypothesis holds nearly all the weight (see
 :mod:`vislandmark.tracking.tracker`). Where repeated marks leave several poses possible, the record

@@ -1,7 +1,8 @@
 """The edges of a whole frame: one struct of arrays, extracted in one vectorised pass.
 
-:func:`extract_edges` chains :mod:`~vislandmark.gradient` (eq. 4-4), :mod:`~vislandmark.edgepick`
-(eq. 4-5) and :mod:`~vislandmark.contrast` (eq. 4-6, 4-7) over every scanned line at once.
+:func:`extract_edges` chains :mod:`~vislandmark.extraction.gradient` (eq. 4-4),
+:mod:`~vislandmark.extraction.edgepick` (eq. 4-5) and :mod:`~vislandmark.extraction.contrast`
+(eq. 4-6, 4-7) over every scanned line at once.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The pose from the bearings to three marks in closed form: the ToTal algorithm (thesis App. A).
 
 :func:`triangulate3` for one triple, :func:`total_many` for many at once (the start of
-:func:`~vislandmark.pose.resect` and the proposals of :mod:`vislandmark.pose.hypotheses`). The
+:func:`~vislandmark.pose.resect` and the proposals of :mod:`vislandmark.tracking.proposals`). The
 measurement model and the frames are those of :mod:`vislandmark.pose.geometry`.
 """
 

@@ -37,7 +37,7 @@ DEFAULT_SIGMA = math.radians(0.5)
 
 It is the one default of ``locate``, ``track`` and ``demo`` (``--sigma`` in degrees overrides
 it) and of :func:`~vislandmark.tracking.location.locate`, :func:`~vislandmark.pose.resect`,
-:func:`~vislandmark.pose.associate` and :class:`~vislandmark.pose.PoseFilter`. It stands for
+:func:`~vislandmark.tracking.associate` and :class:`~vislandmark.tracking.PoseFilter`. It stands for
 everything that moves a bearing from the truth: the detection's centre jitter, the
 calibration's error (focal length, principal point, distortion), the mount's pan and the
 vehicle's vibration. Poses' ``std`` scale with it.

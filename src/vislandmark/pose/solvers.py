@@ -4,7 +4,7 @@ The thesis names three methods (App. A): three bearings (:func:`triangulate3`, c
 :func:`resect`, least squares for three or more with an outlier test), and two bearings and the
 distance to one mark (:func:`resect_distance`, with :func:`distance_from_size`, §3.2.1). The
 third, for frames with only one or two marks, is the fusion of consecutive frames with odometry
-(:class:`~vislandmark.pose.PoseFilter`, the further work of §7.2). The measurement model and
+(:class:`~vislandmark.tracking.PoseFilter`, the further work of §7.2). The measurement model and
 the frames are those of :mod:`vislandmark.pose.geometry`.
 """
 

@@ -27,7 +27,8 @@ class JointAssociation:
     Attributes
     ----------
     pairs : tuple of (int, int)
-        (detection index, mark index into the :class:`MarkIndex`), in detection order.
+        (detection index, mark index into the :class:`~vislandmark.pose.index.MarkIndex`),
+        in detection order.
     d2 : float
         Joint squared Mahalanobis distance of the innovations.
     dof : int
@@ -37,7 +38,7 @@ class JointAssociation:
     info : tuple of float
         Its information at the pose it was searched from: sum H' R^-1 nu (3 values), then
         sum H' R^-1 H (its lower triangle, 6 values: 00, 10, 11, 20, 21, 22), for
-        :meth:`~vislandmark.pose.PoseFilter.update_information`.
+        :meth:`~vislandmark.tracking.PoseFilter.update_information`.
     """
 
     pairs: tuple[tuple[int, int], ...]

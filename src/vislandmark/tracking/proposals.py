@@ -2,7 +2,8 @@
 
 Without a pose estimate, the marks a frame shows could be any marks of their targets. Rather
 than trying every assignment, small sets of sightings propose poses in closed form, and each
-proposal is verified by associating the whole frame from it (:func:`joint_associations`):
+proposal is verified by associating the whole frame from it
+(:func:`~vislandmark.tracking.association.joint_associations`):
 
 - three detections and three marks of their targets that can be in view together: ToTal's
   closed form (:func:`~vislandmark.pose.solvers.total_many`), for every such triple at once;
@@ -39,9 +40,6 @@ BIRTH_STD = (2.0, math.radians(20.0))
 """Position (metres) and heading (radians) uncertainty a verified proposal is refined from: wide,
 so that the pose born rests on the frame's sightings rather than on the proposal made of
 some of them."""
-
-PROPOSAL_STD = (0.4, math.radians(5.0))
-"""Position (metres) and heading (radians) uncertainty a proposal is verified with."""
 
 MIN_RANGE = 0.3
 """Ranges below this (metres) are refused in proposals."""
@@ -312,7 +310,7 @@ def screen(
         if len(mapped) == 0:
             out[group] = score
             continue
-        gain = _screen_gains(sightings, mapped, codes, index.target[near], b, e, pd, var_b, var_e)
+        gain = _screen_gains(sightings, mapped, b, e, var_b, var_e)
         gain = pairing_gain(pd[:, None, :], gain[1] + 1, gain[2], log_false) - 0.5 * gain[0]
         gain = np.where(_pairable(codes[mapped], index.target[near], pd), gain, -np.inf)
         k = np.argmax(gain, axis=2)
@@ -331,7 +329,7 @@ def _pairable(codes, mark_targets, pd) -> np.ndarray:
     return (codes[:, None] == mark_targets[None, :])[None, :, :] & (pd > 0)[:, None, :]
 
 
-def _screen_gains(sightings, mapped, codes, mark_targets, b, e, pd, var_b, var_e):
+def _screen_gains(sightings, mapped, b, e, var_b, var_e):
     """The screen's (d2, elevation rows, log det R) of every mapped detection against every
     mark from every pose: arrays (P, N, K) for the detections ``mapped``."""
     nu_b = wrap_angle(sightings.bearing[mapped][None, :, None] - b[:, None, :])

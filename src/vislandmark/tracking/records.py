@@ -34,9 +34,12 @@ class TrackRecord:
     pose : Pose or None
         The claimed pose, or None when none is claimed.
     hypotheses : tuple of Pose
-        Every hypothesis carried, most probable first.
+        The poses that fit, most probable first: every hypothesis carried or, while the
+        global search carries more than the tracker follows, its best (``count`` says how
+        many fit).
     probabilities : tuple of float
-        Their probabilities, summing to 1.
+        Their probabilities: summing to 1 over the hypotheses, to less over the search's
+        best.
     detections : tuple
         The recognizer's detections, in their order.
     bearings : tuple of float

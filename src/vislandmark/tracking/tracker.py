@@ -124,7 +124,7 @@ class Tracker:
         Frames of unexplained marks after which the tracker is lost and seeks proposals.
     integrity_risk : float
         The chance allowed that the true position lies beyond a claim's protection radius
-        (:attr:`TrackRecord.protection_m`), in (0, 1).
+        (:attr:`TrackRecord.protection_m`), in (0, 0.5].
     listed : int
         Most poses of the global search an ambiguous record lists (its ``count`` says how
         many fit).
