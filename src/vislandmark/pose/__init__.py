@@ -15,7 +15,8 @@ The modules, from the pixel to the pose:
 :mod:`~vislandmark.pose.closed_form`, :mod:`~vislandmark.pose.solvers`
     The pose from three bearings in closed form (:func:`triangulate3`, ToTal), from three or
     more by least squares (:func:`resect`) or from two and a distance
-    (:func:`resect_distance`, :func:`distance_from_size`).
+    (:func:`resect_distance`, :func:`distance_from_size`); :mod:`~vislandmark.pose.ranges`
+    the measured distances and ranges a resection takes.
 :mod:`~vislandmark.pose.prediction`
     :func:`predict_marks`, :func:`pan_to_view`: where a mark will be in view.
 

@@ -14,7 +14,6 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
@@ -40,6 +39,13 @@ from .geometry import (
     marks_array,
     predict_bearings,
     wrap_angle,
+)
+from .ranges import (
+    DISTANCE_SIGMA_FRACTION,
+    Distances,
+    distance_measurement,
+    distance_noise,
+    range_measurements,
 )
 
 __all__ = [
@@ -75,9 +81,6 @@ sigma is :func:`resect`'s start at once, without looking at the other triples.""
 MIN_IDENTIFIABLE = 5
 """Fewest bearings among which the residual test can single out one wrong bearing: with four,
 every normalised residual is the same."""
-
-DISTANCE_SIGMA_FRACTION = 0.05
-"""Default noise of a measured distance, as a fraction of the distance (5 %)."""
 
 STEP_TOLERANCE = 1e-9
 """Gauss-Newton stops on a step below this: radians of heading, and of position relative to
@@ -183,9 +186,9 @@ def resect(
         raise ValueError("The parameters `distance` and `ranges` exclude each other: give ranges")
     dist = None
     if distance is not None:
-        dist = _distance_measurement(distance, distance_index, distance_sigma, len(b))
+        dist = distance_measurement(distance, distance_index, distance_sigma, len(b))
     elif ranges is not None:
-        dist = _range_measurements(ranges, range_sigma, len(b))
+        dist = range_measurements(ranges, range_sigma, len(b))
     _check_determined(b, xy, dist)
     fit, rejected = _fit_rejecting(b, xy, sigma, dist, _prior_vector(prior), alpha, max_iter)
     return fit.pose(rejected)
@@ -254,7 +257,7 @@ def resect_distance(
     if distance <= 0:
         raise ValueError(f"The parameter `distance` must be positive (metres), got {distance}")
     sigma = check_sigma(sigma)
-    distance_sigma = _distance_sigma(distance, distance_sigma)
+    distance_sigma = distance_noise(distance, distance_sigma)
     if distance_sigma <= 0:
         raise ValueError(f"The parameter `distance_sigma` must be positive, got {distance_sigma}")
     _check_distinct(xy)
@@ -291,26 +294,6 @@ def distance_from_size(size_m: float, size_px: float, focal_px: float) -> float:
     return focal_px * size_m / size_px
 
 
-class _Distance(NamedTuple):
-    """Measured distances: to the marks ``index`` (of the bearings given), metres, and their
-    noise, metres."""
-
-    index: tuple[int, ...]
-    value: tuple[float, ...]
-    sigma: tuple[float, ...]
-
-    def within(self, active: list[int]) -> _Distance | None:
-        """The distances to the marks ``active``, indexed into it; None when none is."""
-        kept = [k for k, i in enumerate(self.index) if i in active]
-        if not kept:
-            return None
-        return _Distance(
-            tuple(active.index(self.index[k]) for k in kept),
-            tuple(self.value[k] for k in kept),
-            tuple(self.sigma[k] for k in kept),
-        )
-
-
 @dataclass(frozen=True)
 class _Fit:
     """One least-squares fit: (x, y, heading), its covariance, chi^2 and its dof."""
@@ -330,54 +313,7 @@ class _Fit:
         return Pose(x, y, heading, self.cov, tuple(rejected), self.chi2, self.dof)
 
 
-def _distance_sigma(distance: float, distance_sigma: float | None) -> float:
-    """A distance's noise, metres: ``distance_sigma``, by default a fraction of the distance."""
-    if distance_sigma is None:
-        distance_sigma = DISTANCE_SIGMA_FRACTION * distance
-    return check_number(distance_sigma, "distance_sigma")
-
-
-def _distance_measurement(distance, index, distance_sigma, count: int) -> _Distance:
-    """:func:`resect`'s distance to mark ``index`` of ``count``, checked."""
-    index = check_int(index, "distance_index", low=0, high=count - 1)
-    distance = check_number(distance, "distance", low=0.0)
-    distance_sigma = _distance_sigma(distance, distance_sigma)
-    if distance <= 0 or distance_sigma <= 0:
-        raise ValueError("The parameters `distance` and `distance_sigma` must be positive")
-    return _Distance((index,), (distance,), (distance_sigma,))
-
-
-def _range_measurements(ranges, range_sigma, count: int) -> _Distance | None:
-    """:func:`resect`'s ranges (one a mark, NaN where none is measured), checked, with their
-    noise ``range_sigma`` times each range; None when none is measured."""
-    try:
-        values = np.asarray(ranges, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise TypeError(
-            "The parameter `ranges` must be numbers, metres (NaN: not measured)"
-        ) from None
-    if len(values) != count:
-        raise ValueError(
-            f"The parameter `ranges` must hold {count} values (one a mark), got {len(values)}"
-        )
-    fraction = check_number(range_sigma, "range_sigma")
-    if fraction <= 0:
-        raise ValueError(
-            f"The parameter `range_sigma` must be positive (a fraction), got {fraction}"
-        )
-    measured = np.flatnonzero(np.isfinite(values))
-    if np.any(values[measured] <= 0):
-        raise ValueError("The parameter `ranges` must be positive where measured (metres)")
-    if not len(measured):
-        return None
-    return _Distance(
-        tuple(int(i) for i in measured),
-        tuple(float(values[i]) for i in measured),
-        tuple(float(fraction * values[i]) for i in measured),
-    )
-
-
-def _check_determined(b: np.ndarray, xy: np.ndarray, dist: _Distance | None) -> None:
+def _check_determined(b: np.ndarray, xy: np.ndarray, dist: Distances | None) -> None:
     """Refuse too few measurements for the three unknowns, and coinciding marks."""
     if len(b) < 2 or (len(b) < 3 and dist is None):
         raise DegenerateGeometry(
@@ -508,7 +444,7 @@ def _gauss_newton(b, xy, sigma, dist, params, max_iter) -> np.ndarray:
     return params
 
 
-def _whitened(params, b, xy, sigma, dist: _Distance | None):
+def _whitened(params, b, xy, sigma, dist: Distances | None):
     """Residuals (measured minus predicted) and the Jacobian of the prediction, over their noise:
     the bearings to ``xy``, then the distance when given."""
     jac, predicted = _jacobian(params, xy)

@@ -1,0 +1,80 @@
+"""Measured distances to marks, for the resection: one from a mark's size, or a range to
+each mark from data that come as bearings and ranges, with their noise."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .._validate import check_int, check_number
+
+DISTANCE_SIGMA_FRACTION = 0.05
+"""Default noise of a measured distance, as a fraction of the distance (5 %)."""
+
+
+class Distances(NamedTuple):
+    """Measured distances: to the marks ``index`` (of the bearings given), metres, and their
+    noise, metres."""
+
+    index: tuple[int, ...]
+    value: tuple[float, ...]
+    sigma: tuple[float, ...]
+
+    def within(self, active: list[int]) -> Distances | None:
+        """The distances to the marks ``active``, indexed into it; None when none is."""
+        kept = [k for k, i in enumerate(self.index) if i in active]
+        if not kept:
+            return None
+        return Distances(
+            tuple(active.index(self.index[k]) for k in kept),
+            tuple(self.value[k] for k in kept),
+            tuple(self.sigma[k] for k in kept),
+        )
+
+
+def distance_noise(distance: float, distance_sigma: float | None) -> float:
+    """A distance's noise, metres: ``distance_sigma``, by default a fraction of the distance."""
+    if distance_sigma is None:
+        distance_sigma = DISTANCE_SIGMA_FRACTION * distance
+    return check_number(distance_sigma, "distance_sigma")
+
+
+def distance_measurement(distance, index, distance_sigma, count: int) -> Distances:
+    """:func:`resect`'s distance to mark ``index`` of ``count``, checked."""
+    index = check_int(index, "distance_index", low=0, high=count - 1)
+    distance = check_number(distance, "distance", low=0.0)
+    distance_sigma = distance_noise(distance, distance_sigma)
+    if distance <= 0 or distance_sigma <= 0:
+        raise ValueError("The parameters `distance` and `distance_sigma` must be positive")
+    return Distances((index,), (distance,), (distance_sigma,))
+
+
+def range_measurements(ranges, range_sigma, count: int) -> Distances | None:
+    """:func:`resect`'s ranges (one a mark, NaN where none is measured), checked, with their
+    noise ``range_sigma`` times each range; None when none is measured."""
+    try:
+        values = np.asarray(ranges, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(
+            "The parameter `ranges` must be numbers, metres (NaN: not measured)"
+        ) from None
+    if len(values) != count:
+        raise ValueError(
+            f"The parameter `ranges` must hold {count} values (one a mark), got {len(values)}"
+        )
+    fraction = check_number(range_sigma, "range_sigma")
+    if fraction <= 0:
+        raise ValueError(
+            f"The parameter `range_sigma` must be positive (a fraction), got {fraction}"
+        )
+    measured = np.flatnonzero(np.isfinite(values))
+    if np.any(values[measured] <= 0):
+        raise ValueError("The parameter `ranges` must be positive where measured (metres)")
+    if not len(measured):
+        return None
+    return Distances(
+        tuple(int(i) for i in measured),
+        tuple(float(values[i]) for i in measured),
+        tuple(float(fraction * values[i]) for i in measured),
+    )
