@@ -122,3 +122,28 @@ def test_a_pairing_gains_its_detection_chance_against_the_clutter():
     assert floor[0] == pytest.approx(
         math.log(DETECT_FLOOR) - math.log(0.5 / (hfov * vfov)) - math.log(2 * math.pi)
     )
+
+
+def test_a_find_on_another_targets_mark_in_view_gains_whichever_way_the_camera_is_panned():
+    from types import SimpleNamespace
+
+    from vislandmark.pose import Camera, Mark, MarkMap
+    from vislandmark.pose.index import MarkIndex
+    from vislandmark.tracking import AssociationModel
+    from vislandmark.tracking.association import cross_find_gains
+    from vislandmark.tracking.sightings import Sightings
+
+    marks = MarkMap([Mark("O1", "outlet", 0.0, 3.0), Mark("W1", "wang-two-bar", 3.0, 0.0)])
+    index, model = MarkIndex(marks), AssociationModel()
+    cov = np.diag([0.01, 0.01, 0.001])
+    for pan, place in ((math.pi / 2, (0.0, 3.0)), (0.0, (3.0, 0.0))):
+        camera = Camera.thesis(pan=pan)
+        # a find of the other target at the place of the mark straight ahead of the camera
+        other = "wang-two-bar" if place == (0.0, 3.0) else "outlet"
+        find = SimpleNamespace(target=other, center=(camera.cx, camera.cy))
+        sightings = Sightings.from_detections([find], camera)
+        gains = cross_find_gains(sightings, index, np.zeros(3), cov, camera, model)
+        assert gains[0] > 0, pan
+        away = Camera.thesis(pan=pan + math.pi)
+        sightings = Sightings.from_detections([find], away)
+        assert cross_find_gains(sightings, index, np.zeros(3), cov, away, model)[0] == 0.0

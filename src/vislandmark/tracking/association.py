@@ -219,7 +219,9 @@ def cross_find_gains(
     hfov = camera.fov[0]
     b, _, hb, _, _, _ = predict_sightings(mean, index.xy[near], index.z[near], None)
     var = np.einsum("ki,ij,kj->k", hb, np.asarray(cov, dtype=float), hb) + model.sigma**2
-    seen = (np.abs(b) <= 0.5 * hfov) & index.facing_from(near, mean[0], mean[1])
+    seen = (np.abs(wrap_angle(b - camera.pan)) <= 0.5 * hfov) & index.facing_from(
+        near, mean[0], mean[1]
+    )
     other = seen[None, :] & (index.target[near][None, :] != codes[mapped][:, None])
     nu = wrap_angle(sightings.bearing[mapped][:, None] - b[None, :])
     density = np.where(other, np.exp(-0.5 * nu**2 / var) / np.sqrt(2 * math.pi * var), 0.0)
