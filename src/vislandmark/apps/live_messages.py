@@ -299,9 +299,8 @@ def record_text(record: TrackRecord) -> str:
     head = f"frame {record.frame} ({record.stamp:.3f} s) {record.state}, {record.method}"
     if record.pose is None and record.state == "ambiguous" and record.hypotheses:
         best = record.hypotheses[0]
-        fit = len(record.hypotheses) if record.count is None else record.count
         return (
-            f"{head}: {fit} poses fit; the likeliest (p "
+            f"{head}: {record.poses_fit} poses fit; the likeliest (p "
             f"{record.probabilities[0]:.2f}) x {best.x:.3f} m, y {best.y:.3f} m, heading "
             f"{math.degrees(best.heading):.1f}°"
         )

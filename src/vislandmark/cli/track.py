@@ -220,9 +220,8 @@ def format_record(rec) -> str:
     head = f"frame {rec.frame} ({rec.stamp:.3f} s) {rec.method:<9}"
     if rec.pose is None and rec.state == "ambiguous":
         best = rec.hypotheses[0]
-        fit = len(rec.hypotheses) if rec.count is None else rec.count
         return (
-            f"{head} no pose: {fit} poses fit; the likeliest "
+            f"{head} no pose: {rec.poses_fit} poses fit; the likeliest "
             f"(p {rec.probabilities[0]:.2f}) x {best.x:.3f} m, y {best.y:.3f} m, heading "
             f"{math.degrees(best.heading):.2f}°"
         )

@@ -172,7 +172,7 @@ def _location(rec, method: str) -> Location:
             rec.protection_m,
         )
     ambiguous = rec.state == "ambiguous"
-    fit = len(rec.hypotheses) if rec.count is None else rec.count
+    fit = rec.poses_fit
     reason = next((r for r in rec.reasons if r), None)
     message = "no pose" if reason is None else str(reason)
     why = Why.UNDETERMINED if reason is None else reason.code

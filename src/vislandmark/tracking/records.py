@@ -79,6 +79,11 @@ class TrackRecord:
         return out
 
     @property
+    def poses_fit(self) -> int:
+        """How many poses fit: :attr:`count`, or the hypotheses listed when it is None."""
+        return len(self.hypotheses) if self.count is None else self.count
+
+    @property
     def used(self) -> tuple[int, ...]:
         """Indexes of the detections the pose used."""
         return tuple(i for i, m in enumerate(self.marks) if m is not None)
@@ -99,7 +104,7 @@ class TrackRecord:
             "state": str(self.state),
             "method": self.method,
             "pose": None if self.pose is None else self._pose_json(),
-            "hypotheses": len(self.hypotheses) if self.count is None else self.count,
+            "hypotheses": self.poses_fit,
             "candidates": [
                 {**p.to_json(), "probability": round(w, 4)}
                 for p, w in zip(self.hypotheses, self.probabilities)

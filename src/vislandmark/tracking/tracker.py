@@ -181,7 +181,6 @@ class Tracker:
         self._complete = prior is not None
         self._fused_once = False
         self._travel = np.zeros(2)
-        self._share = 1.0
         self._frame = 0
         self.state = State.STARTING
 
@@ -226,9 +225,9 @@ class Tracker:
         hyps = self.hypotheses_set
         if not hyps and self.prior is not None and self._frame == 0:
             hyps.items = [self._hypothesis(self.prior, 0.0, index, True)]
-        fuse = self._moved(moved)
-        results, overflow = self._associate(sightings, camera, fuse)
-        if fuse and not overflow:
+        share = self._new_share(moved)
+        results, overflow = self._associate(sightings, camera, share)
+        if share and not overflow:
             overflow = self._seek_if_needed(sightings, camera, index, results)
         self._frame += 1
         if overflow:
@@ -270,24 +269,26 @@ class Tracker:
         self.search.move(d, dturn)
         return (d, dturn)
 
-    def _moved(self, increment) -> bool:
-        """Whether the vehicle has moved enough since the last frame used (or the odometry
-        cannot tell) for this frame to bring new information: a still camera sees the same
-        errors again (the same pixels, the same light), which are not independent noise."""
-        self._share = 1.0
+    def _new_share(self, increment) -> float:
+        """The share of this frame's evidence that is new: 0 when the vehicle has not moved
+        :data:`MIN_TRAVEL` since the last frame used (a still camera sees the same errors
+        again: the same pixels, the same light, which are not independent noise), else its
+        travel since then against :data:`DECORRELATE`, at most 1 (1 when the odometry cannot
+        tell)."""
         if increment is None or not self._fused_once:
             self._fused_once = True
             self._travel = np.zeros(2)
-            return True
+            return 1.0
         self._travel += np.abs(increment)
         if self._travel[0] < MIN_TRAVEL[0] and self._travel[1] < MIN_TRAVEL[1]:
-            return False
-        self._share = float(min(1.0, np.max(self._travel / DECORRELATE)))
+            return 0.0
+        share = float(min(1.0, np.max(self._travel / DECORRELATE)))
         self._travel = np.zeros(2)
-        return True
+        return share
 
-    def _associate(self, sightings, camera, fuse: bool) -> tuple[dict, bool]:
-        """Associate every hypothesis and, with ``fuse``, update it; split, merge and prune.
+    def _associate(self, sightings, camera, share: float) -> tuple[dict, bool]:
+        """Associate every hypothesis and, with a ``share`` of new evidence (0: none), update
+        it and add that share of its association's score to its weight; split, merge and prune.
         The results of the surviving hypotheses' associations, by id, and whether the
         hypotheses overflowed."""
         hyps = self.hypotheses_set
@@ -302,14 +303,14 @@ class Tracker:
             self.model,
             self.recognized,
         )
-        if not fuse:
+        if not share:
             for h, result in zip(hyps, found):
                 h.pairs = result.best.pairs
             return {id(h): (result, result.best) for h, result in zip(hyps, found)}, False
         children, results = [], {}
         for h, result in zip(list(hyps), found):
             for kid, assoc in hyps.split(h, self._with_cross_finds(h, result, sightings, camera)):
-                kid.weight += self._share * assoc.score
+                kid.weight += share * assoc.score
                 self._update(kid, assoc, sightings, camera)
                 children.append(kid)
                 results[id(kid)] = (result, assoc)
