@@ -22,6 +22,7 @@ TIERS = [
         "_progress",
         "_gray",
         "_stats",
+        "_lazy",
         "_kernels",
     },
     {"targets"},

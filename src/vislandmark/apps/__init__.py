@@ -23,8 +23,7 @@ watch), and so are the track's and the recording's (rosbags is not needed to rec
 the live view's (foxglove-sdk).
 """
 
-import importlib
-
+from .._lazy import lazy_names
 from .watching import WatchSummary, watch
 
 LAZY_NAMES = {
@@ -70,13 +69,4 @@ __all__ = [
     "write_track",
 ]
 
-
-def __getattr__(name: str):
-    module = LAZY_NAMES.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{module}"), name)
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(LAZY_NAMES))
+__getattr__, __dir__ = lazy_names(__name__, LAZY_NAMES)

@@ -32,7 +32,7 @@ It sits above :mod:`vislandmark.pose` (one pose from bearings) and below
     :func:`locate`: one frame's detections to a :class:`Location`, end to end.
 """
 
-import importlib
+from .._lazy import lazy_names
 
 LAZY_NAMES = {
     "Association": "association",
@@ -54,13 +54,4 @@ need the odometry's type without the tracker)."""
 
 __all__ = sorted(LAZY_NAMES)
 
-
-def __getattr__(name: str):
-    module = LAZY_NAMES.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{module}"), name)
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(LAZY_NAMES))
+__getattr__, __dir__ = lazy_names(__name__, LAZY_NAMES)
