@@ -78,3 +78,18 @@ def range_measurements(ranges, range_sigma, count: int) -> Distances | None:
         tuple(float(values[i]) for i in measured),
         tuple(float(fraction * values[i]) for i in measured),
     )
+
+
+def measured_distances(count: int, distance, ranges) -> Distances | None:
+    """The distances a resection of ``count`` marks takes: ``distance`` (value, mark index,
+    noise or None) or ``ranges`` (one a mark or None, relative noise), not both; None
+    without either."""
+    value, index, sigma = distance
+    values, fraction = ranges
+    if value is not None and values is not None:
+        raise ValueError("The parameters `distance` and `ranges` exclude each other: give ranges")
+    if value is not None:
+        return distance_measurement(value, index, sigma, count)
+    if values is not None:
+        return range_measurements(values, fraction, count)
+    return None

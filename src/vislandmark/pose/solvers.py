@@ -40,13 +40,7 @@ from .geometry import (
     predict_bearings,
     wrap_angle,
 )
-from .ranges import (
-    DISTANCE_SIGMA_FRACTION,
-    Distances,
-    distance_measurement,
-    distance_noise,
-    range_measurements,
-)
+from .ranges import DISTANCE_SIGMA_FRACTION, Distances, distance_noise, measured_distances
 
 __all__ = [
     "COT_LIMIT",
@@ -123,12 +117,11 @@ def resect(
     closed form (:func:`total_many` on the triple whose pose fits every bearing best, see
     :data:`START_SCORE`) or from ``prior``. The covariance is sigma^2 (J^T J)^-1 at the solution.
 
-    Residual test: chi^2 = sum (r_i / sigma)^2 is compared with the chi-square quantile of
-    ``1 - alpha`` for N - 3 degrees of freedom. When it fails and five or more bearings are left,
-    each bearing is left out in turn; the one whose removal gives the smallest chi^2 is dropped
-    (reported in ``Pose.rejected``) if that fit passes and no other removal does, and the test
-    repeats. With four bearings a wrong one is detectable but not identifiable (every normalised
-    residual is the same), so that case raises.
+    Residual test: chi^2 = sum (r_i / sigma)^2 against the chi-square quantile of ``1 - alpha``
+    for N - 3 degrees of freedom. When it fails with five or more bearings left, the one whose
+    removal gives the smallest chi^2 is dropped (``Pose.rejected``) if that fit passes and no
+    other removal does, and the test repeats; four bearings raise (a wrong one is detectable,
+    not identifiable).
 
     Parameters
     ----------
@@ -142,20 +135,13 @@ def resect(
         Starting point instead of the closed form.
     alpha : float, keyword only
         Significance of the residual test, in (0, 1).
-    distance : float, keyword only
-        Measured distance to mark ``distance_index``, metres (see :func:`distance_from_size`);
-        adds one measurement, which makes two marks enough.
-    distance_index : int, keyword only
-        Which mark the distance is to.
-    distance_sigma : float, keyword only
-        Its noise, metres; default 5 % of ``distance``.
-    ranges : array_like, shape (N,), keyword only
-        Measured horizontal ranges to the marks, metres, NaN where none is (as data that come
-        as bearings and ranges give them; from a mark's size, :func:`distance_from_size`); each
-        adds one measurement, dropped with its mark's bearing by the residual test. Not with
-        ``distance``.
-    range_sigma : float, keyword only
-        The ranges' noise as a fraction of each range (default 5 %).
+    distance, distance_index, distance_sigma : keyword only
+        A measured distance (metres, :func:`distance_from_size`) to mark ``distance_index``,
+        one more measurement, and its noise (metres; default 5 % of ``distance``).
+    ranges, range_sigma : keyword only
+        Measured horizontal ranges to the marks (metres, NaN where none; not with
+        ``distance``), each one more measurement dropped with its mark's bearing by the
+        residual test, and their noise as a fraction of each range (default 5 %).
     max_iter : int, keyword only
         Gauss-Newton iterations at most.
 
@@ -182,13 +168,9 @@ def resect(
     sigma = check_sigma(sigma)
     alpha = check_number(alpha, "alpha", low=1e-15, high=0.5)
     max_iter = check_int(max_iter, "max_iter", low=1)
-    if distance is not None and ranges is not None:
-        raise ValueError("The parameters `distance` and `ranges` exclude each other: give ranges")
-    dist = None
-    if distance is not None:
-        dist = distance_measurement(distance, distance_index, distance_sigma, len(b))
-    elif ranges is not None:
-        dist = range_measurements(ranges, range_sigma, len(b))
+    dist = measured_distances(
+        len(b), (distance, distance_index, distance_sigma), (ranges, range_sigma)
+    )
     _check_determined(b, xy, dist)
     fit, rejected = _fit_rejecting(b, xy, sigma, dist, _prior_vector(prior), alpha, max_iter)
     return fit.pose(rejected)
