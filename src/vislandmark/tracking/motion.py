@@ -107,9 +107,16 @@ class MotionNoise:
     scale_walk: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("slip", "turn_slip", "drift", "lateral_slip", "bias_std", "bias_walk"):
-            object.__setattr__(self, name, check_number(getattr(self, name), name, low=0.0))
-        for name in ("scale_std", "scale_walk"):
+        for name in (
+            "slip",
+            "turn_slip",
+            "drift",
+            "lateral_slip",
+            "bias_std",
+            "bias_walk",
+            "scale_std",
+            "scale_walk",
+        ):
             object.__setattr__(self, name, check_number(getattr(self, name), name, low=0.0))
         floor = tuple(check_number(v, "floor", low=0.0) for v in self.floor)
         if len(floor) != 2:
