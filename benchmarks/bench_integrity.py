@@ -221,9 +221,15 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="one rate, fewer drives")
     parser.add_argument("--mrclam", type=Path, default=None, help="folder of MRCLAM sets")
     parser.add_argument("--lab-duration", type=float, default=60.0, help="lab drive, seconds")
+    parser.add_argument(
+        "--only", default="", help="run only the drives whose name holds this text (mrclam)"
+    )
     args = parser.parse_args()
     single_thread()
-    runs = simulated_runs(args.quick, args.lab_duration) + mrclam_runs(args.mrclam)
+    runs = mrclam_runs(args.mrclam)
+    if "mrclam" not in args.only:
+        runs = simulated_runs(args.quick, args.lab_duration) + runs
+    runs = [run for run in runs if args.only in run.name]
     rows = []
     for run in runs:
         for start, given in run.starts.items():

@@ -24,6 +24,7 @@ from ..pose.geometry import (
     sighting_noise,
     wrap_angle,
 )
+from .consider import ConsideredErrors, SightingRows
 from .motion import MotionNoise, correct, increment_covariance, step, step_jacobians
 
 ITERATIONS = 5
@@ -132,11 +133,18 @@ class PoseFilter:
         self.accepted = 0
         self.refused = 0
         self.last: Innovation | None = None
+        self.considered = ConsideredErrors()
 
     @property
     def pose(self) -> Pose:
-        """The current estimate."""
-        return Pose(self._x[0], self._x[1], self._x[2], self._p[:3, :3].copy())
+        """The current estimate, with its stated covariance (:attr:`stated_covariance`)."""
+        return Pose(self._x[0], self._x[1], self._x[2], self.stated_covariance)
+
+    @property
+    def stated_covariance(self) -> np.ndarray:
+        """The 3 x 3 covariance a claim states: the filter's (:attr:`pose_covariance`) and
+        that of the sightings' shared errors (:mod:`~vislandmark.tracking.consider`)."""
+        return self._p[:3, :3] + self.considered.covariance
 
     @property
     def bias(self) -> float:
@@ -167,6 +175,7 @@ class PoseFilter:
         self._p[:3, :] = 0.0
         self._p[:, :3] = 0.0
         self._p[:3, :3] = np.array(pose.covariance, dtype=float)
+        self.considered.clear()
 
     def inflate(self, extra) -> None:
         """Add ``extra`` (3 x 3: x, y in metres, heading in radians) to the pose's covariance."""
@@ -182,6 +191,7 @@ class PoseFilter:
         twin._x = self._x.copy()
         twin._p = self._p.copy()
         twin._walk = self._walk.copy()
+        twin.considered = self.considered.copy()
         return twin
 
     @property
@@ -217,6 +227,7 @@ class PoseFilter:
             d, dt, noise, heading=self._x[2], bias=self._x[3], scale=self._x[4]
         )
         self._x[:3] = step(self._x[:3], dd, turn)
+        self.considered.move(f3, dd, turn)
         self._p = f @ self._p @ f.T
         self._p[:3, :3] += cov
         self._p[3:, 3:] += np.diag(self._walk * ad)
@@ -251,13 +262,14 @@ class PoseFilter:
         s = float((h0 @ p0[:3, :3] @ h0.T + r0)[0, 0])
         accepted = nu * nu / s <= self.gate
         if accepted:
-            self._commit(*self._joint_step(x0, p0, model, model.all, False), p0)
+            x, gain, h, r = self._joint_step(x0, p0, model, model.all, False)
+            self._commit(x, gain, h, r, p0, model.rows(model.all, h, r))
         self.accepted += accepted
         self.refused += not accepted
         self.last = Innovation(nu, s, nu * nu / s, accepted)
         return accepted
 
-    def update_information(self, info) -> None:
+    def update_information(self, info, rows: SightingRows | None = None) -> None:
         """One Kalman step from a frame's sightings summed in information form.
 
         ``info`` holds b = sum H' R^-1 nu and M = sum H' R^-1 H over the sightings,
@@ -266,7 +278,8 @@ class PoseFilter:
         pose's columns of P and G = (I + M P_pose)^-1, the gain's product with the
         innovations is A G b and with the Jacobian A G M (push-through identity), so no
         measurement-sized matrix is formed. The drift and scale are learnt or only
-        considered as in :meth:`update_many`.
+        considered as in :meth:`update_many`. ``rows`` (:meth:`sighting_rows`) are the
+        sightings summed, whose shared errors are then considered; None considers none.
         """
         b = np.asarray(info[:3], dtype=float)
         m = np.empty((3, 3))
@@ -290,6 +303,8 @@ class PoseFilter:
             self._p = i_kh @ p @ i_kh.T + agd @ m @ agd.T
         self._p = 0.5 * (self._p + self._p.T)
         self._x[2] = wrap_angle(self._x[2])
+        if rows is not None:
+            self.considered.update(p[:3, :3], self._p[:3, :3], rows)
 
     def update_many(
         self,
@@ -339,29 +354,34 @@ class PoseFilter:
         iterate : bool, keyword only
             Relinearise (the default); False takes one Kalman step.
         """
-        sigma = check_sigma(sigma)
-        se = sigma if sigma_elevation is None else check_sigma(sigma_elevation)
-        z_b = np.atleast_1d(np.asarray(bearings, dtype=float))
-        if z_b.ndim != 1 or not np.all(np.isfinite(z_b)):
-            raise ValueError(f"The parameter `bearings` must be finite numbers, got {bearings!r}")
-        n = len(z_b)
-        marks = marks_array(marks_xy, "marks_xy", count=n)
-        z_e = _column(elevations, n, "elevations")
-        heights = _column(heights, n, "heights")
-        cov_m = np.zeros((n, 2, 2)) if marks_cov is None else np.asarray(marks_cov, float)
-        std_z = np.zeros(n) if height_std is None else np.asarray(height_std, float)
-        use_e = np.isfinite(z_e) & np.isfinite(heights) & (camera_height is not None)
-        model = _Sightings(z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z)
+        sightings = {
+            "elevations": elevations,
+            "heights": heights,
+            "camera_height": camera_height,
+            "sigma_elevation": sigma_elevation,
+            "marks_cov": marks_cov,
+            "height_std": height_std,
+        }
+        model = _Sightings.of(bearings, marks_xy, sigma, **sightings)
         x, gain, h, r = self._joint_step(self._x.copy(), self._p, model, model.all, iterate)
-        self._commit(x, gain, h, r, self._p)
-        self.accepted += n
+        self._commit(x, gain, h, r, self._p, model.rows(model.all, h, r))
+        self.accepted += len(model.marks)
 
-    def _commit(self, x, gain, h, r, p0) -> None:
-        """Take the state of a joint step, with the Joseph-form covariance."""
+    def sighting_rows(self, bearings, marks_xy, sigma: float = DEFAULT_SIGMA, **sightings):
+        """The rows :meth:`update_many` would fuse, at the current estimate, for
+        :meth:`update_information`'s considered errors: its arguments but ``iterate``."""
+        model = _Sightings.of(bearings, marks_xy, sigma, **sightings)
+        _, h, r = model.at(self._x, model.all)
+        return model.rows(model.all, h, r)
+
+    def _commit(self, x, gain, h, r, p0, rows: SightingRows) -> None:
+        """Take the state of a joint step, with the Joseph-form covariance, and carry the
+        considered errors of its ``rows`` through it."""
         a = np.eye(5) - gain @ h
         self._x = x
         self._x[2] = wrap_angle(self._x[2])
         self._p = a @ p0 @ a.T + gain @ r @ gain.T
+        self.considered.update(p0[:3, :3], self._p[:3, :3], rows)
 
     def _joint_step(self, x0, p0, model, rows, iterate):
         """The iterated joint step from (x0, p0) on the measurement ``rows``: (state, gain,
@@ -420,6 +440,35 @@ class _Sightings:
     """The stacked measurements of :meth:`PoseFilter.update_many`: each mark's bearing row,
     then its elevation row where it has one."""
 
+    @classmethod
+    def of(
+        cls,
+        bearings,
+        marks_xy,
+        sigma,
+        *,
+        elevations=None,
+        heights=None,
+        camera_height=None,
+        sigma_elevation=None,
+        marks_cov=None,
+        height_std=None,
+    ) -> _Sightings:
+        """The stacked rows of :meth:`PoseFilter.update_many`'s arguments, checked."""
+        sigma = check_sigma(sigma)
+        se = sigma if sigma_elevation is None else check_sigma(sigma_elevation)
+        z_b = np.atleast_1d(np.asarray(bearings, dtype=float))
+        if z_b.ndim != 1 or not np.all(np.isfinite(z_b)):
+            raise ValueError(f"The parameter `bearings` must be finite numbers, got {bearings!r}")
+        n = len(z_b)
+        marks = marks_array(marks_xy, "marks_xy", count=n)
+        z_e = _column(elevations, n, "elevations")
+        heights = _column(heights, n, "heights")
+        cov_m = np.zeros((n, 2, 2)) if marks_cov is None else np.asarray(marks_cov, float)
+        std_z = np.zeros(n) if height_std is None else np.asarray(height_std, float)
+        use_e = np.isfinite(z_e) & np.isfinite(heights) & (camera_height is not None)
+        return cls(z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z)
+
     def __init__(self, z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z):
         self.marks, self.heights, self.use_e = marks, heights, use_e
         self.camera_height = camera_height
@@ -456,6 +505,14 @@ class _Sightings:
             same = (owners[:, None] == owners[None, :]) & ~np.eye(len(rows), dtype=bool)
             r[same] = r_be[owners[np.nonzero(same)[0]]]
         return pred, h, r
+
+    def rows(self, rows, h, r) -> SightingRows:
+        """The considered-error rows of ``rows``, with their Jacobian ``h`` ((m, 3) or
+        (m, 5)) and covariance ``r`` (m, m)."""
+        owners = self.owner[rows]
+        return SightingRows(
+            self.marks[owners], self.is_e[rows].astype(int), np.asarray(h)[:, :3], np.diag(r)
+        )
 
     def residual(self, pred, rows=None) -> np.ndarray:
         rows = self.all if rows is None else rows

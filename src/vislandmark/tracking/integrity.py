@@ -338,15 +338,17 @@ def claim_radius(mixture, fit, sightings, index, camera, model, risk: float) -> 
     ----------
     mixture : (means (H, 3), covariances (H, 3, 3), probabilities (H,))
         The hypotheses, the claimed one first.
-    fit : (mean (3,), covariance (3, 3), pairs)
-        The claimed hypothesis's pose and the frame's (detection, mark) pairs.
+    fit : (mean (3,), covariance (3, 3), pairs, shared (3, 3))
+        The claimed hypothesis's pose, its filter's covariance, the frame's (detection, mark)
+        pairs, and the covariance of the sightings' shared errors
+        (:mod:`~vislandmark.tracking.consider`), added to every sub-solution's.
     sightings : Sightings
     index : MarkIndex
     camera : Camera
     model : AssociationModel
     risk : float
     """
-    mean, cov, pairs = fit
+    mean, cov, pairs, shared = fit
     subs = np.zeros((0, 3)), np.zeros((0, 3, 3))
     if pairs:
         dets = [d for d, _ in pairs]
@@ -364,6 +366,7 @@ def claim_radius(mixture, fit, sightings, index, camera, model, risk: float) -> 
             marks_cov=index.cov[marks],
             height_std=index.z_std[marks],
         )
+        subs = subs[0], subs[1] + np.asarray(shared, dtype=float)
     means, covariances, probabilities = mixture
     return protection_radius(
         means, covariances, probabilities, sub_means=subs[0], sub_covariances=subs[1], risk=risk

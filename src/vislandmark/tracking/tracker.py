@@ -343,23 +343,22 @@ class Tracker:
         f = h.filter
         p = f.pose_covariance
         tight = p[0, 0] + p[1, 1] < ITERATE_STD[0] ** 2 and p[2, 2] < ITERATE_STD[1] ** 2
+        dets = [d for d, _ in assoc.pairs]
+        marks = np.array([m for _, m in assoc.pairs])
+        ix = self.index
+        seen = (sightings.bearing[dets], ix.xy[marks], self.model.sigma)
+        kinds = {
+            "elevations": sightings.elevation[dets],
+            "heights": ix.z[marks],
+            "camera_height": camera.mount_height,
+            "sigma_elevation": self.model.sigma_elevation,
+            "marks_cov": ix.cov[marks],
+            "height_std": ix.z_std[marks],
+        }
         if tight and assoc.info:
-            f.update_information(assoc.info)
+            f.update_information(assoc.info, f.sighting_rows(*seen, **kinds))
         else:
-            dets = [d for d, _ in assoc.pairs]
-            marks = np.array([m for _, m in assoc.pairs])
-            ix = self.index
-            f.update_many(
-                sightings.bearing[dets],
-                ix.xy[marks],
-                self.model.sigma,
-                elevations=sightings.elevation[dets],
-                heights=ix.z[marks],
-                camera_height=camera.mount_height,
-                sigma_elevation=self.model.sigma_elevation,
-                marks_cov=ix.cov[marks],
-                height_std=ix.z_std[marks],
-            )
+            f.update_many(*seen, **kinds)
         if self.adaptive:
             h.nis = NIS_MEMORY * h.nis + (1.0 - NIS_MEMORY) * assoc.d2 / max(assoc.dof, 1)
             h.factor *= math.exp(ADAPT_RATE * math.log(max(h.nis, 1e-3)))
@@ -510,8 +509,10 @@ class Tracker:
         """The claimed pose's protection radius, metres (:func:`~vislandmark.tracking.
         integrity.claim_radius`)."""
         hyps = self.hypotheses_set
-        mixture = (hyps.means, hyps.covariances, np.exp([h.weight for h in hyps]))
-        fit = (best.filter.mean, best.filter.pose_covariance, best.pairs)
+        stated = np.array([h.filter.stated_covariance for h in hyps])
+        mixture = (hyps.means, stated, np.exp([h.weight for h in hyps]))
+        f = best.filter
+        fit = (f.mean, f.pose_covariance, best.pairs, f.considered.covariance)
         return claim_radius(
             mixture, fit, sightings, self.index, camera, self.model, self.integrity_risk
         )
