@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import math
 
+import mrclam
 import numpy as np
 
-import mrclam
 from vislandmark import Pose, Tracker
 from vislandmark.pose.geometry import predict_bearings
 from vislandmark.tracking import PoseFilter
