@@ -2,7 +2,8 @@
 
 For every hypothesis of a frame at once (arrays over hypotheses and marks), a mark near the
 pose is predicted as a bearing and, with heights, an elevation
-(:func:`~vislandmark.pose.geometry.predict_sightings`); a detection of its target is
+(:func:`~vislandmark.pose.geometry.predict_sightings`), and as a range for a detection that
+measured one (:func:`~vislandmark.pose.geometry.predict_ranges`); a detection of its target is
 compatible with it when the squared Mahalanobis distance of the innovation, with the pose's
 covariance, the measurement noise and the mark's own uncertainty, is within the gate. Each
 mark also gets its chance of being detected, for the score of the marks that were not.
@@ -15,7 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pose.camera import Camera
-from ..pose.geometry import predict_sightings, sighting_noise, wrap_angle
+from ..pose.geometry import (
+    predict_ranges,
+    predict_sightings,
+    range_noise,
+    sighting_noise,
+    wrap_angle,
+)
 from ..pose.index import MarkIndex
 from .sightings import Sightings
 
@@ -42,7 +49,7 @@ class FrameCandidates:
         The compatible pairings: hypothesis, detection, mark (index into ``marks``); sorted
         by hypothesis, detection and distance.
     dim : ndarray of int, shape (P,)
-        1 (bearing) or 2 (and elevation).
+        Rows of each pairing: its bearing, and its elevation and its range where measured.
     d2 : ndarray, shape (P,)
         Squared Mahalanobis distance of each pairing alone.
     a, b, m : ndarray, shape (P,), (P, 3), (P, 6)
@@ -147,13 +154,21 @@ def frame_candidates(
         index.z_std[near],
     )
     innovation_cov = _innovation_covariances(hb, he, covs, (r_bb, r_ee, r_be))
-    tried, sel, has_e, nu_b, nu_e = _gate(sightings, index, near, keep, b, e, innovation_cov, model)
+    ranged = _Ranges(sightings, index, near, means, covs)
+    tried, sel, has_e, nu_b, nu_e = _gate(
+        sightings, index, near, keep, b, e, innovation_cov, ranged, model
+    )
     th, ti, tk, d2 = tried
     if len(th) == 0:
         return _empty(n_h, near, b, e, detect)
     ph, pi, pk, pe_ = th[sel], ti[sel], tk[sel], has_e[sel]
     r = (r_bb[ph, pk], r_ee[ph, pk], r_be[ph, pk])
     a, bvec, m, det_r = _information(hb[ph, pk], he[ph, pk], r, pe_, nu_b[sel], nu_e[sel])
+    logdet_r = np.log(np.where(pe_, det_r, r[0]))
+    dim = np.where(pe_, 2, 1)
+    if ranged.any:
+        a, bvec, m, logdet_r, has_r = ranged.information(ph, pi, pk, a, bvec, m, logdet_r)
+        dim = dim + has_r
     starts = np.searchsorted(ph, np.arange(n_h + 1))
     return FrameCandidates(
         marks=near,
@@ -163,21 +178,22 @@ def frame_candidates(
         pair_h=ph,
         pair_i=pi,
         pair_k=pk,
-        dim=np.where(pe_, 2, 1),
+        dim=dim,
         d2=d2[sel],
         a=a,
         b=bvec,
         m=m,
         h0=hb[ph, pk],
-        logdet_r=np.log(np.where(pe_, det_r, r[0])),
+        logdet_r=logdet_r,
         tried=tried,
         starts=starts,
     )
 
 
-def _gate(sightings, index, near, keep, b, e, innovation_cov, model):
+def _gate(sightings, index, near, keep, b, e, innovation_cov, ranged, model):
     """Every pairing of a detection with a mark of its target in view from a hypothesis, its
-    squared Mahalanobis distance alone, and those within the gate.
+    squared Mahalanobis distance alone (a measured range's added as an independent row), and
+    those within the gate.
 
     Returns
     -------
@@ -203,10 +219,55 @@ def _gate(sightings, index, near, keep, b, e, innovation_cov, model):
         (se * nu_b**2 - 2 * sx * nu_b * nu_e + sb * nu_e**2) / (sb * se - sx * sx),
         nu_b**2 / sb,
     )
-    ok = d2 <= np.where(has_e, model.quantile(2), model.quantile(1))
+    dim = np.where(has_e, 2, 1)
+    if ranged.any:
+        d2_r, has_r = ranged.distance(th, ti, tk)
+        d2, dim = d2 + d2_r, dim + has_r
+    ok = d2 <= np.array([0.0] + [model.quantile(k) for k in (1, 2, 3)])[dim]
     sel = np.flatnonzero(ok)
     sel = sel[np.lexsort((d2[sel], ti[sel], th[sel]))]
     return (th, ti, tk, d2), sel, has_e, nu_b, nu_e
+
+
+class _Ranges:
+    """The range rows of a frame's pairings: the detections' measured ranges against the
+    ranges each hypothesis predicts to the marks ``near``."""
+
+    def __init__(self, sightings, index, near, means, covs) -> None:
+        self.measured = sightings.range
+        self.any = bool(np.isfinite(self.measured).any())
+        if not self.any:
+            return
+        self.rho, self.h = predict_ranges(means, index.xy[near])
+        self.sigma = np.nan_to_num(sightings.range_sigma, nan=1.0)
+        self.cov = index.cov[near] if index.has_cov else None
+        self.spread = np.einsum("hki,hij,hkj->hk", self.h, covs, self.h)
+
+    def _rows(self, th, ti, tk):
+        has_r = np.isfinite(self.measured[ti])
+        nu = np.where(has_r, np.nan_to_num(self.measured[ti]) - self.rho[th, tk], 0.0)
+        h = self.h[th, tk]
+        r = range_noise(h, self.sigma[ti], None if self.cov is None else self.cov[tk])
+        return has_r, nu, h, r
+
+    def distance(self, th, ti, tk) -> tuple[np.ndarray, np.ndarray]:
+        """Each pairing's squared normalised range innovation (0 without a range) and
+        whether it has one."""
+        has_r, nu, _, r = self._rows(th, ti, tk)
+        s = self.spread[th, tk] + r
+        return np.where(has_r, nu * nu / s, 0.0), has_r.astype(np.int64)
+
+    def information(self, ph, pi, pk, a, bvec, m, logdet_r):
+        """The pairings' information terms with their range rows added."""
+        has_r, nu, h, r = self._rows(ph, pi, pk)
+        w = np.where(has_r, 1.0 / r, 0.0)
+        lower = ([0, 1, 1, 2, 2, 2], [0, 0, 1, 0, 1, 2])
+        outer = h[:, :, None] * h[:, None, :]
+        a = a + w * nu * nu
+        bvec = bvec + h * (w * nu)[:, None]
+        m = m + w[:, None] * outer[:, lower[0], lower[1]]
+        logdet_r = logdet_r + np.where(has_r, np.log(r), 0.0)
+        return a, bvec, m, logdet_r, has_r.astype(np.int64)
 
 
 def _innovation_covariances(hb, he, covs, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

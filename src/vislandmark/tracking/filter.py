@@ -20,7 +20,9 @@ from ..pose.geometry import (
     Pose,
     check_sigma,
     marks_array,
+    predict_ranges,
     predict_sightings,
+    range_noise,
     sighting_noise,
     wrap_angle,
 )
@@ -242,20 +244,7 @@ class PoseFilter:
         """
         bearing = check_number(bearing, "bearing")
         mark = marks_array([mark_xy], "mark_xy", count=1)
-        sigma = check_sigma(sigma)
-        nan = np.full(1, np.nan)
-        model = _Sightings(
-            np.array([bearing]),
-            nan,
-            mark,
-            nan,
-            np.zeros(1, bool),
-            None,
-            sigma,
-            sigma,
-            np.zeros((1, 2, 2)),
-            np.zeros(1),
-        )
+        model = _Sightings.of([bearing], mark, sigma)
         x0, p0 = self._x.copy(), self._p
         pred, h0, r0 = model.at(x0)
         nu = float(model.residual(pred)[0])
@@ -318,12 +307,14 @@ class PoseFilter:
         sigma_elevation: float | None = None,
         marks_cov=None,
         height_std=None,
+        ranges=None,
+        range_sigma=None,
         iterate: bool = True,
     ) -> None:
         """Fuse one frame's sightings together: one iterated Kalman step for all of them.
 
-        Each mark gives its bearing and, when its height, the camera's mount height and the
-        elevation are known, its elevation (:func:`~vislandmark.pose.geometry.
+        Each mark gives its bearing, its measured range where it has one, and, when its
+        height, the camera's mount height and the elevation are known, its elevation (:func:`~vislandmark.pose.geometry.
         predict_sightings`); a mark's own position covariance and height uncertainty widen
         its measurement noise. Every mark is used (the association has tested the sightings
         jointly: :mod:`~vislandmark.tracking.jcbb`), in one joint step relinearised
@@ -351,6 +342,9 @@ class PoseFilter:
             The marks' position covariances, metres^2.
         height_std : array_like, shape (N,), keyword only
             The marks' height standard deviations, metres.
+        ranges, range_sigma : array_like, shape (N,), keyword only
+            Measured horizontal ranges to the marks and their noise, metres (NaN where none
+            is measured): one more row each (:func:`~vislandmark.pose.geometry.predict_ranges`).
         iterate : bool, keyword only
             Relinearise (the default); False takes one Kalman step.
         """
@@ -361,6 +355,8 @@ class PoseFilter:
             "sigma_elevation": sigma_elevation,
             "marks_cov": marks_cov,
             "height_std": height_std,
+            "ranges": ranges,
+            "range_sigma": range_sigma,
         }
         model = _Sightings.of(bearings, marks_xy, sigma, **sightings)
         x, gain, h, r = self._joint_step(self._x.copy(), self._p, model, model.all, iterate)
@@ -438,7 +434,7 @@ class PoseFilter:
 
 class _Sightings:
     """The stacked measurements of :meth:`PoseFilter.update_many`: each mark's bearing row,
-    then its elevation row where it has one."""
+    then its elevation row and its range row where it has them (row kinds 0, 1, 2)."""
 
     @classmethod
     def of(
@@ -453,6 +449,8 @@ class _Sightings:
         sigma_elevation=None,
         marks_cov=None,
         height_std=None,
+        ranges=None,
+        range_sigma=None,
     ) -> _Sightings:
         """The stacked rows of :meth:`PoseFilter.update_many`'s arguments, checked."""
         sigma = check_sigma(sigma)
@@ -464,60 +462,73 @@ class _Sightings:
         marks = marks_array(marks_xy, "marks_xy", count=n)
         z_e = _column(elevations, n, "elevations")
         heights = _column(heights, n, "heights")
+        z_r = _column(ranges, n, "ranges")
+        s_r = _column(range_sigma, n, "range_sigma")
+        use_r = np.isfinite(z_r) & (s_r > 0)
         cov_m = np.zeros((n, 2, 2)) if marks_cov is None else np.asarray(marks_cov, float)
         std_z = np.zeros(n) if height_std is None else np.asarray(height_std, float)
         use_e = np.isfinite(z_e) & np.isfinite(heights) & (camera_height is not None)
-        return cls(z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z)
+        rows = cls(marks, heights, camera_height, (sigma, se, np.where(use_r, s_r, 1.0)))
+        rows._stack((z_b, z_e, z_r), use_e, use_r, cov_m, std_z)
+        return rows
 
-    def __init__(self, z_b, z_e, marks, heights, use_e, camera_height, sigma, se, cov_m, std_z):
-        self.marks, self.heights, self.use_e = marks, heights, use_e
-        self.camera_height = camera_height
-        self.sigma, self.se, self.cov_m, self.std_z = sigma, se, cov_m, std_z
-        n = len(z_b)
-        self.dims = np.where(use_e, 2, 1)
-        self.first = np.concatenate([[0], np.cumsum(self.dims)[:-1]]).astype(int)
-        self.owner = np.repeat(np.arange(n), self.dims)
-        self.is_e = np.zeros(len(self.owner), dtype=bool)
-        self.is_e[self.first[use_e] + 1] = True
-        self.z = np.where(self.is_e, np.nan, 0.0)
-        self.z[~self.is_e] = z_b
-        self.z[self.is_e] = z_e[use_e]
+    def __init__(self, marks, heights, camera_height, noise) -> None:
+        self.marks, self.heights, self.camera_height = marks, heights, camera_height
+        self.sigma, self.se, self.s_r = noise
+
+    def _stack(self, measured, use_e, use_r, cov_m, std_z) -> None:
+        z_b, z_e, z_r = measured
+        self.use_e, self.cov_m, self.std_z = use_e, cov_m, std_z
+        dims = 1 + use_e.astype(int) + use_r.astype(int)
+        first = np.concatenate([[0], np.cumsum(dims)[:-1]]).astype(int)
+        self.owner = np.repeat(np.arange(len(z_b)), dims)
+        self.kind = np.zeros(len(self.owner), dtype=int)
+        self.kind[first[use_e] + 1] = 1
+        self.kind[first[use_r] + 1 + use_e[use_r]] = 2
+        self.z = np.empty(len(self.owner))
+        self.z[self.kind == 0] = z_b
+        self.z[self.kind == 1] = z_e[use_e]
+        self.z[self.kind == 2] = z_r[use_r]
         self.all = np.arange(len(self.owner))
-        self._z = np.where(use_e, heights, np.nan)
+        self._z = np.where(use_e, self.heights, np.nan)
         self._any_e = bool(use_e.any())
+        self._any_r = bool(use_r.any())
         self._has_cov = bool(np.any(cov_m))
 
     def at(self, x, rows=None):
         """(prediction, Jacobian (m, 3), covariance (m, m)) of ``rows`` (all) at state x."""
         rows = self.all if rows is None else rows
-        b, e, hb, he, dz, _ = predict_sightings(
+        b, e, hb, he, dz, rho = predict_sightings(
             x[:3], self.marks, self._z, self.camera_height if self._any_e else None
         )
-        owners = self.owner[rows]
-        is_e = self.is_e[rows]
-        pred = np.where(is_e, e[owners] if self._any_e else 0.0, b[owners])
-        h = np.where(is_e[:, None], he[owners], hb[owners])
-        r_bb, r_ee, r_be = sighting_noise(
-            hb, he, dz, self.sigma, self.se, self.cov_m if self._has_cov else None, self.std_z
-        )
-        r = np.diag(np.where(is_e, r_ee[owners], r_bb[owners]))
+        cov = self.cov_m if self._has_cov else None
+        r_bb, r_ee, _ = sighting_noise(hb, he, dz, self.sigma, self.se, cov, self.std_z)
+        hr = np.zeros(hb.shape)
+        r_rr = np.ones(len(rho))
+        if self._any_r:
+            rho, hr = predict_ranges(x[:3], self.marks)
+            r_rr = range_noise(hr, self.s_r, cov)
+        owners, kind = self.owner[rows], self.kind[rows]
+        pred = np.stack([b, np.nan_to_num(e), rho])[kind, owners]
+        h = np.stack([hb, he, hr])[kind, owners]
+        r = np.diag(np.stack([r_bb, r_ee, r_rr])[kind, owners])
         if self._has_cov:
+            jm = -h[:, :2]
             same = (owners[:, None] == owners[None, :]) & ~np.eye(len(rows), dtype=bool)
-            r[same] = r_be[owners[np.nonzero(same)[0]]]
+            cross = np.einsum("ia,iab,jb->ij", jm, self.cov_m[owners], jm)
+            r = r + np.where(same, cross, 0.0)
         return pred, h, r
 
     def rows(self, rows, h, r) -> SightingRows:
         """The considered-error rows of ``rows``, with their Jacobian ``h`` ((m, 3) or
         (m, 5)) and covariance ``r`` (m, m)."""
         owners = self.owner[rows]
-        return SightingRows(
-            self.marks[owners], self.is_e[rows].astype(int), np.asarray(h)[:, :3], np.diag(r)
-        )
+        return SightingRows(self.marks[owners], self.kind[rows], np.asarray(h)[:, :3], np.diag(r))
 
     def residual(self, pred, rows=None) -> np.ndarray:
         rows = self.all if rows is None else rows
         res = self.z[rows] - pred
-        bearing = ~self.is_e[rows]
+        bearing = self.kind[rows] == 0
         res[bearing] = wrap_angle(res[bearing])
         return res
 

@@ -89,7 +89,7 @@ class FrameLists:
         self.conflicts = sightings.conflicts.tolist()
         self.seen = sightings.bearing.tolist()
         n = len(sightings)
-        self.gates = [model.quantile(d) if d else 0.0 for d in range(2 * n + 3)]
+        self.gates = [model.quantile(d) if d else 0.0 for d in range(3 * n + 3)]
         self.order_slack = ORDER_SIGMAS * math.sqrt(2) * model.sigma
         self.max_nodes = model.max_nodes
         self.n = n

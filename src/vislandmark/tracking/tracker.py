@@ -354,6 +354,8 @@ class Tracker:
             "sigma_elevation": self.model.sigma_elevation,
             "marks_cov": ix.cov[marks],
             "height_std": ix.z_std[marks],
+            "ranges": sightings.range[dets],
+            "range_sigma": sightings.range_sigma[dets],
         }
         if tight and assoc.info:
             f.update_information(assoc.info, f.sighting_rows(*seen, **kinds))
