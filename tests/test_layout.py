@@ -42,9 +42,9 @@ TIERS = [
 (each helper only those of its tier it needs), or a lower tier; never from a higher tier, nor
 from another package of its own tier."""
 
-TOP_LEVEL_AS: dict[str, str] = {"_targettext": "targets"}
-"""Top-level modules that count as a package of a tier: the target file's text is the
-targets' (every application lives in ``apps``)."""
+TOP_LEVEL_AS: dict[str, str] = {"_targettext": "targets", "_targettypes": "targets"}
+"""Top-level modules that count as a package of a tier: the target file's text and the
+target's types are the targets' (every application lives in ``apps``)."""
 
 ALLOWED: set[tuple[str, str]] = set()
 """Imports that break the rules, each named: (module, package it imports). None."""

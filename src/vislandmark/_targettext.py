@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .targets import Identifier, Target
+    from ._targettypes import Identifier, Target
 
 
 def target_yaml(target: Target) -> str:
