@@ -29,3 +29,6 @@ vertical:
       contrast: [50, 125]
       level: [-115, -55]
 anchor: [0.0, 0.0]                # the board's top-left outer corner
+# The extent spans the frame's top outer edge to the board's bottom edge (0.86 m), and the
+# columns of the local area over the top frame (about 0.108 m).
+size: [0.108, 0.86]

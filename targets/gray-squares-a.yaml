@@ -37,3 +37,4 @@ vertical:
       contrast: [80, 160]
       level: [-30, -5]
 anchor: [0.493, 1.012]            # the card's centre: the middle of the bottom of the top row
+size: [0.1016, 0.0508]           # the extent: the top row of squares, two squares wide

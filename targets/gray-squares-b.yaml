@@ -30,3 +30,4 @@ vertical:
 geometry:
   aspect: [0.95, 2.6]           # 2 x 2 squares, x1.25 in pixels; taller when seen slanted
 anchor: [0.488, 0.503]            # the card's centre: the corner where the four squares meet
+size: [0.1016, 0.1016]           # the extent: both rows of squares (the vertical find's top)

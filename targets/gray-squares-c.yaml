@@ -28,3 +28,4 @@ vertical:
       contrast: [90, 145]
       level: [7, 30]
 anchor: [0.483, 0.488]            # the card's centre
+size: [0.1016, 0.1016]           # the extent: both rows and both columns of squares

@@ -44,3 +44,4 @@ vertical:
 geometry:
   aspect: [0.4, 1.2]
 anchor: [0.5, 0.5]                # the label's centre
+size: [0.100, 0.060]             # the extent: the white label

@@ -42,3 +42,4 @@ vertical:
 geometry:
   aspect: [0.15, 0.8]           # plugs 44 mm tall across a 160 mm plate, x1.25 in pixels
 anchor: [0.5, 0.5]                # the plate's centre
+size: [0.160, 0.044]             # the extent: the plate's width, the plugs' height

@@ -90,3 +90,4 @@ vertical:
 geometry:
   aspect: [0.3, 1.1]            # toggle 36 mm tall across a 70 mm plate, x1.25 in pixels
 anchor: [0.5, 0.5]                # the plate's centre
+size: [0.070, 0.036]             # the extent: the plate's width, the toggle's height

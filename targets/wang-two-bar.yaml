@@ -52,3 +52,4 @@ vertical:
         contrast: [25, 130]
         level: [-35, 35]
 anchor: [0.5, 0.5]                # the card's centre
+size: [0.127, 0.178]             # the extent: the card (the vertical find reads its top, bottom)

@@ -229,6 +229,7 @@ def test_schema_describes_every_key_and_forbids_others():
         "geometry",
         "anchor",
         "bands",
+        "size",
     }
     later = schema["$defs"]["later"]
     assert {"ratio", "slack", "side", "direction", "contrast", "level"} == set(later["properties"])

@@ -25,6 +25,8 @@ def target_yaml(target: Target) -> str:
         lines += ["geometry:", f"  aspect: {_range(target.geometry.aspect)}"]
     if tuple(target.anchor) != (0.5, 0.5):
         lines.append(f"anchor: {_range(target.anchor)}")
+    if target.size is not None:
+        lines.append(f"size: [{target.size[0]!r}, {target.size[1]!r}]")
     if target.bands:
         lines.append("bands:")
         for band in target.bands:

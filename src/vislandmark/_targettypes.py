@@ -124,3 +124,6 @@ class Target:
     top-left corner."""
     bands: tuple[Band, ...] = ()
     """Every one must be found around a horizontal find for it to count (:class:`Band`)."""
+    size: tuple[float, float] | None = None
+    """(width, height), metres: the physical extent a detection's ``extent`` spans, which
+    gives a range from its apparent size; None when not known."""

@@ -30,7 +30,7 @@ SIDES = {"right": 1, "left": -1}
 
 
 # The format, once. Each entry: key -> (kind, required, description). Kinds: "str", "bool",
-# "int>=1", "number>=0", "range", "point", "direction", "side", "edges", "identifiers",
+# "int>=1", "number>=0", "range", "point", "size", "direction", "side", "edges", "identifiers",
 # "geometry".
 IDENTIFIER_KEYS: dict[str, tuple[str, bool, str]] = {
     "step": ("int>=1", False, "scan every Nth line (default 1; the thesis used 3)"),
@@ -101,6 +101,11 @@ BAND_KEYS: dict[str, tuple[str, bool, str]] = {
     ),
 }
 TOP_KEYS["bands"] = ("bands", False, "identifiers, all found around a find, nothing beside")
+TOP_KEYS["size"] = (
+    "size",
+    False,
+    "[width, height], metres: the physical extent a detection's extent spans (gives a range)",
+)
 SCHEMA["band"] = BAND_KEYS
 AXES = ("rows", "cols")
 
@@ -113,6 +118,8 @@ RANGE_LIMITS = {
 }
 ANCHOR_LIMIT = 20.0
 """An anchor's fractions lie within ±ANCHOR_LIMIT (a point outside the extent is allowed)."""
+SIZE_LIMIT = 100.0
+"""A target's size lies within (0, SIZE_LIMIT] metres on each side."""
 
 
 class TargetFileError(ValueError):
@@ -170,6 +177,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
     description = reader.string(data.get("description", ""), "description")
     anchor = reader.point(data["anchor"], "anchor") if "anchor" in data else (0.5, 0.5)
     bands = reader.bands(data["bands"], "bands") if data.get("bands") is not None else ()
+    size = reader.size(data["size"], "size") if "size" in data else None
     return Target(
         name=name,
         horizontal=horizontal,
@@ -179,6 +187,7 @@ def parse_target(data: Any, source: str = "<target>") -> Target:
         source=source,
         anchor=anchor,
         bands=bands,
+        size=size,
     )
 
 
@@ -273,6 +282,12 @@ def target_schema() -> dict:
         "geometry": {"$ref": "#/$defs/geometry"},
         "axis": {"enum": list(AXES)},
         "bands": {"type": "array", "minItems": 1, "items": {"$ref": "#/$defs/band"}},
+        "size": {
+            "type": "array",
+            "items": {"type": "number", "exclusiveMinimum": 0, "maximum": SIZE_LIMIT},
+            "minItems": 2,
+            "maxItems": 2,
+        },
         "point": {
             "type": "array",
             "items": {"type": "number", "minimum": -ANCHOR_LIMIT, "maximum": ANCHOR_LIMIT},
@@ -368,6 +383,13 @@ class _Reader:
             self.fail(key, f"a point [fx, fy] of two numbers, got {value!r}")
         if any(abs(v) > ANCHOR_LIMIT for v in value):
             self.fail(key, f"fractions within [-{ANCHOR_LIMIT:g}, {ANCHOR_LIMIT:g}], got {value!r}")
+        return float(value[0]), float(value[1])
+
+    def size(self, value: Any, key: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2 or not all(_finite(v) for v in value):
+            self.fail(key, f"[width, height] of two numbers, metres, got {value!r}")
+        if not all(0 < v <= SIZE_LIMIT for v in value):
+            self.fail(key, f"[width, height] within (0, {SIZE_LIMIT:g}] metres, got {value!r}")
         return float(value[0]), float(value[1])
 
     def choice(self, value: Any, key: str, choices: dict[str, int]) -> int:
@@ -470,3 +492,8 @@ class _Reader:
             spec["ratio"] = self.range(value["ratio"], f"{key}.ratio")
             spec["slack"] = self.number(value.get("slack", 0.0), f"{key}.slack")
         return EdgeSpec(**spec)
+
+
+def _finite(value: Any) -> bool:
+    """Whether ``value`` is a finite int or float (not a bool)."""
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)

@@ -18,7 +18,7 @@ from .._validate import check_int, check_number
 from .._yamlfile import read_yaml_mapping
 
 _MAP_KEYS = ("name", "description", "marks")
-_MARK_KEYS = ("id", "target", "x", "y", "height", "facing", "std", "seen")
+_MARK_KEYS = ("id", "target", "x", "y", "height", "facing", "std", "seen", "size")
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,9 @@ class Mark:
         known only that well (a surveyed map says so); None for a mark taken as exact.
     seen : int or None
         In how many frames a survey saw the mark, >= 1; None when it was not surveyed.
+    size : tuple of two floats, or None
+        (width, height), metres, both positive: the physical extent its detections' ``extent``
+        spans, overriding its target's ``size``; None: the target's.
     """
 
     id: str
@@ -53,6 +56,7 @@ class Mark:
     facing: float | None = None
     std: tuple[float, float] | None = None
     seen: int | None = None
+    size: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
@@ -71,6 +75,8 @@ class Mark:
             object.__setattr__(self, "std", _check_std(self.std))
         if self.seen is not None:
             object.__setattr__(self, "seen", check_int(self.seen, "seen", low=1))
+        if self.size is not None:
+            object.__setattr__(self, "size", _check_pair(self.size, "size"))
 
     @property
     def covariance(self) -> np.ndarray | None:
@@ -250,24 +256,31 @@ def _mark_to_file(mark: Mark) -> dict:
         entry["std"] = list(mark.std)
     if mark.seen is not None:
         entry["seen"] = mark.seen
+    if mark.size is not None:
+        entry["size"] = list(mark.size)
     return entry
 
 
 def _check_std(std) -> tuple[float, float]:
     """``std`` as (sx, sy), metres, checked to be two positive finite numbers."""
+    sx, sy = _check_pair(std, "std", "; leave it out for a mark taken as exact")
+    return (sx, sy)
+
+
+def _check_pair(value, name: str, hint: str = "") -> tuple[float, float]:
+    """``value`` as two positive finite numbers (metres), the parameter ``name`` checked."""
     try:
-        values = tuple(std)
+        values = tuple(value)
     except TypeError:
         values = None
-    if values is None or len(values) != 2:
-        raise ValueError(f"The parameter `std` must be two numbers [sx, sy] (metres), got {std!r}")
-    sx, sy = (check_number(v, "std") for v in values)
-    if not (sx > 0 and sy > 0):
+    if values is None or len(values) != 2 or any(isinstance(v, str) for v in values):
+        raise ValueError(f"The parameter `{name}` must be two numbers (metres), got {value!r}")
+    a, b = (check_number(v, name) for v in values)
+    if not (a > 0 and b > 0):
         raise ValueError(
-            f"The parameter `std` must be two positive numbers (metres), got {std!r}; "
-            "leave it out for a mark taken as exact"
+            f"The parameter `{name}` must be two positive numbers (metres), got {value!r}{hint}"
         )
-    return (sx, sy)
+    return (a, b)
 
 
 def _degrees(angle: float) -> float:
@@ -326,6 +339,7 @@ def _mark_from_file(path, i: int, entry) -> Mark:
         None if facing is None else math.radians(facing),
         _std_from_file(path, where, entry.get("std")),
         _seen_from_file(path, where, entry.get("seen")),
+        _size_from_file(path, where, entry.get("size")),
     )
 
 
@@ -340,6 +354,23 @@ def _std_from_file(path, where: str, value) -> tuple[float, float] | None:
     ):
         raise ValueError(
             f"{path}: key `{where}.std` must be two positive numbers [sx, sy] (metres), "
+            f"got {value!r}"
+        )
+    return (float(value[0]), float(value[1]))
+
+
+def _size_from_file(path, where: str, value) -> tuple[float, float] | None:
+    """The key ``size`` of one entry: None, or two positive finite numbers [width, height]
+    (metres)."""
+    if value is None:
+        return None
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(_finite(v) and v > 0 for v in value)
+    ):
+        raise ValueError(
+            f"{path}: key `{where}.size` must be two positive numbers [width, height] (metres), "
             f"got {value!r}"
         )
     return (float(value[0]), float(value[1]))
