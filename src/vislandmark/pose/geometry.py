@@ -19,7 +19,9 @@ gives a second measurement, its elevation above the camera's horizontal plane,
 
     eps_i = atan2(z_i - h, rho_i),   rho_i = |(x_i - x, y_i - y)|
 
-which carries the mark's range (:func:`predict_sightings`).
+which carries the mark's range (:func:`predict_sightings`). A mark of known size gives its range
+itself, from its apparent height (:func:`vislandmark.pose.apparent.apparent_ranges`): the
+third measurement of the model, rho_i (:func:`predict_ranges`).
 """
 
 from __future__ import annotations
@@ -228,6 +230,43 @@ def predict_sightings(params, xy, z, camera_height) -> tuple[np.ndarray, ...]:
         d_height = np.where(known, d_height, 0.0)
     h_e = np.stack([g * dx, g * dy, np.zeros(r2.shape)], axis=-1)
     return bearing, elevation, h_b, h_e, d_height, rho
+
+
+def predict_ranges(params, xy) -> tuple[np.ndarray, np.ndarray]:
+    """The horizontal ranges a pose predicts to marks, rho = |(x_m - x, y_m - y)|, and their
+    Jacobian: the range measurement of the sighting model (:func:`predict_sightings` the
+    bearing and elevation).
+
+    Parameters
+    ----------
+    params : array_like, shape (3,)
+        The pose: x, y (metres), heading (radians).
+    xy : ndarray, shape (K, 2)
+        The marks' positions, metres.
+
+    Returns
+    -------
+    rho : ndarray, shape (K,)
+        Metres.
+    h_range : ndarray, shape (K, 3)
+        d(rho) / d(x, y, heading); a mark's own position enters with the opposite sign of the
+        first two columns.
+    """
+    delta = xy - params[:2]
+    rng = np.hypot(delta[:, 0], delta[:, 1])
+    return rng, np.column_stack([-delta[:, 0] / rng, -delta[:, 1] / rng, np.zeros(len(rng))])
+
+
+def range_noise(h_range, range_sigma, marks_cov=None) -> np.ndarray:
+    """The variance of each range measurement with the mark's own uncertainty, m^2:
+    range_sigma^2 + j' C j, j the derivative by the mark's position (the negated first two
+    columns of ``h_range``, :func:`predict_ranges`) and C its covariance (``marks_cov``,
+    (K, 2, 2) m^2; None: exact positions)."""
+    r_rr = np.square(np.asarray(range_sigma, dtype=float)) + np.zeros(np.shape(h_range)[:-1])
+    if marks_cov is not None:
+        j = -np.asarray(h_range)[..., :2]
+        r_rr = r_rr + np.einsum("...ki,kij,...kj->...k", j, marks_cov, j)
+    return r_rr
 
 
 def sighting_noise(

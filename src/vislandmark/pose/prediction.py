@@ -20,12 +20,12 @@ from .geometry import (
     Pose,
     check_sigma,
     marks_array,
+    predict_ranges,
     predict_sightings,
     projected_variance,
     wrap_angle,
 )
 from .marks import Mark, MarkMap
-from .solvers import _ranges
 
 MAX_OFF_AXIS = math.radians(89)
 """A search region's bearings are clipped to this angle from the camera's axis, radians, where
@@ -120,7 +120,7 @@ def predict_marks(
         return ()
     bearing, _, jac, _, _, _ = predict_sightings(pose.vector, xy, np.full(len(xy), np.nan), None)
     b_std = np.sqrt(projected_variance(jac, pose.covariance) + sigma**2)
-    rng, rjac = _ranges(pose.vector, xy)
+    rng, rjac = predict_ranges(pose.vector, xy)
     r_std = np.sqrt(projected_variance(rjac, pose.covariance))
     spans = zip(bearing, b_std, n_sigma * b_std, rng, n_sigma * r_std)
     return tuple(

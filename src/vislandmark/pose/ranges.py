@@ -52,7 +52,8 @@ def distance_measurement(distance, index, distance_sigma, count: int) -> Distanc
 
 def range_measurements(ranges, range_sigma, count: int) -> Distances | None:
     """:func:`resect`'s ranges (one a mark, NaN where none is measured), checked, with their
-    noise ``range_sigma`` times each range; None when none is measured."""
+    noise ``range_sigma`` (one fraction, or one a mark) times each range; None when none is
+    measured."""
     try:
         values = np.asarray(ranges, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -63,12 +64,8 @@ def range_measurements(ranges, range_sigma, count: int) -> Distances | None:
         raise ValueError(
             f"The parameter `ranges` must hold {count} values (one a mark), got {len(values)}"
         )
-    fraction = check_number(range_sigma, "range_sigma")
-    if fraction <= 0:
-        raise ValueError(
-            f"The parameter `range_sigma` must be positive (a fraction), got {fraction}"
-        )
     measured = np.flatnonzero(np.isfinite(values))
+    fraction = _fractions(range_sigma, count)[measured]
     if np.any(values[measured] <= 0):
         raise ValueError("The parameter `ranges` must be positive where measured (metres)")
     if not len(measured):
@@ -76,8 +73,32 @@ def range_measurements(ranges, range_sigma, count: int) -> Distances | None:
     return Distances(
         tuple(int(i) for i in measured),
         tuple(float(values[i]) for i in measured),
-        tuple(float(fraction * values[i]) for i in measured),
+        tuple(float(f * values[i]) for f, i in zip(fraction, measured)),
     )
+
+
+def _fractions(range_sigma, count: int) -> np.ndarray:
+    """``range_sigma``, one fraction or one a mark (NaN where no range is), as ``count``
+    fractions, checked to be positive."""
+    if np.ndim(range_sigma) == 0:
+        fraction = check_number(range_sigma, "range_sigma")
+        if fraction <= 0:
+            raise ValueError(
+                f"The parameter `range_sigma` must be positive (a fraction), got {fraction}"
+            )
+        return np.full(count, fraction)
+    try:
+        fractions = np.asarray(range_sigma, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError("The parameter `range_sigma` must be numbers (fractions)") from None
+    if len(fractions) != count:
+        raise ValueError(
+            f"The parameter `range_sigma` must be one fraction or {count} (one a mark), "
+            f"got {len(fractions)}"
+        )
+    if np.any(fractions[np.isfinite(fractions)] <= 0):
+        raise ValueError("The parameter `range_sigma` must be positive (fractions)")
+    return fractions
 
 
 def measured_distances(count: int, distance, ranges) -> Distances | None:

@@ -38,6 +38,7 @@ from .geometry import (
     check_sigma,
     marks_array,
     predict_bearings,
+    predict_ranges,
     wrap_angle,
 )
 from .ranges import DISTANCE_SIGMA_FRACTION, Distances, distance_noise, measured_distances
@@ -106,7 +107,7 @@ def resect(
     distance_index: int = 0,
     distance_sigma: float | None = None,
     ranges=None,
-    range_sigma: float = DISTANCE_SIGMA_FRACTION,
+    range_sigma=DISTANCE_SIGMA_FRACTION,
     max_iter: int = 30,
 ) -> Pose:
     """Least-squares pose from the bearings to three or more marks (or two, with a range),
@@ -141,7 +142,8 @@ def resect(
     ranges, range_sigma : keyword only
         Measured horizontal ranges to the marks (metres, NaN where none; not with
         ``distance``), each one more measurement dropped with its mark's bearing by the
-        residual test, and their noise as a fraction of each range (default 5 %).
+        residual test, and their noise as a fraction of each range (default 5 %): one
+        fraction, or one a mark (:attr:`~vislandmark.pose.apparent.ApparentRanges.fraction`).
     max_iter : int, keyword only
         Gauss-Newton iterations at most.
 
@@ -245,7 +247,7 @@ def resect_distance(
     _check_distinct(xy)
     params = _nearest(_distance_solutions(b, xy, distance, index), prior)
     _, bearing_rows = _whitened(params, b, xy, sigma, None)
-    _, range_row = _ranges(params, xy[index, None])
+    _, range_row = predict_ranges(params, xy[index, None])
     whitened = np.vstack([bearing_rows, range_row / distance_sigma])
     return Pose(params[0], params[1], params[2], _inverse_information(whitened.T @ whitened))
 
@@ -442,14 +444,6 @@ def _whitened(params, b, xy, sigma, dist: Distances | None):
         r = np.append(r, rows)
         j = np.vstack([j, jac_rows])
     return r, j
-
-
-def _ranges(params, xy) -> tuple[np.ndarray, np.ndarray]:
-    """The horizontal ranges from the pose ``params`` to the marks ``xy`` (K, 2), metres, and
-    their Jacobian d(range) / d(x, y, heading), shape (K, 3)."""
-    delta = xy - params[:2]
-    rng = np.hypot(delta[:, 0], delta[:, 1])
-    return rng, np.column_stack([-delta[:, 0] / rng, -delta[:, 1] / rng, np.zeros(len(rng))])
 
 
 def _check_distinct(xy: np.ndarray) -> None:
