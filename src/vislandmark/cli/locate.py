@@ -13,6 +13,7 @@ from ..pose import MarkMap
 from ..recognition.recognizer import Recognition
 from ..targets import Target, builtin_targets
 from ..tracking import Location, locate
+from ..tracking.sightings import target_sizes
 from ._drive import add_integrity_option, integrity_risk_from
 from ._options import (
     EXIT_BAD_INPUT,
@@ -31,6 +32,7 @@ from ._options import (
     display_name,
     max_pixels_from,
     open_output,
+    parse_numbers,
     prior_from,
     recognize_each,
     recognizer_from,
@@ -50,6 +52,8 @@ def add_parser(sub) -> None:
             "Recognise the marks in each image, associate them with the map's marks and solve "
             "for the vehicle's position and heading (thesis App. A): three or more marks by least "
             "squares from the closed-form start; with --prior, one or two marks refine it. "
+            "Marks of known size (a target's or a map mark's size) give their range from "
+            "their apparent height: two of them fix the pose, or one with --heading. "
             "Positions in metres, headings and bearings in degrees (counter-clockwise, "
             "bearings positive to the left of the optical axis)."
         ),
@@ -70,6 +74,13 @@ def add_parser(sub) -> None:
         "pose estimate: metres, metres, degrees (enables association by predicted bearing and "
         "one- or two-mark updates)",
     )
+    p.add_argument(
+        "--heading",
+        metavar="DEG[,STD_DEG]",
+        help="the vehicle's heading when known (a compass, the last pose), degrees "
+        f"counter-clockwise from +x, and its standard deviation (default {HEADING_STD_DEG:g}°): "
+        "one mark of known size then fixes the pose",
+    )
     add_sigma_option(p)
     add_integrity_option(p)
     add_max_pixels_option(p)
@@ -89,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
     max_pixels = max_pixels_from(args)
     targets = with_map_targets(targets_from(args), mark_map, args.map, "--map")
     recognizer = recognizer_from(args, camera, targets, frames=len(args.images))
+    sizes = target_sizes(recognizer.targets)
+    heading = heading_from(args)
     failed: list[str] = []
     said: set = set()
     with open_output(args.out, args.force) as out:
@@ -96,13 +109,39 @@ def run(args: argparse.Namespace) -> int:
             height, width = result.shape
             fitted = camera_for_frame(camera, width, height, args.camera, said)
             location = locate(
-                result.detections, fitted, mark_map, prior=prior, sigma=sigma, integrity_risk=risk
+                result.detections,
+                fitted,
+                mark_map,
+                prior=prior,
+                sigma=sigma,
+                integrity_risk=risk,
+                sizes=sizes,
+                heading=heading,
             )
             if args.json:
                 print(json.dumps(location_json(name, result, location)), file=out, flush=True)
             else:
                 print(format_location(name, result, location), file=out, flush=True)
     return EXIT_BAD_INPUT if failed else EXIT_OK
+
+
+HEADING_STD_DEG = 2.0
+"""Standard deviation of a --heading given without one, degrees."""
+
+
+def heading_from(args: argparse.Namespace) -> tuple[float, float] | None:
+    """The --heading and its standard deviation, radians, or None."""
+    if args.heading is None:
+        return None
+    expected = "expected DEG or DEG,STD_DEG (degrees, the std positive)"
+    try:
+        values = parse_numbers(args.heading, "--heading")
+    except InputError:
+        raise InputError(f"--heading {args.heading!r}: {expected}") from None
+    if len(values) not in (1, 2) or (len(values) == 2 and values[1] <= 0):
+        raise InputError(f"--heading {args.heading!r}: {expected}")
+    std = values[1] if len(values) == 2 else HEADING_STD_DEG
+    return float(np.radians(values[0])), float(np.radians(std))
 
 
 def with_map_targets(targets: list[Target], mark_map, map_file: str, option: str) -> list[Target]:
@@ -148,24 +187,41 @@ def location_json(image: str, result: Recognition, location: Location) -> dict:
             "mark": m.id if m is not None else None,
             "status": st,
             "reason": why,
+            "range_m": _metres(location.ranges, i),
+            "range_sigma_m": _metres(location.range_sigmas, i),
         }
-        for d, b, m, st, why in zip(
-            result.detections, location.bearings, location.marks, location.status, location.reasons
+        for i, (d, b, m, st, why) in enumerate(
+            zip(
+                result.detections,
+                location.bearings,
+                location.marks,
+                location.status,
+                location.reasons,
+            )
         )
     ]
     return out
 
 
+def _metres(values: tuple[float, ...], i: int) -> float | None:
+    """``values[i]`` rounded to 0.1 mm, or None when not measured."""
+    if i >= len(values) or not np.isfinite(values[i]):
+        return None
+    return round(float(values[i]), 4)
+
+
 def format_location(image: str, result: Recognition, location: Location) -> str:
     """A readable account of one image's pose (metres, degrees)."""
     lines = [f"{display_name(image)}: {len(result.detections)} detections"]
-    for d, b, m, st, why in zip(
-        result.detections, location.bearings, location.marks, location.status, location.reasons
+    for i, (d, b, m, st, why) in enumerate(
+        zip(result.detections, location.bearings, location.marks, location.status, location.reasons)
     ):
         mark = m.id if m is not None else "-"
+        rng, rng_sigma = _metres(location.ranges, i), _metres(location.range_sigmas, i)
         lines.append(
             f"  {d.target:<20} bearing {np.degrees(b):8.2f}°  mark {mark:<10} {st}"
             + (f" ({why})" if why else "")
+            + (f"  range {rng:.3f} ± {rng_sigma:.3f} m" if rng is not None else "")
         )
     pose = location.pose
     if pose is None:

@@ -3,16 +3,19 @@
 A detection's centre gives its bearing (:meth:`Camera.bearings`) and, when the camera's mount
 height is known, its elevation (:meth:`Camera.elevations`). Detections that overlap in the
 image are one object seen twice (a switch plate found on an outlet, or two finds of one mark):
-the association uses at most one of them.
+the association uses at most one of them. A detection of a target of known size gives its
+range too (:func:`~vislandmark.pose.apparent.apparent_ranges`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._validate import check_type
+from ..pose.apparent import apparent_ranges, detection_extents
 from ..pose.camera import Camera
 
 CONFLICT_PX = 3.0
@@ -36,6 +39,12 @@ class Sightings:
         unknown.
     conflicts : ndarray of bool, shape (N, N)
         ``conflicts[i, j]``: detections i and j (i != j) are one object.
+    range : ndarray, shape (N,)
+        Horizontal range from the apparent size, metres, with the target's size (a map mark
+        with a size of its own scales it by its height over the target's); NaN where not
+        measured (no size given). Default all NaN.
+    range_sigma : ndarray, shape (N,)
+        Its noise, metres, 1 sigma; NaN where not measured.
     """
 
     targets: tuple[str, ...]
@@ -43,22 +52,44 @@ class Sightings:
     bearing: np.ndarray
     elevation: np.ndarray
     conflicts: np.ndarray
+    range: np.ndarray | None = None
+    range_sigma: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        for key in ("range", "range_sigma"):
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, np.full(len(self.targets), np.nan))
 
     def __len__(self) -> int:
         return len(self.targets)
 
     @classmethod
-    def from_detections(cls, detections, camera: Camera) -> Sightings:
+    def from_detections(
+        cls, detections, camera: Camera, *, sizes: Mapping[str, tuple[float, float]] | None = None
+    ) -> Sightings:
         """The sightings of detections (objects with ``.target`` and ``.center`` (u, v),
         optionally ``.extent`` or ``.box`` (x0, y0, x1, y1)), through ``camera``.
+
+        Parameters
+        ----------
+        detections : sequence
+        camera : Camera
+        sizes : mapping, keyword only
+            Target name -> (width, height), metres: the extent its detections span (the
+            target's ``size``, :func:`target_sizes`). The detections of these targets that
+            carry a ``box`` get a ``range`` and ``range_sigma``; None: none does.
 
         Raises
         ------
         TypeError
-            A detection without a string ``target`` or a (u, v) ``center``; the message names
-            its index.
+            A detection without a string ``target`` or a (u, v) ``center``, or ``sizes`` not
+            a mapping; the message names its index.
         """
         check_type(camera, "camera", Camera)
+        if sizes is not None and not isinstance(sizes, Mapping):
+            raise TypeError(
+                f"The parameter `sizes` must map target names to (width, height), got {sizes!r}"
+            )
         targets, centers, boxes = [], [], []
         for i, d in enumerate(detections):
             target, center = getattr(d, "target", None), getattr(d, "center", None)
@@ -87,7 +118,8 @@ class Sightings:
             )
         else:
             bearing = elevation = np.zeros(0)
-        return cls(tuple(targets), uv, bearing, elevation, _conflicts(uv, boxes))
+        ranges = _ranges(detections, targets, camera, sizes)
+        return cls(tuple(targets), uv, bearing, elevation, _conflicts(uv, boxes), *ranges)
 
     def left_unpaired(self, pairs, index) -> tuple[list[int], list[int], set[int]]:
         """The detections of targets on the map (``index``, a
@@ -100,6 +132,28 @@ class Sightings:
             i for i in on_map if i not in paired and not any(self.conflicts[i, d] for d in paired)
         ]
         return on_map, free, paired
+
+
+def target_sizes(targets) -> dict[str, tuple[float, float]]:
+    """Target name -> ``size`` of the targets (:class:`~vislandmark.targets.Target`) that
+    have one: the ``sizes`` of :meth:`Sightings.from_detections`."""
+    return {t.name: t.size for t in targets if t.size is not None}
+
+
+def _ranges(detections, targets, camera, sizes) -> tuple[np.ndarray, np.ndarray] | tuple:
+    """The ranges and their sigmas (metres) of the detections whose target has a size in
+    ``sizes`` and that carry a box; () when none can."""
+    if not sizes or not any(t in sizes for t in targets):
+        return ()
+    boxed = [i for i, d in enumerate(detections) if getattr(d, "box", None) is not None]
+    out = np.full((2, len(targets)), np.nan)
+    if boxed:
+        extents, lines = detection_extents([detections[i] for i in boxed])
+        nan = (np.nan, np.nan)
+        size = np.array([sizes.get(targets[i], nan) for i in boxed], dtype=float)
+        found = apparent_ranges(extents, size, camera, whole_lines=lines)
+        out[:, boxed] = found.range, found.sigma
+    return out[0], out[1]
 
 
 def _conflicts(uv: np.ndarray, boxes: list) -> np.ndarray:
