@@ -181,6 +181,8 @@ def _checked(extents, sizes, whole_lines, heights):
     """The arguments of :func:`apparent_ranges` as arrays, checked."""
     ext = np.asarray(extents, dtype=float).reshape(-1, 4)
     size = np.asarray(sizes, dtype=float)
+    if not size.size:
+        size = size.reshape(0, 2)
     if size.shape != (len(ext), 2):
         raise ValueError(
             f"The parameter `sizes` must have shape ({len(ext)}, 2) (width, height metres), "
