@@ -160,6 +160,7 @@ def locate(
     check_type(camera, "camera", Camera)
     check_type(mark_map, "mark_map", MarkMap)
     check_type(prior, "prior", Pose, optional=True)
+    heading = _checked_heading(heading)
     detections = tuple(detections)
     model = AssociationModel(sigma=sigma, gate=gate) if model is None else model
     tracker = Tracker(
@@ -178,7 +179,6 @@ def locate(
     location = _location(rec, "fix" if prior is None else "update")
     if sizes is None:
         return location
-    heading = _checked_heading(heading)
     sightings = Sightings.from_detections(detections, camera, sizes=sizes)
     ranged = _Ranged(detections, sightings, camera, mark_map, sizes)
     location = replace(location, **ranged.of_location(location))
