@@ -16,10 +16,12 @@ The simulated drives are rendered at 5, 10 and 25 frames/s (the lab also at 15, 
 drive: ``vislandmark demo --drive``, seed 0) and recognised once per rate; each
 is tracked from every start (``tight``: the truth at 0.1 m, 2°; ``loose``: the truth at 0.5 m,
 10°, the command line's default; ``off``: 0.3 m and 3° from the truth at 0.3 m, 5°; ``none``)
-with the camera with its ``mount_height`` (``height``) and without (``no height``: a camera
-file without it, the command line's default camera). MRCLAM gives bearings only, at the
-dataset's own rate (about 10 events a second), from ``off`` (0.25 m, 3° off at 0.3 m, 5°, as
-the issue had it) and ``none``.
+with the camera with its ``mount_height`` (``height``), without (``no height``: a camera
+file without it, the command line's default camera), and without it but with the targets'
+sizes (``sizes``: each detection's range from its apparent size). MRCLAM gives bearings
+(``no height``) and bearings with the dataset's ranges (``ranges``, 5 % noise stated), at the
+dataset's own rate (about 10 events a second), from ``off`` (0.25 m, 3° off at 0.3 m, 5°) and
+``none``.
 
 Columns: frames; the share claimed and ambiguous; the median and p95 position error of the
 claims (cm); the claims beyond 3 sigma and beyond the protection radius; the tracker's time a
@@ -46,6 +48,7 @@ from _common import print_table, single_thread
 from vislandmark import Pose, Recognizer, Tracker, builtin_target
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.synth.drive import simulate_drive
+from vislandmark.tracking.sightings import target_sizes
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 import mrclam  # noqa: E402
@@ -79,10 +82,10 @@ class Run:
     odometry: object
     stamps: np.ndarray
     truth: np.ndarray
-    found: list
     targets: list
     starts: dict
     cameras: dict
+    """Per camera column: (camera, the targets' sizes or None, the detections of each frame)."""
 
 
 def prior_of(truth0, start) -> Pose | None:
@@ -103,6 +106,8 @@ def simulated(name: str, drive, fps: float) -> Run:
     cam = drive.camera
     recognizer = Recognizer([builtin_target(t) for t in targets], pixel_aspect=cam.fy / cam.fx)
     found = [recognizer.recognize(drive.image(i)).detections for i in range(len(drive))]
+    no_height = dataclasses.replace(cam, mount_height=None)
+    sizes = target_sizes(builtin_target(t) for t in targets)
     return Run(
         name,
         f"{fps:g}",
@@ -111,10 +116,13 @@ def simulated(name: str, drive, fps: float) -> Run:
         drive.odometry,
         np.asarray(drive.stamps, float),
         np.asarray(drive.truth, float),
-        found,
         targets,
         STARTS,
-        {"height": cam, "no height": dataclasses.replace(cam, mount_height=None)},
+        {
+            "height": (cam, None, found),
+            "no height": (no_height, None, found),
+            "sizes": (no_height, sizes, found),
+        },
     )
 
 
@@ -145,6 +153,7 @@ def mrclam_runs(directory: Path | None) -> list[Run]:
     for name, folder in sets:
         stretch = mrclam.stretches(mrclam.read(folder))[0]
         found = [mrclam.detections(stretch, i, cam) for i in range(len(stretch))]
+        ranged = [mrclam.detections(stretch, i, cam, ranges=True) for i in range(len(stretch))]
         runs.append(
             Run(
                 name,
@@ -154,30 +163,32 @@ def mrclam_runs(directory: Path | None) -> list[Run]:
                 mrclam.odometry(stretch),
                 stretch.stamps.astype(float),
                 stretch.truth,
-                found,
                 [mrclam.TARGET],
                 {"off": MRCLAM_OFF, "none": None},
-                {"no height": cam},
+                {"no height": (cam, None, found), "ranges": (cam, None, ranged)},
             )
         )
     return runs
 
 
-def track(run: Run, start, camera):
-    """The records of one pass and the tracker's mean time a frame (seconds)."""
+def track(run: Run, start, variant):
+    """The records of one pass with one camera column and the tracker's mean time a frame
+    (seconds)."""
+    camera, sizes, frames = variant
     tracker = Tracker(
         run.mark_map,
         camera,
         odometry=run.odometry,
         prior=prior_of(run.truth[0], start),
         recognized=run.targets,
+        sizes=sizes,
     )
     records, spent = [], 0.0
-    for i, found in enumerate(run.found):
+    for i, found in enumerate(frames):
         t0 = time.perf_counter()
         records.append(tracker.step(found, float(run.stamps[i]), frame=i))
         spent += time.perf_counter() - t0
-    return records, spent / max(len(run.found), 1)
+    return records, spent / max(len(frames), 1)
 
 
 def row(run: Run, start: str, camera: str, records, per_frame: float) -> list:

@@ -56,10 +56,13 @@ class Odometry(NamedTuple):
 
 @dataclass(frozen=True)
 class Sighted:
-    """One landmark seen, as a detection: its target and its pixel (u, v)."""
+    """One landmark seen, as a detection: its target and its pixel (u, v), and, for the
+    tracker given ranges, the range from the landmark's apparent size with its noise."""
 
     target: str
     center: tuple[float, float]
+    range_m: float | None = None
+    range_sigma_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -176,10 +179,28 @@ def camera() -> Camera:
     return Camera(640, 480, fx, fx, 319.5, 239.5, name="mrclam")
 
 
-def detections(stretch: Stretch, i: int, cam: Camera | None = None, target: str = TARGET):
+RANGE_SIGMA = 0.05
+"""The noise given with each range, a fraction of it: the dataset's range errors are 2.5 % at
+the median and 7.5 % at p90 (its README)."""
+
+
+def detections(
+    stretch: Stretch,
+    i: int,
+    cam: Camera | None = None,
+    target: str = TARGET,
+    *,
+    ranges: bool = False,
+):
     """Event ``i``'s sightings as detections of ``target``: the pixel of each bearing on the
-    image's middle row (u = cx - fx tan(bearing))."""
+    image's middle row (u = cx - fx tan(bearing)); with ``ranges``, each with its range and
+    :data:`RANGE_SIGMA` of it."""
     cam = camera() if cam is None else cam
     b = stretch.bearings[i]
     u = cam.cx - cam.fx * np.tan(b)
-    return [Sighted(target, (float(ui), float(cam.cy))) for ui in u]
+    if not ranges:
+        return [Sighted(target, (float(ui), float(cam.cy))) for ui in u]
+    return [
+        Sighted(target, (float(ui), float(cam.cy)), float(r), RANGE_SIGMA * float(r))
+        for ui, r in zip(u, stretch.ranges[i])
+    ]

@@ -239,8 +239,9 @@ def predict_ranges(params, xy) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    params : array_like, shape (3,)
-        The pose: x, y (metres), heading (radians).
+    params : array_like, shape (3,) or (H, 3)
+        The pose: x, y (metres), heading (radians), or H of them: every output then has a
+        leading axis of H.
     xy : ndarray, shape (K, 2)
         The marks' positions, metres.
 
@@ -252,9 +253,12 @@ def predict_ranges(params, xy) -> tuple[np.ndarray, np.ndarray]:
         d(rho) / d(x, y, heading); a mark's own position enters with the opposite sign of the
         first two columns.
     """
-    delta = xy - params[:2]
-    rng = np.hypot(delta[:, 0], delta[:, 1])
-    return rng, np.column_stack([-delta[:, 0] / rng, -delta[:, 1] / rng, np.zeros(len(rng))])
+    params = np.asarray(params, dtype=float)
+    delta = xy - params[..., None, :2]
+    rng = np.hypot(delta[..., 0], delta[..., 1])
+    if not rng.all():
+        raise DegenerateGeometry("the vehicle stands on a mark: its range has no direction")
+    return rng, np.stack([-delta[..., 0] / rng, -delta[..., 1] / rng, np.zeros(rng.shape)], -1)
 
 
 def range_noise(h_range, range_sigma, marks_cov=None) -> np.ndarray:

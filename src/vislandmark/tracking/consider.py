@@ -36,9 +36,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-RENEWAL = (2.0, 0.5)
+RENEWAL = (2.0, math.pi)
 """Travel (metres) and turn (radians) over which a mark's shared error is renewed by the share
-1 - 1/e: a metre moves the mark across the image and changes the direction it is seen from."""
+1 - 1/e. Two metres change the direction a mark a few metres off is seen from by tens of
+degrees; a turn on the spot renews little (the mark's mapped place is off by the same
+centimetres whatever the heading; only the lens's share moves with the mark across the
+image), so it takes half a turn."""
 
 NEGLIGIBLE = 1e-10
 """A mark's considered variance (m^2) under which it is forgotten."""

@@ -244,7 +244,7 @@ class PoseFilter:
         """
         bearing = check_number(bearing, "bearing")
         mark = marks_array([mark_xy], "mark_xy", count=1)
-        model = _Sightings.of([bearing], mark, sigma)
+        model = Measurements.of([bearing], mark, sigma)
         x0, p0 = self._x.copy(), self._p
         pred, h0, r0 = model.at(x0)
         nu = float(model.residual(pred)[0])
@@ -314,13 +314,13 @@ class PoseFilter:
         """Fuse one frame's sightings together: one iterated Kalman step for all of them.
 
         Each mark gives its bearing, its measured range where it has one, and, when its
-        height, the camera's mount height and the elevation are known, its elevation (:func:`~vislandmark.pose.geometry.
-        predict_sightings`); a mark's own position covariance and height uncertainty widen
-        its measurement noise. Every mark is used (the association has tested the sightings
-        jointly: :mod:`~vislandmark.tracking.jcbb`), in one joint step relinearised
-        (Gauss-Newton, at most :data:`ITERATIONS` times) about the new estimate, so that a
-        first sighting from a wide covariance lands where the sightings agree rather than
-        where the first one pulls.
+        height, the camera's mount height and the elevation are known, its elevation
+        (:func:`~vislandmark.pose.geometry.predict_sightings`); a mark's own position
+        covariance and height uncertainty widen its measurement noise. Every mark is used
+        (the association has tested the sightings jointly: :mod:`~vislandmark.tracking.jcbb`),
+        in one joint step relinearised (Gauss-Newton, at most :data:`ITERATIONS` times) about
+        the new estimate, so that a first sighting from a wide covariance lands where the
+        sightings agree rather than where the first one pulls.
 
         Parameters
         ----------
@@ -358,7 +358,7 @@ class PoseFilter:
             "ranges": ranges,
             "range_sigma": range_sigma,
         }
-        model = _Sightings.of(bearings, marks_xy, sigma, **sightings)
+        model = Measurements.of(bearings, marks_xy, sigma, **sightings)
         x, gain, h, r = self._joint_step(self._x.copy(), self._p, model, model.all, iterate)
         self._commit(x, gain, h, r, self._p, model.rows(model.all, h, r))
         self.accepted += len(model.marks)
@@ -366,7 +366,7 @@ class PoseFilter:
     def sighting_rows(self, bearings, marks_xy, sigma: float = DEFAULT_SIGMA, **sightings):
         """The rows :meth:`update_many` would fuse, at the current estimate, for
         :meth:`update_information`'s considered errors: its arguments but ``iterate``."""
-        model = _Sightings.of(bearings, marks_xy, sigma, **sightings)
+        model = Measurements.of(bearings, marks_xy, sigma, **sightings)
         _, h, r = model.at(self._x, model.all)
         return model.rows(model.all, h, r)
 
@@ -432,9 +432,20 @@ class PoseFilter:
         return x, gain, h, r
 
 
-class _Sightings:
+class Measurements:
     """The stacked measurements of :meth:`PoseFilter.update_many`: each mark's bearing row,
-    then its elevation row and its range row where it has them (row kinds 0, 1, 2)."""
+    then its elevation row and its range row where it has them (row kinds 0, 1, 2), with
+    the sighting model (:mod:`~vislandmark.pose.geometry`) that predicts them.
+
+    Attributes
+    ----------
+    owner : ndarray of int, shape (M,)
+        The mark (index into the arguments) of each row.
+    kind : ndarray of int, shape (M,)
+        0 bearing (radians), 1 elevation (radians), 2 range (metres).
+    all : ndarray of int, shape (M,)
+        Every row.
+    """
 
     @classmethod
     def of(
@@ -451,7 +462,7 @@ class _Sightings:
         height_std=None,
         ranges=None,
         range_sigma=None,
-    ) -> _Sightings:
+    ) -> Measurements:
         """The stacked rows of :meth:`PoseFilter.update_many`'s arguments, checked."""
         sigma = check_sigma(sigma)
         se = sigma if sigma_elevation is None else check_sigma(sigma_elevation)
@@ -525,7 +536,20 @@ class _Sightings:
         owners = self.owner[rows]
         return SightingRows(self.marks[owners], self.kind[rows], np.asarray(h)[:, :3], np.diag(r))
 
+    def sigmas(self, rows=None) -> np.ndarray:
+        """Each row's own noise (without the mark's uncertainty): radians, or metres for a
+        range."""
+        rows = self.all if rows is None else rows
+        return np.stack(
+            [
+                np.full(len(self.marks), self.sigma),
+                np.full(len(self.marks), self.se),
+                self.s_r,
+            ]
+        )[self.kind[rows], self.owner[rows]]
+
     def residual(self, pred, rows=None) -> np.ndarray:
+        """Measured less predicted ``pred`` of ``rows`` (all); bearings wrapped."""
         rows = self.all if rows is None else rows
         res = self.z[rows] - pred
         bearing = self.kind[rows] == 0

@@ -33,7 +33,8 @@ import math
 import numpy as np
 
 from .._validate import check_int, check_number
-from ..pose.geometry import predict_sightings, sighting_noise, wrap_angle
+from .filter import Measurements
+from .sightings import paired_measurements
 
 __all__ = [
     "DEFAULT_RISK",
@@ -232,25 +233,13 @@ def protection_radius(
     return float(radius)
 
 
-def left_out_solutions(
-    mean,
-    covariance,
-    bearings,
-    marks_xy,
-    sigma: float,
-    *,
-    elevations=None,
-    heights=None,
-    camera_height=None,
-    sigma_elevation=None,
-    marks_cov=None,
-    height_std=None,
-) -> tuple[np.ndarray, np.ndarray]:
+def left_out_solutions(mean, covariance, **measured) -> tuple[np.ndarray, np.ndarray]:
     """The sub-solutions of a pose fitted to its sightings: each with one mark's sightings
-    left out (its bearing and, where used, its elevation), to first order about the fit.
+    left out (its bearing and, where used, its elevation and range), to first order about the
+    fit.
 
     With the fit's information P0^-1 and mark k's rows H_k (Jacobian at the fit), R_k (their
-    noise, :func:`~vislandmark.pose.geometry.sighting_noise`) and residuals r_k at the fit,
+    noise, with the mark's own uncertainty) and residuals r_k at the fit,
 
         P_k = (P0^-1 - H_k' R_k^-1 H_k)^-1,   x_k = x0 - P_k H_k' R_k^-1 r_k
 
@@ -260,14 +249,10 @@ def left_out_solutions(
         The fit: x, y (metres), heading (radians).
     covariance : array_like, shape (3, 3)
         Its covariance.
-    bearings : array_like, shape (K,)
-        The sightings' bearings, radians, one per mark.
-    marks_xy : array_like, shape (K, 2)
-        The marks they were paired with, metres.
-    sigma : float
-        Bearing noise, radians.
-    elevations, heights, camera_height, sigma_elevation, marks_cov, height_std : keyword only
-        As :meth:`~vislandmark.tracking.PoseFilter.update_many` takes them.
+    **measured
+        The sightings as :meth:`~vislandmark.tracking.PoseFilter.update_many` takes them
+        (``bearings``, ``marks_xy``, ``sigma``, ``elevations``, ...; one per mark;
+        :func:`~vislandmark.tracking.sightings.paired_measurements`).
 
     Returns
     -------
@@ -277,23 +262,15 @@ def left_out_solutions(
     """
     x0 = np.asarray(mean, dtype=float).reshape(3)
     p0 = np.asarray(covariance, dtype=float).reshape(3, 3)
-    bearings = np.asarray(bearings, dtype=float).reshape(-1)
-    xy = np.asarray(marks_xy, dtype=float).reshape(-1, 2)
-    k = len(bearings)
-    nan = np.full(k, np.nan)
-    z = nan if heights is None else np.asarray(heights, dtype=float)
-    e_seen = nan if elevations is None else np.asarray(elevations, dtype=float)
-    b, e, hb, he, dz, _ = predict_sightings(x0, xy, z, camera_height)
-    se = sigma if sigma_elevation is None else sigma_elevation
-    r_bb, r_ee, r_be = sighting_noise(hb, he, dz, sigma, se, marks_cov, height_std)
+    rows = Measurements.of(**measured)
+    pred, h_all, r_all = rows.at(x0)
+    res_all = rows.residual(pred)
     info0 = np.linalg.inv(p0)
     means, covs = [], []
-    for i in range(k):
-        use_e = np.isfinite(e_seen[i]) and np.isfinite(e[i])
-        h = np.array([hb[i], he[i]]) if use_e else hb[i][None, :]
-        r = np.array([[r_bb[i], r_be[i]], [r_be[i], r_ee[i]]]) if use_e else np.array([[r_bb[i]]])
-        res = np.array([wrap_angle(bearings[i] - b[i]), e_seen[i] - e[i]])[: len(h)]
-        r_inv = np.linalg.inv(r)
+    for k in range(len(rows.marks)):
+        mine = np.flatnonzero(rows.owner == k)
+        h, res = h_all[mine], res_all[mine]
+        r_inv = np.linalg.inv(r_all[np.ix_(mine, mine)])
         left = info0 - h.T @ r_inv @ h
         if np.linalg.eigvalsh(0.5 * (left + left.T))[0] <= 1e-12 * np.trace(info0):
             continue
@@ -351,21 +328,8 @@ def claim_radius(mixture, fit, sightings, index, camera, model, risk: float) -> 
     mean, cov, pairs, shared = fit
     subs = np.zeros((0, 3)), np.zeros((0, 3, 3))
     if pairs:
-        dets = [d for d, _ in pairs]
-        marks = np.array([m for _, m in pairs])
-        subs = left_out_solutions(
-            mean,
-            cov,
-            sightings.bearing[dets],
-            index.xy[marks],
-            model.sigma,
-            elevations=sightings.elevation[dets],
-            heights=index.z[marks],
-            camera_height=camera.mount_height,
-            sigma_elevation=model.sigma_elevation,
-            marks_cov=index.cov[marks],
-            height_std=index.z_std[marks],
-        )
+        measured = paired_measurements(pairs, sightings, index, camera, model)
+        subs = left_out_solutions(mean, cov, **measured)
         subs = subs[0], subs[1] + np.asarray(shared, dtype=float)
     means, covariances, probabilities = mixture
     return protection_radius(

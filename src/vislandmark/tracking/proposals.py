@@ -24,14 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..pose.camera import Camera
-from ..pose.geometry import Pose, predict_bearings, predict_sightings, wrap_angle
+from ..pose.geometry import Pose, predict_bearings, wrap_angle
 from ..pose.index import MarkIndex
 from ..pose.solvers import total_many
 from .association import AssociationModel
 from .candidates import detection_chance
-from .filter import PoseFilter
+from .filter import Measurements, PoseFilter
 from .score import false_log_density, miss_score, pairing_gain
-from .sightings import Sightings
+from .sightings import Sightings, paired_measurements
 
 MAX_PROPOSALS = 400
 """Most proposals one frame verifies; beyond, the frame is too ambiguous to start from."""
@@ -197,7 +197,7 @@ def refine(
     """The pose that best fits a verified association's sightings, from the proposal.
 
     The iterated update of :meth:`PoseFilter.update_many` (Gauss-Newton with step halving on
-    the pairs' bearings and elevations) from a wide prior (:data:`BIRTH_STD`) about the
+    the pairs' bearings, elevations and ranges) from a wide prior (:data:`BIRTH_STD`) about the
     proposal, so that a direction the sightings leave open keeps that width rather than a
     guess.
 
@@ -207,30 +207,14 @@ def refine(
         With the covariance of the fit; None when the fit fails its residual test
         (chi-square at the gate's probability): the association does not hold.
     """
-    dets = [d for d, _ in pairs]
-    marks = np.array([m for _, m in pairs])
     cov = np.diag([BIRTH_STD[0] ** 2, BIRTH_STD[0] ** 2, BIRTH_STD[1] ** 2])
     f = PoseFilter(Pose(*pose, cov), gate=model.gate)
-    heights = index.z[marks]
-    elevations = sightings.elevation[dets]
-    f.update_many(
-        sightings.bearing[dets],
-        index.xy[marks],
-        model.sigma,
-        elevations=elevations,
-        heights=heights,
-        camera_height=camera.mount_height,
-        sigma_elevation=model.sigma_elevation,
-        marks_cov=index.cov[marks],
-        height_std=index.z_std[marks],
-    )
-    use_e = np.isfinite(elevations) & np.isfinite(heights) & (camera.mount_height is not None)
-    b, e, *_ = predict_sightings(
-        f.mean, index.xy[marks], np.where(use_e, heights, np.nan), camera.mount_height
-    )
-    cost = float(np.sum((wrap_angle(sightings.bearing[dets] - b) / model.sigma) ** 2))
-    cost += float(np.sum(((elevations[use_e] - e[use_e]) / model.sigma_elevation) ** 2))
-    n_data = len(dets) + int(use_e.sum())
+    measured = paired_measurements(pairs, sightings, index, camera, model)
+    f.update_many(**measured)
+    rows = Measurements.of(**measured)
+    pred, _, _ = rows.at(f.mean)
+    cost = float(np.sum((rows.residual(pred) / rows.sigmas()) ** 2))
+    n_data = len(rows.all)
     if n_data > 3 and cost > model.quantile(n_data - 3):
         return None
     return f.pose
@@ -310,7 +294,7 @@ def screen(
         if len(mapped) == 0:
             out[group] = score
             continue
-        gain = _screen_gains(sightings, mapped, b, e, var_b, var_e)
+        gain = _screen_gains(sightings, mapped, (b, e, rho), (var_b, var_e, std**2))
         gain = pairing_gain(pd[:, None, :], gain[1] + 1, gain[2], log_false) - 0.5 * gain[0]
         gain = np.where(_pairable(codes[mapped], index.target[near], pd), gain, -np.inf)
         k = np.argmax(gain, axis=2)
@@ -329,9 +313,13 @@ def _pairable(codes, mark_targets, pd) -> np.ndarray:
     return (codes[:, None] == mark_targets[None, :])[None, :, :] & (pd > 0)[:, None, :]
 
 
-def _screen_gains(sightings, mapped, b, e, var_b, var_e):
-    """The screen's (d2, elevation rows, log det R) of every mapped detection against every
-    mark from every pose: arrays (P, N, K) for the detections ``mapped``."""
+def _screen_gains(sightings, mapped, predicted, variances):
+    """The screen's (d2, rows beyond the bearing, log det R) of every mapped detection against
+    every mark from every pose: arrays (P, N, K) for the detections ``mapped``, from the
+    predicted bearings, elevations and ranges (P, K) and their variances (the bearings' and
+    elevations' (P, K), the ranges' spread from the pose alone, m^2)."""
+    b, e, rho = predicted
+    var_b, var_e, var_pose = variances
     nu_b = wrap_angle(sightings.bearing[mapped][None, :, None] - b[:, None, :])
     d2 = nu_b**2 / var_b[:, None, :]
     logdet = np.broadcast_to(np.log(var_b)[:, None, :], d2.shape)
@@ -342,6 +330,15 @@ def _screen_gains(sightings, mapped, b, e, var_b, var_e):
         nu_e = np.where(has, elev[None, :, None] - np.nan_to_num(e)[:, None, :], 0.0)
         d2 = d2 + np.where(has, nu_e**2 / var_e[:, None, :], 0.0)
         logdet = logdet + np.where(has, np.log(var_e)[:, None, :], 0.0)
+    measured = sightings.range[mapped]
+    ranged = np.isfinite(measured)
+    if ranged.any():
+        var_r = np.nan_to_num(sightings.range_sigma[mapped], nan=1.0) ** 2 + var_pose
+        nu_r = np.nan_to_num(measured)[None, :, None] - rho[:, None, :]
+        on = ranged[None, :, None]
+        d2 = d2 + np.where(on, nu_r**2 / var_r[None, :, None], 0.0)
+        logdet = logdet + np.where(on, np.log(var_r)[None, :, None], 0.0)
+        dim = dim + on
     return d2, dim, logdet
 
 

@@ -141,10 +141,12 @@ def target_sizes(targets) -> dict[str, tuple[float, float]]:
 
 
 def _ranges(detections, targets, camera, sizes) -> tuple[np.ndarray, np.ndarray] | tuple:
-    """The ranges and their sigmas (metres) of the detections whose target has a size in
-    ``sizes`` and that carry a box; () when none can."""
-    if not sizes or not any(t in sizes for t in targets):
-        return ()
+    """The ranges and their sigmas (metres) of the detections that carry them (``range_m``,
+    ``range_sigma_m``), or whose target has a size in ``sizes`` and that carry a box; ()
+    when none can."""
+    given = _given_ranges(detections)
+    if not (sizes and any(t in sizes for t in targets)):
+        return () if given is None else given
     boxed = [i for i, d in enumerate(detections) if getattr(d, "box", None) is not None]
     out = np.full((2, len(targets)), np.nan)
     if boxed:
@@ -153,6 +155,29 @@ def _ranges(detections, targets, camera, sizes) -> tuple[np.ndarray, np.ndarray]
         size = np.array([sizes.get(targets[i], nan) for i in boxed], dtype=float)
         found = apparent_ranges(extents, size, camera, whole_lines=lines)
         out[:, boxed] = found.range, found.sigma
+    if given is not None:
+        out = np.where(np.isfinite(given[0]), given, out)
+    return out[0], out[1]
+
+
+def _given_ranges(detections) -> tuple[np.ndarray, np.ndarray] | None:
+    """The ranges the detections carry (``range_m``, ``range_sigma_m``, metres; data that
+    come as bearings and ranges), NaN where one carries none; None when none does."""
+    values = [(getattr(d, "range_m", None), getattr(d, "range_sigma_m", None)) for d in detections]
+    if all(r is None for r, _ in values):
+        return None
+    out = np.full((2, len(values)), np.nan)
+    for i, (r, sigma) in enumerate(values):
+        if r is None:
+            continue
+        if not (
+            np.isfinite(r) and r > 0 and sigma is not None and np.isfinite(sigma) and sigma > 0
+        ):
+            raise ValueError(
+                f"The parameter `detections[{i}]` must carry a positive finite `range_m` and "
+                f"`range_sigma_m` (metres), got {r!r} and {sigma!r}"
+            )
+        out[:, i] = r, sigma
     return out[0], out[1]
 
 
@@ -175,3 +200,27 @@ def _conflicts(uv: np.ndarray, boxes: list) -> np.ndarray:
     out = near | inside | inside.T
     np.fill_diagonal(out, False)
     return out
+
+
+def paired_measurements(pairs, sightings: Sightings, index, camera: Camera, model) -> dict:
+    """The measurements of ``pairs`` ((detection, mark index) tuples) as
+    :meth:`~vislandmark.tracking.PoseFilter.update_many` takes them, by keyword: each
+    detection's bearing, elevation and range with its mark's place, height and their
+    uncertainties (``index``, a :class:`~vislandmark.pose.index.MarkIndex`), the camera's
+    mount height and the noise of ``model`` (an
+    :class:`~vislandmark.tracking.AssociationModel`)."""
+    dets = [d for d, _ in pairs]
+    marks = np.array([m for _, m in pairs], dtype=np.int64)
+    return {
+        "bearings": sightings.bearing[dets],
+        "marks_xy": index.xy[marks],
+        "sigma": model.sigma,
+        "elevations": sightings.elevation[dets],
+        "heights": index.z[marks],
+        "camera_height": camera.mount_height,
+        "sigma_elevation": model.sigma_elevation,
+        "marks_cov": index.cov[marks],
+        "height_std": index.z_std[marks],
+        "ranges": sightings.range[dets],
+        "range_sigma": sightings.range_sigma[dets],
+    }

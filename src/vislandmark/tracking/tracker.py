@@ -55,7 +55,7 @@ from .motion import MotionNoise, OdometryTrack, wander_covariance
 from .proposals import MAX_PROPOSALS, Proposal, TooAmbiguous, propose, refine, screen, verify
 from .records import claimed_record, unclaimed_reason, unclaimed_record, why_no_start
 from .search import CLUSTER, PoseSearch
-from .sightings import Sightings
+from .sightings import Sightings, paired_measurements
 from .states import Evidence, Reason, State, Why, next_state
 
 ADAPT_RANGE = (1.0, 400.0)
@@ -128,6 +128,11 @@ class Tracker:
     listed : int
         Most poses of the global search an ambiguous record lists (its ``count`` says how
         many fit).
+    sizes : mapping, optional
+        Target name -> (width, height), metres (:func:`~vislandmark.tracking.sightings.
+        target_sizes`): the detections of these targets measure their range from their
+        apparent size (:attr:`Sightings.range`), one more row of every pose's fit, gate and
+        proposal. Detections that carry ``range_m`` and ``range_sigma_m`` give theirs.
     """
 
     def __init__(
@@ -147,6 +152,7 @@ class Tracker:
         lost_frames: int = 5,
         integrity_risk: float = DEFAULT_RISK,
         listed: int = LISTED,
+        sizes=None,
     ) -> None:
         check_type(mark_map, "mark_map", MarkMap)
         self.camera = check_type(camera, "camera", Camera)
@@ -174,6 +180,7 @@ class Tracker:
         self.lost_frames = check_int(lost_frames, "lost_frames", low=1)
         self.listed = check_int(listed, "listed", low=1)
         self.integrity_risk = check_number(integrity_risk, "integrity_risk", low=1e-12, high=0.5)
+        self.sizes = None if sizes is None else dict(sizes)
         self.prior = prior
         self._last_stamp: float | None = None
         self._claimed = False
@@ -220,7 +227,7 @@ class Tracker:
         camera = self.camera if camera is None else check_type(camera, "camera", Camera)
         index = self._frame if frame is None else check_int(frame, "frame", low=0)
         detections = tuple(detections)
-        sightings = Sightings.from_detections(detections, camera)
+        sightings = Sightings.from_detections(detections, camera, sizes=self.sizes)
         moved = self._predict(stamp)
         hyps = self.hypotheses_set
         if not hyps and self.prior is not None and self._frame == 0:
@@ -343,24 +350,11 @@ class Tracker:
         f = h.filter
         p = f.pose_covariance
         tight = p[0, 0] + p[1, 1] < ITERATE_STD[0] ** 2 and p[2, 2] < ITERATE_STD[1] ** 2
-        dets = [d for d, _ in assoc.pairs]
-        marks = np.array([m for _, m in assoc.pairs])
-        ix = self.index
-        seen = (sightings.bearing[dets], ix.xy[marks], self.model.sigma)
-        kinds = {
-            "elevations": sightings.elevation[dets],
-            "heights": ix.z[marks],
-            "camera_height": camera.mount_height,
-            "sigma_elevation": self.model.sigma_elevation,
-            "marks_cov": ix.cov[marks],
-            "height_std": ix.z_std[marks],
-            "ranges": sightings.range[dets],
-            "range_sigma": sightings.range_sigma[dets],
-        }
+        measured = paired_measurements(assoc.pairs, sightings, self.index, camera, self.model)
         if tight and assoc.info:
-            f.update_information(assoc.info, f.sighting_rows(*seen, **kinds))
+            f.update_information(assoc.info, f.sighting_rows(**measured))
         else:
-            f.update_many(*seen, **kinds)
+            f.update_many(**measured)
         if self.adaptive:
             h.nis = NIS_MEMORY * h.nis + (1.0 - NIS_MEMORY) * assoc.d2 / max(assoc.dof, 1)
             h.factor *= math.exp(ADAPT_RATE * math.log(max(h.nis, 1e-3)))
