@@ -137,7 +137,8 @@ def test_a_known_mark_named_m1_keeps_its_name_and_new_marks_skip_the_known_ids()
         FollowedFrame([(0, 9), (1, 8), (2, 5)], _sightings(["c", "b", "a"], [0.3, 0.4, 0.5])),
     ]
     keys = {7: KnownKey("m1"), 8: NewKey(8), 9: NewKey(9)}
-    sightings, names = keyed_sightings(followed, keys, {"m1", "N1"})
+    sightings, names, dropped = keyed_sightings(followed, keys, {"m1", "N1"})
+    assert dropped == []
     assert [(s.frame, s.mark, s.target) for s in sightings] == [
         (0, "m1", "a"),
         (0, "N2", "b"),

@@ -25,6 +25,7 @@ that each physical mark is one map mark.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -34,7 +35,7 @@ from ..tracking.motion import frame_increments, propagate
 from .estimate import estimate_map
 from .following import follow
 from .grouping import group_followed
-from .keys import NewKey, keyed_sightings
+from .keys import keyed_sightings
 from .merging import merge_placed
 from .placing import joined_known, tracked_known
 from .result import SurveyResult
@@ -100,20 +101,21 @@ def survey_detections(
     if prior is not None:
         fixed = {}
         if known.marks:
-            alone = {tid: NewKey(tid) for kept, _ in followed for _, tid in kept}
-            local, names = keyed_sightings(followed, alone, taken)
-            fixed = joined_known(names, solve(local, None, tolerance=JOIN_TOLERANCE), known)
+            local = functools.partial(solve, tolerance=JOIN_TOLERANCE)
+            fixed = joined_known(followed, local, known, taken)
         poses = np.vstack([prior.vector, propagate(prior.vector, d, dturn, 0.0, 0.0)])
     else:
         poses, fixed = tracked_known(
             seen, stamps, steps, followed, known, camera, odometry, sigma, recognized
         )
     keys = group_followed(followed, poses, known, sigma, fixed)
-    sightings, _ = keyed_sightings(followed, keys, taken)
+    sightings, _, dropped = keyed_sightings(followed, keys, taken)
     result = solve(sightings, known)
     again = group_followed(followed, result.poses, known, sigma, fixed)
     if again != keys:
-        sightings, _ = keyed_sightings(followed, again, taken)
+        sightings, _, dropped = keyed_sightings(followed, again, taken)
         result = solve(sightings, known)
     merged = merge_placed(result, sightings)
-    return result if merged is None else solve(merged, known)
+    if merged is not None:
+        result = solve(merged, known)
+    return dataclasses.replace(result, dropped=tuple(dropped))

@@ -5,15 +5,20 @@ The front-end decides, per followed mark, which physical mark it is: a mark of t
 marks that are one mark). :func:`keyed_sightings` turns the followed detections into the
 survey's :class:`~vislandmark.mapping.sightings.Sighting` s, naming each new mark ``N1``,
 ``N2``, ... in the order it is first seen, never with an id the known map holds; a known
-mark keeps its id however it is spelled.
+mark keeps its id however it is spelled. Where two detections of one frame are put on one mark
+(two followed marks keyed to one known mark, or grouped as one new mark, seen together once),
+one is kept and the other dropped, as a :class:`DroppedSighting`: a conflict resolved, not a
+contradiction handed to the graph.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from .following import FollowedFrame
+from .reasons import DropReason
 from .sightings import Sighting
 
 NEW_PREFIX = "N"
@@ -50,10 +55,37 @@ MarkKey = KnownKey | NewKey
 """Which mark a followed mark is."""
 
 
+class DroppedSighting(NamedTuple):
+    """A detection left out because another of its frame was put on the same mark.
+
+    Attributes
+    ----------
+    frame : int
+    mark : str
+        The mark both were put on.
+    detection : int
+        The detection's index in its frame (the recognizer's order, best first).
+    kept : int
+        The index of the detection kept instead.
+    reason : DropReason
+    """
+
+    frame: int
+    mark: str
+    detection: int
+    kept: int
+    reason: DropReason = DropReason.CONFLICT
+
+
 def keyed_sightings(
     followed: list[FollowedFrame], keys: dict[int, MarkKey], taken
-) -> tuple[list[Sighting], dict[NewKey, str]]:
+) -> tuple[list[Sighting], dict[NewKey, str], list[DroppedSighting]]:
     """The sightings of every followed detection that has a key, under its mark's id.
+
+    Where two detections of one frame would be one mark, the one whose followed mark was seen
+    in more frames is kept (a fragment that meets the mark's main track in a frame is the one
+    in doubt), and of equals the recognizer's better one (the lower index); the other is
+    dropped.
 
     Parameters
     ----------
@@ -66,27 +98,40 @@ def keyed_sightings(
     Returns
     -------
     sightings : list of Sighting
-        In frame order, and by detection within a frame.
+        In frame order, and by detection within a frame; one per mark and frame.
     names : dict of NewKey to str
         The id each new mark was given.
+    dropped : list of DroppedSighting
+        The detections left out for a conflict, in frame order.
     """
     names: dict[NewKey, str] = {}
     count = 0
-    out = []
+    length: dict[int, int] = {}
+    for kept, _ in followed:
+        for _, tid in kept:
+            length[tid] = length.get(tid, 0) + 1
+    out, dropped = [], []
     for frame, (kept, obs) in enumerate(followed):
+        marks: dict[int, str] = {}
         for i, tid in kept:
             key = keys.get(tid)
             if key is None:
                 continue
-            if isinstance(key, KnownKey):
-                mark = key.id
-            else:
-                if key not in names:
+            if isinstance(key, NewKey) and key not in names:
+                count += 1
+                while f"{NEW_PREFIX}{count}" in taken:
                     count += 1
-                    while f"{NEW_PREFIX}{count}" in taken:
-                        count += 1
-                    names[key] = f"{NEW_PREFIX}{count}"
-                mark = names[key]
+                names[key] = f"{NEW_PREFIX}{count}"
+            marks[i] = key.id if isinstance(key, KnownKey) else names[key]
+        chosen: dict[str, int] = {}
+        for i, tid in sorted(kept, key=lambda it: (-length[it[1]], it[0])):
+            if i not in marks:
+                continue
+            if marks[i] in chosen:
+                dropped.append(DroppedSighting(frame, marks[i], i, chosen[marks[i]]))
+            else:
+                chosen[marks[i]] = i
+        for mark, i in sorted(chosen.items(), key=lambda item: item[1]):
             e = float(obs.elevation[i])
             out.append(
                 Sighting(
@@ -97,4 +142,4 @@ def keyed_sightings(
                     e if math.isfinite(e) else None,
                 )
             )
-    return out, names
+    return out, names, dropped

@@ -3,7 +3,8 @@ the rays from.
 
 With a start pose the drive is dead-reckoned from it, and the known marks are found by joining
 the drive's own map (every followed mark placed by the graph without the known marks) to the
-known one (:func:`joined_known`, by :func:`~vislandmark.mapping.join`). Without one, a
+known one (:func:`joined_known`, by :func:`~vislandmark.mapping.join`), round by round, the
+known marks paired in one round holding the map in the next. Without one, a
 :class:`~vislandmark.tracking.Tracker` over the known marks places the drive and names the known
 marks it uses (:func:`tracked_known`).
 """
@@ -17,8 +18,10 @@ from ..tracking import AssociationModel, Tracker
 from ..tracking.motion import propagate, step
 from .following import FollowedFrame
 from .joining import join
-from .keys import KnownKey, NewKey
-from .result import SurveyResult
+from .keys import KnownKey, NewKey, keyed_sightings
+
+JOIN_ROUNDS = 4
+"""Most rounds of joining the drive's map to the known one (:func:`joined_known`)."""
 
 UNMAPPED_RATE = 2.0
 """Detections per frame of marks off the known map, expected by the tracker that places the
@@ -28,19 +31,27 @@ repeats among the unknown ones."""
 
 
 def joined_known(
-    names: dict[NewKey, str], local: SurveyResult, known: MarkMap
+    followed: list[FollowedFrame], solve, known: MarkMap, taken
 ) -> dict[int, KnownKey]:
     """Per followed id, the known mark :func:`~vislandmark.mapping.join` pairs its placed mark
-    with.
+    with, round by round.
+
+    Each round places every followed mark not yet paired as its own new mark, with the known
+    marks paired so far held at their places, and joins the placed map to the known marks not
+    yet paired. The pairs that stand are kept; while some known mark fits more than one placed
+    mark and the round paired others, the next round solves again with them, which corrects
+    the odometry's scale and drift that made the placed marks' places uncertain (at most
+    :data:`JOIN_ROUNDS` rounds).
 
     Parameters
     ----------
-    names : dict of NewKey to str
-        The id each followed mark was placed under in ``local`` (each followed mark its own
-        new mark, ``NewKey(followed id)``).
-    local : SurveyResult
-        The drive's map without the known marks.
+    followed : list of FollowedFrame
+    solve : callable
+        ``solve(sightings, known)``: the drive's map of those sightings (a
+        :class:`SurveyResult`).
     known : MarkMap
+    taken : collection of str
+        The known map's ids.
 
     Returns
     -------
@@ -49,20 +60,33 @@ def joined_known(
     Raises
     ------
     ValueError
-        A known mark fits more than one placed mark.
+        A known mark still fits more than one placed mark when no round pairs another.
     """
-    joining = join(local.placed, local.placed_covariance, known)
-    if joining.ambiguous:
-        raise ValueError(
-            f"the known marks {', '.join(joining.ambiguous)} each fit more than one of the "
-            "marks the drive saw (marks of one target repeat within the start pose's "
-            "uncertainty): give the start pose's std tighter, or more known marks"
-        )
-    return {
-        key.first: KnownKey(joining.pairs[name])
-        for key, name in names.items()
-        if name in joining.pairs
-    }
+    ids = sorted({tid for kept, _ in followed for _, tid in kept})
+    fixed: dict[int, KnownKey] = {}
+    for _ in range(JOIN_ROUNDS):
+        keys = {tid: fixed.get(tid, NewKey(tid)) for tid in ids}
+        sightings, names, _ = keyed_sightings(followed, keys, taken)
+        paired = {key.id for key in fixed.values()}
+        held = MarkMap(tuple(m for m in known.marks if m.id in paired))
+        local = solve(sightings, held if held.marks else None)
+        rest = MarkMap(tuple(m for m in known.marks if m.id not in paired))
+        joining = join(local.placed, local.placed_covariance, rest)
+        found = {
+            key.first: KnownKey(joining.pairs[name])
+            for key, name in names.items()
+            if name in joining.pairs
+        }
+        fixed.update(found)
+        if not joining.ambiguous:
+            return fixed
+        if not found:
+            break
+    raise ValueError(
+        f"the known marks {', '.join(joining.ambiguous)} each fit more than one of the "
+        "marks the drive saw (marks of one target repeat within the start pose's "
+        "uncertainty): give the start pose's std tighter, or more known marks"
+    )
 
 
 def tracked_known(

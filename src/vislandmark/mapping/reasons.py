@@ -1,8 +1,10 @@
-"""Why a new mark is left out of the map, as codes.
+"""Why a new mark is left out of the map, and why a detection is left out of the survey, as
+codes.
 
 Each mark the survey does not place carries one :class:`LeftOutReason` beside the sentence
 that says it with its figures (:attr:`~vislandmark.mapping.LeftOut.reason`): the code is for
-programs, the sentence for people.
+programs, the sentence for people. Each detection the front-end drops carries a
+:class:`DropReason` (:class:`~vislandmark.mapping.keys.DroppedSighting`).
 """
 
 from __future__ import annotations
@@ -39,3 +41,15 @@ class LeftOutReason(enum.Enum):
     OUTLYING = "outlying"
     LOW_PARALLAX_WITHOUT_OUTLIERS = "low_parallax_without_outliers"
     NOT_PLACED = "not_placed"
+
+
+class DropReason(enum.Enum):
+    """Why a detection is left out of the survey's sightings.
+
+    Attributes
+    ----------
+    CONFLICT
+        Another detection of its frame was put on the same mark, and kept.
+    """
+
+    CONFLICT = "conflict"

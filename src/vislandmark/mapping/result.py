@@ -169,6 +169,10 @@ class SurveyResult:
         The joint covariance of the :attr:`placed` marks' (x, y, height), in their order, m^2
         (a mark without a height: that row and column zero); their errors are correlated
         through the poses they were seen from.
+    dropped : tuple of DroppedSighting
+        The detections the front-end left out because another detection of their frame was
+        put on the same mark (:class:`~vislandmark.mapping.keys.DroppedSighting`); empty for
+        :func:`~vislandmark.mapping.estimate_map`, whose sightings are given.
     """
 
     map: MarkMap
@@ -185,6 +189,7 @@ class SurveyResult:
     iterations: int
     notes: tuple[str, ...] = ()
     placed_covariance: np.ndarray = field(default=None, repr=False, compare=False)
+    dropped: tuple = ()
 
     @property
     def placed(self) -> tuple[MarkEstimate, ...]:
@@ -210,7 +215,8 @@ class SurveyResult:
         lines = [
             f"survey: {len(self.poses)} frames; {len(placed)} marks placed, {len(known)} known "
             f"marks seen, {len(self.left_out)} left out, {len(self.outliers)} outlying "
-            f"sightings (bearing noise {math.degrees(self.sigma):.2f}°)"
+            f"sightings, {len(self.dropped)} conflicting detections dropped (bearing noise "
+            f"{math.degrees(self.sigma):.2f}°)"
         ]
         if self.calibration is not None:
             c = self.calibration
@@ -305,6 +311,16 @@ class SurveyResult:
                     },
                 }
                 for i, (p, s) in enumerate(zip(self.poses, std))
+            ],
+            "dropped": [
+                {
+                    "frame": s.frame,
+                    "id": s.mark,
+                    "detection": s.detection,
+                    "kept": s.kept,
+                    "reason": s.reason.value,
+                }
+                for s in self.dropped
             ],
             "iterations": self.iterations,
             "notes": list(self.notes),
