@@ -30,7 +30,13 @@ from .reasons import LeftOutReason
 from .result import LeftOut, MarkEstimate, Outlier, SurveyResult
 from .sightings import KNOWN_MARK_STD
 from .solver import Problem, SolveError, marginals, optimize
-from .triangulation import MIN_RAYS, meet_tolerance, parallax, triangulate
+from .triangulation import (
+    MIN_RAYS,
+    meet_tolerance,
+    parallax,
+    triangulate,
+    viewing_direction,
+)
 
 OUTLIER_GATE = 3.0
 """A sighting whose bearing (or elevation) misses by more than this many sigmas is refused."""
@@ -453,6 +459,7 @@ class SurveyGraph:
             tuple(int(f) for f in t.frames[inlier]),
             tuple(int(f) for f in t.frames[~inlier]),
             t.known,
+            None if t.known else viewing_direction(self.xy[j], self.poses[t.frames[inlier], :2]),
         )
 
     def _left_out(self) -> list[LeftOut]:

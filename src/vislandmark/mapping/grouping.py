@@ -17,11 +17,16 @@ import numpy as np
 from ..pose import MarkMap
 from .following import FollowedFrame
 from .keys import KnownKey, MarkKey, NewKey
-from .triangulation import triangulate
+from .triangulation import MIN_PARALLAX, triangulate
 
 MERGE_DISTANCE = 0.25
 """Followed marks of one target whose rays meet within this (metres) are one mark, when they
 were never seen in one frame together."""
+
+GROUP_PARALLAX = math.radians(1.0)
+"""Least parallax of the rays of followed marks grouped as one mark, radians: a mark passed
+several times, each pass too short for a placement's parallax, is one mark when the passes'
+rays meet together (the placement then asks its own parallax of all of them)."""
 
 
 @dataclass
@@ -48,8 +53,8 @@ def group_followed(
     (within :data:`MERGE_DISTANCE`, and not seen in one frame with it under another followed
     id); else a new mark, one for followed marks of one target never seen in one frame
     together whose rays, all together, meet at one point (the closest such group; where both
-    have a point of their own, within :data:`MERGE_DISTANCE`; a followed mark too short to
-    have one joins only the one new mark of its target seen so far, if its rays meet it).
+    have a point of their own, within :data:`MERGE_DISTANCE`; the rays of all of them meet with
+    :data:`GROUP_PARALLAX` or more, so that passes each too short to place a mark make one).
 
     Parameters
     ----------
@@ -94,9 +99,14 @@ def _cast(followed: list[FollowedFrame], poses: np.ndarray, sigma: float) -> _Ra
     return _Rays(rays, frames_of, target_of, points)
 
 
-def _meet(rays: list, sigma: float):
+def _meet(rays: list, sigma: float, min_parallax: float = MIN_PARALLAX):
     """The triangulation of rays given as (origin, direction) pairs."""
-    return triangulate(np.array([o for o, _ in rays]), np.array([a for _, a in rays]), sigma=sigma)
+    return triangulate(
+        np.array([o for o, _ in rays]),
+        np.array([a for _, a in rays]),
+        sigma=sigma,
+        min_parallax=min_parallax,
+    )
 
 
 def _near_known(rays: _Rays, known: MarkMap, keys: dict[int, MarkKey]) -> None:
@@ -128,8 +138,6 @@ def _loops(rays: _Rays, keys: dict[int, MarkKey], sigma: float) -> list[list[int
             continue
         best, best_rms = None, math.inf
         same = [g for g in groups if rays.target_of[g[0]] == rays.target_of[tid]]
-        if tid not in points and len(same) > 1:
-            same = []
         for g in same:
             if any(frames_of[t] & frames_of[tid] for t in g):
                 continue
@@ -137,7 +145,7 @@ def _loops(rays: _Rays, keys: dict[int, MarkKey], sigma: float) -> list[list[int
                 apart = [np.hypot(*(points[t] - points[tid])) for t in g if t in points]
                 if apart and min(apart) > MERGE_DISTANCE:
                     continue
-            fix = _meet([r for t in (*g, tid) for r in rays.rays[t]], sigma)
+            fix = _meet([r for t in (*g, tid) for r in rays.rays[t]], sigma, GROUP_PARALLAX)
             if fix.xy is not None and fix.rms < best_rms:
                 best, best_rms = g, fix.rms
         if best is None:

@@ -44,6 +44,11 @@ class MarkEstimate:
         The frames whose sighting was refused as an outlier.
     known : bool
         True for a mark of the known map (written unchanged; this is where the drive puts it).
+    facing : float or None
+        The mark's mean viewing direction, radians counter-clockwise from +x: the circular
+        mean of the directions from the mark back to the poses whose sightings were used
+        (:func:`~vislandmark.mapping.triangulation.viewing_direction`), which for a wall mark
+        seen from in front is its normal; written as the map file's ``facing``.
     """
 
     id: str
@@ -57,6 +62,7 @@ class MarkEstimate:
     frames: tuple[int, ...]
     outliers: tuple[int, ...] = ()
     known: bool = False
+    facing: float | None = None
 
     @property
     def std(self) -> tuple[float, float]:
@@ -74,13 +80,14 @@ class MarkEstimate:
         return (sx * k, sy * k)
 
     def mark(self) -> Mark:
-        """The map's mark: position, height, :attr:`file_std` and the frames seen."""
+        """The map's mark: position, height, facing, :attr:`file_std` and the frames seen."""
         return Mark(
             self.id,
             self.target,
             self.x,
             self.y,
             self.height,
+            facing=self.facing,
             std=self.file_std,
             seen=len(self.frames),
         )
@@ -341,6 +348,7 @@ def _mark_json(m: MarkEstimate) -> dict:
         "marginal_std": [_round(sx, 5), _round(sy, 5)],
         "correlation": _round(float(m.covariance[0, 1] / (sx * sy)), 4) if sx * sy > 0 else 0.0,
         "height_std": None if m.height_std is None else _round(m.height_std, 5),
+        "facing_deg": None if m.facing is None else _round(math.degrees(m.facing), 3),
         "seen": len(m.frames),
         "parallax_deg": _round(math.degrees(m.parallax), 3),
         "frames": list(m.frames),

@@ -52,6 +52,9 @@ reweighting the linear solve by the rays' ranges."""
 MAX_CONDITION = 1e12
 """The condition number of the linear solve beyond which the rays are taken to meet nowhere."""
 
+CANCELLED = 1e-6
+"""The length of the mean unit vector below which the viewing directions cancel out."""
+
 MIN_RANGE = 1e-3
 """The least range a ray's weight is computed from, metres: a ray through its meeting point
 does not weigh without bound."""
@@ -90,6 +93,42 @@ def meet_tolerance(sigma: float) -> float:
     """The root-mean-square angle by which rays may miss their meeting point, radians: the
     larger of :data:`MEET_SIGMAS` ``sigma`` and :data:`MEET_TOLERANCE`."""
     return max(MEET_SIGMAS * sigma, MEET_TOLERANCE)
+
+
+def viewing_direction(point, origins) -> float | None:
+    """The mean direction from a point back to where it was seen from, radians.
+
+    The circular mean of the directions from ``point`` to each of ``origins``, each sighting
+    weighing one: a mark's mean viewing direction, which for a wall mark seen from in front is
+    its normal, the ``facing`` of the map file. None when the directions cancel out (seen from
+    all round).
+
+    Parameters
+    ----------
+    point : array_like, shape (2,)
+        Metres.
+    origins : array_like, shape (N, 2)
+        The camera's floor positions it was seen from, metres.
+
+    Returns
+    -------
+    float or None
+        Radians counter-clockwise from +x, in (-pi, pi].
+
+    Examples
+    --------
+    >>> round(math.degrees(viewing_direction([0.0, 4.0], [[-1.0, 1.0], [1.0, 1.0]])), 6)
+    -90.0
+    """
+    rel = np.asarray(origins, dtype=float).reshape(-1, 2) - np.asarray(point, dtype=float)
+    rho = np.hypot(rel[:, 0], rel[:, 1])
+    rel = rel[rho > 0] / rho[rho > 0, None]
+    if len(rel) == 0:
+        return None
+    mean = rel.mean(axis=0)
+    if math.hypot(*mean) < CANCELLED:
+        return None
+    return math.atan2(mean[1], mean[0])
 
 
 def parallax(directions) -> float:
