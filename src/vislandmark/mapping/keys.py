@@ -124,7 +124,7 @@ def keyed_sightings(
                 names[key] = f"{NEW_PREFIX}{count}"
             marks[i] = key.id if isinstance(key, KnownKey) else names[key]
         chosen: dict[str, int] = {}
-        for i, tid in sorted(kept, key=lambda it: (-length[it[1]], it[0])):
+        for i, _ in sorted(kept, key=lambda it: (-length[it[1]], it[0])):
             if i not in marks:
                 continue
             if marks[i] in chosen:
