@@ -1,6 +1,7 @@
-"""The survey's factors that GTSAM does not have: odometry with its calibration, and elevation.
+"""The survey's factors that GTSAM does not have: odometry with its calibration, elevation and
+range.
 
-Both are evaluated for all their measurements at once in NumPy and handed to GTSAM as one
+Each is evaluated for all their measurements at once in NumPy and handed to GTSAM as one
 linear ``JacobianFactor`` each per measurement: a Python ``CustomFactor`` would call back into
 Python once per factor and linearisation, and GTSAM's optimisers copy every value for each
 such call. The bearings are GTSAM's own ``BearingFactor2D``.
@@ -44,6 +45,9 @@ def keys(letter: str, indices) -> list[int]:
 SMALLEST_ROOT = 1e-300
 """The least whitened residual Huber's slope is divided by: a residual on the threshold is
 zero there."""
+
+SMALLEST_RANGE = 1e-6
+"""The least floor distance a range's direction is taken from, metres."""
 
 CALIBRATION_KEY = gtsam.symbol("c", 0)
 """The key of the odometry's calibration (b rad / m, c fraction)."""
@@ -250,4 +254,69 @@ class ElevationFactors:
             for kx, kl, kh, ax, al, ah, r, free in zip(
                 xs, ls, hs, jx, jl, jh, rhs, self.free.tolist()
             )
+        ]
+
+
+class RangeFactors:
+    """Ranges to marks: the floor distance from the pose to the mark against the measured one.
+
+    A range along the line of sight, ``r`` with std ``s``, measured with an elevation ``e``
+    is ``r cos e`` on the floor, with std ``s cos e``; without an elevation it is taken as on
+    the floor.
+
+    Parameters
+    ----------
+    frames : ndarray of int, shape (S,)
+        The frame of each range.
+    marks : ndarray of int, shape (S,)
+        The mark index of each.
+    measured : ndarray, shape (S,)
+        Floor distances, metres.
+    sigma : ndarray, shape (S,)
+        Their std, metres.
+    robust : float or None
+        Huber's k, in sigmas; None for a Gaussian loss.
+    """
+
+    def __init__(self, frames, marks, measured, sigma, robust) -> None:
+        self.frames = np.asarray(frames, np.int64)
+        self.marks = np.asarray(marks, np.int64)
+        self.measured = np.asarray(measured, float)
+        self.sigma = np.asarray(sigma, float)
+        self.robust = robust
+
+    def residuals(self, state: State) -> np.ndarray:
+        """(predicted - measured) / sigma for each range."""
+        return self._linear(state, False)[0]
+
+    def _linear(self, state: State, jacobians: bool):
+        pose = state.pose(self.frames)
+        xy = np.array([state.marks[m] for m in self.marks]).reshape(-1, 2)
+        rel = xy - pose[:, :2]
+        rho = np.maximum(np.hypot(rel[:, 0], rel[:, 1]), SMALLEST_RANGE)
+        r = (rho - self.measured) / self.sigma
+        if not jacobians:
+            return r, None
+        e, slope = robust_whiten(r, self.robust)
+        unit = rel / rho[:, None] * (slope / self.sigma)[:, None]
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        jx = np.zeros((len(r), 1, 3))
+        jx[:, 0, 0] = -(unit[:, 0] * c + unit[:, 1] * s)
+        jx[:, 0, 1] = -(-unit[:, 0] * s + unit[:, 1] * c)
+        jl = unit[:, None, :]
+        return r, (e, jx, jl)
+
+    def error(self, state: State) -> float:
+        """The sum of Huber's loss (or half the squares) of the normalised residuals."""
+        e, _ = robust_whiten(self.residuals(state), self.robust)
+        return 0.5 * float(np.sum(e**2))
+
+    def linearize(self, state: State) -> list:
+        """One ``JacobianFactor`` per range."""
+        _, (e, jx, jl) = self._linear(state, True)
+        rhs = -e[:, None]
+        xs, ls = keys("x", self.frames), keys("l", self.marks)
+        return [
+            gtsam.JacobianFactor(kx, ax, kl, al, r, _UNIT[1])
+            for kx, kl, ax, al, r in zip(xs, ls, jx, jl, rhs)
         ]

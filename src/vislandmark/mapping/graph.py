@@ -22,6 +22,7 @@ from .factors import (
     CALIBRATION_KEY,
     ElevationFactors,
     OdometryFactors,
+    RangeFactors,
     height_key,
     mark_key,
     pose_key,
@@ -254,6 +255,7 @@ class SurveyGraph:
             )
         marks, heights, fixed = [], [], {}
         elevations: list[tuple[np.ndarray, int, np.ndarray]] = []
+        ranges: list[tuple[np.ndarray, ...]] = []
         for j, t in enumerate(self.tracks):
             if j not in self.xy:
                 continue
@@ -288,6 +290,9 @@ class SurveyGraph:
             if has_elevation:
                 ok = np.isfinite(measured)
                 elevations.append((t.frames[sel][ok], j, measured[ok]))
+            ranged = _floor_ranges(t, sel)
+            if ranged is not None:
+                ranges.append((*ranged[:1], np.full(len(ranged[0]), j), *ranged[1:]))
         if elevations:
             blocks.append(
                 ElevationFactors(
@@ -300,6 +305,9 @@ class SurveyGraph:
                     HUBER_K if robust else None,
                 )
             )
+        if ranges:
+            frames, ids, measured, std = (np.concatenate(c) for c in zip(*ranges))
+            blocks.append(RangeFactors(frames, ids, measured, std, HUBER_K if robust else None))
         return Problem(graph, blocks, values, lo, marks, heights, self.calibrate)
 
     def _solve(self, lo: int, hi: int, *, robust: bool):
@@ -338,6 +346,18 @@ class SurveyGraph:
             elevation = np.arctan2(height - self.mount_height, rho) - t.elevations
         return bearing / self.sigma, elevation / self.elevation_sigma
 
+    def _range_residuals(self, j: int) -> np.ndarray:
+        """Range residuals (in sigmas; NaN where not measured) of mark j's sightings."""
+        t = self.tracks[j]
+        out = np.full(len(t.frames), np.nan)
+        ranged = _floor_ranges(t, np.ones(len(t.frames), dtype=bool))
+        if ranged is None:
+            return out
+        frames, measured, std = ranged
+        rel = self.xy[j] - self.poses[frames, :2]
+        out[np.isfinite(t.ranges)] = (np.hypot(rel[:, 0], rel[:, 1]) - measured) / std
+        return out
+
     def _refuse_outliers(self) -> bool:
         """Mark the sightings beyond the gate as outliers (all others as inliers), refuse the
         new marks with too many of them or too little parallax left; whether anything
@@ -348,6 +368,7 @@ class SurveyGraph:
                 continue
             rb, re = self._residuals(j)
             inlier = (np.abs(rb) <= OUTLIER_GATE) & ~(np.abs(re) > OUTLIER_GATE)
+            inlier &= ~(np.abs(self._range_residuals(j)) > OUTLIER_GATE)
             if not np.array_equal(inlier, self.inlier[j]):
                 changed = True
                 self.inlier[j] = inlier
@@ -523,6 +544,17 @@ def _joint_covariance(marg, marks: list[int], heights) -> np.ndarray:
         for b, (rb, nb) in zip(keys, rows):
             out[ra : ra + na, rb : rb + nb] = joint.at(a, b)
     return out
+
+
+def _floor_ranges(track, mask):
+    """The frames, floor distances and their std (metres) of a track's ranges within
+    ``mask``: a range r along the line of sight at elevation e is r cos e on the floor (r
+    itself without an elevation); None when none is measured."""
+    ok = mask & np.isfinite(track.ranges)
+    if not ok.any():
+        return None
+    cos = np.cos(np.where(np.isfinite(track.elevations[ok]), track.elevations[ok], 0.0))
+    return track.frames[ok], track.ranges[ok] * cos, track.range_sigmas[ok] * cos
 
 
 def _pose_prior(prior):

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from ..tracking.sightings import Sightings
 from .following import FollowedFrame
 from .reasons import DropReason
 from .sightings import Sighting
@@ -75,6 +76,30 @@ class DroppedSighting(NamedTuple):
     detection: int
     kept: int
     reason: DropReason = DropReason.CONFLICT
+
+
+def detection_range(sightings: Sightings, index: int) -> tuple[float, float]:
+    """The range to one of a frame's detections and its std, as the survey's sighting carries
+    them: the one place where the detections' ranges enter the survey.
+
+    Parameters
+    ----------
+    sightings : Sightings
+        The frame's measurements; their ``range`` and ``range_sigma`` (metres, along the line
+        of sight, NaN where the target has no size), when they carry them.
+    index : int
+        The detection's index in the frame.
+
+    Returns
+    -------
+    range_m, range_sigma_m : float
+        Metres; (NaN, NaN) when not measured, or when ``sightings`` carries no ranges.
+    """
+    ranges = getattr(sightings, "range", None)
+    sigmas = getattr(sightings, "range_sigma", None)
+    if ranges is None or sigmas is None:
+        return math.nan, math.nan
+    return float(ranges[index]), float(sigmas[index])
 
 
 def keyed_sightings(
@@ -140,6 +165,7 @@ def keyed_sightings(
                     obs.targets[i],
                     float(obs.bearing[i]),
                     e if math.isfinite(e) else None,
+                    *detection_range(obs, i),
                 )
             )
     return out, names, dropped

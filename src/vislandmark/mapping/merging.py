@@ -9,6 +9,7 @@ the graph solved again.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from .result import SurveyResult
@@ -48,7 +49,4 @@ def merge_placed(result: SurveyResult, sightings: list[Sighting]) -> list[Sighti
                 rename[b.id] = rename.get(a.id, a.id)
     if not rename:
         return None
-    return [
-        Sighting(s.frame, rename.get(s.mark, s.mark), s.target, s.bearing, s.elevation)
-        for s in sightings
-    ]
+    return [dataclasses.replace(s, mark=rename.get(s.mark, s.mark)) for s in sightings]

@@ -4,7 +4,8 @@ A :class:`Sighting` says that in frame ``frame`` the detection of target ``targe
 physical mark ``mark`` (a known map id, or the key of a new mark followed across frames), at
 ``bearing`` radians (vehicle frame, left positive, :meth:`~vislandmark.pose.Camera.bearings`)
 and, when the camera's ``mount_height`` is known, at ``elevation`` radians above the floor's
-plane (:meth:`~vislandmark.pose.Camera.elevations`).
+plane (:meth:`~vislandmark.pose.Camera.elevations`); and, when the detection measures it (a
+target of known size), at ``range_m`` metres from the camera, with std ``range_sigma_m``.
 """
 
 from __future__ import annotations
@@ -40,6 +41,11 @@ class Sighting:
         Radians, vehicle frame, counter-clockwise (left) positive, pan included.
     elevation : float or None
         Radians above the floor's plane, upward positive; None when not measured.
+    range_m : float
+        The distance from the camera to the mark along the line of sight, metres; NaN when
+        not measured.
+    range_sigma_m : float
+        Its std, metres (positive when ``range_m`` is given); NaN when not measured.
     """
 
     frame: int
@@ -47,6 +53,8 @@ class Sighting:
     target: str
     bearing: float
     elevation: float | None = None
+    range_m: float = math.nan
+    range_sigma_m: float = math.nan
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "frame", check_int(self.frame, "frame", low=0))
@@ -63,6 +71,23 @@ class Sighting:
                     f"got {elevation!r}"
                 )
             object.__setattr__(self, "elevation", elevation)
+        self._check_range()
+
+    def _check_range(self) -> None:
+        """Refuse a range that is not positive, or one without a positive std."""
+        r, sigma = float(self.range_m), float(self.range_sigma_m)
+        if math.isnan(r):
+            object.__setattr__(self, "range_m", math.nan)
+            object.__setattr__(self, "range_sigma_m", math.nan)
+            return
+        if not (math.isfinite(r) and r > 0):
+            raise ValueError(f"The parameter `range_m` must be positive metres or NaN, got {r!r}")
+        if not (math.isfinite(sigma) and sigma > 0):
+            raise ValueError(
+                f"The parameter `range_sigma_m` must be positive metres with a range, got {sigma!r}"
+            )
+        object.__setattr__(self, "range_m", r)
+        object.__setattr__(self, "range_sigma_m", sigma)
 
 
 @dataclass(frozen=True)
@@ -83,6 +108,8 @@ class Track:
         Radians.
     elevations : ndarray of float
         Radians; NaN where not measured.
+    ranges, range_sigmas : ndarray of float
+        Metres, along the line of sight; NaN where not measured.
     """
 
     mark: str
@@ -92,6 +119,8 @@ class Track:
     frames: np.ndarray
     bearings: np.ndarray
     elevations: np.ndarray
+    ranges: np.ndarray
+    range_sigmas: np.ndarray
 
     def within(self, lo: int, hi: int) -> np.ndarray:
         """Mask of the sightings in frames ``lo`` to ``hi`` (inclusive)."""
@@ -168,6 +197,8 @@ def tracks_of(sightings, frames: int, known: MarkMap | None) -> list[Track]:
                 frames_of,
                 np.array([sightings[i].bearing for i in index], dtype=float),
                 np.array([np.nan if e is None else e for e in elevations], dtype=float),
+                np.array([sightings[i].range_m for i in index], dtype=float),
+                np.array([sightings[i].range_sigma_m for i in index], dtype=float),
             )
         )
     order = {m.id: n for n, m in enumerate(known.marks)} if known is not None else {}
