@@ -54,7 +54,8 @@ def group_followed(
     id); else a new mark, one for followed marks of one target never seen in one frame
     together whose rays, all together, meet at one point (the closest such group; where both
     have a point of their own, within :data:`MERGE_DISTANCE`; the rays of all of them meet with
-    :data:`GROUP_PARALLAX` or more, so that passes each too short to place a mark make one).
+    :data:`GROUP_PARALLAX` or more, so that passes each too short to place a mark make one; a
+    followed mark without a point of its own joins a group only when its rays meet no other).
 
     Parameters
     ----------
@@ -136,7 +137,7 @@ def _loops(rays: _Rays, keys: dict[int, MarkKey], sigma: float) -> list[list[int
     for tid in sorted(rays.rays, key=lambda t: min(frames_of[t])):
         if tid in keys:
             continue
-        best, best_rms = None, math.inf
+        best, best_rms, fitting = None, math.inf, 0
         same = [g for g in groups if rays.target_of[g[0]] == rays.target_of[tid]]
         for g in same:
             if any(frames_of[t] & frames_of[tid] for t in g):
@@ -146,9 +147,11 @@ def _loops(rays: _Rays, keys: dict[int, MarkKey], sigma: float) -> list[list[int
                 if apart and min(apart) > MERGE_DISTANCE:
                     continue
             fix = _meet([r for t in (*g, tid) for r in rays.rays[t]], sigma, GROUP_PARALLAX)
-            if fix.xy is not None and fix.rms < best_rms:
-                best, best_rms = g, fix.rms
-        if best is None:
+            if fix.xy is not None:
+                fitting += 1
+                if fix.rms < best_rms:
+                    best, best_rms = g, fix.rms
+        if best is None or (tid not in points and fitting > 1):
             groups.append([tid])
         else:
             best.append(tid)
