@@ -255,7 +255,6 @@ class SurveyGraph:
             )
         marks, heights, fixed = [], [], {}
         elevations: list[tuple[np.ndarray, int, np.ndarray]] = []
-        ranges: list[tuple[np.ndarray, ...]] = []
         for j, t in enumerate(self.tracks):
             if j not in self.xy:
                 continue
@@ -290,9 +289,6 @@ class SurveyGraph:
             if has_elevation:
                 ok = np.isfinite(measured)
                 elevations.append((t.frames[sel][ok], j, measured[ok]))
-            ranged = _floor_ranges(t, sel)
-            if ranged is not None:
-                ranges.append((*ranged[:1], np.full(len(ranged[0]), j), *ranged[1:]))
         if elevations:
             blocks.append(
                 ElevationFactors(
@@ -305,10 +301,22 @@ class SurveyGraph:
                     HUBER_K if robust else None,
                 )
             )
-        if ranges:
-            frames, ids, measured, std = (np.concatenate(c) for c in zip(*ranges))
-            blocks.append(RangeFactors(frames, ids, measured, std, HUBER_K if robust else None))
+        blocks.extend(self._ranges(lo, hi, marks, robust))
         return Problem(graph, blocks, values, lo, marks, heights, self.calibrate)
+
+    def _ranges(self, lo: int, hi: int, marks: list[int], robust: bool) -> list:
+        """The range factors of the marks' sightings in frames lo..hi, as one block (none
+        without ranges)."""
+        ranges = []
+        for j in marks:
+            t = self.tracks[j]
+            ranged = _floor_ranges(t, t.within(lo, hi) & self.inlier[j])
+            if ranged is not None:
+                ranges.append((ranged[0], np.full(len(ranged[0]), j), *ranged[1:]))
+        if not ranges:
+            return []
+        frames, ids, measured, std = (np.concatenate(c) for c in zip(*ranges))
+        return [RangeFactors(frames, ids, measured, std, HUBER_K if robust else None)]
 
     def _solve(self, lo: int, hi: int, *, robust: bool):
         """Build, solve and keep the estimates of frames lo..hi; the problem and its values."""
