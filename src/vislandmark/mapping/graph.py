@@ -22,6 +22,7 @@ from .factors import (
     CALIBRATION_KEY,
     ElevationFactors,
     OdometryFactors,
+    RangeFactors,
     height_key,
     mark_key,
     pose_key,
@@ -30,7 +31,13 @@ from .reasons import LeftOutReason
 from .result import LeftOut, MarkEstimate, Outlier, SurveyResult
 from .sightings import KNOWN_MARK_STD
 from .solver import Problem, SolveError, marginals, optimize
-from .triangulation import MIN_RAYS, meet_tolerance, parallax, triangulate
+from .triangulation import (
+    MIN_RAYS,
+    meet_tolerance,
+    parallax,
+    triangulate,
+    viewing_direction,
+)
 
 OUTLIER_GATE = 3.0
 """A sighting whose bearing (or elevation) misses by more than this many sigmas is refused."""
@@ -294,7 +301,22 @@ class SurveyGraph:
                     HUBER_K if robust else None,
                 )
             )
+        blocks.extend(self._ranges(lo, hi, marks, robust))
         return Problem(graph, blocks, values, lo, marks, heights, self.calibrate)
+
+    def _ranges(self, lo: int, hi: int, marks: list[int], robust: bool) -> list:
+        """The range factors of the marks' sightings in frames lo..hi, as one block (none
+        without ranges)."""
+        ranges = []
+        for j in marks:
+            t = self.tracks[j]
+            ranged = _floor_ranges(t, t.within(lo, hi) & self.inlier[j])
+            if ranged is not None:
+                ranges.append((ranged[0], np.full(len(ranged[0]), j), *ranged[1:]))
+        if not ranges:
+            return []
+        frames, ids, measured, std = (np.concatenate(c) for c in zip(*ranges))
+        return [RangeFactors(frames, ids, measured, std, HUBER_K if robust else None)]
 
     def _solve(self, lo: int, hi: int, *, robust: bool):
         """Build, solve and keep the estimates of frames lo..hi; the problem and its values."""
@@ -332,6 +354,18 @@ class SurveyGraph:
             elevation = np.arctan2(height - self.mount_height, rho) - t.elevations
         return bearing / self.sigma, elevation / self.elevation_sigma
 
+    def _range_residuals(self, j: int) -> np.ndarray:
+        """Range residuals (in sigmas; NaN where not measured) of mark j's sightings."""
+        t = self.tracks[j]
+        out = np.full(len(t.frames), np.nan)
+        ranged = _floor_ranges(t, np.ones(len(t.frames), dtype=bool))
+        if ranged is None:
+            return out
+        frames, measured, std = ranged
+        rel = self.xy[j] - self.poses[frames, :2]
+        out[np.isfinite(t.ranges)] = (np.hypot(rel[:, 0], rel[:, 1]) - measured) / std
+        return out
+
     def _refuse_outliers(self) -> bool:
         """Mark the sightings beyond the gate as outliers (all others as inliers), refuse the
         new marks with too many of them or too little parallax left; whether anything
@@ -342,6 +376,7 @@ class SurveyGraph:
                 continue
             rb, re = self._residuals(j)
             inlier = (np.abs(rb) <= OUTLIER_GATE) & ~(np.abs(re) > OUTLIER_GATE)
+            inlier &= ~(np.abs(self._range_residuals(j)) > OUTLIER_GATE)
             if not np.array_equal(inlier, self.inlier[j]):
                 changed = True
                 self.inlier[j] = inlier
@@ -453,6 +488,7 @@ class SurveyGraph:
             tuple(int(f) for f in t.frames[inlier]),
             tuple(int(f) for f in t.frames[~inlier]),
             t.known,
+            None if t.known else viewing_direction(self.xy[j], self.poses[t.frames[inlier], :2]),
         )
 
     def _left_out(self) -> list[LeftOut]:
@@ -516,6 +552,17 @@ def _joint_covariance(marg, marks: list[int], heights) -> np.ndarray:
         for b, (rb, nb) in zip(keys, rows):
             out[ra : ra + na, rb : rb + nb] = joint.at(a, b)
     return out
+
+
+def _floor_ranges(track, mask):
+    """The frames, floor distances and their std (metres) of a track's ranges within
+    ``mask``: a range r along the line of sight at elevation e is r cos e on the floor (r
+    itself without an elevation); None when none is measured."""
+    ok = mask & np.isfinite(track.ranges)
+    if not ok.any():
+        return None
+    cos = np.cos(np.where(np.isfinite(track.elevations[ok]), track.elevations[ok], 0.0))
+    return track.frames[ok], track.ranges[ok] * cos, track.range_sigmas[ok] * cos
 
 
 def _pose_prior(prior):
