@@ -13,6 +13,9 @@ Rows:
   start alone given to 0.1 m and 2°, sightings from the truth (0.1° of noise) without and with
   ranges (2 % of noise): what ranges do to the scale.
 
+A ``sizes`` row measures each detection's range from its target's size on the rendered frames
+(``survey --ranges``).
+
 Columns: marks placed, the physical marks cut into more than one placed mark (fragments),
 median and largest error of the marks seen with 10° of parallax or more, conflicting
 detections dropped, and the median stated std along the wall (x) and in depth (y).
@@ -35,6 +38,7 @@ from vislandmark.recognition import Recognizer
 from vislandmark.synth.aisle import AislePath, aisle_drive, aisle_scene
 from vislandmark.synth.drive import simulate_drive
 from vislandmark.targets import builtin_targets
+from vislandmark.tracking.sightings import target_sizes
 
 DEMO_KNOWN = ("W1", "G1", "M1")
 AISLE_KNOWN = ("Q3", "Q4", "Q20", "Q36")
@@ -77,8 +81,9 @@ def _row(label, fps, given, drive, result, seconds) -> list:
     ]
 
 
-def _surveyed(label, fps, given, drive, seen, known, prior) -> list:
+def _surveyed(label, fps, given, drive, seen, known, prior, ranged=False) -> list:
     t0 = time.perf_counter()
+    targets = builtin_targets()
     try:
         result = survey_detections(
             [float(s) for s in drive.stamps],
@@ -86,8 +91,9 @@ def _surveyed(label, fps, given, drive, seen, known, prior) -> list:
             drive.odometry,
             known,
             camera=drive.camera,
-            recognized=[t.name for t in builtin_targets()],
+            recognized=[t.name for t in targets],
             prior=prior,
+            sizes=target_sizes(targets) if ranged else None,
         )
     except ValueError as exc:
         return [label, fps, given, f"refused: {exc}"[:60], "", "", "", "", "", "", ""]
@@ -109,10 +115,9 @@ def _truth_sightings(drive, rng, range_noise) -> list[Sighting]:
             rho, dz = math.hypot(dx, dy), m.height - cam.mount_height
             ranged = {}
             if range_noise:
-                r = math.hypot(rho, dz)
                 ranged = {
-                    "range_m": r * (1 + range_noise * rng.normal()),
-                    "range_sigma_m": range_noise * r,
+                    "range_m": rho * (1 + range_noise * rng.normal()),
+                    "range_sigma_m": range_noise * rho,
                 }
             bearing = math.atan2(dy, dx) - h + rng.normal(0, math.radians(0.1))
             elevation = math.atan2(dz, rho) + rng.normal(0, math.radians(0.1))
@@ -127,25 +132,19 @@ def main() -> None:
     seen = _seen(demo)
     known = MarkMap(tuple(m for m in demo.mark_map().marks if m.id in DEMO_KNOWN))
     rows.append(_surveyed("demo", 15, "W1 G1 M1 known", demo, seen, known, None))
-    rows.append(
-        _surveyed("demo", 15, "start 0.3 m 5°", demo, seen, MarkMap(()), _start(demo, 0.3, 5))
-    )
+    for ranged, given in ((False, "start 0.3 m 5°"), (True, "start 0.3 m 5°, sizes")):
+        prior = _start(demo, 0.3, 5)
+        rows.append(_surveyed("demo", 15, given, demo, seen, MarkMap(()), prior, ranged))
     for fps in (5, 10, 25):
         aisle = aisle_drive(
             aisle_scene(40, 0.7, heights="coded"), AislePath(end=27.5, forward_s=40.0), fps=fps
         )
         known = MarkMap(tuple(m for m in aisle.mark_map().marks if m.id in AISLE_KNOWN))
-        rows.append(
-            _surveyed(
-                "aisle",
-                fps,
-                "4 known, start 0.3 m 5°",
-                aisle,
-                _seen(aisle),
-                known,
-                _start(aisle, 0.3, 5),
-            )
-        )
+        seen = _seen(aisle)
+        for ranged in (False, True) if fps == 10 else (False,):
+            given = "4 known, start 0.3 m 5°" + (", sizes" if ranged else "")
+            prior = _start(aisle, 0.3, 5)
+            rows.append(_surveyed("aisle", fps, given, aisle, seen, known, prior, ranged))
     equal = aisle_drive(
         aisle_scene(14, heights="equal"), AislePath(reverse_s=6.0), fps=10.0, camera_height=0.8
     )

@@ -161,7 +161,7 @@ def test_a_frame_without_ranges_gives_sightings_without_one():
 
 def _truth_sightings(drive, rng, range_noise=None) -> list[Sighting]:
     """Every mark in view of every frame as the truth has it: bearing and elevation with 0.1°
-    of noise, and the range along the line of sight with ``range_noise`` (a fraction)."""
+    of noise, and the horizontal range with ``range_noise`` (a fraction)."""
     cam = drive.camera
     marks = drive.mark_map().marks
     xyz = np.array([[m.x, m.y, m.height] for m in marks])
@@ -182,10 +182,9 @@ def _truth_sightings(drive, rng, range_noise=None) -> list[Sighting]:
             dz = m.height - cam.mount_height
             ranged = {}
             if range_noise is not None:
-                r = math.hypot(rho, dz)
                 ranged = {
-                    "range_m": r * (1 + range_noise * rng.normal()),
-                    "range_sigma_m": range_noise * r,
+                    "range_m": rho * (1 + range_noise * rng.normal()),
+                    "range_sigma_m": range_noise * rho,
                 }
             out.append(
                 Sighting(

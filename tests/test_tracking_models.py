@@ -111,7 +111,7 @@ def test_a_reason_is_its_text_with_a_code():
 
 def test_a_pairing_gains_its_detection_chance_against_the_clutter():
     camera = Camera.thesis()
-    log_false = false_log_density(camera, 0.5)
+    log_false = false_log_density(camera, 0.5, 4.5)
     hfov, vfov = camera.fov
     sigma = math.radians(0.5)
     gain = pairing_gain(np.array([0.9]), np.array([1]), np.array([2 * math.log(sigma)]), log_false)
@@ -122,6 +122,12 @@ def test_a_pairing_gains_its_detection_chance_against_the_clutter():
     assert floor[0] == pytest.approx(
         math.log(DETECT_FLOOR) - math.log(0.5 / (hfov * vfov)) - math.log(2 * math.pi)
     )
+    # A range row: its likelihood against clutter spread evenly over 4.5 m of range.
+    s_r = 0.1
+    logdet = np.array([2 * math.log(sigma) + 2 * math.log(s_r)])
+    ranged = pairing_gain(np.array([0.9]), np.array([2]), logdet, log_false, np.array([1]))
+    extra = math.log(1 / math.sqrt(2 * math.pi * s_r**2)) - math.log(1 / 4.5)
+    assert ranged[0] == pytest.approx(expected + extra, rel=1e-12)
 
 
 def test_a_find_on_another_targets_mark_in_view_gains_whichever_way_the_camera_is_panned():

@@ -20,6 +20,7 @@ from ..sources import MAX_PIXELS
 from ..sources.bags import read_odometry
 from ..targets import builtin_targets
 from ..tracking.motion import Odometry
+from ..tracking.sightings import target_sizes
 from .track import fitted_frames, map_targets
 
 WARNING_LEVEL = 5
@@ -40,6 +41,7 @@ def survey(
     max_pixels: int = MAX_PIXELS,
     on_note: Callable[[str], None] | None = None,
     on_frame: Callable[[int], None] | None = None,
+    ranges: bool = False,
 ) -> SurveyResult:
     """Survey the marks a drive sees: the map of the known marks and of every new one.
 
@@ -70,6 +72,12 @@ def survey(
         Called with one-line messages (a camera rescaled); default :func:`warnings.warn`.
     on_frame : callable, keyword only
         Called with each frame's index as it is recognised (for a progress bar).
+    ranges : bool, keyword only
+        Give the graph each detection's range from its target's ``size``
+        (:attr:`~vislandmark.tracking.Sightings.range`): the map's scale then comes from the
+        marks' sizes as well as the odometry's. Off by default: a range's error is largely
+        the same in every frame (on the simulator's frames 1-3 % long), and a drive's map
+        takes it as its scale.
 
     Returns
     -------
@@ -99,6 +107,7 @@ def survey(
         recognized=[t.name for t in recognizer.targets],
         prior=prior,
         sigma=sigma,
+        sizes=target_sizes(recognizer.targets) if ranges else None,
     )
 
 

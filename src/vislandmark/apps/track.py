@@ -31,6 +31,7 @@ from ..sources.bags import BagWriter, read_odometry
 from ..targets import builtin_targets, load_target
 from ..tracking import AssociationModel, Odometry, Tracker, TrackRecord
 from ..tracking.integrity import DEFAULT_RISK, covering_covariance
+from ..tracking.sightings import target_sizes
 
 __all__ = [
     "DETECTIONS_TOPIC",
@@ -130,6 +131,7 @@ def track(
     on_note: Callable[[str], None] | None = None,
     camera_name: str | None = None,
     on_record: Callable[[TrackRecord, CapturedFrame], None] | None = None,
+    ranges: bool = False,
     **tracker_options,
 ) -> Iterator[TrackRecord]:
     """Track the vehicle through a sequence of frames: one :class:`TrackRecord` per frame.
@@ -164,6 +166,11 @@ def track(
         What messages call the camera (its file); default ``the camera (NAME)``.
     on_record : callable, keyword only
         Called with each record and its frame before the record is yielded (a live view).
+    ranges : bool, keyword only
+        Measure each detection's range from its target's ``size`` (the tracker's ``sizes``:
+        the recognizer's targets' sizes): one more measurement of every pose. Off by default:
+        a range's error is much the same from frame to frame (1-3 % long on the simulator's
+        frames), and moves the pose by as much.
     **tracker_options
         The rest of :class:`~vislandmark.tracking.Tracker`'s keywords: ``model``, ``noise``,
         ``adaptive``, ``confidence``, ``integrity_risk``, ``listed``, ...
@@ -182,6 +189,8 @@ def track(
     camera = Camera.thesis() if camera is None else check_type(camera, "camera", Camera)
     recognizer = map_recognizer(mark_map, camera) if recognizer is None else recognizer
     tracker_options.setdefault("model", AssociationModel(sigma=sigma, gate=gate))
+    if ranges:
+        tracker_options.setdefault("sizes", target_sizes(recognizer.targets))
     tracker = _tracker(mark_map, camera, recognizer, odometry, prior, tracker_options)
     note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=4))
     for frame, fitted in fitted_frames(

@@ -154,7 +154,7 @@ def drive_camera_from(args: argparse.Namespace) -> tuple[Camera, str | None, boo
 def add_drive_options(p: argparse.ArgumentParser, *, prior: str, json: str) -> None:
     """The options of a command over a recorded drive (``track``, ``survey``): --topic, the
     odometry, --camera, --fps, --prior (``prior`` its help), --sigma, the recognition options,
-    --max-pixels, --json (``json`` its help), --progress and --force."""
+    --max-pixels, --json (``json`` its help), --progress, --force and --ranges."""
     add_topic_option(p)
     add_odometry_options(p)
     add_camera_option(p)
@@ -166,6 +166,14 @@ def add_drive_options(p: argparse.ArgumentParser, *, prior: str, json: str) -> N
     add_json_option(p, json)
     add_progress_option(p)
     add_force_option(p)
+    p.add_argument(
+        "--ranges",
+        action="store_true",
+        help="also measure each mark's range from its target's size (docs/formats.md, 'size'): "
+        "one more measurement of the pose when tracking, of the map's scale in a survey. Off "
+        "by default: a range's error is much the same in every frame (1-3 %% long on the "
+        "simulator's frames), and it moves the pose or scales the map by as much",
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -185,6 +193,8 @@ class DriveArgs:
     sigma : float
         The bearing noise, radians.
     max_pixels : int
+    ranges : bool
+        --ranges: each detection's range from its target's size is measured.
     """
 
     camera: Camera
@@ -193,16 +203,18 @@ class DriveArgs:
     sigma: float
     max_pixels: int
     camera_beside: bool = False
+    ranges: bool = False
 
     def run_options(self, recognizer, odometry) -> dict:
         """The keywords ``track`` and ``survey`` take alike: camera, recognizer, odometry,
-        prior, sigma, and the notes as warning lines."""
+        prior, sigma, ranges, and the notes as warning lines."""
         return dict(
             camera=self.camera,
             recognizer=recognizer,
             odometry=odometry,
             prior=self.prior,
             sigma=self.sigma,
+            ranges=self.ranges,
             on_note=print_warning,
         )
 
@@ -217,6 +229,7 @@ def drive_args(args: argparse.Namespace) -> DriveArgs:
         sigma_from(args),
         max_pixels_from(args),
         beside,
+        getattr(args, "ranges", False),
     )
 
 

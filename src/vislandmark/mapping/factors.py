@@ -260,9 +260,9 @@ class ElevationFactors:
 class RangeFactors:
     """Ranges to marks: the floor distance from the pose to the mark against the measured one.
 
-    A range along the line of sight, ``r`` with std ``s``, measured with an elevation ``e``
-    is ``r cos e`` on the floor, with std ``s cos e``; without an elevation it is taken as on
-    the floor.
+    The ranges are horizontal, on the floor, as the sighting model's
+    (:func:`~vislandmark.pose.geometry.predict_ranges`, :attr:`~vislandmark.tracking.
+    Sightings.range`).
 
     Parameters
     ----------

@@ -214,7 +214,7 @@ class _Objects:
         self.parent[self.root(b)] = self.root(a)
 
 
-def follow(seen, steps, sigma: float, recognized, preferred) -> list[FollowedFrame]:
+def follow(seen, steps, sigma: float, recognized, preferred, *, sizes=None) -> list[FollowedFrame]:
     """Every detection of a recognised target followed from frame to frame, one per object.
 
     Detections that are one object (two targets firing on one card) join their followed
@@ -234,6 +234,9 @@ def follow(seen, steps, sigma: float, recognized, preferred) -> list[FollowedFra
         The targets followed; detections of others are left out.
     preferred : collection of str
         The targets an object keeps before any other.
+    sizes : mapping, keyword only
+        Target name -> (width, height), metres: the detections' ranges from their apparent
+        size (:meth:`~vislandmark.tracking.Sightings.from_detections`).
 
     Returns
     -------
@@ -244,7 +247,7 @@ def follow(seen, steps, sigma: float, recognized, preferred) -> list[FollowedFra
     objects = _Objects()
     frames = []
     for k, (cam, detections) in enumerate(seen):
-        obs = Sightings.from_detections(detections, cam)
+        obs = Sightings.from_detections(detections, cam, sizes=sizes)
         ids = follower.step(obs, (0.0, 0.0) if k == 0 else tuple(steps[k - 1]))
         mine = [i for i in range(len(obs)) if obs.targets[i] in recognized]
         for a in mine:

@@ -57,6 +57,7 @@ def survey_detections(
     recognized,
     prior: Pose | None = None,
     sigma: float = DEFAULT_SIGMA,
+    sizes=None,
 ) -> SurveyResult:
     """Survey the marks of a drive's detections: the map of the known marks and of every new
     one.
@@ -79,6 +80,10 @@ def survey_detections(
         The first frame's pose with its covariance.
     sigma : float, keyword only
         Bearing noise, radians.
+    sizes : mapping, keyword only
+        Target name -> (width, height), metres (:func:`~vislandmark.tracking.sightings.
+        target_sizes`): the detections of these targets measure their range from their
+        apparent size, which the graph uses (the map's scale); None: bearings alone.
 
     Returns
     -------
@@ -94,7 +99,7 @@ def survey_detections(
     _, d, dturn = frame_increments(stamps, odometry)
     steps = np.column_stack([d, dturn])
     preferred = {m.target for m in known.marks}
-    followed = follow(seen, steps, sigma, recognized, preferred)
+    followed = follow(seen, steps, sigma, recognized, preferred, sizes=sizes)
     taken = {m.id for m in known.marks}
 
     solve = functools.partial(estimate_map, stamps, steps, prior=prior, camera=camera, sigma=sigma)

@@ -556,13 +556,11 @@ def _joint_covariance(marg, marks: list[int], heights) -> np.ndarray:
 
 def _floor_ranges(track, mask):
     """The frames, floor distances and their std (metres) of a track's ranges within
-    ``mask``: a range r along the line of sight at elevation e is r cos e on the floor (r
-    itself without an elevation); None when none is measured."""
+    ``mask``; None when none is measured."""
     ok = mask & np.isfinite(track.ranges)
     if not ok.any():
         return None
-    cos = np.cos(np.where(np.isfinite(track.elevations[ok]), track.elevations[ok], 0.0))
-    return track.frames[ok], track.ranges[ok] * cos, track.range_sigmas[ok] * cos
+    return track.frames[ok], track.ranges[ok], track.range_sigmas[ok]
 
 
 def _pose_prior(prior):

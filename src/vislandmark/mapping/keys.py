@@ -85,21 +85,17 @@ def detection_range(sightings: Sightings, index: int) -> tuple[float, float]:
     Parameters
     ----------
     sightings : Sightings
-        The frame's measurements; their ``range`` and ``range_sigma`` (metres, along the line
-        of sight, NaN where the target has no size), when they carry them.
+        The frame's measurements; their ``range`` and ``range_sigma`` (horizontal, metres, NaN
+        where not measured).
     index : int
         The detection's index in the frame.
 
     Returns
     -------
     range_m, range_sigma_m : float
-        Metres; (NaN, NaN) when not measured, or when ``sightings`` carries no ranges.
+        Metres; (NaN, NaN) when not measured.
     """
-    ranges = getattr(sightings, "range", None)
-    sigmas = getattr(sightings, "range_sigma", None)
-    if ranges is None or sigmas is None:
-        return math.nan, math.nan
-    return float(ranges[index]), float(sigmas[index])
+    return float(sightings.range[index]), float(sightings.range_sigma[index])
 
 
 def keyed_sightings(

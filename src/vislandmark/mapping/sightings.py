@@ -5,7 +5,8 @@ physical mark ``mark`` (a known map id, or the key of a new mark followed across
 ``bearing`` radians (vehicle frame, left positive, :meth:`~vislandmark.pose.Camera.bearings`)
 and, when the camera's ``mount_height`` is known, at ``elevation`` radians above the floor's
 plane (:meth:`~vislandmark.pose.Camera.elevations`); and, when the detection measures it (a
-target of known size), at ``range_m`` metres from the camera, with std ``range_sigma_m``.
+target of known size), at ``range_m`` metres from the camera on the floor, with std
+``range_sigma_m``.
 """
 
 from __future__ import annotations
@@ -42,8 +43,8 @@ class Sighting:
     elevation : float or None
         Radians above the floor's plane, upward positive; None when not measured.
     range_m : float
-        The distance from the camera to the mark along the line of sight, metres; NaN when
-        not measured.
+        The horizontal distance from the camera to the mark, metres (the sighting model's
+        range, :func:`~vislandmark.pose.geometry.predict_ranges`); NaN when not measured.
     range_sigma_m : float
         Its std, metres (positive when ``range_m`` is given); NaN when not measured.
     """

@@ -180,7 +180,8 @@ def joint_associations(
     means = np.asarray(means, dtype=float).reshape(-1, 3)
     covs = np.asarray(covs, dtype=float).reshape(-1, 3, 3)
     frame = frame_candidates(sightings, index, means, covs, camera, model, recognized)
-    lists = FrameLists(frame, sightings, false_log_density(camera, model.false_rate), model, covs)
+    log_false = false_log_density(camera, model.false_rate, model.visible_range)
+    lists = FrameLists(frame, sightings, log_false, model, covs)
     out = []
     for h in range(len(means)):
         search = Search(lists, h, slack)

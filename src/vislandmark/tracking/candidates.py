@@ -50,6 +50,8 @@ class FrameCandidates:
         by hypothesis, detection and distance.
     dim : ndarray of int, shape (P,)
         Rows of each pairing: its bearing, and its elevation and its range where measured.
+    ranged : ndarray of int, shape (P,)
+        1 where a pairing's rows hold a range.
     d2 : ndarray, shape (P,)
         Squared Mahalanobis distance of each pairing alone.
     a, b, m : ndarray, shape (P,), (P, 3), (P, 6)
@@ -74,6 +76,7 @@ class FrameCandidates:
     pair_i: np.ndarray
     pair_k: np.ndarray
     dim: np.ndarray
+    ranged: np.ndarray
     d2: np.ndarray
     a: np.ndarray
     b: np.ndarray
@@ -166,6 +169,7 @@ def frame_candidates(
     a, bvec, m, det_r = _information(hb[ph, pk], he[ph, pk], r, pe_, nu_b[sel], nu_e[sel])
     logdet_r = np.log(np.where(pe_, det_r, r[0]))
     dim = np.where(pe_, 2, 1)
+    has_r = np.zeros(len(ph), dtype=np.int64)
     if ranged.any:
         a, bvec, m, logdet_r, has_r = ranged.information(ph, pi, pk, a, bvec, m, logdet_r)
         dim = dim + has_r
@@ -179,6 +183,7 @@ def frame_candidates(
         pair_i=pi,
         pair_k=pk,
         dim=dim,
+        ranged=has_r,
         d2=d2[sel],
         a=a,
         b=bvec,
@@ -352,6 +357,7 @@ def _empty(n_h, near, b=None, e=None, detect=None) -> FrameCandidates:
         pair_i=z,
         pair_k=z,
         dim=z,
+        ranged=z,
         d2=np.zeros(0),
         a=np.zeros(0),
         b=np.zeros((0, 3)),

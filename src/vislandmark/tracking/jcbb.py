@@ -60,7 +60,7 @@ class FrameLists:
     ----------
     frame : FrameCandidates
     sightings : Sightings
-    log_false : ndarray, shape (3,)
+    log_false : ndarray, shape (3, 2)
         The clutter's density (:func:`~vislandmark.tracking.score.false_log_density`).
     model : AssociationModel
     covs : ndarray, shape (H, 3, 3)
@@ -69,7 +69,7 @@ class FrameLists:
 
     def __init__(self, frame, sightings, log_false, model, covs) -> None:
         pd = frame.detect[frame.pair_h, frame.pair_k]
-        gain = pairing_gain(pd, frame.dim, frame.logdet_r, log_false)
+        gain = pairing_gain(pd, frame.dim, frame.logdet_r, log_false, frame.ranged)
         self.starts = frame.starts.tolist()
         self.det = frame.pair_i.tolist()
         self.mark = frame.pair_k.tolist()

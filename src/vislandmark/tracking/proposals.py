@@ -82,7 +82,7 @@ class Proposal:
     pose : ndarray, shape (3,)
         x, y (metres), heading (radians).
     source : str
-        ``"triple"``, ``"elevations"`` or ``"tracks"``.
+        ``"triple"``, ``"elevations"``, ``"ranges"`` or ``"tracks"``.
     """
 
     pose: np.ndarray
@@ -118,7 +118,7 @@ def propose(
     camera: Camera,
     model: AssociationModel,
 ) -> list[Proposal]:
-    """Poses proposed by the frame's triples and elevation pairs.
+    """Poses proposed by the frame's triples, elevation pairs and pairs of measured ranges.
 
     Parameters
     ----------
@@ -136,6 +136,9 @@ def propose(
         out += _triples(sightings, index, on_map, model)
     if camera.mount_height is not None and len(on_map) >= 2:
         out += _elevation_pairs(sightings, index, on_map, camera.mount_height, model)
+    ranged = [i for i in on_map if np.isfinite(sightings.range[i])]
+    if len(ranged) >= 2:
+        out += _range_pairs(sightings, index, ranged, model)
     return out
 
 
@@ -266,7 +269,7 @@ def screen(
     gains = np.zeros((len(poses), n))
     codes = index.codes_of(sightings.targets)
     std, hstd = SCREEN_STD
-    log_false = false_log_density(camera, model.false_rate)
+    log_false = false_log_density(camera, model.false_rate, model.visible_range)
     cells = np.floor(poses[:, :2] / model.max_range).astype(np.int64)
     for cell in np.unique(cells, axis=0):
         group = np.flatnonzero((cells == cell).all(axis=1))
@@ -295,7 +298,8 @@ def screen(
             out[group] = score
             continue
         gain = _screen_gains(sightings, mapped, (b, e, rho), (var_b, var_e, std**2))
-        gain = pairing_gain(pd[:, None, :], gain[1] + 1, gain[2], log_false) - 0.5 * gain[0]
+        rows, ranged = gain[1] + 1, gain[3]
+        gain = pairing_gain(pd[:, None, :], rows, gain[2], log_false, ranged) - 0.5 * gain[0]
         gain = np.where(_pairable(codes[mapped], index.target[near], pd), gain, -np.inf)
         k = np.argmax(gain, axis=2)
         top = np.take_along_axis(gain, k[..., None], axis=2)[..., 0]
@@ -314,7 +318,8 @@ def _pairable(codes, mark_targets, pd) -> np.ndarray:
 
 
 def _screen_gains(sightings, mapped, predicted, variances):
-    """The screen's (d2, rows beyond the bearing, log det R) of every mapped detection against
+    """The screen's (d2, rows beyond the bearing, log det R, range rows) of every mapped
+    detection against
     every mark from every pose: arrays (P, N, K) for the detections ``mapped``, from the
     predicted bearings, elevations and ranges (P, K) and their variances (the bearings' and
     elevations' (P, K), the ranges' spread from the pose alone, m^2)."""
@@ -332,14 +337,15 @@ def _screen_gains(sightings, mapped, predicted, variances):
         logdet = logdet + np.where(has, np.log(var_e)[:, None, :], 0.0)
     measured = sightings.range[mapped]
     ranged = np.isfinite(measured)
+    on = np.zeros((1, len(mapped), 1), dtype=np.int64)
     if ranged.any():
         var_r = np.nan_to_num(sightings.range_sigma[mapped], nan=1.0) ** 2 + var_pose
         nu_r = np.nan_to_num(measured)[None, :, None] - rho[:, None, :]
-        on = ranged[None, :, None]
+        on = ranged[None, :, None].astype(np.int64)
         d2 = d2 + np.where(on, nu_r**2 / var_r[None, :, None], 0.0)
         logdet = logdet + np.where(on, np.log(var_r)[None, :, None], 0.0)
         dim = dim + on
-    return d2, dim, logdet
+    return d2, dim, logdet, on
 
 
 def _triples(sightings, index, on_map, model) -> list[Proposal]:
@@ -446,6 +452,32 @@ def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[Pro
             keep = sep_err <= 3 * np.hypot(sa, sb) + SEPARATION_SLACK
             keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
             out += [Proposal(poses[t], "elevations") for t in np.flatnonzero(keep)]
+    return out
+
+
+def _range_pairs(sightings, index, ranged, model) -> list[Proposal]:
+    """Registration of two detections with measured ranges (:attr:`Sightings.range`) on every
+    pair of marks of their targets whose separation the two ranges allow within 3 sigma."""
+    pairs = index.pairs_within(model.visible_range)
+    if len(pairs) == 0:
+        return []
+    b, rng, sigma = sightings.bearing, sightings.range, sightings.range_sigma
+    out = []
+    for ii, i in enumerate(ranged):
+        for j in ranged[ii + 1 :]:
+            if sightings.conflicts[i, j]:
+                continue
+            ci = index.target_code(sightings.targets[i])
+            cj = index.target_code(sightings.targets[j])
+            sel = pairs[(index.target[pairs[:, 0]] == ci) & (index.target[pairs[:, 1]] == cj)]
+            if len(sel) == 0:
+                continue
+            ra = np.broadcast_to(rng[i] * np.array([math.cos(b[i]), math.sin(b[i])]), (len(sel), 2))
+            rb = np.broadcast_to(rng[j] * np.array([math.cos(b[j]), math.sin(b[j])]), (len(sel), 2))
+            poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
+            keep = sep_err <= 3 * math.hypot(sigma[i], sigma[j]) + SEPARATION_SLACK
+            keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
+            out += [Proposal(poses[t], "ranges") for t in np.flatnonzero(keep)]
     return out
 
 
