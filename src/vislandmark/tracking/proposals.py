@@ -74,22 +74,6 @@ class TooAmbiguous(ValueError):
 
 
 @dataclass(frozen=True)
-class Proposal:
-    """A pose proposed by a few sightings.
-
-    Attributes
-    ----------
-    pose : ndarray, shape (3,)
-        x, y (metres), heading (radians).
-    source : str
-        ``"triple"``, ``"elevations"``, ``"ranges"`` or ``"tracks"``.
-    """
-
-    pose: np.ndarray
-    source: str
-
-
-@dataclass(frozen=True)
 class Verified:
     """A proposal that the whole frame supports.
 
@@ -117,7 +101,7 @@ def propose(
     index: MarkIndex,
     camera: Camera,
     model: AssociationModel,
-) -> list[Proposal]:
+) -> np.ndarray:
     """Poses proposed by the frame's triples, elevation pairs and pairs of measured ranges.
 
     Parameters
@@ -126,11 +110,13 @@ def propose(
     index : MarkIndex
     camera : Camera
     model : AssociationModel
+
     Returns
     -------
-    list of Proposal
+    ndarray, shape (P, 3)
+        x, y (metres), heading (radians) of each proposal.
     """
-    out: list[Proposal] = []
+    out = [np.zeros((0, 3))]
     on_map = [i for i, t in enumerate(sightings.targets) if index.target_code(t) >= 0]
     if len(on_map) >= 3:
         out += _triples(sightings, index, on_map, model)
@@ -139,11 +125,11 @@ def propose(
     ranged = [i for i in on_map if np.isfinite(sightings.range[i])]
     if len(ranged) >= 2:
         out += _range_pairs(sightings, index, ranged, model)
-    return out
+    return np.concatenate(out)
 
 
 def verify(
-    proposals: list[Proposal],
+    proposals: np.ndarray,
     sightings: Sightings,
     index: MarkIndex,
     camera: Camera,
@@ -167,9 +153,9 @@ def verify(
         More than ``limit`` associations are kept: following only some could leave the true
         one out.
     """
-    if not proposals:
+    poses = np.asarray(proposals, dtype=float).reshape(-1, 3)
+    if not len(poses):
         return []
-    poses = np.array([p.pose for p in proposals])
     cell_xy, cell_turn = SAME_PROPOSAL
     key = np.column_stack([np.round(poses[:, :2] / cell_xy), np.round(poses[:, 2] / cell_turn)])
     _, first = np.unique(key, axis=0, return_index=True)
@@ -348,7 +334,7 @@ def _screen_gains(sightings, mapped, predicted, variances):
     return d2, dim, logdet, on
 
 
-def _triples(sightings, index, on_map, model) -> list[Proposal]:
+def _triples(sightings, index, on_map, model) -> list[np.ndarray]:
     """ToTal on triples of detections (left to right: every one, or the
     :data:`MAX_DETECTION_TRIPLES` most spread of many) and of marks in view together."""
     b = sightings.bearing
@@ -374,9 +360,7 @@ def _triples(sightings, index, on_map, model) -> list[Proposal]:
         keep &= index.facing_from(triples, np.asarray(x)[:, None], np.asarray(y)[:, None]).all(
             axis=1
         )
-        out += [
-            Proposal(np.array([x[t], y[t], heading[t]]), "triple") for t in np.flatnonzero(keep)
-        ]
+        out.append(np.column_stack([x, y, heading])[keep])
     return out
 
 
@@ -420,7 +404,7 @@ def _mark_triples(index, pairs, targets, dets, radius) -> np.ndarray:
     return tri[np.einsum("ij,ij->i", d_bc, d_bc) <= radius * radius]
 
 
-def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[Proposal]:
+def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[np.ndarray]:
     """Registration of two detections whose elevations give their marks' ranges."""
     pairs = index.pairs_within(model.visible_range)
     if len(pairs) == 0:
@@ -451,11 +435,11 @@ def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[Pro
             poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
             keep = sep_err <= 3 * np.hypot(sa, sb) + SEPARATION_SLACK
             keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
-            out += [Proposal(poses[t], "elevations") for t in np.flatnonzero(keep)]
+            out.append(poses[keep])
     return out
 
 
-def _range_pairs(sightings, index, ranged, model) -> list[Proposal]:
+def _range_pairs(sightings, index, ranged, model) -> list[np.ndarray]:
     """Registration of two detections with measured ranges (:attr:`Sightings.range`) on every
     pair of marks of their targets whose separation the two ranges allow within 3 sigma."""
     pairs = index.pairs_within(model.visible_range)
@@ -477,7 +461,7 @@ def _range_pairs(sightings, index, ranged, model) -> list[Proposal]:
             poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
             keep = sep_err <= 3 * math.hypot(sigma[i], sigma[j]) + SEPARATION_SLACK
             keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
-            out += [Proposal(poses[t], "ranges") for t in np.flatnonzero(keep)]
+            out.append(poses[keep])
     return out
 
 

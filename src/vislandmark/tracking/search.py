@@ -161,13 +161,8 @@ class PoseSearch:
     def _gather(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not len(self):
             return np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
-        key = np.column_stack(
-            [
-                np.floor(self.poses[:, :2] / CLUSTER[0]),
-                np.floor(wrap_angle(self.poses[:, 2]) / CLUSTER[1]),
-            ]
-        ).astype(np.int64)
-        _, first, cell = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        key = cell_keys(self.poses, CLUSTER)
+        _, first, cell = np.unique(key, return_index=True, return_inverse=True)
         order = np.argsort(-self.scores[first], kind="stable")
         cells = first[order]
         counts = np.bincount(cell.reshape(-1), minlength=len(first))[order]
@@ -201,8 +196,16 @@ def _unique(poses: np.ndarray) -> np.ndarray:
 
 def _first_per_cell(poses: np.ndarray) -> np.ndarray:
     """Indexes of the first pose of each :data:`GRID` cell, in the poses' order."""
-    key = np.column_stack(
-        [np.floor(poses[:, :2] / GRID[0]), np.floor(wrap_angle(poses[:, 2]) / GRID[1])]
-    ).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    _, first = np.unique(cell_keys(poses, GRID), return_index=True)
     return np.sort(first)
+
+
+def cell_keys(poses: np.ndarray, cell) -> np.ndarray:
+    """One integer a pose's cell of ``cell`` = (metres, radians) size: poses share a key
+    exactly when they share the cell (in x, y and the wrapped heading)."""
+    k = np.column_stack(
+        [np.floor(poses[:, :2] / cell[0]), np.floor(wrap_angle(poses[:, 2]) / cell[1])]
+    ).astype(np.int64)
+    k -= k.min(axis=0)
+    span = k.max(axis=0) + 1
+    return (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]

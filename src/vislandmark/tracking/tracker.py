@@ -52,7 +52,7 @@ from .filter import PoseFilter
 from .hypothesis_set import PRUNE, HypothesisSet, PoseHypothesis
 from .integrity import DEFAULT_RISK, claim_radius
 from .motion import MotionNoise, OdometryTrack, wander_covariance
-from .proposals import MAX_PROPOSALS, Proposal, TooAmbiguous, propose, refine, screen, verify
+from .proposals import MAX_PROPOSALS, TooAmbiguous, propose, refine, screen, verify
 from .records import claimed_record, unclaimed_reason, unclaimed_record, why_no_start
 from .search import CLUSTER, PoseSearch
 from .sightings import Sightings, paired_measurements
@@ -392,7 +392,9 @@ class Tracker:
         searching = explained is None and len(self.search) > 0
         if on_map < 2 and not searching:
             return False
-        proposals = propose(sightings, self.index, camera, self.model) if on_map >= 2 else []
+        proposals = (
+            propose(sightings, self.index, camera, self.model) if on_map >= 2 else np.zeros((0, 3))
+        )
         if searching:
             return self._search_step(sightings, camera, index, proposals)
         try:
@@ -446,7 +448,7 @@ class Tracker:
         """Carry the frame's proposals as coarse candidates (:class:`~vislandmark.tracking.
         search.PoseSearch`) and, once the poses they leave are few enough to follow, verify
         each and bear it as a hypothesis; whether the hypotheses overflowed."""
-        poses = np.array([p.pose for p in proposals]).reshape(-1, 3)
+        poses = proposals
 
         def scored(candidates):
             return screen(candidates, sightings, self.index, camera, self.model, self.recognized)[0]
@@ -459,7 +461,7 @@ class Tracker:
             return False
         births = []
         for head, prob in zip(heads[alive], probs[alive]):
-            for v in self._verify([Proposal(head, "search")], sightings, camera):
+            for v in self._verify(head[None], sightings, camera):
                 pose = refine(v.pose, v.pairs, sightings, self.index, camera, self.model)
                 if pose is not None:
                     h = self._hypothesis(pose, math.log(prob), index, False)
