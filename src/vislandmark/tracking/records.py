@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..pose.geometry import Pose
 from ..pose.marks import Mark
 from .association import unpaired_reasons
@@ -56,6 +58,9 @@ class TrackRecord:
         With a claimed pose: the radius around it, metres, within which the true position
         lies with probability 1 - the tracker's integrity risk, over the hypotheses and one
         undetected wrong pairing (:func:`~vislandmark.tracking.integrity.protection_radius`).
+    ranges : tuple of float
+        Each detection's measured range, metres, NaN where none was (a target without a
+        ``size``); empty when the tracker measures none (:class:`Tracker`'s ``sizes``).
     """
 
     frame: int
@@ -71,6 +76,7 @@ class TrackRecord:
     reasons: tuple[str, ...]
     count: int | None = None
     protection_m: float | None = None
+    ranges: tuple[float, ...] = ()
 
     def _pose_json(self) -> dict:
         out = self.pose.to_json()
@@ -98,6 +104,9 @@ class TrackRecord:
             }
             for d, b in zip(self.detections, self.bearings)
         ]
+        for entry, r in zip(detail, self.ranges):
+            if math.isfinite(r):
+                entry["range_m"] = round(r, 4)
         return {
             "stamp": round(self.stamp, 6),
             "frame": self.frame,
@@ -139,6 +148,7 @@ def unclaimed_record(
         (None,) * n,
         (reason,) * n,
         count,
+        ranges=measured_ranges(sightings),
     )
 
 
@@ -180,7 +190,15 @@ def claimed_record(
         tuple(reasons),
         None,
         protection_m,
+        measured_ranges(sightings),
     )
+
+
+def measured_ranges(sightings) -> tuple[float, ...]:
+    """The sightings' ranges (metres, NaN where not measured) for a record; () when none
+    is measured."""
+    ranges = sightings.range
+    return tuple(float(r) for r in ranges) if np.isfinite(ranges).any() else ()
 
 
 def unclaimed_reason(state: State, hypotheses: int) -> Reason:
