@@ -12,7 +12,7 @@ import numpy as np
 from vislandmark import Pose, Tracker
 from vislandmark.pose.geometry import predict_bearings
 from vislandmark.tracking import PoseFilter
-from vislandmark.tracking.consider import RENEWAL
+from vislandmark.tracking.consider import RENEWAL, ConsideredErrors
 
 CHI2_3_997 = 14.16
 MARKS = np.array([[4.0, 1.0], [5.0, -1.5], [3.0, 3.0], [6.0, 0.5]])
@@ -112,3 +112,24 @@ def test_the_real_bearings_from_a_start_claim_nothing_beyond_3_sigma():
     assert claimed >= 0.95 * len(range(0, len(s), 3))
     assert beyond == 0
     assert overconfident > 0.3 * claimed
+
+
+def test_the_considered_errors_change_no_estimate_only_the_stated_covariance(monkeypatch):
+    """From no start among the excerpt's identical marks (births, the global search, claims):
+    every hypothesis's pose is the same with the considered covariance as without it."""
+    s = mrclam.read()
+    cam, marks = mrclam.camera(), mrclam.mark_map()
+
+    def means():
+        tracker = Tracker(marks, cam, odometry=mrclam.odometry(s))
+        out = []
+        for i in range(0, len(s), 3):
+            tracker.step(mrclam.detections(s, i, cam), float(s.stamps[i]), frame=i)
+            out.append([h.filter.mean for h in tracker.hypotheses_set])
+        return out
+
+    considered = means()
+    monkeypatch.setattr(ConsideredErrors, "covariance", property(lambda self: np.zeros((3, 3))))
+    plain = means()
+    assert sum(len(m) for m in plain) > 0
+    assert all(np.array_equal(a, b) for a, b in zip(considered, plain))

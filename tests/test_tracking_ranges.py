@@ -4,6 +4,7 @@ verifies them; against hand-computed expectations and the real MRCLAM ranges."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -15,9 +16,9 @@ from vislandmark import Camera, Pose, Tracker
 from vislandmark.pose import Mark, MarkMap
 from vislandmark.pose.geometry import predict_bearings
 from vislandmark.pose.index import MarkIndex
-from vislandmark.tracking import AssociationModel, PoseFilter
+from vislandmark.tracking import AssociationModel, PoseFilter, locate
 from vislandmark.tracking.candidates import frame_candidates
-from vislandmark.tracking.sightings import Sightings
+from vislandmark.tracking.sightings import Sightings, mark_ranges, paired_measurements
 
 CHI2_3_997 = 14.16
 
@@ -141,3 +142,91 @@ def test_the_real_ranges_claim_the_identical_marks_from_no_start_and_none_beyond
         assert beyond == 0
     assert claimed[False] == 0
     assert claimed[True] >= 0.6 * len(frames)
+
+
+def test_the_information_step_is_the_kalman_step_with_ranges_and_a_marks_std():
+    """The association's summed information (bearing, elevation and range rows of a mark with
+    a 5 cm std) gives the update that one Kalman step on the same rows gives."""
+    camera = dataclasses.replace(Camera.thesis(), mount_height=0.5)
+    mark = Mark("M", "t", 4.0, 0.3, height=1.1, std=(0.05, 0.05))
+    marks = MarkMap([mark])
+    index, model = MarkIndex(marks), AssociationModel()
+    truth = np.array([0.05, -0.04, 0.01])
+    prior = Pose(0.0, 0.0, 0.0, np.diag([0.01, 0.01, math.radians(1.0) ** 2]))
+    rho = math.hypot(mark.x - truth[0], mark.y - truth[1])
+    b = float(predict_bearings(truth, np.array([mark.xy]))[0])
+    e = math.atan2(mark.height - camera.mount_height, rho)
+    sightings = Sightings(
+        ("t",),
+        np.zeros((1, 2)),
+        np.array([b]),
+        np.array([e]),
+        np.zeros((1, 1), dtype=bool),
+        np.array([rho]),
+        np.array([0.08]),
+    )
+    cands = frame_candidates(
+        sightings, index, prior.vector[None], prior.covariance[None], camera, model
+    )
+    assert len(cands.pair_i) == 1 and cands.dim[0] == 3 and cands.ranged[0] == 1
+    info = (*cands.b[0], *cands.m[0])
+    by_info, by_rows = PoseFilter(prior), PoseFilter(prior)
+    by_info.update_information(info)
+    measured = paired_measurements(((0, 0),), sightings, index, camera, model)
+    by_rows.update_many(**measured, iterate=False)
+    assert np.allclose(by_info.mean, by_rows.mean, atol=1e-9)
+    assert np.allclose(by_info.pose_covariance, by_rows.pose_covariance, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "ranges, sigma", [([-4.0], [0.1]), ([4.0], None), ([4.0], [0.0]), ([4.0], [np.nan])]
+)
+def test_a_range_without_a_positive_sigma_or_of_negative_metres_is_refused(ranges, sigma):
+    f = PoseFilter(Pose(0.0, 0.0, 0.0, np.eye(3) * 0.01))
+    with pytest.raises(ValueError, match="ranges"):
+        f.update_many([0.0], [[4.0, 0.0]], ranges=ranges, range_sigma=sigma)
+
+
+def test_a_map_mark_with_a_size_of_its_own_scales_the_range_by_its_height():
+    """A mark printed twice as tall as its target: the range measured with the target's size
+    is half the mark's, so a detection 2 m off by the target's size fits the tall mark at
+    4 m as well as the small one at 2 m; without its own size only the small one."""
+    camera, model = Camera.thesis(), AssociationModel()
+    b = float(predict_bearings(np.zeros(3), np.array([[4.0, 0.05]]))[0])
+    sightings = Sightings(
+        ("t",),
+        np.zeros((1, 2)),
+        np.array([b]),
+        np.array([np.nan]),
+        np.zeros((1, 1), dtype=bool),
+        np.array([2.0]),
+        np.array([0.05]),
+        np.array([0.1]),
+    )
+    cov = np.diag([0.01, 0.01, math.radians(2.0) ** 2])[None]
+    fits = {}
+    for size in (None, (0.2, 0.2)):
+        marks = MarkMap([Mark("small", "t", 2.0, 0.0), Mark("big", "t", 4.0, 0.05, size=size)])
+        index = MarkIndex(marks)
+        rng, sigma = mark_ranges(sightings, index, np.array([0, 0]), np.array([0, 1]))
+        assert rng.tolist() == [2.0, 4.0 if size else 2.0]
+        assert sigma.tolist() == [0.05, 0.1 if size else 0.05]
+        cands = frame_candidates(sightings, index, np.zeros((1, 3)), cov, camera, model)
+        fits[size] = {index.marks[k].id for k in cands.fits(0, 0)}
+    assert fits[None] == {"small"} and fits[(0.2, 0.2)] == {"small", "big"}
+
+
+def test_the_trackers_sizes_are_checked_and_named():
+    marks = MarkMap([Mark("A", "t", 3.0, 0.0)])
+    with pytest.raises(ValueError, match=r"sizes\['t'\]"):
+        Tracker(marks, Camera.thesis(), sizes={"t": (0.1, -0.2)})
+    with pytest.raises(TypeError, match="sizes"):
+        Tracker(marks, Camera.thesis(), sizes=[(0.1, 0.2)])
+
+
+def test_locate_with_sizes_takes_detections_without_a_box():
+    marks = MarkMap([Mark("A", "t", 3.0, 0.2), Mark("B", "t", 3.5, -0.3)])
+    camera = Camera.thesis()
+    found = _seen(camera, np.zeros(3), marks.marks)
+    location = locate(found, camera, marks, sizes={"t": (0.1, 0.1)})
+    assert all(math.isnan(r) for r in location.ranges)

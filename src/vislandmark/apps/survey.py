@@ -73,11 +73,8 @@ def survey(
     on_frame : callable, keyword only
         Called with each frame's index as it is recognised (for a progress bar).
     ranges : bool, keyword only
-        Give the graph each detection's range from its target's ``size``
-        (:attr:`~vislandmark.tracking.Sightings.range`): the map's scale then comes from the
-        marks' sizes as well as the odometry's. Off by default: a range's error is largely
-        the same in every frame (on the simulator's frames 1-3 % long), and a drive's map
-        takes it as its scale.
+        Give the graph each detection's range from its target's ``size``: the map's scale
+        from the marks' sizes as well (README, *Ranges from the marks' sizes*).
 
     Returns
     -------

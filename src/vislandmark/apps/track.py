@@ -160,17 +160,13 @@ def track(
     max_pixels : int, keyword only
         When ``frames`` names a source: images declaring more pixels are dropped undecoded.
     on_note : callable, keyword only
-        Called with a one-line message when the camera is rescaled to the frames; default
-        :func:`warnings.warn`.
+        Called with a line when the camera is rescaled to the frames (:func:`warnings.warn`).
     camera_name : str, keyword only
         What messages call the camera (its file); default ``the camera (NAME)``.
     on_record : callable, keyword only
         Called with each record and its frame before the record is yielded (a live view).
     ranges : bool, keyword only
-        Measure each detection's range from its target's ``size`` (the tracker's ``sizes``:
-        the recognizer's targets' sizes): one more measurement of every pose. Off by default:
-        a range's error is much the same from frame to frame (1-3 % long on the simulator's
-        frames), and moves the pose by as much.
+        Measure each detection's range from its target's ``size`` (the tracker's ``sizes``).
     **tracker_options
         The rest of :class:`~vislandmark.tracking.Tracker`'s keywords: ``model``, ``noise``,
         ``adaptive``, ``confidence``, ``integrity_risk``, ``listed``, ...
@@ -189,8 +185,7 @@ def track(
     camera = Camera.thesis() if camera is None else check_type(camera, "camera", Camera)
     recognizer = map_recognizer(mark_map, camera) if recognizer is None else recognizer
     tracker_options.setdefault("model", AssociationModel(sigma=sigma, gate=gate))
-    if ranges:
-        tracker_options.setdefault("sizes", target_sizes(recognizer.targets))
+    tracker_options.setdefault("sizes", target_sizes(recognizer.targets) if ranges else None)
     tracker = _tracker(mark_map, camera, recognizer, odometry, prior, tracker_options)
     note = on_note if on_note is not None else (lambda m: warnings.warn(m, stacklevel=4))
     for frame, fitted in fitted_frames(

@@ -110,7 +110,7 @@ class Track:
     elevations : ndarray of float
         Radians; NaN where not measured.
     ranges, range_sigmas : ndarray of float
-        Metres, along the line of sight; NaN where not measured.
+        Metres, horizontal (on the floor); NaN where not measured.
     """
 
     mark: str

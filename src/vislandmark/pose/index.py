@@ -44,6 +44,8 @@ class MarkIndex:
         Position covariances, metres^2 (zero when the map gives none).
     z_std : ndarray, shape (M,)
         Standard deviation of each height, metres (:data:`MARK_HEIGHT_STD` by default).
+    size_height : ndarray, shape (M,)
+        The height of each mark's own ``size``, metres; NaN where it has none (its target's).
     target : ndarray of int, shape (M,)
         Index of each mark's target in :attr:`targets`.
     targets : tuple of str
@@ -79,6 +81,9 @@ class MarkIndex:
                 self.cov[i] = cov
         self.has_cov = bool(np.any(self.cov))
         self.z_std = np.full(len(self.marks), MARK_HEIGHT_STD)
+        self.size_height = np.array(
+            [math.nan if m.size is None else m.size[1] for m in self.marks], dtype=float
+        )
         self._masks: dict[frozenset, np.ndarray] = {}
         self._cells: dict[tuple[int, int], np.ndarray] = {}
         self._pairs: dict[float, np.ndarray] = {}

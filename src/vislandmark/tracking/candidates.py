@@ -24,7 +24,7 @@ from ..pose.geometry import (
     wrap_angle,
 )
 from ..pose.index import MarkIndex
-from .sightings import Sightings
+from .sightings import Sightings, mark_ranges
 
 MIN_RANGE = 0.05
 """Marks nearer the camera than this (metres) are not predicted in view."""
@@ -164,16 +164,10 @@ def frame_candidates(
     th, ti, tk, d2 = tried
     if len(th) == 0:
         return _empty(n_h, near, b, e, detect)
-    ph, pi, pk, pe_ = th[sel], ti[sel], tk[sel], has_e[sel]
-    r = (r_bb[ph, pk], r_ee[ph, pk], r_be[ph, pk])
-    a, bvec, m, det_r = _information(hb[ph, pk], he[ph, pk], r, pe_, nu_b[sel], nu_e[sel])
-    logdet_r = np.log(np.where(pe_, det_r, r[0]))
-    dim = np.where(pe_, 2, 1)
-    has_r = np.zeros(len(ph), dtype=np.int64)
-    if ranged.any:
-        a, bvec, m, logdet_r, has_r = ranged.information(ph, pi, pk, a, bvec, m, logdet_r)
-        dim = dim + has_r
-    starts = np.searchsorted(ph, np.arange(n_h + 1))
+    ph, pi, pk = th[sel], ti[sel], tk[sel]
+    info = _pair_information(
+        (ph, pi, pk), has_e[sel], (nu_b[sel], nu_e[sel]), (hb, he), (r_bb, r_ee, r_be), ranged
+    )
     return FrameCandidates(
         marks=near,
         bearing=b,
@@ -182,17 +176,29 @@ def frame_candidates(
         pair_h=ph,
         pair_i=pi,
         pair_k=pk,
-        dim=dim,
-        ranged=has_r,
         d2=d2[sel],
-        a=a,
-        b=bvec,
-        m=m,
         h0=hb[ph, pk],
-        logdet_r=logdet_r,
         tried=tried,
-        starts=starts,
+        starts=np.searchsorted(ph, np.arange(n_h + 1)),
+        **info,
     )
+
+
+def _pair_information(pairs, has_e, nu, jacobians, noise, ranged) -> dict:
+    """The information terms of the pairings within the gate ((hypothesis, detection, mark)
+    arrays): their bearing and elevation rows, and range rows where measured, as
+    :class:`FrameCandidates` holds them (``dim``, ``ranged``, ``a``, ``b``, ``m``,
+    ``logdet_r``)."""
+    ph, pi, pk = pairs
+    hb, he = jacobians
+    r = tuple(term[ph, pk] for term in noise)
+    a, bvec, m, det_r = _information(hb[ph, pk], he[ph, pk], r, has_e, *nu)
+    logdet_r = np.log(np.where(has_e, det_r, r[0]))
+    has_r = np.zeros(len(ph), dtype=np.int64)
+    if ranged.any:
+        a, bvec, m, logdet_r, has_r = ranged.information(ph, pi, pk, a, bvec, m, logdet_r)
+    dim = np.where(has_e, 2, 1) + has_r
+    return {"dim": dim, "ranged": has_r, "a": a, "b": bvec, "m": m, "logdet_r": logdet_r}
 
 
 def _gate(sightings, index, near, keep, b, e, innovation_cov, ranged, model):
@@ -239,20 +245,21 @@ class _Ranges:
     ranges each hypothesis predicts to the marks ``near``."""
 
     def __init__(self, sightings, index, near, means, covs) -> None:
-        self.measured = sightings.range
-        self.any = bool(np.isfinite(self.measured).any())
+        self.any = bool(np.isfinite(sightings.range).any())
         if not self.any:
             return
+        self.sightings, self.index, self.near = sightings, index, near
         self.rho, self.h = predict_ranges(means, index.xy[near])
-        self.sigma = np.nan_to_num(sightings.range_sigma, nan=1.0)
         self.cov = index.cov[near] if index.has_cov else None
         self.spread = np.einsum("hki,hij,hkj->hk", self.h, covs, self.h)
 
     def _rows(self, th, ti, tk):
-        has_r = np.isfinite(self.measured[ti])
-        nu = np.where(has_r, np.nan_to_num(self.measured[ti]) - self.rho[th, tk], 0.0)
+        measured, sigma = mark_ranges(self.sightings, self.index, ti, self.near[tk])
+        has_r = np.isfinite(measured)
+        nu = np.where(has_r, np.nan_to_num(measured) - self.rho[th, tk], 0.0)
         h = self.h[th, tk]
-        r = range_noise(h, self.sigma[ti], None if self.cov is None else self.cov[tk])
+        sigma = np.nan_to_num(sigma, nan=1.0)
+        r = range_noise(h, sigma, None if self.cov is None else self.cov[tk])
         return has_r, nu, h, r
 
     def distance(self, th, ti, tk) -> tuple[np.ndarray, np.ndarray]:

@@ -9,11 +9,12 @@ bearings (the MRCLAM excerpt in the tests) a robot that barely moves is 15 cm of
 says 2-3 cm.
 
 The filter's estimate is left as it is; what is considered is its error. For each mark and kind
-of row (bearing, elevation) a vector D, the pose error per unit of that mark's shared error, is
-carried through every step: an update with gain K and Jacobian H maps it to (I - K H) D, plus
-the update's own column of K for a mark seen in it; a motion step maps it by the step's Jacobian
-and renews the error by the share ``exp(-travel / RENEWAL[0] - turn / RENEWAL[1])`` kept (the
-mark is seen from another place, through another part of the lens). The considered covariance
+of row (bearing, elevation, range) a vector D, the pose error per unit of that mark's shared
+error, is carried through every step: an update with gain K and Jacobian H maps it to
+(I - K H) D, plus the update's own column of K for a mark seen in it; a motion step maps it by
+the step's Jacobian and renews the error by the share
+``exp(-travel / RENEWAL[0] - turn / RENEWAL[1])`` kept (the mark is seen from another place,
+through another part of the lens). The considered covariance
 is then the sum of ``var D D'`` over the marks, with ``var`` the sighting's whole noise variance
 (its bearing noise and the mark's own position uncertainty): the filter's stated noise is taken
 as possibly shared, the cautious reading of a noise that stands for calibration and mount errors
@@ -53,17 +54,18 @@ class SightingRows(NamedTuple):
     marks_xy: np.ndarray
     """(K, 2): each row's mark, metres."""
     kinds: np.ndarray
-    """(K,): 0 a bearing row, 1 an elevation row."""
+    """(K,): 0 a bearing row, 1 an elevation row, 2 a range row."""
     h: np.ndarray
     """(K, 3): each row's Jacobian by (x, y, heading)."""
     r: np.ndarray
-    """(K,): each row's noise variance, radians^2."""
+    """(K,): each row's noise variance, radians^2 (metres^2 for a range)."""
 
 
 class ConsideredErrors:
     """The pose error's response to each sighted mark's shared error, and their variances.
 
-    Keys are (x, y, kind) of a mark (metres, rounded to 0.1 mm; kind 0 bearing, 1 elevation).
+    Keys are (x, y, kind) of a mark (metres, rounded to 0.1 mm; kind 0 bearing, 1 elevation,
+    2 range).
     """
 
     def __init__(self) -> None:
@@ -108,19 +110,27 @@ class ConsideredErrors:
         if kept < 1.0:
             self._forget()
 
-    def update(self, p_before, p_after, rows: SightingRows) -> None:
+    def update(self, p_before, p_after, rows: SightingRows, gain=None) -> None:
         """Carry the responses through one update of ``rows`` from pose covariance
-        ``p_before`` to ``p_after`` (3 x 3).
+        ``p_before`` to ``p_after`` (3 x 3), with the update's ``gain`` (3, K) when it is at
+        hand.
 
-        With the optimal gain, I - K H = P+ P-^-1 and K = P+ H' R^-1 (R taken diagonal)."""
+        Without the gain, the optimal one's I - K H = P+ P-^-1 and K = P+ H' R^-1 (R taken
+        diagonal: exact but for the correlation a mark's own position uncertainty gives its
+        rows)."""
         p_after = np.asarray(p_after, dtype=float)
-        try:
-            carry = p_after @ np.linalg.inv(p_before)
-        except np.linalg.LinAlgError:
-            return
-        self._d = self._d @ carry.T
+        h = np.asarray(rows.h, dtype=float)
         r = np.asarray(rows.r, dtype=float)
-        gains = (p_after @ (np.asarray(rows.h, dtype=float) / r[:, None]).T).T
+        if gain is not None:
+            gain = np.asarray(gain, dtype=float)
+            carry, gains = np.eye(3) - gain @ h, gain.T
+        else:
+            try:
+                carry = p_after @ np.linalg.inv(p_before)
+            except np.linalg.LinAlgError:
+                return
+            gains = (p_after @ (h / r[:, None]).T).T
+        self._d = self._d @ carry.T
         bearing = np.asarray(rows.kinds) == 0
         self._pan = carry @ self._pan + gains[bearing].sum(axis=0)
         if bearing.any():

@@ -377,7 +377,7 @@ class PoseFilter:
         self._x = x
         self._x[2] = wrap_angle(self._x[2])
         self._p = a @ p0 @ a.T + gain @ r @ gain.T
-        self.considered.update(p0[:3, :3], self._p[:3, :3], rows)
+        self.considered.update(p0[:3, :3], self._p[:3, :3], rows, gain[:3])
 
     def _joint_step(self, x0, p0, model, rows, iterate):
         """The iterated joint step from (x0, p0) on the measurement ``rows``: (state, gain,
@@ -437,6 +437,10 @@ class Measurements:
     then its elevation row and its range row where it has them (row kinds 0, 1, 2), with
     the sighting model (:mod:`~vislandmark.pose.geometry`) that predicts them.
 
+    A mark's position uncertainty correlates its bearing and elevation rows; its range row is
+    taken as independent of them, as the association's information sums it
+    (:mod:`~vislandmark.tracking.candidates`).
+
     Attributes
     ----------
     owner : ndarray of int, shape (M,)
@@ -475,7 +479,12 @@ class Measurements:
         heights = _column(heights, n, "heights")
         z_r = _column(ranges, n, "ranges")
         s_r = _column(range_sigma, n, "range_sigma")
-        use_r = np.isfinite(z_r) & (s_r > 0)
+        use_r = np.isfinite(z_r)
+        if np.any(use_r & ~((z_r > 0) & np.isfinite(s_r) & (s_r > 0))):
+            raise ValueError(
+                "The parameters `ranges` and `range_sigma` must be positive metres where a "
+                f"range is given (NaN: none), got {ranges!r} and {range_sigma!r}"
+            )
         cov_m = np.zeros((n, 2, 2)) if marks_cov is None else np.asarray(marks_cov, float)
         std_z = np.zeros(n) if height_std is None else np.asarray(height_std, float)
         use_e = np.isfinite(z_e) & np.isfinite(heights) & (camera_height is not None)
@@ -526,6 +535,7 @@ class Measurements:
         if self._has_cov:
             jm = -h[:, :2]
             same = (owners[:, None] == owners[None, :]) & ~np.eye(len(rows), dtype=bool)
+            same &= (kind[:, None] != 2) & (kind[None, :] != 2)
             cross = np.einsum("ia,iab,jb->ij", jm, self.cov_m[owners], jm)
             r = r + np.where(same, cross, 0.0)
         return pred, h, r

@@ -252,15 +252,20 @@ class _Ranged:
 
     def __init__(self, detections, sightings, camera, mark_map, sizes) -> None:
         self.sightings = sightings
+        boxed = [i for i, d in enumerate(detections) if getattr(d, "box", None) is not None]
+        row = {i: k for k, i in enumerate(boxed)}
         pairs = [
             (i, m)
             for i, t in enumerate(sightings.targets)
             for m in mark_map.of_target(t)
-            if m.size is not None or t in sizes
+            if i in row and (m.size is not None or t in sizes)
         ]
         self.pairs = pairs
-        extents, lines = detection_extents(detections)
-        index = np.array([i for i, _ in pairs], dtype=int)
+        self.range = self.sigma = np.zeros(0)
+        if not pairs:
+            return
+        extents, lines = detection_extents([detections[i] for i in boxed])
+        index = np.array([row[i] for i, _ in pairs], dtype=int)
         size = np.array([m.size or sizes[m.target] for _, m in pairs], dtype=float).reshape(-1, 2)
         height = np.array([np.nan if m.height is None else m.height for _, m in pairs])
         found = apparent_ranges(

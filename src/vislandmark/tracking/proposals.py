@@ -31,7 +31,7 @@ from .association import AssociationModel
 from .candidates import detection_chance
 from .filter import Measurements, PoseFilter
 from .score import false_log_density, miss_score, pairing_gain
-from .sightings import Sightings, paired_measurements
+from .sightings import Sightings, mark_ranges, paired_measurements
 
 MAX_PROPOSALS = 400
 """Most proposals one frame verifies; beyond, the frame is too ambiguous to start from."""
@@ -193,7 +193,8 @@ def refine(
     Returns
     -------
     Pose or None
-        With the covariance of the fit; None when the fit fails its residual test
+        With the covariance of the fit (the filter's: a hypothesis born from it considers
+        the shared errors of the frames after its birth); None when the fit fails its residual test
         (chi-square at the gate's probability): the association does not hold.
     """
     cov = np.diag([BIRTH_STD[0] ** 2, BIRTH_STD[0] ** 2, BIRTH_STD[1] ** 2])
@@ -206,7 +207,7 @@ def refine(
     n_data = len(rows.all)
     if n_data > 3 and cost > model.quantile(n_data - 3):
         return None
-    return f.pose
+    return Pose(*f.mean, f.pose_covariance)
 
 
 def _greedy_pairs(marks, gains, conflicts) -> tuple[tuple[int, int], ...]:
@@ -283,7 +284,8 @@ def screen(
         if len(mapped) == 0:
             out[group] = score
             continue
-        gain = _screen_gains(sightings, mapped, (b, e, rho), (var_b, var_e, std**2))
+        ranges = mark_ranges(sightings, index, mapped[:, None], near[None, :])
+        gain = _screen_gains(sightings, mapped, ranges, (b, e, rho), (var_b, var_e, std**2))
         rows, ranged = gain[1] + 1, gain[3]
         gain = pairing_gain(pd[:, None, :], rows, gain[2], log_false, ranged) - 0.5 * gain[0]
         gain = np.where(_pairable(codes[mapped], index.target[near], pd), gain, -np.inf)
@@ -303,12 +305,12 @@ def _pairable(codes, mark_targets, pd) -> np.ndarray:
     return (codes[:, None] == mark_targets[None, :])[None, :, :] & (pd > 0)[:, None, :]
 
 
-def _screen_gains(sightings, mapped, predicted, variances):
+def _screen_gains(sightings, mapped, ranges, predicted, variances):
     """The screen's (d2, rows beyond the bearing, log det R, range rows) of every mapped
-    detection against
-    every mark from every pose: arrays (P, N, K) for the detections ``mapped``, from the
-    predicted bearings, elevations and ranges (P, K) and their variances (the bearings' and
-    elevations' (P, K), the ranges' spread from the pose alone, m^2)."""
+    detection against every mark from every pose: arrays (P, N, K) for the detections
+    ``mapped``, from their measured ranges to each mark with their sigmas ((N, K), metres,
+    NaN where none), the predicted bearings, elevations and ranges (P, K) and their variances
+    (the bearings' and elevations' (P, K), the ranges' spread from the pose alone, m^2)."""
     b, e, rho = predicted
     var_b, var_e, var_pose = variances
     nu_b = wrap_angle(sightings.bearing[mapped][None, :, None] - b[:, None, :])
@@ -321,15 +323,15 @@ def _screen_gains(sightings, mapped, predicted, variances):
         nu_e = np.where(has, elev[None, :, None] - np.nan_to_num(e)[:, None, :], 0.0)
         d2 = d2 + np.where(has, nu_e**2 / var_e[:, None, :], 0.0)
         logdet = logdet + np.where(has, np.log(var_e)[:, None, :], 0.0)
-    measured = sightings.range[mapped]
+    measured, sigma = ranges
     ranged = np.isfinite(measured)
     on = np.zeros((1, len(mapped), 1), dtype=np.int64)
     if ranged.any():
-        var_r = np.nan_to_num(sightings.range_sigma[mapped], nan=1.0) ** 2 + var_pose
-        nu_r = np.nan_to_num(measured)[None, :, None] - rho[:, None, :]
-        on = ranged[None, :, None].astype(np.int64)
-        d2 = d2 + np.where(on, nu_r**2 / var_r[None, :, None], 0.0)
-        logdet = logdet + np.where(on, np.log(var_r)[None, :, None], 0.0)
+        var_r = np.nan_to_num(sigma, nan=1.0)[None] ** 2 + var_pose
+        nu_r = np.nan_to_num(measured)[None] - rho[:, None, :]
+        on = ranged[None].astype(np.int64)
+        d2 = d2 + np.where(on, nu_r**2 / var_r, 0.0)
+        logdet = logdet + np.where(on, np.log(var_r), 0.0)
         dim = dim + on
     return d2, dim, logdet, on
 
@@ -406,49 +408,44 @@ def _mark_triples(index, pairs, targets, dets, radius) -> np.ndarray:
 
 def _elevation_pairs(sightings, index, on_map, camera_height, model) -> list[np.ndarray]:
     """Registration of two detections whose elevations give their marks' ranges."""
-    pairs = index.pairs_within(model.visible_range)
-    if len(pairs) == 0:
-        return []
-    z = index.z
-    b, e = sightings.bearing, sightings.elevation
-    out = []
-    for ii, i in enumerate(on_map):
-        for j in on_map[ii + 1 :]:
-            if sightings.conflicts[i, j] or not (np.isfinite(e[i]) and np.isfinite(e[j])):
-                continue
-            ci = index.target_code(sightings.targets[i])
-            cj = index.target_code(sightings.targets[j])
-            sel = pairs[(index.target[pairs[:, 0]] == ci) & (index.target[pairs[:, 1]] == cj)]
-            sel = sel[np.isfinite(z[sel[:, 0]]) & np.isfinite(z[sel[:, 1]])]
-            if len(sel) == 0:
-                continue
-            rho_a = _range_from_elevation(z[sel[:, 0]] - camera_height, e[i], model)
-            rho_b = _range_from_elevation(z[sel[:, 1]] - camera_height, e[j], model)
-            good = np.isfinite(rho_a) & np.isfinite(rho_b)
-            if not good.any():
-                continue
-            sel, rho_a, rho_b = sel[good], rho_a[good], rho_b[good]
-            ra = rho_a[:, None] * np.array([math.cos(b[i]), math.sin(b[i])])
-            rb = rho_b[:, None] * np.array([math.cos(b[j]), math.sin(b[j])])
-            sa = rho_a**2 * model.sigma_elevation / np.abs(z[sel[:, 0]] - camera_height)
-            sb = rho_b**2 * model.sigma_elevation / np.abs(z[sel[:, 1]] - camera_height)
-            poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
-            keep = sep_err <= 3 * np.hypot(sa, sb) + SEPARATION_SLACK
-            keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
-            out.append(poses[keep])
-    return out
+    z, e = index.z, sightings.elevation
+
+    def ranges_of(i, j, sel):
+        dz_a, dz_b = z[sel[:, 0]] - camera_height, z[sel[:, 1]] - camera_height
+        rho_a = _range_from_elevation(dz_a, e[i], model)
+        rho_b = _range_from_elevation(dz_b, e[j], model)
+        sa = rho_a**2 * model.sigma_elevation / np.abs(dz_a)
+        sb = rho_b**2 * model.sigma_elevation / np.abs(dz_b)
+        return rho_a, rho_b, sa, sb
+
+    seen = [i for i in on_map if np.isfinite(e[i])]
+    return _pair_registrations(sightings, index, seen, model, ranges_of)
 
 
 def _range_pairs(sightings, index, ranged, model) -> list[np.ndarray]:
-    """Registration of two detections with measured ranges (:attr:`Sightings.range`) on every
-    pair of marks of their targets whose separation the two ranges allow within 3 sigma."""
+    """Registration of two detections with measured ranges (:attr:`Sightings.range`, to each
+    mark: :func:`~vislandmark.tracking.sightings.mark_ranges`)."""
+
+    def ranges_of(i, j, sel):
+        rho_a, sa = mark_ranges(sightings, index, i, sel[:, 0])
+        rho_b, sb = mark_ranges(sightings, index, j, sel[:, 1])
+        return rho_a, rho_b, sa, sb
+
+    return _pair_registrations(sightings, index, ranged, model, ranges_of)
+
+
+def _pair_registrations(sightings, index, dets, model, ranges_of) -> list[np.ndarray]:
+    """Poses that put every two detections of ``dets`` on a pair of marks of their targets
+    within the visible range, where the separation their ranges give is the marks' within 3
+    sigma; ``ranges_of(i, j, sel)`` gives detections i's and j's ranges to the marks of each
+    pair ``sel`` (K, 2) and their sigmas, metres (NaN where none)."""
     pairs = index.pairs_within(model.visible_range)
     if len(pairs) == 0:
         return []
-    b, rng, sigma = sightings.bearing, sightings.range, sightings.range_sigma
+    b = sightings.bearing
     out = []
-    for ii, i in enumerate(ranged):
-        for j in ranged[ii + 1 :]:
+    for ii, i in enumerate(dets):
+        for j in dets[ii + 1 :]:
             if sightings.conflicts[i, j]:
                 continue
             ci = index.target_code(sightings.targets[i])
@@ -456,10 +453,15 @@ def _range_pairs(sightings, index, ranged, model) -> list[np.ndarray]:
             sel = pairs[(index.target[pairs[:, 0]] == ci) & (index.target[pairs[:, 1]] == cj)]
             if len(sel) == 0:
                 continue
-            ra = np.broadcast_to(rng[i] * np.array([math.cos(b[i]), math.sin(b[i])]), (len(sel), 2))
-            rb = np.broadcast_to(rng[j] * np.array([math.cos(b[j]), math.sin(b[j])]), (len(sel), 2))
+            rho_a, rho_b, sa, sb = ranges_of(i, j, sel)
+            good = np.isfinite(rho_a) & np.isfinite(rho_b)
+            if not good.any():
+                continue
+            sel, rho_a, rho_b, sa, sb = (v[good] for v in (sel, rho_a, rho_b, sa, sb))
+            ra = rho_a[:, None] * np.array([math.cos(b[i]), math.sin(b[i])])
+            rb = rho_b[:, None] * np.array([math.cos(b[j]), math.sin(b[j])])
             poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
-            keep = sep_err <= 3 * math.hypot(sigma[i], sigma[j]) + SEPARATION_SLACK
+            keep = sep_err <= 3 * np.hypot(sa, sb) + SEPARATION_SLACK
             keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
             out.append(poses[keep])
     return out

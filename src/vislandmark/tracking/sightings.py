@@ -9,6 +9,7 @@ range too (:func:`~vislandmark.pose.apparent.apparent_ranges`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -40,11 +41,14 @@ class Sightings:
     conflicts : ndarray of bool, shape (N, N)
         ``conflicts[i, j]``: detections i and j (i != j) are one object.
     range : ndarray, shape (N,)
-        Horizontal range from the apparent size, metres, with the target's size (a map mark
-        with a size of its own scales it by its height over the target's); NaN where not
-        measured (no size given). Default all NaN.
+        Horizontal range from the apparent size, metres, with the target's size (to a map
+        mark with a size of its own, :func:`mark_ranges`); NaN where not measured (no size
+        given). Default all NaN.
     range_sigma : ndarray, shape (N,)
         Its noise, metres, 1 sigma; NaN where not measured.
+    size_height : ndarray, shape (N,)
+        The target's height the range was measured with, metres; NaN where none was (no
+        range, or one the detection carried).
     """
 
     targets: tuple[str, ...]
@@ -54,9 +58,10 @@ class Sightings:
     conflicts: np.ndarray
     range: np.ndarray | None = None
     range_sigma: np.ndarray | None = None
+    size_height: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for key in ("range", "range_sigma"):
+        for key in ("range", "range_sigma", "size_height"):
             if getattr(self, key) is None:
                 object.__setattr__(self, key, np.full(len(self.targets), np.nan))
 
@@ -134,30 +139,56 @@ class Sightings:
         return on_map, free, paired
 
 
+def checked_sizes(sizes) -> dict[str, tuple[float, float]]:
+    """``sizes`` (target name -> (width, height), metres) as a dict, each entry checked."""
+    if not isinstance(sizes, Mapping):
+        raise TypeError(
+            f"The parameter `sizes` must map target names to (width, height), got {sizes!r}"
+        )
+    out = {}
+    for name, size in sizes.items():
+        try:
+            width, height = (float(v) for v in size)
+        except (TypeError, ValueError):
+            width = height = math.nan
+        if not (math.isfinite(width) and math.isfinite(height) and width > 0 and height > 0):
+            raise ValueError(
+                f"The parameter `sizes[{name!r}]` must be (width, height), positive metres, "
+                f"got {size!r}"
+            )
+        out[str(name)] = (width, height)
+    return out
+
+
 def target_sizes(targets) -> dict[str, tuple[float, float]]:
     """Target name -> ``size`` of the targets (:class:`~vislandmark.targets.Target`) that
     have one: the ``sizes`` of :meth:`Sightings.from_detections`."""
     return {t.name: t.size for t in targets if t.size is not None}
 
 
-def _ranges(detections, targets, camera, sizes) -> tuple[np.ndarray, np.ndarray] | tuple:
+def _ranges(detections, targets, camera, sizes) -> tuple:
     """The ranges and their sigmas (metres) of the detections that carry them (``range_m``,
-    ``range_sigma_m``), or whose target has a size in ``sizes`` and that carry a box; ()
-    when none can."""
+    ``range_sigma_m``), or whose target has a size in ``sizes`` and that carry a box, and the
+    size's height each was measured with; () when none can."""
     given = _given_ranges(detections)
     if not (sizes and any(t in sizes for t in targets)):
         return () if given is None else given
     boxed = [i for i, d in enumerate(detections) if getattr(d, "box", None) is not None]
-    out = np.full((2, len(targets)), np.nan)
+    out = np.full((3, len(targets)), np.nan)
     if boxed:
         extents, lines = detection_extents([detections[i] for i in boxed])
         nan = (np.nan, np.nan)
         size = np.array([sizes.get(targets[i], nan) for i in boxed], dtype=float)
         found = apparent_ranges(extents, size, camera, whole_lines=lines)
-        out[:, boxed] = found.range, found.sigma
+        out[:, boxed] = (
+            found.range,
+            found.sigma,
+            np.where(np.isfinite(found.range), size[:, 1], np.nan),
+        )
     if given is not None:
-        out = np.where(np.isfinite(given[0]), given, out)
-    return out[0], out[1]
+        out[:, np.isfinite(given[0])] = np.nan
+        out[:2] = np.where(np.isfinite(given[0]), given, out[:2])
+    return out[0], out[1], out[2]
 
 
 def _given_ranges(detections) -> tuple[np.ndarray, np.ndarray] | None:
@@ -202,6 +233,17 @@ def _conflicts(uv: np.ndarray, boxes: list) -> np.ndarray:
     return out
 
 
+def mark_ranges(sightings: Sightings, index, detections, marks) -> tuple[np.ndarray, np.ndarray]:
+    """The ranges (and their sigmas, metres) of ``detections`` as ranges to ``marks``
+    (broadcastable index arrays; ``index`` a :class:`~vislandmark.pose.index.MarkIndex`): a
+    range measured with the target's size scaled by the mark's own size's height over it, where
+    the mark has one; NaN where no range was measured."""
+    own = index.size_height[marks]
+    used = sightings.size_height[detections]
+    scale = np.where(np.isfinite(own) & np.isfinite(used), own / np.where(used > 0, used, 1.0), 1.0)
+    return sightings.range[detections] * scale, sightings.range_sigma[detections] * scale
+
+
 def paired_measurements(pairs, sightings: Sightings, index, camera: Camera, model) -> dict:
     """The measurements of ``pairs`` ((detection, mark index) tuples) as
     :meth:`~vislandmark.tracking.PoseFilter.update_many` takes them, by keyword: each
@@ -209,8 +251,9 @@ def paired_measurements(pairs, sightings: Sightings, index, camera: Camera, mode
     uncertainties (``index``, a :class:`~vislandmark.pose.index.MarkIndex`), the camera's
     mount height and the noise of ``model`` (an
     :class:`~vislandmark.tracking.AssociationModel`)."""
-    dets = [d for d, _ in pairs]
+    dets = np.array([d for d, _ in pairs], dtype=np.int64)
     marks = np.array([m for _, m in pairs], dtype=np.int64)
+    ranges, range_sigma = mark_ranges(sightings, index, dets, marks)
     return {
         "bearings": sightings.bearing[dets],
         "marks_xy": index.xy[marks],
@@ -221,6 +264,6 @@ def paired_measurements(pairs, sightings: Sightings, index, camera: Camera, mode
         "sigma_elevation": model.sigma_elevation,
         "marks_cov": index.cov[marks],
         "height_std": index.z_std[marks],
-        "ranges": sightings.range[dets],
-        "range_sigma": sightings.range_sigma[dets],
+        "ranges": ranges,
+        "range_sigma": range_sigma,
     }

@@ -55,7 +55,7 @@ from .motion import MotionNoise, OdometryTrack, wander_covariance
 from .proposals import MAX_PROPOSALS, TooAmbiguous, propose, refine, screen, verify
 from .records import claimed_record, unclaimed_reason, unclaimed_record, why_no_start
 from .search import CLUSTER, PoseSearch
-from .sightings import Sightings, paired_measurements
+from .sightings import Sightings, checked_sizes, paired_measurements
 from .states import Evidence, Reason, State, Why, next_state
 
 ADAPT_RANGE = (1.0, 400.0)
@@ -180,7 +180,7 @@ class Tracker:
         self.lost_frames = check_int(lost_frames, "lost_frames", low=1)
         self.listed = check_int(listed, "listed", low=1)
         self.integrity_risk = check_number(integrity_risk, "integrity_risk", low=1e-12, high=0.5)
-        self.sizes = None if sizes is None else dict(sizes)
+        self.sizes = None if sizes is None else checked_sizes(sizes)
         self.prior = prior
         self._last_stamp: float | None = None
         self._claimed = False
