@@ -18,6 +18,7 @@ from vislandmark.pose.geometry import predict_bearings
 from vislandmark.pose.index import MarkIndex
 from vislandmark.tracking import AssociationModel, PoseFilter, locate
 from vislandmark.tracking.candidates import frame_candidates
+from vislandmark.tracking.proposals import propose
 from vislandmark.tracking.sightings import Sightings, mark_ranges, paired_measurements
 
 CHI2_3_997 = 14.16
@@ -230,3 +231,19 @@ def test_locate_with_sizes_takes_detections_without_a_box():
     found = _seen(camera, np.zeros(3), marks.marks)
     location = locate(found, camera, marks, sizes={"t": (0.1, 0.1)})
     assert all(math.isnan(r) for r in location.ranges)
+
+
+def test_two_ranged_marks_close_together_far_off_propose_no_pose():
+    """Two marks 0.4 m apart seen 4 m off with ranges good to 10 %: the ranges' noise turns
+    the pair by tens of degrees, so no pose is registered on them; 2 m apart with ranges good
+    to 3 %, one is."""
+    camera, model = Camera.thesis(), AssociationModel()
+    truth = np.zeros(3)
+    for gap, noise, proposed in ((0.4, 0.1, 0), (2.0, 0.03, 1)):
+        marks = MarkMap([Mark("A", "t", 4.0, gap / 2), Mark("B", "u", 4.0, -gap / 2)])
+        xy = np.array([m.xy for m in marks.marks])
+        rho = list(np.hypot(*(xy - truth[:2]).T))
+        found = _seen(camera, truth, marks.marks, rho, noise)
+        sightings = Sightings.from_detections(found, camera)
+        poses = propose(sightings, MarkIndex(marks), camera, model)
+        assert len(poses) == proposed

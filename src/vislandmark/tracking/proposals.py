@@ -60,6 +60,11 @@ SEPARATION_SLACK = 0.05
 """What the distance between two marks ranged by their elevations may differ from the map's
 beyond three of its standard deviations, metres (the marks' own placement)."""
 
+PAIR_TURN_STD = math.radians(10.0)
+"""The largest heading uncertainty, radians, of a pose registered on two ranged marks: the
+two ranges' noise over the marks' separation. Two marks close together, far off, turn the pair
+by tens of degrees within their ranges' noise and put the vehicle metres away."""
+
 MAX_DETECTION_TRIPLES = 10
 """Most triples of detections a frame proposes poses from (all of them up to five
 detections); of more, the most spread."""
@@ -431,14 +436,17 @@ def _range_pairs(sightings, index, ranged, model) -> list[np.ndarray]:
         rho_b, sb = mark_ranges(sightings, index, j, sel[:, 1])
         return rho_a, rho_b, sa, sb
 
-    return _pair_registrations(sightings, index, ranged, model, ranges_of)
+    return _pair_registrations(sightings, index, ranged, model, ranges_of, PAIR_TURN_STD)
 
 
-def _pair_registrations(sightings, index, dets, model, ranges_of) -> list[np.ndarray]:
+def _pair_registrations(
+    sightings, index, dets, model, ranges_of, max_turn=math.inf
+) -> list[np.ndarray]:
     """Poses that put every two detections of ``dets`` on a pair of marks of their targets
     within the visible range, where the separation their ranges give is the marks' within 3
-    sigma; ``ranges_of(i, j, sel)`` gives detections i's and j's ranges to the marks of each
-    pair ``sel`` (K, 2) and their sigmas, metres (NaN where none)."""
+    sigma and the ranges' noise turns the pair by at most ``max_turn`` (radians);
+    ``ranges_of(i, j, sel)`` gives detections i's and j's ranges to the marks of each pair
+    ``sel`` (K, 2) and their sigmas, metres (NaN where none)."""
     pairs = index.pairs_within(model.visible_range)
     if len(pairs) == 0:
         return []
@@ -461,7 +469,10 @@ def _pair_registrations(sightings, index, dets, model, ranges_of) -> list[np.nda
             ra = rho_a[:, None] * np.array([math.cos(b[i]), math.sin(b[i])])
             rb = rho_b[:, None] * np.array([math.cos(b[j]), math.sin(b[j])])
             poses, sep_err = _register(ra, rb, index.xy[sel[:, 0]], index.xy[sel[:, 1]])
-            keep = sep_err <= 3 * np.hypot(sa, sb) + SEPARATION_SLACK
+            spread = np.hypot(sa, sb)
+            separation = np.hypot(*(index.xy[sel[:, 1]] - index.xy[sel[:, 0]]).T)
+            keep = sep_err <= 3 * spread + SEPARATION_SLACK
+            keep &= spread <= max_turn * separation
             keep &= index.facing_from(sel, poses[:, :1], poses[:, 1:2]).all(axis=1)
             out.append(poses[keep])
     return out
