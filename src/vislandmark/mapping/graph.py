@@ -306,13 +306,19 @@ class SurveyGraph:
 
     def _ranges(self, lo: int, hi: int, marks: list[int], robust: bool) -> list:
         """The range factors of the marks' sightings in frames lo..hi, as one block (none
-        without ranges)."""
+        without ranges).
+
+        A mark's ranges share most of their error (its size, the lens, the blur of its edges:
+        on the simulator's frames they run 1-3 % long, frame after frame), so together they
+        count as one: each one's std is widened by the root of the mark's count of ranges."""
         ranges = []
         for j in marks:
             t = self.tracks[j]
             ranged = _floor_ranges(t, t.within(lo, hi) & self.inlier[j])
             if ranged is not None:
-                ranges.append((ranged[0], np.full(len(ranged[0]), j), *ranged[1:]))
+                frames, measured, std = ranged
+                std = std * math.sqrt(np.isfinite(t.ranges).sum())
+                ranges.append((frames, np.full(len(frames), j), measured, std))
         if not ranges:
             return []
         frames, ids, measured, std = (np.concatenate(c) for c in zip(*ranges))
