@@ -345,23 +345,17 @@ def _mark_from_file(path, i: int, entry) -> Mark:
 
 def _std_from_file(path, where: str, value) -> tuple[float, float] | None:
     """The key ``std`` of one entry: None, or two positive finite numbers (metres)."""
-    if value is None:
-        return None
-    if (
-        not isinstance(value, list)
-        or len(value) != 2
-        or not all(_finite(v) and v > 0 for v in value)
-    ):
-        raise ValueError(
-            f"{path}: key `{where}.std` must be two positive numbers [sx, sy] (metres), "
-            f"got {value!r}"
-        )
-    return (float(value[0]), float(value[1]))
+    return _pair_from_file(path, f"{where}.std", value, "[sx, sy]")
 
 
 def _size_from_file(path, where: str, value) -> tuple[float, float] | None:
     """The key ``size`` of one entry: None, or two positive finite numbers [width, height]
     (metres)."""
+    return _pair_from_file(path, f"{where}.size", value, "[width, height]")
+
+
+def _pair_from_file(path, key: str, value, names: str) -> tuple[float, float] | None:
+    """The key ``key``'s ``value``: None, or two positive finite numbers ``names`` (metres)."""
     if value is None:
         return None
     if (
@@ -370,8 +364,7 @@ def _size_from_file(path, where: str, value) -> tuple[float, float] | None:
         or not all(_finite(v) and v > 0 for v in value)
     ):
         raise ValueError(
-            f"{path}: key `{where}.size` must be two positive numbers [width, height] (metres), "
-            f"got {value!r}"
+            f"{path}: key `{key}` must be two positive numbers {names} (metres), got {value!r}"
         )
     return (float(value[0]), float(value[1]))
 
