@@ -177,21 +177,27 @@ def _renamed_outlet(folder):
     return path
 
 
+def _outlet_by_file(mark_map):
+    """The map with its outlet marks' target named by the file my-outlet.yaml."""
+    return MarkMap(
+        tuple(
+            Mark(
+                m.id,
+                "my-outlet.yaml" if m.target == "outlet" else m.target,
+                m.x,
+                m.y,
+                m.height,
+                m.facing,
+            )
+            for m in mark_map.marks
+        )
+    )
+
+
 def test_a_map_mark_whose_target_is_a_file_is_recognised_by_it(drive_dir, tmp_path, capsys):
     drive, folder = drive_dir
     _renamed_outlet(tmp_path)
-    marks = tuple(
-        Mark(
-            m.id,
-            "my-outlet.yaml" if m.target == "outlet" else m.target,
-            m.x,
-            m.y,
-            m.height,
-            m.facing,
-        )
-        for m in drive.mark_map().marks
-    )
-    MarkMap(marks).save(tmp_path / "map.yaml")
+    _outlet_by_file(drive.mark_map()).save(tmp_path / "map.yaml")
     camera = _camera_file(drive, tmp_path)
     argv = ["--json", "--camera", str(camera)]
     assert main(["track", str(folder / "drive"), "--map", str(tmp_path / "map.yaml"), *argv]) == 0
@@ -449,18 +455,7 @@ def test_locate_recognises_a_map_mark_by_its_target_file(tmp_path, capsys):
     original.save(tmp_path / "by-name.yaml")
     (tmp_path / "maps").mkdir()
     _renamed_outlet(tmp_path / "maps")
-    marks = tuple(
-        Mark(
-            m.id,
-            "my-outlet.yaml" if m.target == "outlet" else m.target,
-            m.x,
-            m.y,
-            m.height,
-            m.facing,
-        )
-        for m in original.marks
-    )
-    MarkMap(marks).save(tmp_path / "maps" / "by-file.yaml")
+    _outlet_by_file(original).save(tmp_path / "maps" / "by-file.yaml")
     results = []
     for path in (tmp_path / "by-name.yaml", tmp_path / "maps" / "by-file.yaml"):
         assert main(["locate", str(image), "--map", str(path), "--json"]) == EXIT_OK

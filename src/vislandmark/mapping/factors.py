@@ -176,7 +176,34 @@ class OdometryFactors:
         ]
 
 
-class ElevationFactors:
+class _ScalarFactors:
+    """Factors of one scalar measurement each: their normalised residuals and loss, from the
+    subclass's ``_linear(state, jacobians)`` and ``robust``."""
+
+    robust: float | None
+
+    def residuals(self, state: State) -> np.ndarray:
+        """(predicted - measured) / sigma for each measurement."""
+        return self._linear(state, False)[0]
+
+    def error(self, state: State) -> float:
+        """The sum of Huber's loss (or half the squares) of the normalised residuals."""
+        e, _ = robust_whiten(self.residuals(state), self.robust)
+        return 0.5 * float(np.sum(e**2))
+
+
+def _pose_columns(world: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(N, 1, 3): a residual's derivative by the pose's retraction (x, y along its own axes,
+    as gtsam's ``Pose2``; the heading's column 0) from its derivative ``world`` (N, 2) by the
+    pose's position in the floor frame, at ``heading`` (N,) radians."""
+    c, s = np.cos(heading), np.sin(heading)
+    jx = np.zeros((len(world), 1, 3))
+    jx[:, 0, 0] = world[:, 0] * c + world[:, 1] * s
+    jx[:, 0, 1] = -world[:, 0] * s + world[:, 1] * c
+    return jx
+
+
+class ElevationFactors(_ScalarFactors):
     """Elevations of marks: atan2(z - mount_height, range) against the measured angle.
 
     Parameters
@@ -208,10 +235,6 @@ class ElevationFactors:
         self.robust = robust
         self.free = np.array([m not in self.fixed for m in self.marks], dtype=bool)
 
-    def residuals(self, state: State) -> np.ndarray:
-        """(predicted - measured) / sigma for each elevation."""
-        return self._linear(state, False)[0]
-
     def _linear(self, state: State, jacobians: bool):
         pose = state.pose(self.frames)
         xy = np.array([state.marks[m] for m in self.marks]).reshape(-1, 2)
@@ -226,20 +249,10 @@ class ElevationFactors:
         q = slope / (self.sigma * (rho**2 + dz**2))
         unit = rel / rho[:, None]
         d_rho = (-dz * q)[:, None]
-        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        world = -unit * d_rho
-        jx = np.zeros((len(r), 1, 3))
-        jx[:, 0, 0] = world[:, 0] * c + world[:, 1] * s
-        jx[:, 0, 1] = -world[:, 0] * s + world[:, 1] * c
+        jx = _pose_columns(-unit * d_rho, pose[:, 2])
         jl = (unit * d_rho)[:, None, :]
         jh = (rho * q)[:, None, None]
         return r, (e, jx, jl, jh)
-
-    def error(self, state: State) -> float:
-        """The sum of Huber's loss (or half the squares) of the normalised residuals."""
-        r = self.residuals(state)
-        e, _ = robust_whiten(r, self.robust)
-        return 0.5 * float(np.sum(e**2))
 
     def linearize(self, state: State) -> list:
         """One ``JacobianFactor`` per elevation."""
@@ -257,7 +270,7 @@ class ElevationFactors:
         ]
 
 
-class RangeFactors:
+class RangeFactors(_ScalarFactors):
     """Ranges to marks: the floor distance from the pose to the mark against the measured one.
 
     The ranges are horizontal, on the floor, as the sighting model's
@@ -285,10 +298,6 @@ class RangeFactors:
         self.sigma = np.asarray(sigma, float)
         self.robust = robust
 
-    def residuals(self, state: State) -> np.ndarray:
-        """(predicted - measured) / sigma for each range."""
-        return self._linear(state, False)[0]
-
     def _linear(self, state: State, jacobians: bool):
         pose = state.pose(self.frames)
         xy = np.array([state.marks[m] for m in self.marks]).reshape(-1, 2)
@@ -299,17 +308,9 @@ class RangeFactors:
             return r, None
         e, slope = robust_whiten(r, self.robust)
         unit = rel / rho[:, None] * (slope / self.sigma)[:, None]
-        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        jx = np.zeros((len(r), 1, 3))
-        jx[:, 0, 0] = -(unit[:, 0] * c + unit[:, 1] * s)
-        jx[:, 0, 1] = -(-unit[:, 0] * s + unit[:, 1] * c)
+        jx = _pose_columns(-unit, pose[:, 2])
         jl = unit[:, None, :]
         return r, (e, jx, jl)
-
-    def error(self, state: State) -> float:
-        """The sum of Huber's loss (or half the squares) of the normalised residuals."""
-        e, _ = robust_whiten(self.residuals(state), self.robust)
-        return 0.5 * float(np.sum(e**2))
 
     def linearize(self, state: State) -> list:
         """One ``JacobianFactor`` per range."""
