@@ -229,7 +229,7 @@ def drive_args(args: argparse.Namespace) -> DriveArgs:
         sigma_from(args),
         max_pixels_from(args),
         beside,
-        getattr(args, "ranges", False),
+        args.ranges,
     )
 
 

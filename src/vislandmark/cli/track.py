@@ -177,12 +177,18 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr if args.json else sys.stdout,
         flush=True,
     )
-    if stop.requested:
+    return _exit_status(stop.requested, source.dropped)
+
+
+def _exit_status(interrupted: bool, dropped) -> int:
+    """The command's exit status: interrupted, some frames unreadable (said in one line), or
+    done."""
+    if interrupted:
         return EXIT_INTERRUPTED
-    if source.dropped:
-        first = source.dropped[0]
+    if dropped:
+        first = dropped[0]
         print_error(
-            f"{sum(d.count for d in source.dropped)} frames could not be read; frame "
+            f"{sum(d.count for d in dropped)} frames could not be read; frame "
             f"{first.index}: {first.reason}"
         )
         return EXIT_BAD_INPUT

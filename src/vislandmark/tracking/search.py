@@ -161,7 +161,7 @@ class PoseSearch:
     def _gather(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not len(self):
             return np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
-        key = cell_keys(self.poses, CLUSTER)
+        key = _cell_keys(self.poses, CLUSTER)
         _, first, cell = np.unique(key, return_index=True, return_inverse=True)
         order = np.argsort(-self.scores[first], kind="stable")
         cells = first[order]
@@ -196,11 +196,11 @@ def _unique(poses: np.ndarray) -> np.ndarray:
 
 def _first_per_cell(poses: np.ndarray) -> np.ndarray:
     """Indexes of the first pose of each :data:`GRID` cell, in the poses' order."""
-    _, first = np.unique(cell_keys(poses, GRID), return_index=True)
+    _, first = np.unique(_cell_keys(poses, GRID), return_index=True)
     return np.sort(first)
 
 
-def cell_keys(poses: np.ndarray, cell) -> np.ndarray:
+def _cell_keys(poses: np.ndarray, cell) -> np.ndarray:
     """One integer a pose's cell of ``cell`` = (metres, radians) size: poses share a key
     exactly when they share the cell (in x, y and the wrapped heading)."""
     k = np.column_stack(
