@@ -185,6 +185,27 @@ class Recognizer:
         range (:func:`vislandmark.recognition.explain.explain`)."""
         return explain(self, frame, target, box)
 
+    def _horizontal_finds(self, log, areas, clock) -> Candidates:
+        """The horizontal identifiers' finds in each of ``areas`` (None: the whole frame):
+        the rows' edges, their matches and clusters, joined."""
+        engine = self.engine
+        parts = []
+        for area in areas:
+            edges = extract_edges(
+                log,
+                threshold=self.threshold,
+                min_contrast=self.min_contrast,
+                step=self.row_step,
+                roi=area,
+                engine=engine,
+            )
+            clock.stamp("edges_rows")
+            matches = match_identifiers(edges, self._rows, engine=engine)
+            clock.stamp("matching")
+            parts.append(clusters(matches, self._rows, self.cluster, engine=engine))
+            clock.stamp("clustering")
+        return parts[0] if len(parts) == 1 else Candidates.joined(parts)
+
     def recognize(
         self, frame: np.ndarray, regions: Sequence[tuple[int, int, int, int]] | None = None
     ) -> Recognition:
@@ -208,30 +229,7 @@ class Recognizer:
         shape = (int(log.shape[0]), int(log.shape[1]))
         dark = float(np.count_nonzero(log < self.table.floor)) / log.size
         clock.stamp("log")
-        if regions is not None and (
-            isinstance(regions, (str, bytes)) or not isinstance(regions, Sequence)
-        ):
-            raise TypeError(
-                "The parameter `regions` must be a sequence of (x0, y0, x1, y1), "
-                f"got {type(regions).__name__}"
-            )
-        areas = [None] if regions is None else [check_roi(r, shape, "regions") for r in regions]
-        parts = []
-        for area in areas:
-            edges = extract_edges(
-                log,
-                threshold=self.threshold,
-                min_contrast=self.min_contrast,
-                step=self.row_step,
-                roi=area,
-                engine=engine,
-            )
-            clock.stamp("edges_rows")
-            matches = match_identifiers(edges, self._rows, engine=engine)
-            clock.stamp("matching")
-            parts.append(clusters(matches, self._rows, self.cluster, engine=engine))
-            clock.stamp("clustering")
-        candidates = parts[0] if len(parts) == 1 else Candidates.joined(parts)
+        candidates = self._horizontal_finds(log, _checked_regions(regions, shape), clock)
         refined = refine(log, candidates, engine=engine)
         clock.stamp("clustering")
         wanted = [
@@ -277,6 +275,19 @@ class Recognizer:
         )
         clock.stamp("decision")
         return Recognition(detections, shape, dark, clock.timings())
+
+
+def _checked_regions(regions, shape) -> list:
+    """``recognize``'s regions checked against the frame's ``shape``: [None] for the whole
+    frame."""
+    if regions is None:
+        return [None]
+    if isinstance(regions, (str, bytes)) or not isinstance(regions, Sequence):
+        raise TypeError(
+            "The parameter `regions` must be a sequence of (x0, y0, x1, y1), "
+            f"got {type(regions).__name__}"
+        )
+    return [check_roi(r, shape, "regions") for r in regions]
 
 
 def _probe_kernels() -> None:
