@@ -263,44 +263,48 @@ def surfaces(scene: Scene, light: Light | None) -> list[Surface]:
         )
     n_hosts = len(out)
     for m in scene.marks:
-        model = m.model
-        a, b = face_axes(m.facing, m.roll)
-        centre = np.array(m.centre, float)
-        lit = None
-        if light is not None and model.depth > 0:
-            sign = -1.0 if light.side == "left" else 1.0
-            rho = math.radians(m.roll)
-            lx, ly = sign * light.strength, 0.0
-            lit = (lx * math.cos(rho) - ly * math.sin(rho), lx * math.sin(rho) + ly * math.cos(rho))
-            ex, _ = face_axes(m.facing)
-            normal = np.cross(b, a)
-            reach = model.depth * math.tan(math.radians(light.angle))
-            shadow_centre = centre - model.depth * normal - sign * reach * ex
-            out.append(
-                Surface(
-                    shadow_centre,
-                    a,
-                    b,
-                    model.width,
-                    model.height,
-                    [
-                        Patch(
-                            (
-                                -model.width / 2,
-                                -model.height / 2,
-                                model.width / 2,
-                                model.height / 2,
-                            ),
-                            1.0,
-                        )
-                    ],
-                    multiply=1.0 - SHADOW_GAIN * light.strength,
-                    layer=2,
-                )
-            )
+        out.extend(_mark_surfaces(m, light))
+    _resolve_hosts(out, n_fixed, n_hosts)
+    return out
+
+
+def _mark_surfaces(m, light: Light | None) -> list[Surface]:
+    """A mark's surface, after the shadow it casts when it stands off its wall and is lit
+    from the side."""
+    model = m.model
+    a, b = face_axes(m.facing, m.roll)
+    centre = np.array(m.centre, float)
+    out: list[Surface] = []
+    lit = None
+    if light is not None and model.depth > 0:
+        sign = -1.0 if light.side == "left" else 1.0
+        rho = math.radians(m.roll)
+        lx, ly = sign * light.strength, 0.0
+        lit = (lx * math.cos(rho) - ly * math.sin(rho), lx * math.sin(rho) + ly * math.cos(rho))
+        ex, _ = face_axes(m.facing)
+        normal = np.cross(b, a)
+        reach = model.depth * math.tan(math.radians(light.angle))
+        shadow_centre = centre - model.depth * normal - sign * reach * ex
+        half_w, half_h = model.width / 2, model.height / 2
         out.append(
-            Surface(centre, a, b, model.width, model.height, mark_patches(model, lit), layer=3)
+            Surface(
+                shadow_centre,
+                a,
+                b,
+                model.width,
+                model.height,
+                [Patch((-half_w, -half_h, half_w, half_h), 1.0)],
+                multiply=1.0 - SHADOW_GAIN * light.strength,
+                layer=2,
+            )
         )
+    out.append(Surface(centre, a, b, model.width, model.height, mark_patches(model, lit), layer=3))
+    return out
+
+
+def _resolve_hosts(out: list[Surface], n_fixed: int, n_hosts: int) -> None:
+    """Give each surface after the first ``n_fixed`` the surface it hangs on (among the first
+    ``n_hosts``), and each hung surface its outermost host's light gradient."""
     for i in range(n_fixed, len(out)):
         out[i].host = _find_host(out[i], out[:n_hosts], exclude=i)
     for s in out:
@@ -309,7 +313,6 @@ def surfaces(scene: Scene, light: Light | None) -> list[Surface]:
             host = out[host.host]
         if host is not s and host.gradient is not None:
             s.gradient = host.gradient
-    return out
 
 
 def _floor(scene: Scene) -> Surface:
