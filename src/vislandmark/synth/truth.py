@@ -13,6 +13,42 @@ from .marks import face_axes
 from .scene import FeatureTruth, MarkInstance, MarkTruth, Viewpoint
 
 
+def _feature_truths(m: MarkInstance, to_cam, cam: Camera) -> list[FeatureTruth]:
+    """The truth of each of the mark's features whose outline lies in the image: its box, its
+    centre and its reference point, pixels; ``to_cam`` maps (N, 2) face coordinates (metres)
+    to camera coordinates."""
+    features = []
+    for f in m.features():
+        fx0, fy0, fx1, fy1 = f.region
+        fp = to_cam(
+            np.array(
+                [
+                    [fx0, fy0],
+                    [fx1, fy0],
+                    [fx1, fy1],
+                    [fx0, fy1],
+                    [(fx0 + fx1) / 2, (fy0 + fy1) / 2],
+                    f.point,
+                ]
+            )
+        )
+        fuv = project(fp, cam)
+        c = fuv[:4]
+        if (c < 0).any() or (c[:, 0] > cam.width - 1).any() or (c[:, 1] > cam.height - 1).any():
+            continue
+        fb = c.min(axis=0)
+        ft = c.max(axis=0)
+        features.append(
+            FeatureTruth(
+                f.target,
+                (float(fb[0]), float(fb[1]), float(ft[0]), float(ft[1])),
+                (float(fuv[4, 0]), float(fuv[4, 1])),
+                (float(fuv[5, 0]), float(fuv[5, 1])),
+            )
+        )
+    return features
+
+
 def mark_truth(
     m: MarkInstance, rot: np.ndarray, origin: np.ndarray, cam: Camera, view: Viewpoint
 ) -> MarkTruth | None:
@@ -62,35 +98,7 @@ def mark_truth(
         min(cam.width - 1.0, hi[0]),
         min(cam.height - 1.0, hi[1]),
     )
-    features = []
-    for f in m.features():
-        fx0, fy0, fx1, fy1 = f.region
-        fp = to_cam(
-            np.array(
-                [
-                    [fx0, fy0],
-                    [fx1, fy0],
-                    [fx1, fy1],
-                    [fx0, fy1],
-                    [(fx0 + fx1) / 2, (fy0 + fy1) / 2],
-                    f.point,
-                ]
-            )
-        )
-        fuv = project(fp, cam)
-        c = fuv[:4]
-        if (c < 0).any() or (c[:, 0] > cam.width - 1).any() or (c[:, 1] > cam.height - 1).any():
-            continue
-        fb = c.min(axis=0)
-        ft = c.max(axis=0)
-        features.append(
-            FeatureTruth(
-                f.target,
-                (float(fb[0]), float(fb[1]), float(ft[0]), float(ft[1])),
-                (float(fuv[4, 0]), float(fuv[4, 1])),
-                (float(fuv[5, 0]), float(fuv[5, 1])),
-            )
-        )
+    features = _feature_truths(m, to_cam, cam)
     rel = centre - origin
     local = rel[:2] @ np.array(
         [
