@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 import vislandmark as vl
 from vislandmark import _resources
 from vislandmark.cli import build_parser, main
+from vislandmark.cli.teach import EXIT_POOR
 
 DATA = Path(__file__).parent / "data"
 LEFT_OUT = {"--dask", "--workers", "--help", "-h", "--version"}
@@ -166,10 +167,13 @@ def argv_for(draw, words: tuple[str, ...]):
 
 
 def _check(argv, status, captured) -> None:
-    assert status in (0, 2), (argv, status, captured.err)
+    # teach also exits EXIT_POOR, as its --help says, when the taught target misses its own
+    # example (fuzzed thresholds do that), saying why on stderr.
+    poor = (EXIT_POOR,) if argv[:1] == ["teach"] else ()
+    assert status in (0, 2, *poor), (argv, status, captured.err)
     assert "Traceback" not in captured.err, (argv, captured.err)
     assert "Traceback" not in captured.out, (argv, captured.out)
-    if status == 2:
+    if status != 0:
         assert captured.err.strip(), argv
         assert "vislandmark: error:" in captured.err, (argv, captured.err)
 
